@@ -1,0 +1,24 @@
+"""Shared fixtures: benchmark maps and their workspaces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import load_mission
+from uav_planner.mission import Mission
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "missions" / "bench"
+
+
+@pytest.fixture(scope="session")
+def dense_mission() -> Mission:
+    return load_mission(BENCH / "dense_1.json")
+
+
+@pytest.fixture(scope="session")
+def dense_ws(dense_mission: Mission) -> Workspace:
+    return Workspace.from_mission(dense_mission)

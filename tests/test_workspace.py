@@ -1,0 +1,74 @@
+"""Exact free-space queries against shapely."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from uav_planner.errors import MissionError, PlanningError
+from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from uav_planner.geometry.workspace import Workspace
+
+
+def test_segments_free_agrees_with_shapely_on_concave_map(dense_ws: Workspace) -> None:
+    assert any(not p.equals(p.convex_hull) for p in dense_ws.no_fly), "map must be concave"
+    rng = np.random.default_rng(7)
+    a = rng.uniform(-10, 234, (10_000, 2))
+    b = a + rng.normal(0, 25, (10_000, 2))
+    ours = dense_ws.segments_free(a, b)
+    ref = shapely.covers(dense_ws.free, [LineString([p, q]) for p, q in zip(a, b, strict=True)])
+    assert 0.2 < ours.mean() < 0.8
+    assert int((ours != ref).sum()) == 0
+
+
+def test_points_free_agrees_with_shapely(dense_ws: Workspace) -> None:
+    rng = np.random.default_rng(8)
+    p = rng.uniform(-10, 234, (20_000, 2))
+    assert np.array_equal(dense_ws.points_free(p), shapely.covers(dense_ws.free, shapely.points(p)))
+
+
+def test_long_segments_cross_many_cells(dense_ws: Workspace) -> None:
+    rng = np.random.default_rng(9)
+    a = rng.uniform(0, 224, (2_000, 2))
+    b = rng.uniform(0, 224, (2_000, 2))
+    ref = shapely.covers(dense_ws.free, [LineString([p, q]) for p, q in zip(a, b, strict=True)])
+    assert np.array_equal(dense_ws.segments_free(a, b), ref)
+
+
+def _square_ws(clearance: float, start: tuple[float, float]) -> Workspace:
+    fence = shapely.box(0, 0, 100, 100)
+    zone = Polygon([(40, 40), (60, 40), (60, 60), (40, 60)])
+    return Workspace.from_local(
+        LocalFrame(*LOCAL_MAP_ORIGIN), fence, [zone], start, (95, 95), clearance
+    )
+
+
+def test_clearance_is_kept_along_curves() -> None:
+    ws = _square_ws(5.0, (5.5, 5.5))
+    # A point 5 m from the zone's corner diagonally lies on the true offset curve: not free.
+    d = 5.0 / np.sqrt(2)
+    assert not ws.points_free([[60 + d * 0.999, 60 + d * 0.999]])[0]
+    assert ws.points_free([[60 + 3.6, 60 + 3.6]])[0]
+
+
+@pytest.mark.parametrize(
+    ("start", "message"),
+    [
+        ((50, 50), "inside no-fly zone 0"),
+        ((62, 50), "clearance of no-fly zone 0"),
+        ((2, 2), "too close to the fence"),
+        ((-5, 5), "outside the fence"),
+    ],
+)
+def test_blocked_start_is_named(start: tuple[float, float], message: str) -> None:
+    with pytest.raises(MissionError, match=message):
+        _square_ws(5.0, start)
+
+
+def test_validator_rejects_a_path_through_a_zone() -> None:
+    ws = _square_ws(0.0, (10, 10))
+    ws.validate_path([[10, 10], [10, 90], [90, 90]])
+    with pytest.raises(PlanningError, match="leg 0 of 1"):
+        ws.validate_path([[10, 10], [90, 90]])

@@ -1,0 +1,120 @@
+"""Typed errors. Every failure the user can cause or meet is one of these, never a traceback.
+
+The CLI prints ``str(error)`` on one line and exits with :attr:`UavPlannerError.exit_code`.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from pathlib import Path
+
+
+class UavPlannerError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+    exit_code: int = 1
+
+
+class MissionError(UavPlannerError):
+    """A mission is not usable: bad geometry, start or goal blocked, values out of range.
+
+    Parameters
+    ----------
+    where
+        The feature or field at fault, e.g. ``"no_fly[3]"`` or ``"geoFence.polygons[0]"``.
+    what
+        What is wrong with it.
+    hint
+        How to fix it (optional).
+    """
+
+    exit_code = 2
+
+    def __init__(self, where: str, what: str, hint: str = "") -> None:
+        self.where = where
+        self.what = what
+        self.hint = hint
+        super().__init__(self._text())
+
+    def _text(self) -> str:
+        text = f"{self.where}: {self.what}" if self.where else self.what
+        return f"{text} ({self.hint})" if self.hint else text
+
+
+class MissionFileError(MissionError):
+    """A mission file cannot be read or describes an unusable mission; names the file.
+
+    Parameters
+    ----------
+    path
+        The file at fault.
+    where, what, hint
+        As for :class:`MissionError`.
+    """
+
+    def __init__(self, path: str | Path, where: str, what: str, hint: str = "") -> None:
+        self.path = Path(path)
+        super().__init__(where, what, hint)
+
+    def _text(self) -> str:
+        return f"{self.path}: {super()._text()}"
+
+    @classmethod
+    def wrap(cls, path: str | Path, error: MissionError) -> MissionFileError:
+        """Attach a file name to a :class:`MissionError` raised while checking its mission."""
+        return cls(path, error.where, error.what, error.hint)
+
+
+class PlanningError(UavPlannerError):
+    """Planning could not produce a safe path (invalid request, or a safety check failed)."""
+
+
+class ModelError(UavPlannerError):
+    """A heatmap model file is missing, corrupt or of the wrong shape."""
+
+
+class MavlinkResult(IntEnum):
+    """Why a MAVLink operation failed: MAV_MISSION_RESULT values plus link-level failures."""
+
+    MAV_MISSION_ACCEPTED = 0
+    MAV_MISSION_ERROR = 1
+    MAV_MISSION_UNSUPPORTED_FRAME = 2
+    MAV_MISSION_UNSUPPORTED = 3
+    MAV_MISSION_NO_SPACE = 4
+    MAV_MISSION_INVALID = 5
+    MAV_MISSION_INVALID_PARAM1 = 6
+    MAV_MISSION_INVALID_PARAM2 = 7
+    MAV_MISSION_INVALID_PARAM3 = 8
+    MAV_MISSION_INVALID_PARAM4 = 9
+    MAV_MISSION_INVALID_PARAM5_X = 10
+    MAV_MISSION_INVALID_PARAM6_Y = 11
+    MAV_MISSION_INVALID_PARAM7 = 12
+    MAV_MISSION_INVALID_SEQUENCE = 13
+    MAV_MISSION_DENIED = 14
+    MAV_MISSION_OPERATION_CANCELLED = 15
+    TIMEOUT = 1000
+    CONNECTION_FAILED = 1001
+    VERIFY_MISMATCH = 1002
+    SIGNING = 1003
+    PROTOCOL = 1004
+
+
+class MavlinkError(UavPlannerError):
+    """A MAVLink operation failed.
+
+    Parameters
+    ----------
+    result
+        Why it failed.
+    call
+        The operation that failed, e.g. ``"upload(mission)"``.
+    detail
+        What happened, e.g. which item was refused.
+    """
+
+    def __init__(self, result: MavlinkResult, call: str, detail: str = "") -> None:
+        self.result = result
+        self.call = call
+        self.detail = detail
+        text = f"{call} failed: {result.name}"
+        super().__init__(f"{text}: {detail}" if detail else text)

@@ -1,0 +1,1 @@
+"""Local frame, exact free-space geometry and the U-Net raster."""

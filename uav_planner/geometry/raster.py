@@ -1,0 +1,104 @@
+"""The 224×224 grid over a workspace and the 3-channel U-Net image.
+
+Grid. The grid covers the fence's bounding square: side ``L = max(width, height)`` of the fence's
+bounding box, centred on it, split into ``224 × 224`` square cells of side ``s = L / 224`` metres.
+Row 0 is the north edge, column 0 the west edge. Cell ``(row r, col c)`` spans
+``x ∈ [x0 + c·s, x0 + (c+1)·s)`` and ``y ∈ (y1 − (r+1)·s, y1 − r·s]``, so a point ``(x, y)`` lies in
+``c = ⌊(x − x0)/s⌋``, ``r = ⌊(y1 − y)/s⌋``, and the centre of ``(r, c)`` is
+``(x0 + (c + ½)·s, y1 − (r + ½)·s)``. ``x0`` is the square's west edge and ``y1`` its north edge.
+
+Image. ``float32`` array of shape ``(3, 224, 224)``, channels R, G, B in ``[0, 1]``:
+a free cell (its centre in free space) is white ``(1, 1, 1)``; an obstacle cell (inside a no-fly
+zone grown by the clearance, or outside the fence) is black ``(0, 0, 0)``; the cells within
+:data:`MARK_RADIUS_PX` of the start are red ``(1, 0, 0)`` and those of the goal green ``(0, 1, 0)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .workspace import Workspace
+
+GRID_SIZE = 224
+"""Cells per side of the U-Net grid."""
+
+MARK_RADIUS_PX = 3.0
+"""Radius of the start and goal marks, cells."""
+
+
+@dataclass(frozen=True)
+class Raster:
+    """The grid's affine transform.
+
+    Attributes
+    ----------
+    x0
+        West edge of the grid, metres.
+    y1
+        North edge of the grid, metres.
+    cell_m
+        Cell side, metres.
+    size
+        Cells per side.
+    """
+
+    x0: float
+    y1: float
+    cell_m: float
+    size: int = GRID_SIZE
+
+    @classmethod
+    def for_workspace(cls, ws: Workspace, size: int = GRID_SIZE) -> Raster:
+        """The grid over the bounding square of ``ws``'s fence."""
+        xmin, ymin, xmax, ymax = ws.fence.bounds
+        side = max(xmax - xmin, ymax - ymin)
+        cx, cy = (xmin + xmax) / 2, (ymin + ymax) / 2
+        return cls(x0=cx - side / 2, y1=cy + side / 2, cell_m=side / size, size=size)
+
+    def to_pixel(self, xy: ArrayLike) -> NDArray[np.float64]:
+        """Continuous ``(row, col)`` of ``(x, y)`` metres (shape ``(..., 2)``); floor for the cell."""
+        p = np.asarray(xy, dtype=np.float64)
+        return np.stack(
+            [(self.y1 - p[..., 1]) / self.cell_m, (p[..., 0] - self.x0) / self.cell_m], -1
+        )
+
+    def to_world(self, rc: ArrayLike) -> NDArray[np.float64]:
+        """``(x, y)`` metres of continuous ``(row, col)`` (shape ``(..., 2)``); ``+0.5`` for centres."""
+        q = np.asarray(rc, dtype=np.float64)
+        return np.stack([self.x0 + q[..., 1] * self.cell_m, self.y1 - q[..., 0] * self.cell_m], -1)
+
+    def cell_centers(self) -> NDArray[np.float64]:
+        """``(size, size, 2)`` cell centres ``(x, y)`` in metres, indexed ``[row, col]``."""
+        r, c = np.meshgrid(np.arange(self.size), np.arange(self.size), indexing="ij")
+        return self.to_world(np.stack([r + 0.5, c + 0.5], -1))
+
+
+def obstacle_mask(ws: Workspace, raster: Raster) -> NDArray[np.bool_]:
+    """``(size, size)`` True where the cell centre is not in free space."""
+    centers = raster.cell_centers().reshape(-1, 2)
+    return ~ws.points_free(centers).reshape(raster.size, raster.size)
+
+
+def _disc(raster: Raster, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+    r, c = raster.to_pixel(xy)
+    rr, cc = np.meshgrid(np.arange(raster.size) + 0.5, np.arange(raster.size) + 0.5, indexing="ij")
+    return np.asarray((rr - r) ** 2 + (cc - c) ** 2 <= MARK_RADIUS_PX**2)
+
+
+def unet_image(
+    ws: Workspace, raster: Raster | None = None, obstacles: NDArray[np.bool_] | None = None
+) -> NDArray[np.float32]:
+    """The U-Net input for ``ws``: ``(3, size, size)`` float32, encoded as the module describes.
+
+    ``obstacles`` may pass a precomputed :func:`obstacle_mask` to save its cost.
+    """
+    raster = raster or Raster.for_workspace(ws)
+    occ = obstacle_mask(ws, raster) if obstacles is None else obstacles
+    img = np.repeat((~occ)[None].astype(np.float32), 3, axis=0)
+    start, goal = _disc(raster, ws.start), _disc(raster, ws.goal)
+    img[:, start] = np.array([1.0, 0.0, 0.0], dtype=np.float32)[:, None]
+    img[:, goal] = np.array([0.0, 1.0, 0.0], dtype=np.float32)[:, None]
+    return img

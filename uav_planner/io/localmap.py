@@ -1,0 +1,68 @@
+"""Local-frame maps in metres (benchmarks, tests), placed at the nominal origin
+:data:`~uav_planner.geometry.frames.LOCAL_MAP_ORIGIN`.
+
+Schema (extra keys are ignored; ``category`` is read when present)::
+
+    {"name": str, "frame": "local", "fence": [[x, y], ...], "no_fly": [[[x, y], ...], ...],
+     "start": [x, y], "goal": [x, y], "altitude_m": 30.0, "clearance_m": 0.0}
+
+x is east and y north, in metres.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import MissionFileError
+from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from ..mission import Mission
+from . import checks
+from .atomic import write_text
+
+
+def is_local_map(doc: Any) -> bool:
+    """Whether a parsed JSON document claims to be a local-frame map."""
+    return isinstance(doc, dict) and doc.get("frame") == "local"
+
+
+def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
+    """Turn a parsed local map into a :class:`Mission` (WGS84 around the nominal origin)."""
+    frame = LocalFrame(*LOCAL_MAP_ORIGIN)
+    for key in ("fence", "start", "goal"):
+        if key not in doc:
+            raise MissionFileError(path, key, f"missing; a local map needs {key!r}")
+
+    def geo_ring(where: str, value: Any) -> tuple[tuple[float, float], ...]:
+        if not isinstance(value, list):
+            raise MissionFileError(path, where, "expected a list of [x, y] vertices")
+        pts = checks.ring(
+            path, where, [checks.pair(path, f"{where}[{i}]", p) for i, p in enumerate(value)]
+        )
+        return tuple((float(a), float(b)) for a, b in frame.to_geo(np.asarray(pts)))
+
+    no_fly = doc.get("no_fly", [])
+    if not isinstance(no_fly, list):
+        raise MissionFileError(path, "no_fly", "expected a list of polygons")
+    start = checks.pair(path, "start", doc["start"])
+    goal = checks.pair(path, "goal", doc["goal"])
+    home_ll, goal_ll = frame.to_geo(np.asarray([start, goal]))
+    return Mission(
+        name=str(doc.get("name", path.stem)),
+        home=(float(home_ll[0]), float(home_ll[1])),
+        goal=(float(goal_ll[0]), float(goal_ll[1])),
+        altitude_m=checks.non_negative(path, "altitude_m", doc.get("altitude_m", 30.0)),
+        clearance_m=checks.non_negative(path, "clearance_m", doc.get("clearance_m", 0.0)),
+        fence=(geo_ring("fence", doc["fence"]),),
+        no_fly=tuple(geo_ring(f"no_fly[{i}]", z) for i, z in enumerate(no_fly)),
+        origin=LOCAL_MAP_ORIGIN,
+        category=str(doc.get("category", "")),
+    )
+
+
+def write_local_map(doc: dict[str, Any], path: str | Path) -> None:
+    """Write a local-map document as JSON (atomically: a temporary file, then a rename)."""
+    write_text(Path(path), json.dumps(doc, indent=1) + "\n")

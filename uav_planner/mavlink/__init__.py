@@ -1,0 +1,1 @@
+"""MAVLink mission items and the mission-protocol client."""

@@ -1,0 +1,1 @@
+"""Sampling-based planners: one RRT* engine, its samplers, smoothing and metrics."""

@@ -1,0 +1,1 @@
+"""A simulated MAVLink autopilot for tests and for users' own tests."""
