@@ -41,7 +41,7 @@ def _square_ws(clearance: float, start: tuple[float, float]) -> Workspace:
     fence = shapely.box(0, 0, 100, 100)
     zone = Polygon([(40, 40), (60, 40), (60, 60), (40, 60)])
     return Workspace.from_local(
-        LocalFrame(*LOCAL_MAP_ORIGIN), fence, [zone], start, (95, 95), clearance
+        LocalFrame(*LOCAL_MAP_ORIGIN), fence, [zone], start, (90, 90), clearance
     )
 
 
