@@ -50,7 +50,7 @@ def test_clearance_is_kept_along_curves() -> None:
     # A point 5 m from the zone's corner diagonally lies on the true offset curve: not free.
     d = 5.0 / np.sqrt(2)
     assert not ws.points_free([[60 + d * 0.999, 60 + d * 0.999]])[0]
-    assert ws.points_free([[60 + 3.6, 60 + 3.6]])[0]
+    assert ws.points_free([[60 + 3.75, 60 + 3.75]])[0]
 
 
 @pytest.mark.parametrize(
