@@ -1,0 +1,119 @@
+"""One battery for every registered planner, plus the engine's invariants."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString
+
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import load_mission
+from uav_planner.mission import Mission
+from uav_planner.planning.engine import EngineOptions, Status, Termination, grow_tree
+from uav_planner.planning.planners import RECIPES, Planner
+from uav_planner.planning.samplers import UniformSampler
+
+BENCH = sorted((Path(__file__).resolve().parents[1] / "missions" / "bench").glob("*.json"))
+
+
+@pytest.fixture(scope="module")
+def bench_missions() -> list[Mission]:
+    return [load_mission(p) for p in BENCH]
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_planner_solves_every_benchmark_map(name: str, bench_missions: list[Mission]) -> None:
+    planner = Planner(name, iterations=5000, seed=0)
+    for mission in bench_missions:
+        result = planner.plan(mission)
+        assert result.success, f"{name} failed on {mission.name}"
+        ws = result.workspace
+        assert ws.path_violations(result.raw_path) == []
+        assert ws.path_violations(result.smoothed_path) == []
+        assert np.allclose(result.raw_path[0], ws.start) and np.allclose(
+            result.raw_path[-1], ws.goal
+        )
+        assert result.smoothed.length_m <= result.raw.length_m + 1e-9
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_same_seed_same_path(name: str, dense_mission: Mission) -> None:
+    a = Planner(name, iterations=1500, seed=3).plan(dense_mission)
+    b = Planner(name, iterations=1500, seed=3).plan(dense_mission)
+    c = Planner(name, iterations=1500, seed=4).plan(dense_mission)
+    assert np.array_equal(a.raw_path, b.raw_path)
+    assert np.array_equal(a.search.tree.nodes, b.search.tree.nodes)
+    assert not np.array_equal(a.search.tree.nodes, c.search.tree.nodes)
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_tree_costs_match_parents_and_edges_are_free(name: str, dense_mission: Mission) -> None:
+    result = Planner(name, iterations=2000, seed=1).plan(dense_mission)
+    tree, ws = result.search.tree, result.workspace
+    child = np.flatnonzero(tree.parents >= 0)
+    assert len(child) == len(tree.nodes) - 1 and tree.parents[0] == -1
+    edge = np.hypot(*(tree.nodes[child] - tree.nodes[tree.parents[child]]).T)
+    assert np.allclose(tree.costs[child], tree.costs[tree.parents[child]] + edge, atol=1e-6)
+    assert np.all(edge <= 10.0 + 1e-9)
+    lines = [LineString(e) for e in tree.edges()]
+    assert shapely.covers(ws.free, lines).all()
+    # The best cost never rises and ends at the path's length.
+    best = result.search.best_cost
+    assert np.all(np.diff(best[np.isfinite(best)]) <= 1e-9)
+    assert best[-1] == pytest.approx(result.raw.length_m)
+
+
+def test_logs_replay_the_tree(dense_ws: Workspace) -> None:
+    r = grow_tree(dense_ws, UniformSampler(dense_ws), np.random.default_rng(5))
+    added = r.new_node[r.new_node >= 0]
+    assert np.array_equal(added, np.arange(1, len(r.tree.nodes)))
+    parents = np.full(len(r.tree.nodes), -1)
+    # First parents are the final ones with each rewire undone, newest first.
+    parents[:] = r.tree.parents
+    for it, node, old, new in r.rewires[::-1]:
+        assert parents[node] == new
+        parents[node] = old
+        assert r.tree.iteration[node] <= it
+    assert np.all(r.tree.iteration[added] == np.flatnonzero(r.new_node >= 0))
+
+
+def test_termination_limits(dense_ws: Workspace) -> None:
+    r = grow_tree(
+        dense_ws,
+        UniformSampler(dense_ws),
+        np.random.default_rng(0),
+        termination=Termination(iterations=300),
+    )
+    assert r.iterations == 300 and len(r.best_cost) == 300
+    first = grow_tree(
+        dense_ws,
+        UniformSampler(dense_ws),
+        np.random.default_rng(0),
+        termination=Termination(iterations=20_000, first_solution=True),
+    )
+    assert first.solved and first.iterations == first.iteration_of_first + 1
+    timed = grow_tree(
+        dense_ws,
+        UniformSampler(dense_ws),
+        np.random.default_rng(0),
+        termination=Termination(iterations=10_000_000, time_s=0.05),
+    )
+    assert timed.iterations < 10_000_000
+
+
+def test_auto_radius_and_invalid_options(dense_ws: Workspace) -> None:
+    r = grow_tree(
+        dense_ws,
+        UniformSampler(dense_ws),
+        np.random.default_rng(0),
+        EngineOptions(rewire_radius_m="auto"),
+        Termination(iterations=3000),
+    )
+    assert r.status is Status.SOLVED
+    with pytest.raises(ValueError, match="step"):
+        EngineOptions(step_m=0)
+    with pytest.raises(ValueError, match="radius"):
+        EngineOptions(rewire_radius_m=-1)

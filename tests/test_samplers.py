@@ -1,0 +1,83 @@
+"""Statistical tests of the samplers' distributions (fixed seeds)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.planning.samplers import (
+    Ellipse,
+    InformedSampler,
+    MixtureSampler,
+    Source,
+    UniformSampler,
+)
+
+# 99.9 % quantile of chi-square with 15 and 24 degrees of freedom.
+CHI2_999 = {15: 37.70, 24: 51.18}
+
+
+def _open_ws() -> Workspace:
+    return Workspace.from_local(
+        LocalFrame(*LOCAL_MAP_ORIGIN), shapely.box(0, 0, 200, 200), [], (20, 30), (170, 150)
+    )
+
+
+def _chi2(counts: np.ndarray, expected: np.ndarray) -> float:
+    return float(((counts - expected) ** 2 / expected).sum())
+
+
+def test_uniform_sampler_is_uniform_over_free_space(dense_ws: Workspace) -> None:
+    pts, src = UniformSampler(dense_ws).sample(np.random.default_rng(0), 40_000, math.inf)
+    assert len(pts) == 40_000 and np.all(src == Source.UNIFORM)
+    assert dense_ws.points_free(pts).all()
+    # 5 × 5 grid: expected counts proportional to each cell's free area.
+    xmin, ymin, xmax, ymax = dense_ws.bounds
+    xs, ys = np.linspace(xmin, xmax, 6), np.linspace(ymin, ymax, 6)
+    areas = np.array(
+        [
+            [
+                dense_ws.free.intersection(shapely.box(xs[i], ys[j], xs[i + 1], ys[j + 1])).area
+                for j in range(5)
+            ]
+            for i in range(5)
+        ]
+    )
+    counts, _, _ = np.histogram2d(pts[:, 0], pts[:, 1], bins=[xs, ys])
+    assert _chi2(counts.ravel(), areas.ravel() / areas.sum() * len(pts)) < CHI2_999[24]
+
+
+def test_informed_sampler_fills_the_ellipse_uniformly() -> None:
+    ws = _open_ws()
+    c_min = float(np.hypot(*(ws.goal - ws.start)))
+    c_best = 1.2 * c_min
+    pts, src = InformedSampler(ws).sample(np.random.default_rng(1), 40_000, c_best)
+    assert np.all(src == Source.INFORMED)
+    d = np.hypot(*(pts - ws.start).T) + np.hypot(*(pts - ws.goal).T)
+    assert np.all(d <= c_best + 1e-9), "a sample left the informed ellipse"
+    # In the ellipse's unit-disc frame, 4 equal-area rings × 4 sectors hold equal counts.
+    q = Ellipse.informed(ws.start, ws.goal, c_best).to_unit(pts)
+    ring = np.minimum((q[:, 0] ** 2 + q[:, 1] ** 2) * 4, 3.999).astype(int)
+    sector = ((np.arctan2(q[:, 1], q[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
+    counts = np.bincount(ring * 4 + sector, minlength=16)
+    assert _chi2(counts, np.full(16, len(pts) / 16)) < CHI2_999[15]
+
+
+def test_informed_sampler_is_uniform_before_a_solution() -> None:
+    ws = _open_ws()
+    pts, src = InformedSampler(ws).sample(np.random.default_rng(2), 1000, math.inf)
+    assert np.all(src == Source.UNIFORM)
+    d = np.hypot(*(pts - ws.start).T) + np.hypot(*(pts - ws.goal).T)
+    assert d.max() > 1.5 * float(np.hypot(*(ws.goal - ws.start)))
+
+
+def test_mixture_follows_its_weights() -> None:
+    ws = _open_ws()
+    mix = MixtureSampler([(0.25, UniformSampler(ws)), (0.75, InformedSampler(ws))])
+    _, src = mix.sample(np.random.default_rng(3), 20_000, 250.0)
+    frac = float(np.mean(src == Source.INFORMED))
+    assert abs(frac - 0.75) < 4 * math.sqrt(0.75 * 0.25 / 20_000)

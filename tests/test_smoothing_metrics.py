@@ -1,0 +1,49 @@
+"""Smoothing never lengthens a path nor leaves free space; metrics on known shapes."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import load_mission
+from uav_planner.planning.engine import Termination, grow_tree
+from uav_planner.planning.metrics import ompl_smoothness, path_length, smoothness_rad
+from uav_planner.planning.samplers import UniformSampler
+from uav_planner.planning.smoothing import SmoothingOptions, densify, smooth
+
+BENCH = sorted((Path(__file__).resolve().parents[1] / "missions" / "bench").glob("*.json"))
+
+
+@pytest.mark.parametrize("path", BENCH, ids=[p.stem for p in BENCH])
+def test_smoothing_is_shorter_and_free(path: Path) -> None:
+    ws = Workspace.from_mission(load_mission(path))
+    r = grow_tree(ws, UniformSampler(ws), np.random.default_rng(0), termination=Termination(5000))
+    assert r.solved
+    raw = r.path
+    for radius in (0.0, 3.0, 10.0):
+        s = smooth(ws, raw, SmoothingOptions(turn_radius_m=radius, waypoint_spacing_m=15.0))
+        assert path_length(s) <= path_length(raw) + 1e-9
+        assert ws.path_violations(s) == []
+        assert np.allclose(s[0], ws.start) and np.allclose(s[-1], ws.goal)
+        assert np.all(np.hypot(*np.diff(s, axis=0).T) <= 15.0 + 1e-9)
+    assert smoothness_rad(smooth(ws, raw)) < smoothness_rad(raw)
+
+
+def test_metrics_on_known_shapes() -> None:
+    square = [[0, 0], [10, 0], [10, 10]]
+    assert path_length(square) == pytest.approx(20.0)
+    assert smoothness_rad(square) == pytest.approx(math.pi / 2)
+    assert ompl_smoothness(square) == pytest.approx((2 * (math.pi / 2) / 20) ** 2)
+    assert smoothness_rad([[0, 0], [5, 0], [10, 0]]) == 0.0
+    assert smoothness_rad([[0, 0], [5, 0], [5, 0], [5, 5]]) == pytest.approx(math.pi / 2)
+    assert path_length(np.zeros((0, 2))) == math.inf
+
+
+def test_densify_keeps_vertices() -> None:
+    d = densify([[0, 0], [10, 0], [10, 3]], 4.0)
+    assert np.allclose(d[[0, 3, 4]], [[0, 0], [10, 0], [10, 3]])
+    assert path_length(d) == pytest.approx(13.0)

@@ -1,0 +1,705 @@
+"""The one RRT* loop: sample → nearest → steer → check → choose parent → insert → rewire →
+connect to the goal.
+
+Every planner in the package is this loop with a different :class:`~.samplers.Sampler`, as OMPL
+makes InformedRRT* a configuration of RRT*. The loop asks the sampler for points in small batches
+(so that informed samplers see each new best cost at once), and grows the tree in a JIT-compiled
+kernel that checks motions with the workspace's exact segment query. It never touches shapely or
+torch. An optional :class:`Observer` is told, batch by batch, of every iteration, rewire and new
+best cost, so a recorder can replay the run.
+
+References
+----------
+Karaman, Frazzoli, "Sampling-based algorithms for optimal motion planning", IJRR 2011.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Literal
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from ..geometry.kernels import EdgeGrid, segment_free
+from ..geometry.workspace import Workspace
+from .samplers import Sampler
+
+_EPS = 1e-9
+_IMPROVED = 1
+_LOG_FULL = 2
+
+
+class Status(Enum):
+    """How a search ended."""
+
+    SOLVED = "solved"
+    NO_PATH = "no path within the budget"
+    INVALID_START_GOAL = "invalid start or goal"
+
+
+@dataclass(frozen=True)
+class Termination:
+    """When to stop: whichever limit comes first.
+
+    Attributes
+    ----------
+    iterations
+        Samples to draw (each is one iteration, failed extensions included).
+    time_s
+        Wall-clock budget, seconds (``None``: no limit).
+    first_solution
+        Stop as soon as the goal is reached.
+    """
+
+    iterations: int = 1000
+    time_s: float | None = None
+    first_solution: bool = False
+
+    def __post_init__(self) -> None:
+        if self.iterations < 1:
+            raise ValueError(f"iterations must be ≥ 1, got {self.iterations}")
+        if self.time_s is not None and not self.time_s > 0:
+            raise ValueError(f"time budget must be > 0 s, got {self.time_s}")
+
+
+@dataclass(frozen=True)
+class EngineOptions:
+    """RRT* parameters (the paper's defaults: step 10, rewiring radius 10).
+
+    Attributes
+    ----------
+    step_m
+        Steering step δ, metres.
+    rewire_radius_m
+        Neighbourhood radius r, metres, or ``"auto"``: Karaman–Frazzoli's
+        ``γ·(log n / n)^½`` with ``γ = 2·(1.5·area/π)^½``, capped at the step.
+    goal_tolerance_m
+        A new node this close to the goal connects to it if the segment is free (default: step).
+    batch
+        Samples asked of the sampler at once.
+    """
+
+    step_m: float = 10.0
+    rewire_radius_m: float | Literal["auto"] = 10.0
+    goal_tolerance_m: float | None = None
+    batch: int = 32
+
+    def __post_init__(self) -> None:
+        if not self.step_m > 0:
+            raise ValueError(f"step must be > 0 m, got {self.step_m}")
+        r = self.rewire_radius_m
+        if r != "auto" and not (isinstance(r, int | float) and r > 0):
+            raise ValueError(f"rewiring radius must be > 0 m or 'auto', got {r!r}")
+        if self.goal_tolerance_m is not None and not self.goal_tolerance_m > 0:
+            raise ValueError(f"goal tolerance must be > 0 m, got {self.goal_tolerance_m}")
+        if self.batch < 1:
+            raise ValueError("batch must be ≥ 1")
+
+
+@dataclass(frozen=True)
+class Tree:
+    """The search tree (index 0 is the start).
+
+    Attributes
+    ----------
+    nodes
+        ``(n, 2)`` positions, metres.
+    parents
+        ``(n,)`` parent index, -1 for the root.
+    costs
+        ``(n,)`` cost-to-come along the tree, metres.
+    iteration
+        ``(n,)`` iteration at which each node was added (-1 for the root).
+    """
+
+    nodes: NDArray[np.float64]
+    parents: NDArray[np.int64]
+    costs: NDArray[np.float64]
+    iteration: NDArray[np.int64]
+
+    def edges(self) -> NDArray[np.float64]:
+        """``(n − 1, 2, 2)`` segments from each non-root node's parent to it, metres."""
+        child = np.flatnonzero(self.parents >= 0)
+        return np.stack([self.nodes[self.parents[child]], self.nodes[child]], axis=1)
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """What one run of the engine produced.
+
+    Attributes
+    ----------
+    status
+        Solved, no path within the budget, or invalid start/goal.
+    path
+        ``(k, 2)`` start → goal, metres (empty unless solved).
+    cost
+        Path length, metres (``inf`` unless solved).
+    best_cost
+        ``(iterations,)`` best cost after each iteration (``inf`` before the first solution).
+    iterations
+        Iterations run.
+    time_s
+        Wall time of the search, seconds.
+    time_to_first_s
+        Wall time to the first solution, seconds (``nan`` if none).
+    iteration_of_first
+        Iteration at which the goal was first reached (-1 if never).
+    tree
+        The final tree.
+    samples, sample_sources
+        ``(iterations, 2)`` the sample of each iteration, metres, and its :class:`~.samplers.Source`.
+    new_node
+        ``(iterations,)`` node added at each iteration, -1 if the extension failed.
+    rewires
+        ``(m, 4)`` rows ``iteration, node, old parent, new parent``.
+    """
+
+    status: Status
+    path: NDArray[np.float64]
+    cost: float
+    best_cost: NDArray[np.float64]
+    iterations: int
+    time_s: float
+    time_to_first_s: float
+    iteration_of_first: int
+    tree: Tree
+    samples: NDArray[np.float64] = field(repr=False)
+    sample_sources: NDArray[np.int8] = field(repr=False)
+    new_node: NDArray[np.int64] = field(repr=False)
+    rewires: NDArray[np.int64] = field(repr=False)
+
+    @property
+    def solved(self) -> bool:
+        """Whether a path to the goal was found."""
+        return self.status is Status.SOLVED
+
+
+class Observer:
+    """Receives the engine's progress; every method does nothing unless overridden."""
+
+    def on_iteration(
+        self,
+        iteration: int,
+        sample: NDArray[np.float64],
+        source: int,
+        node: int,
+        parent: int,
+        position: NDArray[np.float64],
+    ) -> None:
+        """Iteration ``iteration`` drew ``sample``; ``node`` (-1 if none) was added under ``parent``."""
+
+    def on_rewire(self, iteration: int, node: int, old_parent: int, new_parent: int) -> None:
+        """``node`` moved from ``old_parent`` to ``new_parent``."""
+
+    def on_best_cost(self, iteration: int, cost: float, path: NDArray[np.float64]) -> None:
+        """A better path (``cost`` metres) was found at ``iteration``."""
+
+    def on_finish(self, result: SearchResult) -> None:
+        """The search ended."""
+
+
+@njit(cache=True, inline="always")
+def _dist(ax: float, ay: float, bx: float, by: float) -> float:
+    return math.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
+
+
+@njit(cache=True)
+def _cell_index(
+    x: float, y: float, org: NDArray[np.float64], cs: float, shp: NDArray[np.int64]
+) -> tuple[int, int]:
+    ix = min(max(int((x - org[0]) / cs), 0), shp[0] - 1)
+    iy = min(max(int((y - org[1]) / cs), 0), shp[1] - 1)
+    return ix, iy
+
+
+@njit(cache=True)
+def _nearest(
+    x: float,
+    y: float,
+    pos: NDArray[np.float64],
+    org: NDArray[np.float64],
+    cs: float,
+    shp: NDArray[np.int64],
+    head: NDArray[np.int64],
+    nxt: NDArray[np.int64],
+) -> int:
+    cx, cy = _cell_index(x, y, org, cs, shp)
+    best = -1
+    best_d = math.inf
+    for k in range(max(shp[0], shp[1]) + 1):
+        for iy in range(cy - k, cy + k + 1):
+            if iy < 0 or iy >= shp[1]:
+                continue
+            edge_row = iy == cy - k or iy == cy + k
+            ix = cx - k
+            while ix <= cx + k:
+                if 0 <= ix < shp[0]:
+                    j = head[iy * shp[0] + ix]
+                    while j >= 0:
+                        d = _dist(x, y, pos[j, 0], pos[j, 1])
+                        if d < best_d:
+                            best_d = d
+                            best = j
+                        j = nxt[j]
+                ix += 1 if (edge_row or k == 0) else 2 * k
+        if best >= 0 and best_d <= k * cs:
+            break
+    return best
+
+
+@njit(cache=True)
+def _unlink(first_child: NDArray[np.int64], next_sib: NDArray[np.int64], p: int, c: int) -> None:
+    if first_child[p] == c:
+        first_child[p] = next_sib[c]
+    else:
+        k = first_child[p]
+        while next_sib[k] != c:
+            k = next_sib[k]
+        next_sib[k] = next_sib[c]
+    next_sib[c] = -1
+
+
+@njit(cache=True)
+def _grow(
+    g: EdgeGrid,
+    samples: NDArray[np.float64],
+    it0: int,
+    pos: NDArray[np.float64],
+    parent: NDArray[np.int64],
+    cost: NDArray[np.float64],
+    node_iter: NDArray[np.int64],
+    first_child: NDArray[np.int64],
+    next_sib: NDArray[np.int64],
+    org: NDArray[np.float64],
+    cs: float,
+    shp: NDArray[np.int64],
+    head: NDArray[np.int64],
+    nxt: NDArray[np.int64],
+    goal: NDArray[np.float64],
+    goal_nodes: NDArray[np.int64],
+    counters: NDArray[np.int64],
+    c_best: NDArray[np.float64],
+    rewires: NDArray[np.int64],
+    new_node_log: NDArray[np.int64],
+    best_log: NDArray[np.float64],
+    step: float,
+    radius: float,
+    gamma: float,
+    goal_tol: float,
+) -> tuple[int, int]:
+    """Grow the tree with ``samples``; returns (samples used, code 0 | improved | log full).
+
+    counters = [n nodes, n goal nodes, n rewires, best goal node].
+    """
+    cap = pos.shape[0]
+    nb = np.empty(cap, dtype=np.int64)
+    nb_cost = np.empty(cap, dtype=np.float64)
+    nb_feas = np.empty(cap, dtype=np.int8)  # -1 unknown, 0 blocked, 1 free
+    stack = np.empty(cap, dtype=np.int64)
+    for s in range(samples.shape[0]):
+        it = it0 + s
+        new_node_log[it] = -1
+        sx, sy = samples[s, 0], samples[s, 1]
+        n = counters[0]
+        if counters[2] + n > rewires.shape[0] or n >= cap:
+            return s, _LOG_FULL
+        near = _nearest(sx, sy, pos, org, cs, shp, head, nxt)
+        d = _dist(sx, sy, pos[near, 0], pos[near, 1])
+        if d <= _EPS:
+            best_log[it] = c_best[0]
+            continue
+        f = min(1.0, step / d)
+        xn = pos[near, 0] + (sx - pos[near, 0]) * f
+        yn = pos[near, 1] + (sy - pos[near, 1]) * f
+        if not segment_free(g, pos[near, 0], pos[near, 1], xn, yn):
+            best_log[it] = c_best[0]
+            continue
+        r = radius
+        if gamma > 0.0:
+            r = min(gamma * math.sqrt(math.log(n + 1.0) / (n + 1.0)), step)
+        # Neighbours within r (the nearest node always takes part).
+        k = 0
+        reach = math.ceil(r / cs)
+        cx, cy = _cell_index(xn, yn, org, cs, shp)
+        for iy in range(max(cy - reach, 0), min(cy + reach, shp[1] - 1) + 1):
+            for ix in range(max(cx - reach, 0), min(cx + reach, shp[0] - 1) + 1):
+                j = head[iy * shp[0] + ix]
+                while j >= 0:
+                    dj = _dist(xn, yn, pos[j, 0], pos[j, 1])
+                    if dj <= r or j == near:
+                        nb[k] = j
+                        nb_cost[k] = cost[j] + dj
+                        nb_feas[k] = 1 if j == near else -1
+                        k += 1
+                    j = nxt[j]
+        # Choose the parent: cheapest cost-to-come first, first free motion wins.
+        order = np.argsort(nb_cost[:k])
+        best_p = -1
+        best_c = math.inf
+        for oi in range(k):
+            q = order[oi]
+            j = nb[q]
+            if nb_feas[q] < 0:
+                nb_feas[q] = 1 if segment_free(g, pos[j, 0], pos[j, 1], xn, yn) else 0
+            if nb_feas[q] == 1:
+                best_p = j
+                best_c = nb_cost[q]
+                break
+        # Insert.
+        pos[n, 0] = xn
+        pos[n, 1] = yn
+        parent[n] = best_p
+        cost[n] = best_c
+        node_iter[n] = it
+        first_child[n] = -1
+        next_sib[n] = first_child[best_p]
+        first_child[best_p] = n
+        hx, hy = _cell_index(xn, yn, org, cs, shp)
+        nxt[n] = head[hy * shp[0] + hx]
+        head[hy * shp[0] + hx] = n
+        counters[0] = n + 1
+        new_node_log[it] = n
+        # Rewire the neighbours through the new node where that is cheaper.
+        for q in range(k):
+            j = nb[q]
+            if j == best_p:
+                continue
+            c_new = best_c + _dist(xn, yn, pos[j, 0], pos[j, 1])
+            if c_new >= cost[j] - _EPS:
+                continue
+            if nb_feas[q] == 0:
+                continue
+            if nb_feas[q] < 0 and not segment_free(g, xn, yn, pos[j, 0], pos[j, 1]):
+                continue
+            old = parent[j]
+            _unlink(first_child, next_sib, old, j)
+            parent[j] = n
+            next_sib[j] = first_child[n]
+            first_child[n] = j
+            delta = cost[j] - c_new
+            top = 0
+            stack[0] = j
+            top = 1
+            while top > 0:
+                top -= 1
+                u = stack[top]
+                cost[u] -= delta
+                c = first_child[u]
+                while c >= 0:
+                    stack[top] = c
+                    top += 1
+                    c = next_sib[c]
+            m = counters[2]
+            rewires[m, 0] = it
+            rewires[m, 1] = j
+            rewires[m, 2] = old
+            rewires[m, 3] = n
+            counters[2] = m + 1
+        # Connect to the goal.
+        if _dist(xn, yn, goal[0], goal[1]) <= goal_tol and segment_free(
+            g, xn, yn, goal[0], goal[1]
+        ):
+            goal_nodes[counters[1]] = n
+            counters[1] += 1
+        best = c_best[0]
+        best_g = counters[3]
+        for gi in range(counters[1]):
+            u = goal_nodes[gi]
+            c = cost[u] + _dist(pos[u, 0], pos[u, 1], goal[0], goal[1])
+            if c < best - _EPS:
+                best = c
+                best_g = u
+        best_log[it] = best
+        if best < c_best[0] - _EPS:
+            c_best[0] = best
+            counters[3] = best_g
+            return s + 1, _IMPROVED
+        c_best[0] = best
+    return samples.shape[0], 0
+
+
+def _trace(
+    pos: NDArray[np.float64], parent: NDArray[np.int64], node: int, goal: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    chain = []
+    while node >= 0:
+        chain.append(node)
+        node = int(parent[node])
+    return np.vstack([pos[chain[::-1]], goal[None]])
+
+
+def grow_tree(
+    ws: Workspace,
+    sampler: Sampler,
+    rng: np.random.Generator,
+    options: EngineOptions | None = None,
+    termination: Termination | None = None,
+    observer: Observer | None = None,
+) -> SearchResult:
+    """Run RRT* from ``ws.start`` to ``ws.goal`` drawing points from ``sampler``.
+
+    Parameters
+    ----------
+    ws
+        The workspace: free-space queries, start and goal (metres).
+    sampler
+        Where to sample; see :mod:`.samplers`.
+    rng
+        The run's random generator (all randomness comes from it).
+    options
+        Step, rewiring radius, goal tolerance.
+    termination
+        Iterations, wall-clock budget, first solution.
+    observer
+        Told of every iteration, rewire and improvement, after each batch.
+
+    Returns
+    -------
+    SearchResult
+        Status, path, costs, timings, the tree and the run's logs.
+    """
+    opts = options or EngineOptions()
+    term = termination or Termination()
+    t0 = time.perf_counter()
+    n_iter = term.iterations
+    cap = n_iter + 1
+    start, goal = ws.start.astype(np.float64), ws.goal.astype(np.float64)
+    pos = np.zeros((cap, 2))
+    parent = np.full(cap, -1, dtype=np.int64)
+    cost = np.zeros(cap)
+    node_iter = np.full(cap, -1, dtype=np.int64)
+    first_child = np.full(cap, -1, dtype=np.int64)
+    next_sib = np.full(cap, -1, dtype=np.int64)
+    samples = np.zeros((n_iter, 2))
+    sources = np.zeros(n_iter, dtype=np.int8)
+    new_node = np.full(n_iter, -1, dtype=np.int64)
+    best_log = np.full(n_iter, np.inf)
+    rewires = np.zeros((4 * cap, 4), dtype=np.int64)
+    goal_nodes = np.zeros(cap, dtype=np.int64)
+    counters = np.array([1, 0, 0, -1], dtype=np.int64)
+    c_best = np.array([np.inf])
+
+    endpoints_ok = ws.points_free(np.stack([start, goal]))
+    if not endpoints_ok.all():
+        return _result(
+            Status.INVALID_START_GOAL,
+            start,
+            goal,
+            pos,
+            parent,
+            cost,
+            node_iter,
+            counters,
+            samples,
+            sources,
+            new_node,
+            best_log,
+            rewires,
+            0,
+            t0,
+            math.nan,
+            -1,
+        )
+    pos[0] = start
+    xmin, ymin, xmax, ymax = ws.bounds
+    radius = opts.rewire_radius_m
+    gamma = 0.0
+    if radius == "auto":
+        gamma = 2.0 * math.sqrt(1.5 * ws.free.area / math.pi)
+        radius = opts.step_m
+    cs = max(opts.step_m, float(radius))
+    org = np.array([xmin, ymin])
+    shp = np.array(
+        [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))],
+        dtype=np.int64,
+    )
+    head = np.full(int(shp[0] * shp[1]), -1, dtype=np.int64)
+    nxt = np.full(cap, -1, dtype=np.int64)
+    hx, hy = (
+        min(int((start[0] - xmin) / cs), shp[0] - 1),
+        min(int((start[1] - ymin) / cs), shp[1] - 1),
+    )
+    head[hy * shp[0] + hx] = 0
+    goal_tol = opts.goal_tolerance_m or opts.step_m
+
+    it = 0
+    t_first = math.nan
+    it_first = -1
+    reported = 0
+    reported_rewires = 0
+    while it < n_iter:
+        if term.time_s is not None and time.perf_counter() - t0 >= term.time_s:
+            break
+        want = min(opts.batch, n_iter - it)
+        pts, src = sampler.sample(rng, want, float(c_best[0]))
+        if len(pts) == 0:
+            break
+        used, code = _grow(
+            ws.grid,
+            np.ascontiguousarray(pts, dtype=np.float64),
+            it,
+            pos,
+            parent,
+            cost,
+            node_iter,
+            first_child,
+            next_sib,
+            org,
+            cs,
+            shp,
+            head,
+            nxt,
+            goal,
+            goal_nodes,
+            counters,
+            c_best,
+            rewires,
+            new_node,
+            best_log,
+            opts.step_m,
+            float(radius),
+            gamma,
+            goal_tol,
+        )
+        samples[it : it + used] = pts[:used]
+        sources[it : it + used] = src[:used]
+        it += used
+        if code == _LOG_FULL:
+            rewires = np.concatenate([rewires, np.zeros_like(rewires)])
+        if code == _IMPROVED and it_first < 0:
+            t_first = time.perf_counter() - t0
+            it_first = it - 1
+        if observer is not None:
+            reported, reported_rewires = _report(
+                observer,
+                reported,
+                it,
+                reported_rewires,
+                samples,
+                sources,
+                new_node,
+                parent,
+                pos,
+                rewires,
+                counters,
+                best_log,
+                code == _IMPROVED,
+                goal,
+            )
+        if code == _IMPROVED and term.first_solution:
+            break
+    status = Status.SOLVED if counters[3] >= 0 else Status.NO_PATH
+    result = _result(
+        status,
+        start,
+        goal,
+        pos,
+        parent,
+        cost,
+        node_iter,
+        counters,
+        samples,
+        sources,
+        new_node,
+        best_log,
+        rewires,
+        it,
+        t0,
+        t_first,
+        it_first,
+    )
+    if observer is not None:
+        observer.on_finish(result)
+    return result
+
+
+def _report(
+    observer: Observer,
+    done: int,
+    it: int,
+    done_rw: int,
+    samples: NDArray[np.float64],
+    sources: NDArray[np.int8],
+    new_node: NDArray[np.int64],
+    parent: NDArray[np.int64],
+    pos: NDArray[np.float64],
+    rewires: NDArray[np.int64],
+    counters: NDArray[np.int64],
+    best_log: NDArray[np.float64],
+    improved: bool,
+    goal: NDArray[np.float64],
+) -> tuple[int, int]:
+    # Parents may have changed by later rewires in the batch; the rewire events say how.
+    n_rw = int(counters[2])
+    rw = rewires[done_rw:n_rw]
+    for i in range(done, it):
+        node = int(new_node[i])
+        first_parent = int(parent[node]) if node >= 0 else -1
+        if node >= 0:
+            moved = rw[rw[:, 1] == node]
+            if len(moved):
+                first_parent = int(moved[0, 2])
+        observer.on_iteration(
+            i,
+            samples[i],
+            int(sources[i]),
+            node,
+            first_parent,
+            pos[node] if node >= 0 else samples[i],
+        )
+        for row in rw[rw[:, 0] == i]:
+            observer.on_rewire(i, int(row[1]), int(row[2]), int(row[3]))
+    if improved:
+        observer.on_best_cost(
+            it - 1, float(best_log[it - 1]), _trace(pos, parent, int(counters[3]), goal)
+        )
+    return it, n_rw
+
+
+def _result(
+    status: Status,
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    pos: NDArray[np.float64],
+    parent: NDArray[np.int64],
+    cost: NDArray[np.float64],
+    node_iter: NDArray[np.int64],
+    counters: NDArray[np.int64],
+    samples: NDArray[np.float64],
+    sources: NDArray[np.int8],
+    new_node: NDArray[np.int64],
+    best_log: NDArray[np.float64],
+    rewires: NDArray[np.int64],
+    it: int,
+    t0: float,
+    t_first: float,
+    it_first: int,
+) -> SearchResult:
+    n = int(counters[0]) if status is not Status.INVALID_START_GOAL else 0
+    if status is Status.SOLVED:
+        g = int(counters[3])
+        path = _trace(pos, parent, g, goal)
+        c = float(cost[g] + np.hypot(*(pos[g] - goal)))
+    else:
+        path, c = np.zeros((0, 2)), math.inf
+    return SearchResult(
+        status=status,
+        path=path,
+        cost=c,
+        best_cost=best_log[:it].copy(),
+        iterations=it,
+        time_s=time.perf_counter() - t0,
+        time_to_first_s=t_first,
+        iteration_of_first=it_first,
+        tree=Tree(pos[:n].copy(), parent[:n].copy(), cost[:n].copy(), node_iter[:n].copy()),
+        samples=samples[:it].copy(),
+        sample_sources=sources[:it].copy(),
+        new_node=new_node[:it].copy(),
+        rewires=rewires[: int(counters[2])].copy(),
+    )

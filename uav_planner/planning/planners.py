@@ -1,0 +1,346 @@
+"""The named planners: recipes over the one RRT* engine, and the :class:`Planner` API.
+
+A recipe is a sampler factory: ``rrt-star`` samples uniformly; ``informed-rrt-star`` uniformly, then
+in the informed ellipse (Gammell et al. 2014). The neural recipes (:mod:`.neural`) register here
+too. A new planner is a new recipe, never a copied loop.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import PlanningError
+from ..geometry.raster import Raster, unet_image
+from ..geometry.workspace import Workspace
+from ..mavlink.items import FinalAction, Flavour, MissionItem, route_items
+from ..mission import Mission
+from .engine import EngineOptions, Observer, SearchResult, Status, Termination, grow_tree
+from .metrics import PathMetrics, score
+from .samplers import InformedSampler, Sampler, UniformSampler
+from .smoothing import SmoothingOptions, smooth
+
+STEP_CELLS = 10.0
+"""Default step in U-Net grid cells (the paper's 10 on 224 × 224 maps: 10 m on a 224 m map)."""
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """What a recipe may use to build its sampler.
+
+    Attributes
+    ----------
+    ws
+        The workspace.
+    raster
+        The U-Net grid over it.
+    alpha
+        Weight of the learned distribution in neural mixtures.
+    heatmap
+        ``(224, 224)`` probability map from the model, when the recipe needs one.
+    """
+
+    ws: Workspace
+    raster: Raster
+    alpha: float = 0.5
+    heatmap: NDArray[np.float32] | None = None
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A named planner: how to sample, and whether a heatmap model is needed.
+
+    Attributes
+    ----------
+    name
+        Registry name, e.g. ``"rrt-star"``.
+    summary
+        One line for ``--help``.
+    make_sampler
+        Builds the sampler for one planning request.
+    needs_model
+        Whether :attr:`PlanContext.heatmap` must be set.
+    """
+
+    name: str
+    summary: str
+    make_sampler: Callable[[PlanContext], Sampler]
+    needs_model: bool = False
+
+
+RECIPES: dict[str, Recipe] = {}
+"""Every registered planner by name."""
+
+
+def register(recipe: Recipe) -> Recipe:
+    """Add a recipe to :data:`RECIPES`."""
+    RECIPES[recipe.name] = recipe
+    return recipe
+
+
+register(
+    Recipe("rrt-star", "RRT*: uniform samples over free space", lambda c: UniformSampler(c.ws))
+)
+register(
+    Recipe(
+        "informed-rrt-star",
+        "Informed RRT*: uniform, then uniform in the informed ellipse once a path exists",
+        lambda c: InformedSampler(c.ws),
+    )
+)
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Everything that shapes one planning request (lengths in metres, times in seconds).
+
+    Attributes
+    ----------
+    iterations
+        RRT* iterations (samples).
+    step_m
+        Steering step; ``None``: :data:`STEP_CELLS` grid cells (10 m on a 224 m benchmark map).
+    rewire_radius_m
+        Rewiring radius; ``None``: the step; ``"auto"``: Karaman–Frazzoli, capped at the step.
+    goal_tolerance_m
+        Distance from which a node connects to the goal; ``None``: the step.
+    time_budget_s
+        Wall-clock budget for the search, including model inference; ``None``: none.
+    stop_at_first
+        Stop at the first solution.
+    alpha
+        Weight α of the learned distribution (neural planners).
+    smoothing
+        Shortcut and corner rounding options.
+    """
+
+    iterations: int = 1000
+    step_m: float | None = None
+    rewire_radius_m: float | Literal["auto"] | None = None
+    goal_tolerance_m: float | None = None
+    time_budget_s: float | None = None
+    stop_at_first: bool = False
+    alpha: float = 0.5
+    smoothing: SmoothingOptions = field(default_factory=SmoothingOptions)
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ValueError(f"alpha must be in [0, 1], got {self.alpha}")
+        if self.iterations < 1:
+            raise ValueError(f"iterations must be ≥ 1, got {self.iterations}")
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """One planned route.
+
+    Attributes
+    ----------
+    planner
+        Recipe name.
+    mission
+        The mission planned.
+    workspace
+        Its geometry in local metres.
+    search
+        The engine's result (tree, logs, costs).
+    raw_path, smoothed_path
+        ``(k, 2)`` metres; empty unless solved. The smoothed path passed the safety check.
+    raw, smoothed
+        Their metrics.
+    planning_time_s
+        Wall time: model inference + search, seconds (smoothing excluded, as in the paper).
+    inference_time_s
+        Model inference time within it, seconds (0 for classical planners).
+    heatmap
+        The model's probability map, if one was used.
+    raster
+        The U-Net grid.
+    """
+
+    planner: str
+    mission: Mission
+    workspace: Workspace
+    search: SearchResult
+    raw_path: NDArray[np.float64]
+    smoothed_path: NDArray[np.float64]
+    raw: PathMetrics
+    smoothed: PathMetrics
+    planning_time_s: float
+    inference_time_s: float
+    raster: Raster
+    heatmap: NDArray[np.float32] | None = None
+
+    @property
+    def success(self) -> bool:
+        """Whether a collision-free path to the goal was found."""
+        return self.search.status is Status.SOLVED and self.raw.success
+
+    def waypoints(self) -> NDArray[np.float64]:
+        """``(k, 3)`` ``[lat °, lon °, altitude m above home]`` of the smoothed path."""
+        ll = self.workspace.frame.to_geo(self.smoothed_path)
+        return np.column_stack([ll, np.full(len(ll), self.mission.altitude_m)])
+
+    def mission_items(
+        self,
+        *,
+        final_action: FinalAction = FinalAction.LAND,
+        acceptance_radius_m: float = 2.0,
+        flavour: Flavour = Flavour.PX4,
+    ) -> list[MissionItem]:
+        """The route as mission items (see :func:`~uav_planner.mavlink.items.route_items`).
+
+        Raises
+        ------
+        PlanningError
+            No route was found, or the route fails the safety check.
+        """
+        if not self.success:
+            raise PlanningError(f"{self.planner} found no path, so there are no mission items")
+        self.workspace.validate_path(self.smoothed_path)
+        return route_items(
+            self.waypoints()[:, :2],
+            self.mission,
+            final_action=final_action,
+            acceptance_radius_m=acceptance_radius_m,
+            flavour=flavour,
+        )
+
+
+class Planner:
+    """A named planner, built once and called for many missions (the heatmap model loads once).
+
+    Parameters
+    ----------
+    name
+        A key of :data:`RECIPES`: ``rrt-star``, ``informed-rrt-star``, ``neural-rrt-star``,
+        ``neural-informed-rrt-star``.
+    options
+        Planner options; keyword arguments override single fields.
+    seed
+        Seed of a fresh ``numpy.random.Generator`` per :meth:`plan` call (same seed, same path).
+    model
+        A heatmap model with ``predict(image) -> (224, 224)`` probabilities; loaded from the
+        shipped weights when a neural recipe needs one and none is given.
+
+    Raises
+    ------
+    PlanningError
+        Unknown planner name or invalid options.
+    """
+
+    def __init__(
+        self,
+        name: str = "rrt-star",
+        options: PlannerOptions | None = None,
+        *,
+        seed: int | None = 0,
+        model: object | None = None,
+        **overrides: object,
+    ) -> None:
+        if name not in RECIPES:
+            raise PlanningError(f"unknown planner {name!r}; choose one of {', '.join(RECIPES)}")
+        self.recipe = RECIPES[name]
+        try:
+            self.options = _replace(options or PlannerOptions(), overrides)
+        except (TypeError, ValueError) as e:
+            raise PlanningError(f"invalid planner options: {e}") from None
+        self.seed = seed
+        self.model = model
+        if self.recipe.needs_model and self.model is None:
+            from ..learning.infer import HeatmapModel
+
+            self.model = HeatmapModel.load()
+
+    @property
+    def name(self) -> str:
+        """The recipe name."""
+        return self.recipe.name
+
+    def plan(
+        self,
+        mission: Mission | Workspace,
+        *,
+        rng: np.random.Generator | None = None,
+        observer: Observer | None = None,
+    ) -> PlanResult:
+        """Plan a route for ``mission`` (or an already built workspace).
+
+        Raises
+        ------
+        MissionError
+            The mission's start or goal is not in free space.
+        PlanningError
+            The smoothed path failed the final safety check (a bug; nothing is output).
+        """
+        t0 = time.perf_counter()
+        ws = mission if isinstance(mission, Workspace) else Workspace.from_mission(mission)
+        m = mission if isinstance(mission, Mission) else None
+        raster = Raster.for_workspace(ws)
+        heatmap = None
+        t_inf = 0.0
+        if self.recipe.needs_model:
+            t1 = time.perf_counter()
+            heatmap = self.model.predict(unet_image(ws, raster))  # type: ignore[union-attr]
+            t_inf = time.perf_counter() - t1
+        o = self.options
+        step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
+        radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
+        budget = (
+            None
+            if o.time_budget_s is None
+            else max(o.time_budget_s - (time.perf_counter() - t0), 1e-4)
+        )
+        try:
+            engine = EngineOptions(
+                step_m=step, rewire_radius_m=radius, goal_tolerance_m=o.goal_tolerance_m
+            )
+            term = Termination(
+                iterations=o.iterations, time_s=budget, first_solution=o.stop_at_first
+            )
+        except ValueError as e:
+            raise PlanningError(f"invalid planner options: {e}") from None
+        ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap)
+        sampler = self.recipe.make_sampler(ctx)
+        rng = rng if rng is not None else np.random.default_rng(self.seed)
+        search = grow_tree(ws, sampler, rng, engine, term, observer)
+        planning_time = time.perf_counter() - t0
+        raw = search.path
+        smoothed = smooth(ws, raw, o.smoothing) if search.solved else raw
+        if search.solved:
+            ws.validate_path(smoothed)
+        return PlanResult(
+            planner=self.name,
+            mission=m if m is not None else _mission_of(ws),
+            workspace=ws,
+            search=search,
+            raw_path=raw,
+            smoothed_path=smoothed,
+            raw=score(ws, raw),
+            smoothed=score(ws, smoothed),
+            planning_time_s=planning_time,
+            inference_time_s=t_inf,
+            raster=raster,
+            heatmap=heatmap,
+        )
+
+
+def _replace(options: PlannerOptions, overrides: dict[str, object]) -> PlannerOptions:
+    return replace(options, **overrides) if overrides else options  # type: ignore[arg-type]
+
+
+def _mission_of(ws: Workspace) -> Mission:
+    """A minimal mission for a workspace given directly (home and goal only)."""
+    home, goal = ws.frame.to_geo(np.stack([ws.start, ws.goal]))
+    return Mission(
+        name="workspace",
+        home=(float(home[0]), float(home[1])),
+        goal=(float(goal[0]), float(goal[1])),
+        clearance_m=ws.clearance_m,
+        origin=(ws.frame.lat0, ws.frame.lon0, ws.frame.h0),
+    )

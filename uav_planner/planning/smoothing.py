@@ -1,0 +1,160 @@
+"""Path smoothing: shortcutting, then corner rounding, each step re-checked exactly against the
+workspace, then densification to mission waypoints.
+
+The result is never longer than the input (a shortcut obeys the triangle inequality; an arc is
+shorter than the two tangent legs it replaces) and never leaves free space (every new leg is
+checked with :meth:`Workspace.segments_free`; a corner whose arc would leave it stays sharp).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..geometry.workspace import Workspace
+
+
+@dataclass(frozen=True)
+class SmoothingOptions:
+    """Smoothing parameters (metres).
+
+    Attributes
+    ----------
+    turn_radius_m
+        Radius of the arcs that replace corners; a corner whose legs are too short for it gets
+        the largest radius that fits. 0 keeps the corners sharp.
+    arc_spacing_m
+        Longest chord of a rounded corner.
+    waypoint_spacing_m
+        Longest leg between mission waypoints after densification (``None``: no densification).
+    """
+
+    turn_radius_m: float = 5.0
+    arc_spacing_m: float = 2.0
+    waypoint_spacing_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.turn_radius_m < 0:
+            raise ValueError(f"turn radius must be ≥ 0 m, got {self.turn_radius_m}")
+        if not self.arc_spacing_m > 0:
+            raise ValueError(f"arc spacing must be > 0 m, got {self.arc_spacing_m}")
+        if self.waypoint_spacing_m is not None and not self.waypoint_spacing_m > 0:
+            raise ValueError(f"waypoint spacing must be > 0 m, got {self.waypoint_spacing_m}")
+
+
+def shortcut(ws: Workspace, path: ArrayLike) -> NDArray[np.float64]:
+    """Greedy shortcutting: from each kept vertex jump to the farthest vertex it sees.
+
+    Every vertex whose neighbours see each other is dropped, and more: the jump goes as far along
+    the path as a free straight segment allows.
+    """
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(p) <= 2:
+        return p.copy()
+    keep = [0]
+    i = 0
+    while i < len(p) - 1:
+        rest = p[i + 1 :]
+        free = ws.segments_free(np.repeat(p[i][None], len(rest), 0), rest)
+        j = i + 1 + int(np.flatnonzero(free)[-1]) if free.any() else i + 1
+        keep.append(j)
+        i = j
+    return p[keep]
+
+
+def _arc(
+    a: NDArray[np.float64],
+    v: NDArray[np.float64],
+    b: NDArray[np.float64],
+    radius: float,
+    spacing: float,
+) -> NDArray[np.float64] | None:
+    """Points of the arc of ``radius`` tangent to legs v→a and v→b, from the a-side to the b-side."""
+    u1 = (a - v) / np.hypot(*(a - v))
+    u2 = (b - v) / np.hypot(*(b - v))
+    cos = float(np.clip(u1 @ u2, -1.0, 1.0))
+    interior = math.acos(cos)  # angle at the vertex between the legs
+    if interior < 1e-6 or math.pi - interior < 1e-6:
+        return None
+    t = radius / math.tan(interior / 2)
+    p1, p2 = v + u1 * t, v + u2 * t
+    bis = (u1 + u2) / np.hypot(*(u1 + u2))
+    center = v + bis * radius / math.sin(interior / 2)
+    a1 = math.atan2(*(p1 - center)[::-1])
+    a2 = math.atan2(*(p2 - center)[::-1])
+    sweep = (a2 - a1 + math.pi) % (2 * math.pi) - math.pi
+    k = max(2, math.ceil(abs(sweep) * radius / spacing) + 1)
+    ang = a1 + np.linspace(0.0, sweep, k)
+    return np.stack([center[0] + radius * np.cos(ang), center[1] + radius * np.sin(ang)], 1)
+
+
+def round_corners(
+    ws: Workspace, path: ArrayLike, turn_radius_m: float, arc_spacing_m: float = 2.0
+) -> NDArray[np.float64]:
+    """Replace each interior vertex by a circular arc tangent to both legs.
+
+    The radius is ``turn_radius_m`` or less where the legs are short (each tangent point stays
+    within half of its leg). An arc whose chords (or links to its neighbours) are not free is
+    retried at half the radius, twice, and else the corner stays sharp.
+    """
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(p) <= 2 or turn_radius_m <= 0:
+        return p.copy()
+    out: list[NDArray[np.float64]] = [p[:1]]
+    for k in range(1, len(p) - 1):
+        a, v, b = out[-1][-1], p[k], p[k + 1]
+        la, lb = float(np.hypot(*(a - v))), float(np.hypot(*(b - v)))
+        if la < 1e-9 or lb < 1e-9:
+            continue
+        u1, u2 = (a - v) / la, (b - v) / lb
+        half = math.acos(float(np.clip(u1 @ u2, -1.0, 1.0))) / 2
+        if half < 1e-6 or math.pi / 2 - half < 1e-6:
+            out.append(v[None])
+            continue
+        # Largest radius whose tangent points fit: within the whole leg on the side already
+        # rounded, within half of the leg that the next corner shares.
+        r = min(turn_radius_m, min(la, lb / 2) * math.tan(half))
+        placed = None
+        for _ in range(3):
+            arc = _arc(a, v, b, r, arc_spacing_m)
+            if arc is not None:
+                chain = np.vstack([a[None], arc])
+                if ws.segments_free(chain[:-1], chain[1:]).all():
+                    placed = arc
+                    break
+            r /= 2
+        out.append(placed if placed is not None else v[None])
+    out.append(p[-1:])
+    q = np.vstack(out)
+    # The last arc must also reach the goal freely; else fall back to the input's last corner.
+    if not ws.segments_free(q[-2:-1], q[-1:]).all():
+        return p.copy()
+    return q
+
+
+def densify(path: ArrayLike, spacing_m: float) -> NDArray[np.float64]:
+    """Insert points so that no leg is longer than ``spacing_m`` metres."""
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    out = [p[:1]]
+    for a, b in itertools.pairwise(p):
+        k = max(1, math.ceil(float(np.hypot(*(b - a))) / spacing_m))
+        out.append(a + (b - a) * (np.arange(1, k + 1)[:, None] / k))
+    return np.vstack(out)
+
+
+def smooth(
+    ws: Workspace, path: ArrayLike, options: SmoothingOptions | None = None
+) -> NDArray[np.float64]:
+    """Shortcut, round corners and (optionally) densify ``path`` (metres), all checked exactly."""
+    opts = options or SmoothingOptions()
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(p) < 2:
+        return p.copy()
+    q = round_corners(ws, shortcut(ws, p), opts.turn_radius_m, opts.arc_spacing_m)
+    if opts.waypoint_spacing_m is not None:
+        q = densify(q, opts.waypoint_spacing_m)
+    return q
