@@ -58,6 +58,30 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .bench import BenchConfig, run_bench, tables, write_outputs
+
+    if args.runs < 1 or args.iterations < 1:
+        raise UavPlannerError("--runs and --iterations must be ≥ 1")
+    config = BenchConfig(
+        maps_dir=Path(args.maps),
+        out_dir=Path(args.out),
+        planners=args.planners.split(",") if args.planners else None,
+        runs=args.runs,
+        iterations=args.iterations,
+        time_budget_s=args.time_budget,
+        ompl=args.ompl,
+        progress=not args.no_progress,
+    )
+    result = run_bench(config)
+    write_outputs(result, config.out_dir)
+    print(tables(result.rows).split("## Per category")[1].split("\n", 1)[1].strip())
+    print(f"wrote {config.out_dir}/runs.csv, tables.md and {len(result.maps)} map figures")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     parser = argparse.ArgumentParser(
@@ -73,6 +97,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_validate)
+
+    from .bench import DEFAULT_MAPS
+
+    p = sub.add_parser("bench", help="the paper's benchmark over every planner and map")
+    p.add_argument("--maps", default=str(DEFAULT_MAPS), help="folder of local-map JSON files")
+    p.add_argument("--runs", type=int, default=10, help="runs per planner per map (default 10)")
+    p.add_argument("--planners", help="comma-separated planner names (default: all)")
+    p.add_argument("--iterations", type=int, default=1000, help="iterations per run (default 1000)")
+    p.add_argument("--time-budget", type=float, help="wall-clock budget per run, seconds")
+    p.add_argument(
+        "--ompl",
+        action="store_true",
+        help="add OMPL's RRTstar, InformedRRTstar, BITstar (bench extra)",
+    )
+    p.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -1,0 +1,372 @@
+"""The paper's benchmark: every planner on every map, several seeded runs, exact optima.
+
+``uav-planner bench`` runs each registered planner (and, with the ``bench`` extra, OMPL's RRTstar,
+InformedRRTstar and BITstar) ``runs`` times on each local map of a directory, and writes:
+
+- ``runs.csv``: one row per run, with :data:`CSV_COLUMNS` first;
+- ``tables.md``: the paper's per-map table (mean ± std) and a summary per category;
+- ``<map>.png``: each map with the first successful path of every planner.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import MissionFileError, PlanningError
+from .geometry.workspace import Workspace
+from .io import load_mission
+from .io.atomic import write_text
+from .mission import Mission
+from .planning.metrics import ompl_smoothness, smoothness_rad
+from .planning.optimal import shortest_path
+from .planning.planners import RECIPES, Planner, PlannerOptions
+
+log = logging.getLogger(__name__)
+
+CSV_COLUMNS = [
+    "map",
+    "category",
+    "planner",
+    "run",
+    "seed",
+    "success",
+    "path_length",
+    "optimum_length",
+    "planning_time_s",
+    "smoothness_rad",
+    "iterations",
+    "time_to_first_s",
+]
+"""The first columns of ``runs.csv``, in order."""
+
+EXTRA_COLUMNS = [
+    "length_ratio",
+    "ompl_smoothness",
+    "smoothed_length",
+    "smoothed_smoothness_rad",
+    "inference_time_s",
+    "budget",
+]
+"""Further columns of ``runs.csv``."""
+
+DEFAULT_MAPS = Path(__file__).resolve().parents[1] / "missions" / "bench"
+"""The 15 benchmark maps in a source checkout."""
+
+
+@dataclass(frozen=True)
+class BenchMap:
+    """One benchmark map.
+
+    Attributes
+    ----------
+    name
+        File stem.
+    category
+        The file's ``category`` key, else its name before the first ``_``.
+    mission
+        The map as a mission.
+    workspace
+        Its geometry.
+    optimum_m
+        Exact shortest path length, metres.
+    optimal_path
+        ``(k, 2)`` the shortest path, metres.
+    """
+
+    name: str
+    category: str
+    mission: Mission
+    workspace: Workspace
+    optimum_m: float
+    optimal_path: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """What to run.
+
+    Attributes
+    ----------
+    maps_dir
+        Directory of local-map JSON files.
+    out_dir
+        Where results go.
+    planners
+        Planner names (``None``: every registered one).
+    runs
+        Runs per planner per map.
+    iterations
+        Iterations per run.
+    time_budget_s
+        Wall-clock budget per run (``None``: iterations only).
+    ompl
+        Add OMPL's planners (needs the ``bench`` extra).
+    progress
+        Show a progress bar on stderr.
+    """
+
+    maps_dir: Path = DEFAULT_MAPS
+    out_dir: Path = Path("bench-out")
+    planners: Sequence[str] | None = None
+    runs: int = 10
+    iterations: int = 1000
+    time_budget_s: float | None = None
+    ompl: bool = False
+    progress: bool = True
+
+
+def load_maps(maps_dir: Path) -> list[BenchMap]:
+    """Read every ``*.json`` local map of ``maps_dir`` and compute its optimum.
+
+    Raises
+    ------
+    MissionFileError
+        The folder is missing or holds no map, or a map is invalid.
+    """
+    files = sorted(Path(maps_dir).glob("*.json")) if Path(maps_dir).is_dir() else []
+    if not files:
+        raise MissionFileError(
+            maps_dir, "", "no *.json maps in this folder", "give --maps DIR with local-map files"
+        )
+    out = []
+    for f in files:
+        mission = load_mission(f)
+        ws = Workspace.from_mission(mission)
+        opt, path = shortest_path(ws)
+        category = mission.category or f.stem.split("_")[0]
+        out.append(BenchMap(f.stem, category, mission, ws, opt, path))
+    return out
+
+
+def _row(
+    m: BenchMap,
+    planner: str,
+    run: int,
+    seed: int,
+    success: bool,
+    length: float,
+    time_s: float,
+    smooth: float,
+    iterations: int,
+    t_first: float,
+    *,
+    ompl_s: float,
+    smoothed_len: float,
+    smoothed_s: float,
+    inference_s: float,
+    budget: str,
+) -> dict[str, Any]:
+    return {
+        "map": m.name,
+        "category": m.category,
+        "planner": planner,
+        "run": run,
+        "seed": seed,
+        "success": int(success),
+        "path_length": length if success else math.nan,
+        "optimum_length": m.optimum_m,
+        "planning_time_s": time_s,
+        "smoothness_rad": smooth if success else math.nan,
+        "iterations": iterations,
+        "time_to_first_s": t_first,
+        "length_ratio": length / m.optimum_m if success else math.nan,
+        "ompl_smoothness": ompl_s if success else math.nan,
+        "smoothed_length": smoothed_len if success else math.nan,
+        "smoothed_smoothness_rad": smoothed_s if success else math.nan,
+        "inference_time_s": inference_s,
+        "budget": budget,
+    }
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    """What a benchmark produced.
+
+    Attributes
+    ----------
+    maps
+        The maps, with their optima.
+    rows
+        One dict per run, keyed by :data:`CSV_COLUMNS` and :data:`EXTRA_COLUMNS`.
+    paths
+        The first successful raw path per ``(map, planner)``, metres.
+    """
+
+    maps: list[BenchMap]
+    rows: list[dict[str, Any]]
+    paths: dict[tuple[str, str], np.ndarray]
+
+
+def run_bench(config: BenchConfig) -> BenchResult:
+    """Run the benchmark.
+
+    Raises
+    ------
+    PlanningError
+        An unknown planner name.
+    MissionFileError
+        A bad maps folder.
+    """
+    from tqdm import tqdm
+
+    names = list(config.planners) if config.planners else list(RECIPES)
+    unknown = [n for n in names if n not in RECIPES]
+    if unknown:
+        raise PlanningError(
+            f"unknown planner(s) {', '.join(unknown)}; choose from {', '.join(RECIPES)}"
+        )
+    maps = load_maps(config.maps_dir)
+    options = PlannerOptions(iterations=config.iterations, time_budget_s=config.time_budget_s)
+    planners = [Planner(n, options) for n in names]
+    budget = "time" if config.time_budget_s is not None else "iterations"
+    ompl_names: list[str] = []
+    if config.ompl:
+        from .bench_ompl import OMPL_PLANNERS
+
+        ompl_names = list(OMPL_PLANNERS)
+    total = len(maps) * (len(planners) + len(ompl_names)) * config.runs
+    rows: list[dict[str, Any]] = []
+    paths: dict[tuple[str, str], np.ndarray] = {}
+    with tqdm(total=total, desc="bench", unit="run", disable=not config.progress) as bar:
+        for mi, m in enumerate(maps):
+            for planner in planners:
+                for run in range(config.runs):
+                    seed = 1000 * mi + run
+                    r = planner.plan(m.workspace, rng=np.random.default_rng(seed))
+                    rows.append(
+                        _row(
+                            m,
+                            planner.name,
+                            run,
+                            seed,
+                            r.success,
+                            r.raw.length_m,
+                            r.planning_time_s,
+                            r.raw.smoothness_rad,
+                            r.search.iterations,
+                            r.search.time_to_first_s,
+                            ompl_s=r.raw.ompl_smoothness,
+                            smoothed_len=r.smoothed.length_m,
+                            smoothed_s=r.smoothed.smoothness_rad,
+                            inference_s=r.inference_time_s,
+                            budget=budget,
+                        )
+                    )
+                    if r.success:
+                        paths.setdefault((m.name, planner.name), r.raw_path)
+                    bar.update()
+            for name in ompl_names:
+                from .bench_ompl import run_ompl
+
+                for run in range(config.runs):
+                    seed = 1000 * mi + run
+                    o = run_ompl(name, m.workspace, seed, config.iterations, config.time_budget_s)
+                    rows.append(
+                        _row(
+                            m,
+                            name,
+                            run,
+                            seed,
+                            o.success,
+                            o.length,
+                            o.time_s,
+                            smoothness_rad(o.path),
+                            o.iterations,
+                            math.nan,
+                            ompl_s=ompl_smoothness(o.path),
+                            smoothed_len=math.nan,
+                            smoothed_s=math.nan,
+                            inference_s=0.0,
+                            budget=budget,
+                        )
+                    )
+                    if o.success:
+                        paths.setdefault((m.name, name), o.path)
+                    bar.update()
+    return BenchResult(maps, rows, paths)
+
+
+def _fmt(values: np.ndarray, scale: float = 1.0, digits: int = 1) -> str:
+    v = values[np.isfinite(values)] * scale
+    if len(v) == 0:
+        return "–"
+    return f"{v.mean():.{digits}f} ± {v.std():.{digits}f}"
+
+
+def tables(rows: list[dict[str, Any]]) -> str:
+    """The paper's per-map table and the per-category summary, as Markdown."""
+    maps = list(dict.fromkeys(r["map"] for r in rows))
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    out = io.StringIO()
+    out.write(
+        "# Benchmark\n\n## Per map (mean ± std over runs; length and smoothness before smoothing)\n\n"
+    )
+    out.write(
+        "| map | planner | path length (m) | optimum (m) | time (ms) | smoothness (rad) | success |\n"
+    )
+    out.write("|---|---|---|---|---|---|---|\n")
+    for m in maps:
+        for p in planners:
+            sel = [r for r in rows if r["map"] == m and r["planner"] == p]
+            if not sel:
+                continue
+            col = {
+                k: np.array([r[k] for r in sel], dtype=float)
+                for k in ("path_length", "planning_time_s", "smoothness_rad", "success")
+            }
+            out.write(
+                f"| {m} | {p} | {_fmt(col['path_length'])} | {sel[0]['optimum_length']:.1f} | "
+                f"{_fmt(col['planning_time_s'], 1e3, 2)} | {_fmt(col['smoothness_rad'], 1, 2)} | "
+                f"{100 * col['success'].mean():.0f} % |\n"
+            )
+    out.write("\n## Per category (medians over maps × runs)\n\n")
+    out.write(
+        "| category | planner | length / optimum | path length (m) | time (ms) | smoothness (rad) | success |\n"
+    )
+    out.write("|---|---|---|---|---|---|---|\n")
+    for c in dict.fromkeys(r["category"] for r in rows):
+        for p in planners:
+            sel = [r for r in rows if r["category"] == c and r["planner"] == p]
+            if not sel:
+                continue
+            ratio = np.array([r["length_ratio"] for r in sel], dtype=float)
+            length = np.array([r["path_length"] for r in sel], dtype=float)
+            t = np.array([r["planning_time_s"] for r in sel], dtype=float)
+            s = np.array([r["smoothness_rad"] for r in sel], dtype=float)
+            ok = np.array([r["success"] for r in sel], dtype=float)
+
+            def med(v: np.ndarray, scale: float = 1.0, d: int = 1) -> str:
+                f = v[np.isfinite(v)]
+                return f"{np.median(f) * scale:.{d}f}" if len(f) else "–"
+
+            out.write(
+                f"| {c} | {p} | {med(ratio, 1, 3)} | {med(length)} | {med(t, 1e3, 2)} | {med(s, 1, 2)} | {100 * ok.mean():.0f} % |\n"
+            )
+    return out.getvalue()
+
+
+def write_outputs(result: BenchResult, out_dir: Path) -> None:
+    """Write ``runs.csv``, ``tables.md`` and one PNG per map into ``out_dir``."""
+    from .plot import plot_paths
+
+    out = Path(out_dir)
+    rows = result.rows
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_COLUMNS + EXTRA_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    write_text(out / "runs.csv", buf.getvalue())
+    write_text(out / "tables.md", tables(rows))
+    for m in result.maps:
+        named = {p: path for (mn, p), path in result.paths.items() if mn == m.name}
+        named["optimum"] = m.optimal_path
+        plot_paths(m.workspace, named, out / f"{m.name}.png", title=f"{m.name} ({m.category})")
