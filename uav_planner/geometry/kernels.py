@@ -268,3 +268,33 @@ def build_edge_grid(
         ref=ref,
         ref_free=_ref_status(edges, ref),
     )
+
+
+@njit(cache=True)
+def scanline_free(
+    edges: NDArray[np.float64], x0: float, y1: float, cell: float, size: int
+) -> NDArray[np.bool_]:
+    """Even-odd status of every cell centre of a ``size × size`` north-up grid, row by row.
+
+    Row ``r`` is the line ``y = y1 − (r + ½)·cell``; the crossings of the boundary with it (same
+    half-open rule as :func:`point_in_edges`) are sorted once, so a whole row costs one pass.
+    """
+    out = np.zeros((size, size), dtype=np.bool_)
+    xs = np.empty(edges.shape[0], dtype=np.float64)
+    for r in range(size):
+        y = y1 - (r + 0.5) * cell
+        m = 0
+        for k in range(edges.shape[0]):
+            ax, ay, bx, by = edges[k, 0], edges[k, 1], edges[k, 2], edges[k, 3]
+            if (ay > y) != (by > y):
+                xs[m] = ax + (y - ay) * (bx - ax) / (by - ay)
+                m += 1
+        row = np.sort(xs[:m])
+        j = 0
+        for c in range(size):
+            x = x0 + (c + 0.5) * cell
+            while j < m and row[j] <= x:
+                j += 1
+            # Crossings strictly right of x: m − j; inside when odd.
+            out[r, c] = (m - j) % 2 == 1
+    return out

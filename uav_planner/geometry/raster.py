@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .kernels import scanline_free
 from .workspace import Workspace
 
 GRID_SIZE = 224
@@ -77,15 +78,23 @@ class Raster:
 
 
 def obstacle_mask(ws: Workspace, raster: Raster) -> NDArray[np.bool_]:
-    """``(size, size)`` True where the cell centre is not in free space."""
-    centers = raster.cell_centers().reshape(-1, 2)
-    return ~ws.points_free(centers).reshape(raster.size, raster.size)
+    """``(size, size)`` True where the cell centre is not in free space (one scan per row)."""
+    free = scanline_free(ws.grid.edges, raster.x0, raster.y1, raster.cell_m, raster.size)
+    return ~free
 
 
-def _disc(raster: Raster, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+def _disc(raster: Raster, xy: NDArray[np.float64]) -> tuple[slice, slice, NDArray[np.bool_]]:
+    """The cells within :data:`MARK_RADIUS_PX` of ``xy``: a window of the grid and its mask."""
     r, c = raster.to_pixel(xy)
-    rr, cc = np.meshgrid(np.arange(raster.size) + 0.5, np.arange(raster.size) + 0.5, indexing="ij")
-    return np.asarray((rr - r) ** 2 + (cc - c) ** 2 <= MARK_RADIUS_PX**2)
+    k = int(np.ceil(MARK_RADIUS_PX)) + 1
+    r0, c0 = max(int(r) - k, 0), max(int(c) - k, 0)
+    r1, c1 = min(int(r) + k + 1, raster.size), min(int(c) + k + 1, raster.size)
+    rr, cc = np.meshgrid(np.arange(r0, r1) + 0.5, np.arange(c0, c1) + 0.5, indexing="ij")
+    return (
+        slice(r0, r1),
+        slice(c0, c1),
+        np.asarray((rr - r) ** 2 + (cc - c) ** 2 <= MARK_RADIUS_PX**2),
+    )
 
 
 def unet_image(
@@ -98,7 +107,8 @@ def unet_image(
     raster = raster or Raster.for_workspace(ws)
     occ = obstacle_mask(ws, raster) if obstacles is None else obstacles
     img = np.repeat((~occ)[None].astype(np.float32), 3, axis=0)
-    start, goal = _disc(raster, ws.start), _disc(raster, ws.goal)
-    img[:, start] = np.array([1.0, 0.0, 0.0], dtype=np.float32)[:, None]
-    img[:, goal] = np.array([0.0, 1.0, 0.0], dtype=np.float32)[:, None]
+    for point, colour in ((ws.start, (1.0, 0.0, 0.0)), (ws.goal, (0.0, 1.0, 0.0))):
+        rows, cols, mask = _disc(raster, point)
+        for ch in range(3):
+            img[ch, rows, cols][mask] = colour[ch]
     return img

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import PlanningError
-from ..geometry.raster import Raster, unet_image
+from ..geometry.raster import Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
 from ..mavlink.items import FinalAction, Flavour, MissionItem, route_items
 from ..mission import Mission
@@ -43,12 +43,15 @@ class PlanContext:
         Weight of the learned distribution in neural mixtures.
     heatmap
         ``(224, 224)`` probability map from the model, when the recipe needs one.
+    obstacles
+        ``(224, 224)`` obstacle cells of the grid, when the recipe needs a heatmap.
     """
 
     ws: Workspace
     raster: Raster
     alpha: float = 0.5
     heatmap: NDArray[np.float32] | None = None
+    obstacles: NDArray[np.bool_] | None = None
 
 
 @dataclass(frozen=True)
@@ -282,11 +285,12 @@ class Planner:
         ws = mission if isinstance(mission, Workspace) else Workspace.from_mission(mission)
         m = mission if isinstance(mission, Mission) else None
         raster = Raster.for_workspace(ws)
-        heatmap = None
+        heatmap = occ = None
         t_inf = 0.0
         if self.recipe.needs_model:
+            occ = obstacle_mask(ws, raster)
             t1 = time.perf_counter()
-            heatmap = self.model.predict(unet_image(ws, raster))  # type: ignore[union-attr]
+            heatmap = self.model.predict(unet_image(ws, raster, occ))  # type: ignore[union-attr]
             t_inf = time.perf_counter() - t1
         o = self.options
         step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
@@ -305,7 +309,7 @@ class Planner:
             )
         except ValueError as e:
             raise PlanningError(f"invalid planner options: {e}") from None
-        ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap)
+        ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ)
         sampler = self.recipe.make_sampler(ctx)
         rng = rng if rng is not None else np.random.default_rng(self.seed)
         search = grow_tree(ws, sampler, rng, engine, term, observer)
@@ -344,3 +348,7 @@ def _mission_of(ws: Workspace) -> Mission:
         clearance_m=ws.clearance_m,
         origin=(ws.frame.lat0, ws.frame.lon0, ws.frame.h0),
     )
+
+
+# The neural recipes register themselves; imported last because they build on this module.
+from . import neural  # noqa: E402, F401

@@ -1,0 +1,93 @@
+"""The heatmap sampler and the neural recipes, with hand-made heatmaps (no model needed)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uav_planner.geometry.raster import Raster, obstacle_mask
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.planning.neural import HeatmapSampler, NeuralInformedSampler
+from uav_planner.planning.planners import Planner
+from uav_planner.planning.samplers import Ellipse, Source
+
+
+class ConstantModel:
+    """A model that has learned nothing: the same probability everywhere."""
+
+    def predict(self, image: np.ndarray) -> np.ndarray:
+        assert image.shape == (3, 224, 224)
+        return np.full((224, 224), 0.5, dtype=np.float32)
+
+
+def test_heatmap_sampler_follows_pixel_weights(dense_ws: Workspace) -> None:
+    raster = Raster.for_workspace(dense_ws)
+    heat = np.zeros((224, 224))
+    free = ~obstacle_mask(dense_ws, raster)
+    cells = np.argwhere(free)[::997][:6]
+    for k, (r, c) in enumerate(cells):
+        heat[r, c] = k + 1.0
+    pts, src = HeatmapSampler(dense_ws, raster, heat).sample(
+        np.random.default_rng(0), 21_000, math.inf
+    )
+    assert np.all(src == Source.NEURAL) and dense_ws.points_free(pts).all()
+    rc = np.floor(raster.to_pixel(pts)).astype(int)
+    counts = np.array([np.sum((rc[:, 0] == r) & (rc[:, 1] == c)) for r, c in cells])
+    assert counts.sum() == len(pts)
+    expected = np.arange(1, 7) / 21 * len(pts)
+    assert float(((counts - expected) ** 2 / expected).sum()) < 20.5  # chi² 5 dof, 99.9 %
+
+
+def test_obstacle_pixels_get_no_samples(dense_ws: Workspace) -> None:
+    raster = Raster.for_workspace(dense_ws)
+    pts, _ = HeatmapSampler(dense_ws, raster, np.ones((224, 224))).sample(
+        np.random.default_rng(1), 5000, math.inf
+    )
+    rc = np.floor(raster.to_pixel(pts)).astype(int)
+    assert not obstacle_mask(dense_ws, raster)[rc[:, 0], rc[:, 1]].any()
+
+
+def test_restriction_is_exactly_the_ellipse(dense_ws: Workspace) -> None:
+    raster = Raster.for_workspace(dense_ws)
+    rng = np.random.default_rng(2)
+    heat = rng.random((224, 224))
+    sampler = HeatmapSampler(dense_ws, raster, heat)
+    c_min = float(np.hypot(*(dense_ws.goal - dense_ws.start)))
+    for c_best in (1.05 * c_min, 1.3 * c_min, 2.0 * c_min):
+        e = Ellipse.informed(dense_ws.start, dense_ws.goal, c_best)
+        pts, _ = sampler.sample_in(rng, 4000, c_best)
+        assert len(pts) == 4000 and e.contains(pts).all() and dense_ws.points_free(pts).all()
+        # Every pixel whose centre is in the ellipse is among the candidates.
+        centres = raster.cell_centers().reshape(-1, 2)
+        w = heat.ravel() * ~obstacle_mask(dense_ws, raster).ravel()
+        inside_mass = w[e.contains(centres)].sum() / w.sum()
+        assert sampler.ellipse_mass(c_best) >= inside_mass - 1e-12
+
+
+def test_informed_phase_switches_on_a_solution(dense_ws: Workspace) -> None:
+    raster = Raster.for_workspace(dense_ws)
+    s = NeuralInformedSampler(dense_ws, raster, np.ones((224, 224)), alpha=0.5)
+    rng = np.random.default_rng(3)
+    _, before = s.sample(rng, 4000, math.inf)
+    assert set(np.unique(before)) == {Source.NEURAL, Source.UNIFORM}
+    c_best = 1.2 * float(np.hypot(*(dense_ws.goal - dense_ws.start)))
+    pts, after = s.sample(rng, 4000, c_best)
+    assert set(np.unique(after)) == {Source.NEURAL_INFORMED, Source.INFORMED}
+    assert Ellipse.informed(dense_ws.start, dense_ws.goal, c_best).contains(pts).all()
+    assert abs(np.mean(after == Source.NEURAL_INFORMED) - 0.5) < 0.05
+
+
+def test_zero_heatmap_falls_back_to_uniform(dense_ws: Workspace) -> None:
+    raster = Raster.for_workspace(dense_ws)
+    s = NeuralInformedSampler(dense_ws, raster, np.zeros((224, 224)), alpha=0.0)
+    _, src = s.sample(np.random.default_rng(4), 100, math.inf)
+    assert np.all(src == Source.UNIFORM)
+
+
+def test_constant_model_never_fails_where_rrt_star_succeeds(dense_ws: Workspace) -> None:
+    model = ConstantModel()
+    for name in ("neural-rrt-star", "neural-informed-rrt-star"):
+        r = Planner(name, model=model, iterations=4000, seed=0).plan(dense_ws)
+        assert r.success and r.inference_time_s > 0
+        assert dense_ws.path_violations(r.smoothed_path) == []
