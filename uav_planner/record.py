@@ -1,0 +1,233 @@
+"""Rerun recordings (``.rrd``) of a planning run; no viewer needed.
+
+:class:`RerunRecorder` is an engine :class:`~uav_planner.planning.engine.Observer`. Entities:
+
+- static: ``world/fence``, ``world/no_fly/raw``, ``world/no_fly/buffered`` (line strips, metres),
+  ``world/start``, ``world/goal``, and in grid cells ``grid/obstacles`` (image) and
+  ``grid/heatmap`` (the model's P with a colormap, neural planners only);
+- on the ``iteration`` timeline: ``world/tree/edges`` (the whole tree, re-logged at intervals that
+  grow with its size so that a 10 000-iteration run stays small), ``world/samples/<source>``
+  (the samples since the last flush, coloured by source), ``world/informed/ellipse`` and
+  ``world/path/best`` when the best cost improves, ``plots/best_cost`` and ``plots/tree_size``
+  (one value per iteration);
+- at the end: ``world/path/raw``, ``world/path/smoothed``, ``world/mission/waypoints``.
+
+Open a recording with ``rerun FILE.rrd``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+from numpy.typing import NDArray
+
+from .geometry.raster import obstacle_mask
+from .geometry.workspace import Workspace
+from .planning.engine import Observer, SearchResult
+from .planning.planners import PlanResult
+from .planning.samplers import Ellipse, Source
+
+SOURCE_STYLE: dict[int, tuple[str, tuple[int, int, int]]] = {
+    Source.UNIFORM: ("uniform", (150, 150, 150)),
+    Source.INFORMED: ("informed", (200, 60, 200)),
+    Source.NEURAL: ("neural", (255, 140, 0)),
+    Source.NEURAL_INFORMED: ("neural_informed", (255, 60, 60)),
+}
+"""Entity name and colour of each sample source."""
+
+MIN_SNAPSHOT_EVERY = 50
+"""The tree is re-logged at least this many iterations apart (more once it is large)."""
+
+
+def _rings(geom: object) -> list[NDArray[np.float64]]:
+    out = []
+    for poly in getattr(geom, "geoms", [geom]):
+        if getattr(poly, "is_empty", True):
+            continue
+        out.append(np.asarray(poly.exterior.coords))  # type: ignore[attr-defined]
+        out.extend(np.asarray(r.coords) for r in poly.interiors)  # type: ignore[attr-defined]
+    return out
+
+
+class RerunRecorder(Observer):
+    """Writes one planning run to an ``.rrd`` file.
+
+    Parameters
+    ----------
+    path
+        Output file.
+    ws
+        The workspace planned on.
+    planner
+        Planner name (the recording's application id suffix).
+    heatmap
+        ``(224, 224)`` probability map to record (neural planners).
+    snapshot_every
+        Smallest interval between tree snapshots, iterations.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        ws: Workspace,
+        planner: str = "plan",
+        heatmap: NDArray[np.floating] | None = None,
+        snapshot_every: int = MIN_SNAPSHOT_EVERY,
+    ) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.ws = ws
+        self.rec = rr.RecordingStream(f"uav-planner-{planner}")
+        self.rec.save(str(self.path))
+        self.snapshot_every = snapshot_every
+        self._next_snapshot = snapshot_every
+        self._pending: dict[int, list[NDArray[np.float64]]] = {}
+        self._nodes: list[NDArray[np.float64]] = [ws.start.copy()]
+        self._parents: list[int] = [-1]
+        self._static(heatmap)
+
+    def _static(self, heatmap: NDArray[np.floating] | None) -> None:
+        from .geometry.raster import Raster
+
+        rec, ws = self.rec, self.ws
+        rec.log("world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True)
+        rec.log(
+            "world/no_fly/raw",
+            rr.LineStrips2D([r for z in ws.no_fly for r in _rings(z)], colors=[(90, 90, 90)]),
+            static=True,
+        )
+        rec.log(
+            "world/no_fly/buffered",
+            rr.LineStrips2D(_rings(ws.free), colors=[(200, 0, 0)]),
+            static=True,
+        )
+        rec.log(
+            "world/start",
+            rr.Points2D([ws.start], radii=2.0, colors=[(255, 0, 0)], labels=["start"]),
+            static=True,
+        )
+        rec.log(
+            "world/goal",
+            rr.Points2D([ws.goal], radii=2.0, colors=[(0, 170, 0)], labels=["goal"]),
+            static=True,
+        )
+        raster = Raster.for_workspace(ws)
+        occ = obstacle_mask(ws, raster)
+        rec.log(
+            "grid/obstacles", rr.Image((~occ).astype(np.uint8) * 255, color_model="L"), static=True
+        )
+        if heatmap is not None:
+            rec.log(
+                "grid/heatmap",
+                rr.DepthImage(
+                    np.asarray(heatmap, dtype=np.float32),
+                    meter=1.0,
+                    colormap="viridis",
+                    depth_range=[0.0, 1.0],
+                ),
+                static=True,
+            )
+
+    def on_iteration(
+        self,
+        iteration: int,
+        sample: NDArray[np.float64],
+        source: int,
+        node: int,
+        parent: int,
+        position: NDArray[np.float64],
+    ) -> None:
+        """Buffer the sample and the new node; flush a batch every so often."""
+        self._pending.setdefault(source, []).append(np.asarray(sample, dtype=np.float64))
+        if node >= 0:
+            self._nodes.append(np.asarray(position, dtype=np.float64))
+            self._parents.append(parent)
+        if iteration + 1 >= self._next_snapshot:
+            self._flush(iteration)
+
+    def on_rewire(self, iteration: int, node: int, old_parent: int, new_parent: int) -> None:
+        """Move ``node`` under ``new_parent`` in the recorded tree."""
+        self._parents[node] = new_parent
+
+    def _flush(self, iteration: int) -> None:
+        self.rec.set_time("iteration", sequence=iteration)
+        nodes = np.asarray(self._nodes)
+        parents = np.asarray(self._parents)
+        child = np.flatnonzero(parents >= 0)
+        edges = np.stack([nodes[parents[child]], nodes[child]], axis=1).astype(np.float32)
+        self.rec.log(
+            "world/tree/edges", rr.LineStrips2D(edges, radii=0.25, colors=[(70, 130, 180)])
+        )
+        for source, pts in self._pending.items():
+            name, colour = SOURCE_STYLE.get(source, (f"source_{source}", (0, 0, 0)))
+            self.rec.log(
+                f"world/samples/{name}",
+                rr.Points2D(np.asarray(pts, dtype=np.float32), radii=0.6, colors=[colour]),
+            )
+        self._pending.clear()
+        self._next_snapshot = iteration + 1 + max(self.snapshot_every, len(nodes) // 10)
+
+    def on_best_cost(self, iteration: int, cost: float, path: NDArray[np.float64]) -> None:
+        """Log the new best path and its informed ellipse."""
+        self.rec.set_time("iteration", sequence=iteration)
+        self.rec.log("world/path/best", rr.LineStrips2D([path], radii=0.8, colors=[(255, 200, 0)]))
+        e = Ellipse.informed(self.ws.start, self.ws.goal, cost)
+        t = np.linspace(0.0, 2 * math.pi, 97)
+        ca, sa = math.cos(e.angle), math.sin(e.angle)
+        u, v = e.a * np.cos(t), e.b * np.sin(t)
+        ring = np.stack([e.center[0] + u * ca - v * sa, e.center[1] + u * sa + v * ca], 1)
+        self.rec.log(
+            "world/informed/ellipse", rr.LineStrips2D([ring], radii=0.4, colors=[(200, 60, 200)])
+        )
+
+    def on_finish(self, result: SearchResult) -> None:
+        """Flush the last batch and log the per-iteration curves as columns."""
+        if result.iterations:
+            self._flush(result.iterations - 1)
+            its = np.arange(result.iterations)
+            best = np.where(np.isfinite(result.best_cost), result.best_cost, np.nan)
+            self.rec.send_columns(
+                "plots/best_cost",
+                indexes=[rr.TimeColumn("iteration", sequence=its)],
+                columns=rr.Scalars.columns(scalars=best),
+            )
+            size = 1 + np.cumsum(result.new_node >= 0)
+            self.rec.send_columns(
+                "plots/tree_size",
+                indexes=[rr.TimeColumn("iteration", sequence=its)],
+                columns=rr.Scalars.columns(scalars=size.astype(np.float64)),
+            )
+
+    def finish(self, plan: PlanResult) -> None:
+        """Log the raw and smoothed paths and the mission waypoints, then close the file."""
+        self.rec.set_time("iteration", sequence=max(plan.search.iterations - 1, 0))
+        if plan.success:
+            self.rec.log(
+                "world/path/raw",
+                rr.LineStrips2D([plan.raw_path], radii=0.6, colors=[(255, 140, 0)]),
+            )
+            self.rec.log(
+                "world/path/smoothed",
+                rr.LineStrips2D([plan.smoothed_path], radii=0.8, colors=[(0, 160, 0)]),
+            )
+            self.rec.log(
+                "world/mission/waypoints",
+                rr.Points2D(plan.smoothed_path, radii=1.0, colors=[(0, 90, 0)]),
+            )
+        self.rec.log(
+            "log",
+            rr.TextLog(
+                f"{plan.planner}: {'solved' if plan.success else 'no path'}, raw {plan.raw.length_m:.1f} m, "
+                f"smoothed {plan.smoothed.length_m:.1f} m, {1000 * plan.planning_time_s:.1f} ms",
+                level=rr.TextLogLevel.INFO,
+            ),
+        )
+        self.close()
+
+    def close(self) -> None:
+        """Flush and close the recording."""
+        self.rec.flush()
+        self.rec.disconnect()
