@@ -2,17 +2,31 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from ..errors import MissionError, MissionFileError
 from ..geometry.workspace import Workspace
 from ..mission import LatLon, Mission
 from . import checks
-from .localmap import is_local_map, parse_local_map
+from .geojson import is_geojson, parse_geojson, write_geojson
+from .localmap import is_local_map, local_map_doc, parse_local_map, write_local_map
+from .qgc_plan import is_plan, not_a_plan, parse_plan, read_plan_items, write_plan
 
 
-def load_mission(path: str | Path, *, goal: LatLon | None = None) -> Mission:
+def load_mission(
+    path: str | Path,
+    *,
+    goal: LatLon | None = None,
+    clearance_m: float | None = None,
+    altitude_m: float | None = None,
+) -> Mission:
     """Read and check a mission file.
+
+    The format is told by the content, not the file name: a JSON object with ``"fileType":
+    "Plan"`` is a QGroundControl plan, one with ``"type": "FeatureCollection"`` is GeoJSON, one
+    with ``"frame": "local"`` is a local map.
 
     Parameters
     ----------
@@ -20,7 +34,11 @@ def load_mission(path: str | Path, *, goal: LatLon | None = None) -> Mission:
         A QGroundControl ``.plan``, a GeoJSON FeatureCollection (``.geojson``/``.json``) or a
         local-frame map (``.json`` with ``"frame": "local"``).
     goal
-        ``(lat, lon)`` degrees overriding the file's goal.
+        ``(lat, lon)`` degrees overriding the file's goal (the file then needs none).
+    clearance_m
+        Clearance from no-fly zones and the fence, metres, overriding the file's.
+    altitude_m
+        Flight altitude above home, metres, overriding the file's.
 
     Returns
     -------
@@ -30,22 +48,27 @@ def load_mission(path: str | Path, *, goal: LatLon | None = None) -> Mission:
     Raises
     ------
     MissionFileError
-        The file is missing, malformed, or describes an unusable mission; the message names the
-        file, the field and what is wrong.
+        The file is missing, empty, malformed, of no known format, or describes an unusable
+        mission; the one-line message names the file, the field and what is wrong.
     """
     path = Path(path)
     doc = checks.read_json(path)
-    if is_local_map(doc):
+    if is_plan(doc):
+        mission = parse_plan(path, doc, goal=_goal(path, goal))
+    elif is_geojson(doc):
+        mission = parse_geojson(path, doc, goal=_goal(path, goal))
+    elif is_local_map(doc):
         mission = parse_local_map(path, doc)
+        if goal is not None:
+            mission = replace(mission, goal=checks.latlon(path, "--goal", goal[0], goal[1]))
     else:
-        raise MissionFileError(
-            path,
-            "",
-            "not a mission file: expected a QGC .plan (fileType 'Plan'), a GeoJSON "
-            "FeatureCollection or a local map (frame 'local')",
+        raise _unknown_format(path, doc)
+    if clearance_m is not None:
+        mission = replace(
+            mission, clearance_m=checks.non_negative(path, "--clearance", clearance_m)
         )
-    if goal is not None:
-        mission = _with_goal(path, mission, goal)
+    if altitude_m is not None:
+        mission = replace(mission, altitude_m=checks.non_negative(path, "--altitude", altitude_m))
     try:
         Workspace.from_mission(mission)
     except MissionError as e:
@@ -53,10 +76,32 @@ def load_mission(path: str | Path, *, goal: LatLon | None = None) -> Mission:
     return mission
 
 
-def _with_goal(path: Path, mission: Mission, goal: LatLon) -> Mission:
-    from dataclasses import replace
-
-    return replace(mission, goal=checks.latlon(path, "--goal", goal[0], goal[1]))
+def _goal(path: Path, goal: LatLon | None) -> LatLon | None:
+    return None if goal is None else checks.latlon(path, "--goal", goal[0], goal[1])
 
 
-__all__ = ["load_mission"]
+def _unknown_format(path: Path, doc: Any) -> MissionFileError:
+    if path.suffix.lower() == ".plan":
+        return not_a_plan(path, doc)
+    return MissionFileError(
+        path,
+        "",
+        'not a mission file: expected a QGC .plan ("fileType": "Plan"), a GeoJSON '
+        'FeatureCollection or a local map ("frame": "local")',
+    )
+
+
+__all__ = [
+    "is_geojson",
+    "is_local_map",
+    "is_plan",
+    "load_mission",
+    "local_map_doc",
+    "parse_geojson",
+    "parse_local_map",
+    "parse_plan",
+    "read_plan_items",
+    "write_geojson",
+    "write_local_map",
+    "write_plan",
+]

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from shapely.geometry import Polygon
+from shapely.geometry import MultiPoint, Polygon
 from shapely.validation import explain_validity
 
 from ..errors import MissionFileError
@@ -51,6 +51,13 @@ def non_negative(path: Path, where: str, value: Any) -> float:
     return v
 
 
+def array(path: Path, where: str, value: Any) -> list[Any]:
+    """A JSON array."""
+    if not isinstance(value, list):
+        raise MissionFileError(path, where, f"expected a list, got {json.dumps(value)[:40]}")
+    return value
+
+
 def pair(path: Path, where: str, value: Any) -> tuple[float, float]:
     """Two finite numbers."""
     if not isinstance(value, list | tuple) or len(value) < 2:
@@ -81,9 +88,13 @@ def ring(path: Path, where: str, pts: list[tuple[float, float]]) -> tuple[tuple[
         raise MissionFileError(
             path, where, f"polygon has {len(set(pts))} distinct vertices, needs at least 3"
         )
-    poly = Polygon(pts)
-    if poly.area == 0:
+    # Collinear within rounding (not only exactly): a sliver narrower than 1e-9 of the
+    # polygon's size has no usable area. The hull, unlike the signed area, is not fooled by a
+    # symmetric bow-tie.
+    xmin, ymin, xmax, ymax = MultiPoint(pts).bounds
+    if MultiPoint(pts).convex_hull.area <= 1e-9 * ((xmax - xmin) ** 2 + (ymax - ymin) ** 2):
         raise MissionFileError(path, where, "polygon has zero area (its vertices are collinear)")
+    poly = Polygon(pts)
     if not poly.is_valid:
         raise MissionFileError(
             path,

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MissionFileError
+from ..errors import MissionError, MissionFileError
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..mission import Mission
 from . import checks
@@ -61,6 +61,44 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
         origin=LOCAL_MAP_ORIGIN,
         category=str(doc.get("category", "")),
     )
+
+
+def local_map_doc(mission: Mission) -> dict[str, Any]:
+    """A mission as a local-map document (metres in the mission's own local frame).
+
+    A local map is read back at the nominal origin :data:`LOCAL_MAP_ORIGIN`, so its metres always
+    survive the round trip and its lat/lon do when the mission's origin is that origin (as for
+    every mission read from a local map). Rally points are not part of the schema.
+
+    Raises
+    ------
+    MissionError
+        The mission has circles or more than one fence polygon, which the schema cannot hold.
+    """
+    if mission.fence_circles or mission.no_fly_circles:
+        raise MissionError("circles", "a local map holds polygons only", "use a .plan or GeoJSON")
+    if len(mission.fence) != 1:
+        raise MissionError(
+            "fence", f"a local map holds one fence polygon, not {len(mission.fence)}"
+        )
+    frame = LocalFrame(*mission.frame_origin)
+
+    def local(points: Any) -> list[list[float]]:
+        return frame.to_local(np.asarray(points, dtype=np.float64)).tolist()
+
+    doc: dict[str, Any] = {
+        "name": mission.name,
+        "frame": "local",
+        "fence": local(mission.fence[0]),
+        "no_fly": [local(ring) for ring in mission.no_fly],
+        "start": local(mission.home),
+        "goal": local(mission.goal),
+        "altitude_m": mission.altitude_m,
+        "clearance_m": mission.clearance_m,
+    }
+    if mission.category:
+        doc["category"] = mission.category
+    return doc
 
 
 def write_local_map(doc: dict[str, Any], path: str | Path) -> None:

@@ -1,0 +1,86 @@
+"""The local frame against an independent WGS84 geodetic → ECEF → ENU computation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+
+A = 6378137.0  # WGS84 semi-major axis, m
+F = 1 / 298.257223563  # WGS84 flattening
+E2 = F * (2 - F)  # first eccentricity squared
+
+
+def _ecef(lat_deg: np.ndarray, lon_deg: np.ndarray, h: float) -> np.ndarray:
+    lat, lon = np.radians(lat_deg), np.radians(lon_deg)
+    n = A / np.sqrt(1 - E2 * np.sin(lat) ** 2)  # prime vertical radius of curvature
+    return np.stack(
+        [
+            (n + h) * np.cos(lat) * np.cos(lon),
+            (n + h) * np.cos(lat) * np.sin(lon),
+            (n * (1 - E2) + h) * np.sin(lat),
+        ],
+        -1,
+    )
+
+
+def _enu(
+    lat_deg: np.ndarray, lon_deg: np.ndarray, lat0: float, lon0: float, h0: float
+) -> np.ndarray:
+    """East and north metres of points at height h0 in the tangent frame at (lat0, lon0, h0)."""
+    d = _ecef(lat_deg, lon_deg, h0) - _ecef(np.array(lat0), np.array(lon0), h0)
+    la, lo = np.radians(lat0), np.radians(lon0)
+    east = np.array([-np.sin(lo), np.cos(lo), 0.0])
+    north = np.array([-np.sin(la) * np.cos(lo), -np.sin(la) * np.sin(lo), np.cos(la)])
+    return np.stack([d @ east, d @ north], -1)
+
+
+ORIGINS = [
+    LOCAL_MAP_ORIGIN,
+    (0.0, 0.0, 0.0),
+    (-33.8688, 151.2093, 40.0),  # southern and eastern hemisphere
+    (64.1466, -21.9426, 10.0),  # high latitude
+    (-0.5, 179.95, 0.0),  # across the antimeridian within 10 km
+]
+
+
+def _points_within(lat0: float, lon0: float, radius_m: float, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    r = radius_m * np.sqrt(rng.uniform(0, 1, n))
+    t = rng.uniform(0, 2 * np.pi, n)
+    dlat = r * np.sin(t) / 111_000.0
+    dlon = r * np.cos(t) / (111_000.0 * np.cos(np.radians(lat0)))
+    lon = (lon0 + dlon + 180.0) % 360.0 - 180.0
+    return np.c_[lat0 + dlat, lon]
+
+
+@pytest.mark.parametrize("origin", ORIGINS, ids=[f"{o[0]:g},{o[1]:g}" for o in ORIGINS])
+def test_to_local_matches_independent_enu_within_0_1_m_over_10_km(
+    origin: tuple[float, float, float],
+) -> None:
+    lat0, lon0, h0 = origin
+    ll = _points_within(lat0, lon0, 10_000.0, 2_000, seed=1)
+    ours = LocalFrame(lat0, lon0, h0).to_local(ll)
+    ref = _enu(ll[:, 0], ll[:, 1], lat0, lon0, h0)
+    assert np.hypot(*(ref - ours).T).max() < 0.1
+    assert np.hypot(*ours.T).max() > 9_000  # the points do reach out to about 10 km
+
+
+@pytest.mark.parametrize("origin", ORIGINS, ids=[f"{o[0]:g},{o[1]:g}" for o in ORIGINS])
+def test_round_trips(origin: tuple[float, float, float]) -> None:
+    frame = LocalFrame(*origin)
+    ll = _points_within(origin[0], origin[1], 10_000.0, 500, seed=2)
+    back = frame.to_geo(frame.to_local(ll))
+    dlon = (back[:, 1] - ll[:, 1] + 180.0) % 360.0 - 180.0
+    assert np.abs(back[:, 0] - ll[:, 0]).max() < 1e-10 and np.abs(dlon).max() < 1e-10
+    xy = np.random.default_rng(3).uniform(-10_000, 10_000, (500, 2))
+    assert np.abs(frame.to_local(frame.to_geo(xy)) - xy).max() < 1e-6
+
+
+def test_axes_point_east_and_north() -> None:
+    frame = LocalFrame(*LOCAL_MAP_ORIGIN)
+    x, y = frame.point_to_local((LOCAL_MAP_ORIGIN[0] + 0.001, LOCAL_MAP_ORIGIN[1]))
+    assert abs(x) < 1e-6 and 110 < y < 112  # 0.001° of latitude is about 111 m north
+    x, y = frame.point_to_local((LOCAL_MAP_ORIGIN[0], LOCAL_MAP_ORIGIN[1] + 0.001))
+    assert 75 < x < 76 and abs(y) < 0.01  # 111 m × cos(47.4°) east

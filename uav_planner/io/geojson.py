@@ -1,0 +1,284 @@
+"""GeoJSON missions and routes (RFC 7946: WGS84, positions in ``[lon, lat(, alt)]`` order).
+
+A mission is a ``FeatureCollection`` whose features carry a ``"role"`` property:
+
+- ``"fence"``: a Polygon or MultiPolygon, the flyable area (several are united). A hole in a fence
+  polygon is a no-fly zone.
+- ``"no-fly"``: a Polygon or MultiPolygon to avoid. A hole in it is filled (the whole outline is
+  avoided, which is safe) with a warning.
+- ``"fence"`` or ``"no-fly"`` on a Point with a ``"radius_m"`` property: a circle.
+- ``"start"`` and ``"goal"``: one Point each.
+- ``"rally"``: a Point, optional ``"alt_m"`` (metres above home).
+
+The collection's ``properties`` may give ``name``, ``altitude_m`` (above home, default 30) and
+``clearance_m`` (default 0). Other features (e.g. the ``"route"`` LineString that
+:func:`write_geojson` adds) are ignored by the reader. A polygon without a role is an error, as it
+might be a no-fly zone.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike
+from shapely.geometry import Polygon
+
+from ..errors import MissionFileError
+from ..geometry.workspace import Workspace
+from ..mission import GeoCircle, LatLon, Mission, Ring
+from . import checks
+from .atomic import write_text
+
+log = logging.getLogger(__name__)
+
+DEFAULT_ALTITUDE_M = 30.0
+"""Flight altitude above home when the collection gives none, metres."""
+
+_ROLES = ("fence", "no-fly", "start", "goal", "rally")
+
+
+def is_geojson(doc: Any) -> bool:
+    """Whether a parsed JSON document is a GeoJSON FeatureCollection."""
+    return isinstance(doc, dict) and doc.get("type") == "FeatureCollection"
+
+
+def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None) -> Mission:
+    """Turn a parsed GeoJSON FeatureCollection into a :class:`Mission`.
+
+    Parameters
+    ----------
+    path
+        The file (for error messages and the default name).
+    doc
+        The parsed JSON; :func:`is_geojson` is true for it.
+    goal
+        ``(lat, lon)`` degrees overriding the file's goal (then the file needs none).
+
+    Returns
+    -------
+    Mission
+        Origin at the start (``(lat, lon, 0)``).
+
+    Raises
+    ------
+    MissionFileError
+        A feature or field is missing or malformed; the message names it.
+    """
+    features = doc.get("features")
+    if not isinstance(features, list):
+        raise MissionFileError(path, "features", "missing or not a list")
+    props = doc.get("properties") or {}
+    if not isinstance(props, dict):
+        raise MissionFileError(path, "properties", "must be an object")
+    fence: list[Ring] = []
+    no_fly: list[Ring] = []
+    circles: dict[str, list[GeoCircle]] = {"fence": [], "no-fly": []}
+    points: dict[str, LatLon] = {}
+    rally: list[tuple[float, float, float]] = []
+    for i, feature in enumerate(features):
+        where = f"features[{i}]"
+        if not isinstance(feature, dict) or feature.get("type") != "Feature":
+            raise MissionFileError(path, where, 'expected an object with "type": "Feature"')
+        fprops = feature.get("properties") or {}
+        if not isinstance(fprops, dict):
+            raise MissionFileError(path, f"{where}.properties", "must be an object")
+        role = fprops.get("role")
+        geom = feature.get("geometry")
+        if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
+            raise MissionFileError(path, f"{where}.geometry", "missing or without a type")
+        kind = geom["type"]
+        gwhere = f"{where}.geometry"
+        if role not in _ROLES:
+            if kind in ("Polygon", "MultiPolygon"):
+                raise MissionFileError(
+                    path,
+                    f"{where}.properties.role",
+                    f'is {json.dumps(role)}; a polygon needs role "fence" or "no-fly"',
+                )
+            log.debug("%s: %s: ignoring a %s with role %r", path, where, kind, role)
+            continue
+        if role in ("fence", "no-fly") and kind in ("Polygon", "MultiPolygon"):
+            polygons = [geom.get("coordinates")]
+            if kind == "MultiPolygon":
+                polygons = checks.array(path, f"{gwhere}.coordinates", geom.get("coordinates"))
+            for k, rings in enumerate(polygons):
+                pwhere = f"{gwhere}.coordinates" + (f"[{k}]" if kind == "MultiPolygon" else "")
+                outer, holes = _polygon(path, pwhere, rings)
+                if role == "fence":
+                    fence.append(outer)
+                    no_fly.extend(holes)
+                else:
+                    no_fly.append(outer)
+                    if holes:
+                        log.warning(
+                            "%s: %s: the no-fly zone's %d hole(s) are treated as no-fly too",
+                            path,
+                            pwhere,
+                            len(holes),
+                        )
+        elif kind == "Point" and role in ("fence", "no-fly"):
+            if "radius_m" not in fprops:
+                raise MissionFileError(
+                    path, f"{where}.properties.radius_m", f"a {role} Point needs a radius_m"
+                )
+            radius = checks.number(path, f"{where}.properties.radius_m", fprops["radius_m"])
+            if radius <= 0:
+                raise MissionFileError(
+                    path, f"{where}.properties.radius_m", f"is {radius:g}, must be > 0"
+                )
+            circles[role].append(GeoCircle(_position(path, gwhere, geom), radius))
+        elif kind == "Point" and role in ("start", "goal"):
+            if role in points:
+                raise MissionFileError(path, where, f"a second {role} Point; give exactly one")
+            points[role] = _position(path, gwhere, geom)
+        elif kind == "Point" and role == "rally":
+            lat, lon = _position(path, gwhere, geom)
+            alt = checks.number(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
+            rally.append((lat, lon, alt))
+        else:
+            raise MissionFileError(path, gwhere, f"a {kind} cannot have role {json.dumps(role)}")
+    if "start" not in points:
+        raise MissionFileError(
+            path, "features", 'no start: add a Point feature with "role": "start"'
+        )
+    if goal is None:
+        if "goal" not in points:
+            raise MissionFileError(
+                path, "features", 'no goal: add a Point feature with "role": "goal"'
+            )
+        goal = points["goal"]
+    start = points["start"]
+    return Mission(
+        name=str(props.get("name", path.stem)),
+        home=start,
+        goal=goal,
+        altitude_m=checks.non_negative(
+            path, "properties.altitude_m", props.get("altitude_m", DEFAULT_ALTITUDE_M)
+        ),
+        clearance_m=checks.non_negative(
+            path, "properties.clearance_m", props.get("clearance_m", 0.0)
+        ),
+        fence=tuple(fence),
+        no_fly=tuple(no_fly),
+        fence_circles=tuple(circles["fence"]),
+        no_fly_circles=tuple(circles["no-fly"]),
+        origin=(start[0], start[1], 0.0),
+        rally=tuple(rally),
+    )
+
+
+def write_geojson(path: str | Path, mission: Mission, waypoints: ArrayLike) -> None:
+    """Write a planned route with its mission as a GeoJSON FeatureCollection.
+
+    The file holds the route LineString (``"role": "route"``, ``[lon, lat, alt]``), the start and
+    goal Points, the fence and no-fly polygons (exterior rings counter-clockwise, as RFC 7946
+    asks) and circles, rally points, and the mission's name, altitude and clearance in the
+    collection's properties, so it reads back as the same mission. Before anything is written,
+    each leg of the route is checked, exactly, against the mission's free space.
+
+    Parameters
+    ----------
+    path
+        Output file; written atomically.
+    mission
+        The mission the route was planned for.
+    waypoints
+        ``(N, 3)`` ``[lat, lon, alt]``: degrees and metres above home, start to goal.
+
+    Raises
+    ------
+    PlanningError
+        A leg of the route leaves the free space; nothing is written.
+    MissionError
+        The mission itself is unusable.
+    ValueError
+        ``waypoints`` is not ``(N, 3)`` with N ≥ 1.
+    """
+    wp = np.asarray(waypoints, dtype=np.float64)
+    if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0:
+        raise ValueError(f"waypoints must be (N, 3) [lat, lon, alt], got shape {wp.shape}")
+    ws = Workspace.from_mission(mission)
+    ws.validate_path(ws.frame.to_local(wp[:, :2]))
+
+    def feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
+        return {"type": "Feature", "properties": properties, "geometry": geometry}
+
+    def point(latlon: LatLon) -> dict[str, Any]:
+        return {"type": "Point", "coordinates": [latlon[1], latlon[0]]}
+
+    features = [
+        feature(
+            {
+                "type": "LineString",
+                "coordinates": [[lon, lat, alt] for lat, lon, alt in wp.tolist()],
+            },
+            role="route",
+        ),
+        feature(point(mission.home), role="start"),
+        feature(point(mission.goal), role="goal"),
+    ]
+    for role, rings in (("fence", mission.fence), ("no-fly", mission.no_fly)):
+        features += [feature(_polygon_geometry(ring), role=role) for ring in rings]
+    for role, circles in (("fence", mission.fence_circles), ("no-fly", mission.no_fly_circles)):
+        features += [feature(point(c.center), role=role, radius_m=c.radius_m) for c in circles]
+    features += [
+        feature(point((lat, lon)), role="rally", alt_m=alt) for lat, lon, alt in mission.rally
+    ]
+    doc = {
+        "type": "FeatureCollection",
+        "properties": {
+            "name": mission.name,
+            "altitude_m": mission.altitude_m,
+            "clearance_m": mission.clearance_m,
+        },
+        "features": features,
+    }
+    write_text(Path(path), json.dumps(doc, indent=1, allow_nan=False) + "\n")
+
+
+def _lonlat(path: Path, where: str, value: Any) -> LatLon:
+    """A GeoJSON position ``[lon, lat(, alt)]`` as ``(lat, lon)``."""
+    if not isinstance(value, list) or len(value) < 2:
+        raise MissionFileError(
+            path, where, f"expected a position [lon, lat], got {json.dumps(value)[:40]}"
+        )
+    return checks.latlon(path, where, value[1], value[0])
+
+
+def _position(path: Path, where: str, geom: dict[str, Any]) -> LatLon:
+    return _lonlat(path, f"{where}.coordinates", geom.get("coordinates"))
+
+
+def _polygon(path: Path, where: str, rings: Any) -> tuple[Ring, list[Ring]]:
+    """A GeoJSON polygon (exterior ring, then holes) as ``(exterior, holes)`` of lat/lon rings."""
+    rings = checks.array(path, where, rings)
+    if not rings:
+        raise MissionFileError(path, where, "a polygon needs at least its exterior ring")
+    out = []
+    for r, ring in enumerate(rings):
+        rwhere = f"{where}[{r}]"
+        pts = [
+            _lonlat(path, f"{rwhere}[{k}]", p)
+            for k, p in enumerate(checks.array(path, rwhere, ring))
+        ]
+        out.append(checks.ring(path, rwhere, pts))
+    outer, holes = out[0], out[1:]
+    poly = Polygon(outer, holes)
+    if holes and not poly.is_valid:
+        raise MissionFileError(
+            path, where, "its holes cross the exterior ring or each other", "fix the polygon"
+        )
+    return outer, holes
+
+
+def _polygon_geometry(ring: Ring) -> dict[str, Any]:
+    """A lat/lon ring as a closed, counter-clockwise GeoJSON Polygon."""
+    lonlat = [(lon, lat) for lat, lon in ring]
+    if not shapely.is_ccw(shapely.LinearRing(lonlat)):
+        lonlat.reverse()
+    return {"type": "Polygon", "coordinates": [[[x, y] for x, y in [*lonlat, lonlat[0]]]]}

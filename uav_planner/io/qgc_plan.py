@@ -1,0 +1,577 @@
+"""QGroundControl ``.plan`` files (JSON): reader and writer.
+
+The reader takes what QGroundControl writes: ``geoFence.polygons`` and ``geoFence.circles``
+(``inclusion`` true = geofence, false = no-fly zone), ``mission.plannedHomePosition`` as the start
+and home, the last mission item with a position as the goal, and ``rallyPoints``. It also reads the
+optional top-level key ``"uavPlanner"`` that :func:`write_plan` adds (QGroundControl and MAVSDK
+ignore keys they do not know)::
+
+    "uavPlanner": {"version": 1, "name": str, "goal": [lat, lon], "altitude_m": m, "clearance_m": m}
+
+so that a file this package wrote reads back as the same mission (exact goal, altitude and
+clearance). ``ComplexItem`` entries (surveys, corridor scans) are skipped with a warning.
+
+The writer follows QGroundControl's format (``fileType`` Plan, version 1; mission version 2 of
+``SimpleItem`` entries; geoFence version 2 with polygon version 1; rallyPoints version 2), which is
+also what MAVSDK's ``.plan`` importer requires. Mission items travel as MISSION_ITEM_INT content
+(frames ``GLOBAL_INT`` 5, ``GLOBAL_RELATIVE_ALT_INT`` 6, ``GLOBAL_TERRAIN_ALT_INT`` 11); in the file
+they carry the frame numbers QGroundControl writes (0, 3, 10), and the reader maps them back.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import MissionError, MissionFileError
+from ..geometry.workspace import Workspace
+from ..mavlink.items import (
+    MAV_CMD_NAV_WAYPOINT,
+    MAV_FRAME_GLOBAL,
+    MAV_FRAME_GLOBAL_INT,
+    MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    MAV_FRAME_MISSION,
+    MISSION_TYPE_MISSION,
+    Flavour,
+    MissionItem,
+    deg_e7,
+    fence_items,
+    rally_items,
+)
+from ..mission import GeoCircle, LatLon, Mission, Ring
+from . import checks
+from .atomic import write_text
+
+log = logging.getLogger(__name__)
+
+EXTENSION_KEY = "uavPlanner"
+"""Top-level key of the uav-planner additions in a ``.plan`` file."""
+
+DEFAULT_ALTITUDE_M = 30.0
+"""Flight altitude above home when a file gives none, metres."""
+
+MAV_FRAME_GLOBAL_TERRAIN_ALT = 10
+MAV_FRAME_GLOBAL_TERRAIN_ALT_INT = 11
+
+_FILE_FRAME = {
+    MAV_FRAME_GLOBAL_INT: MAV_FRAME_GLOBAL,
+    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: MAV_FRAME_GLOBAL_TERRAIN_ALT,
+}
+"""MISSION_ITEM_INT frame → the frame QGroundControl writes in a ``.plan``."""
+
+_ITEM_FRAME = {v: k for k, v in _FILE_FRAME.items()}
+"""``.plan`` frame → the MISSION_ITEM_INT frame it is uploaded with."""
+
+_ALTITUDE_MODE = {
+    MAV_FRAME_GLOBAL: 2,  # Absolute
+    MAV_FRAME_GLOBAL_RELATIVE_ALT: 1,  # Relative
+    MAV_FRAME_GLOBAL_TERRAIN_ALT: 4,  # TerrainFrame
+}
+"""``.plan`` frame → QGroundControl's ``AltitudeMode`` for items with a position."""
+
+_FIRMWARE_TYPE = {Flavour.PX4: 12, Flavour.ARDUPILOT: 3}
+"""MAV_AUTOPILOT of each flavour (``mission.firmwareType``)."""
+
+_MAV_TYPE_QUADROTOR = 2
+_NAV_COMMANDS = range(16, 100)
+"""MAV_CMD_NAV_* ids (WAYPOINT 16 … PAYLOAD_PLACE 94); DO_* and CONDITION_* start above 100."""
+
+
+def is_plan(doc: Any) -> bool:
+    """Whether a parsed JSON document is a QGroundControl plan (``fileType`` ``"Plan"``)."""
+    return isinstance(doc, dict) and doc.get("fileType") == "Plan"
+
+
+def has_position(item: MissionItem) -> bool:
+    """Whether a mission item is a NAV command with a global position to fly to.
+
+    Broader than :attr:`MissionItem.has_position`: any MAV_CMD_NAV_* (loiter, spline, VTOL …)
+    in a global frame counts, as files from a ground station may hold any of them. ``(0, 0)``
+    means "no position" (how ``null``/NaN coordinates are stored).
+    """
+    return (
+        item.command in _NAV_COMMANDS
+        and item.frame in _FILE_FRAME
+        and not (item.x == 0 and item.y == 0)
+    )
+
+
+def parse_plan(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None) -> Mission:
+    """Turn a parsed ``.plan`` into a :class:`Mission`.
+
+    Parameters
+    ----------
+    path
+        The file (for error messages and the default name).
+    doc
+        The parsed JSON; :func:`is_plan` is true for it.
+    goal
+        ``(lat, lon)`` degrees overriding the file's goal (then the file needs none).
+
+    Returns
+    -------
+    Mission
+        Origin at home (``(home lat, home lon, 0)``). The goal is ``goal``, else
+        ``uavPlanner.goal``, else the last mission item with a position. The altitude is
+        ``uavPlanner.altitude_m``, else that of the last item with a position above 0 m
+        (relative to home), else 30 m. The clearance is ``uavPlanner.clearance_m``, else 0.
+
+    Raises
+    ------
+    MissionFileError
+        A field is missing or malformed; the message names it.
+    """
+    base, ext, items = _read(path, doc)
+    positioned = [(i, it) for i, it in items if has_position(it)]
+    if goal is None:
+        goal = ext.get("goal")
+    if goal is None:
+        if not positioned:
+            raise MissionFileError(
+                path,
+                "mission.items",
+                "no mission item with a position, so there is no goal",
+                "add a waypoint at the goal or give --goal LAT,LON",
+            )
+        goal = (positioned[-1][1].lat, positioned[-1][1].lon)
+    altitude = ext.get("altitude_m")
+    if altitude is None:
+        altitude = _altitude(positioned, base.home_amsl_m)
+    return replace(base, goal=goal, altitude_m=altitude)
+
+
+def read_plan_items(
+    path: str | Path, *, flavour: Flavour = Flavour.PX4
+) -> tuple[list[MissionItem], list[MissionItem], list[MissionItem]]:
+    """The mission, fence and rally items of a ``.plan``, as they would be uploaded.
+
+    Each leg between consecutive mission items with a position is checked, exactly, against the
+    file's geofence and no-fly zones (with ``uavPlanner.clearance_m`` when the file has it, else
+    none) before anything is returned. A route written by this package starts with a TAKEOFF at
+    home, so every leg it flies is covered.
+
+    Parameters
+    ----------
+    path
+        The ``.plan`` file.
+    flavour
+        With ArduPilot, mission item 0 is home (``MAV_FRAME_GLOBAL_INT``, altitude AMSL), as
+        MAVSDK's importer and ArduPilot expect.
+
+    Returns
+    -------
+    tuple of three lists of MissionItem
+        Mission items (mission_type 0), fence items (1: polygon vertices and circles) and rally
+        points (2), each numbered by its position in its list.
+
+    Raises
+    ------
+    MissionFileError
+        The file is not a valid ``.plan``, or a leg of its route leaves the free space.
+    """
+    path = Path(path)
+    doc = checks.read_json(path)
+    if not is_plan(doc):
+        raise not_a_plan(path, doc)
+    geometry, _, items = _read(path, doc)
+    _check_route(path, geometry, items)
+    mission_items = [it for _, it in items]
+    if flavour is Flavour.ARDUPILOT:
+        home = MissionItem(
+            MAV_CMD_NAV_WAYPOINT,
+            MAV_FRAME_GLOBAL_INT,
+            deg_e7(geometry.home[0]),
+            deg_e7(geometry.home[1]),
+            geometry.home_amsl_m,
+        )
+        mission_items.insert(0, home)
+    return mission_items, fence_items(geometry), rally_items(geometry)
+
+
+def write_plan(
+    path: str | Path,
+    mission: Mission,
+    items: list[MissionItem],
+    *,
+    fence: bool = True,
+    flavour: Flavour = Flavour.PX4,
+) -> None:
+    """Write a QGroundControl ``.plan`` (loadable by QGroundControl and MAVSDK's importer).
+
+    Before anything is written, each leg between consecutive items with a position is checked,
+    exactly and at the file's 1e-7° resolution, against the mission's free space (fence minus
+    the no-fly zones buffered by the clearance).
+
+    Parameters
+    ----------
+    path
+        Output file; written atomically.
+    mission
+        Gives home, the geofence, no-fly zones, rally points and the ``uavPlanner`` values.
+    items
+        Mission items (mission_type 0), e.g. from :func:`~uav_planner.mavlink.items.route_items`.
+    fence
+        Write the geofence and no-fly zones (else an empty ``geoFence`` section).
+    flavour
+        ``mission.firmwareType`` (PX4 12, ArduPilot 3). With ArduPilot, ``items[0]`` must be the
+        home item that :func:`~uav_planner.mavlink.items.route_items` puts first; it is left out,
+        as ``plannedHomePosition`` holds home.
+
+    Raises
+    ------
+    PlanningError
+        A leg of the route leaves the free space; nothing is written.
+    MissionError
+        The mission itself is unusable (start or goal blocked, no area).
+    ValueError
+        ``items`` holds a non-mission item, or an ArduPilot list does not start with home.
+    """
+    if any(it.mission_type != MISSION_TYPE_MISSION for it in items):
+        raise ValueError("write_plan takes mission items only (mission_type 0)")
+    if flavour is Flavour.ARDUPILOT:
+        if (
+            not items
+            or items[0].frame != MAV_FRAME_GLOBAL_INT
+            or items[0].command != MAV_CMD_NAV_WAYPOINT
+        ):
+            raise ValueError("an ArduPilot item list starts with the home item (GLOBAL_INT)")
+        items = items[1:]
+    ws = Workspace.from_mission(mission)
+    route = np.array([(it.lat, it.lon) for it in items if has_position(it)]).reshape(-1, 2)
+    if len(route) >= 2:
+        ws.validate_path(ws.frame.to_local(route))
+    doc = {
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "uav-planner",
+        "mission": {
+            "version": 2,
+            "firmwareType": _FIRMWARE_TYPE[flavour],
+            "vehicleType": _MAV_TYPE_QUADROTOR,
+            "globalPlanAltitudeMode": 1,
+            "cruiseSpeed": 15,
+            "hoverSpeed": 5,
+            "plannedHomePosition": [mission.home[0], mission.home[1], mission.home_amsl_m],
+            "items": [_simple_item(i, it) for i, it in enumerate(items)],
+        },
+        "geoFence": _geofence_doc(mission) if fence else _geofence_doc(None),
+        "rallyPoints": {"version": 2, "points": [list(p) for p in mission.rally]},
+        EXTENSION_KEY: {
+            "version": 1,
+            "name": mission.name,
+            "goal": list(mission.goal),
+            "altitude_m": mission.altitude_m,
+            "clearance_m": mission.clearance_m,
+        },
+    }
+    write_text(Path(path), json.dumps(doc, indent=4, allow_nan=False) + "\n")
+
+
+# --- reading -------------------------------------------------------------------------------------
+
+
+def _read(
+    path: Path, doc: dict[str, Any]
+) -> tuple[Mission, dict[str, Any], list[tuple[int, MissionItem]]]:
+    """The file's mission with the goal at home, its ``uavPlanner`` values and its items."""
+    section = _section(path, doc, "mission")
+    home_lat, home_lon, home_amsl = _home(path, section)
+    ext = _extension(path, doc)
+    items = _items(path, section)
+    fence, no_fly, fence_circles, no_fly_circles = _geofence(path, doc)
+    base = Mission(
+        name=str(ext.get("name", path.stem)),
+        home=(home_lat, home_lon),
+        goal=(home_lat, home_lon),
+        altitude_m=DEFAULT_ALTITUDE_M,
+        clearance_m=ext.get("clearance_m", 0.0),
+        fence=fence,
+        no_fly=no_fly,
+        fence_circles=fence_circles,
+        no_fly_circles=no_fly_circles,
+        origin=(home_lat, home_lon, 0.0),
+        home_amsl_m=home_amsl,
+        rally=_rally(path, doc),
+    )
+    return base, ext, items
+
+
+def not_a_plan(path: Path, doc: Any) -> MissionFileError:
+    """The error for a JSON document that is not a ``.plan`` (names its ``fileType``)."""
+    kind = doc.get("fileType") if isinstance(doc, dict) else None
+    what = f"fileType is {json.dumps(kind)}" if kind is not None else "has no fileType"
+    return MissionFileError(
+        path, "fileType", f'{what}, expected "Plan": not a QGroundControl .plan'
+    )
+
+
+def _section(path: Path, doc: dict[str, Any], key: str) -> dict[str, Any]:
+    value = doc.get(key)
+    if not isinstance(value, dict):
+        what = "missing" if value is None else "must be an object"
+        raise MissionFileError(path, key, what)
+    return value
+
+
+def _home(path: Path, mission: dict[str, Any]) -> tuple[float, float, float]:
+    where = "mission.plannedHomePosition"
+    home = mission.get("plannedHomePosition")
+    if home is None:
+        raise MissionFileError(
+            path, where, "missing; the start is the planned home position", "set it in QGC"
+        )
+    if not isinstance(home, list) or len(home) < 2:
+        raise MissionFileError(path, where, "expected [lat, lon, altitude AMSL]")
+    lat, lon = checks.latlon(path, where, home[0], home[1])
+    amsl = checks.number(path, f"{where}[2]", home[2]) if len(home) > 2 else 0.0
+    return lat, lon, amsl
+
+
+def _extension(path: Path, doc: dict[str, Any]) -> dict[str, Any]:
+    """The checked ``uavPlanner`` values (only the keys present)."""
+    ext = doc.get(EXTENSION_KEY)
+    if ext is None:
+        return {}
+    if not isinstance(ext, dict):
+        raise MissionFileError(path, EXTENSION_KEY, "must be an object")
+    out: dict[str, Any] = {}
+    if "name" in ext:
+        out["name"] = str(ext["name"])
+    if ext.get("goal") is not None:
+        goal = ext["goal"]
+        if not isinstance(goal, list) or len(goal) < 2:
+            raise MissionFileError(path, f"{EXTENSION_KEY}.goal", "expected [lat, lon]")
+        out["goal"] = checks.latlon(path, f"{EXTENSION_KEY}.goal", goal[0], goal[1])
+    for key in ("altitude_m", "clearance_m"):
+        if ext.get(key) is not None:
+            out[key] = checks.non_negative(path, f"{EXTENSION_KEY}.{key}", ext[key])
+    return out
+
+
+def _param(path: Path, where: str, value: Any) -> float:
+    """A parameter: ``null`` and NaN mean "unset" (NaN); infinities are errors."""
+    if value is None:
+        return math.nan
+    if isinstance(value, float) and math.isnan(value):
+        return math.nan
+    return checks.number(path, where, value)
+
+
+def _items(path: Path, mission: dict[str, Any]) -> list[tuple[int, MissionItem]]:
+    """``(index in mission.items, item)`` for every SimpleItem."""
+    out: list[tuple[int, MissionItem]] = []
+    for i, raw in enumerate(checks.array(path, "mission.items", mission.get("items", []))):
+        where = f"mission.items[{i}]"
+        if not isinstance(raw, dict):
+            raise MissionFileError(path, where, "must be an object")
+        kind = raw.get("type")
+        if kind != "SimpleItem":
+            log.warning(
+                "%s: %s: skipping %s item %s (only SimpleItems are read)",
+                path,
+                where,
+                kind,
+                raw.get("complexItemType", ""),
+            )
+            continue
+        out.append((i, _simple(path, where, raw)))
+    return out
+
+
+def _simple(path: Path, where: str, raw: dict[str, Any]) -> MissionItem:
+    for key in ("command", "frame"):
+        value = raw.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise MissionFileError(path, f"{where}.{key}", "missing or not a non-negative integer")
+    command, frame = int(raw["command"]), int(raw["frame"])
+    params = raw.get("params")
+    if not isinstance(params, list) or len(params) != 7:
+        raise MissionFileError(path, f"{where}.params", "expected a list of 7 values")
+    p = [_param(path, f"{where}.params[{k}]", v) for k, v in enumerate(params)]
+    auto = raw.get("autoContinue", True)
+    if not isinstance(auto, bool):
+        raise MissionFileError(path, f"{where}.autoContinue", "expected true or false")
+    if frame in _ITEM_FRAME or frame in _FILE_FRAME:
+        x = y = 0
+        if not (math.isnan(p[4]) or math.isnan(p[5]) or (p[4] == 0 and p[5] == 0)):
+            lat, lon = checks.latlon(path, f"{where}.params", p[4], p[5])
+            x, y = deg_e7(lat), deg_e7(lon)
+        frame = _ITEM_FRAME.get(frame, frame)
+    elif frame == MAV_FRAME_MISSION:
+        # x/y are plain integers here, as MAVSDK reads them.
+        x = 0 if math.isnan(p[4]) else int(p[4])
+        y = 0 if math.isnan(p[5]) else int(p[5])
+    else:
+        raise MissionFileError(
+            path, f"{where}.frame", f"frame {frame} is not supported (global or mission frames)"
+        )
+    item = MissionItem(command, frame, x, y, p[6], p[0], p[1], p[2], p[3], auto)
+    if has_position(item) and math.isnan(item.z):
+        raise MissionFileError(path, f"{where}.params[6]", "the altitude of a position is unset")
+    return item
+
+
+def _altitude(positioned: list[tuple[int, MissionItem]], home_amsl: float) -> float:
+    """The altitude above home of the last item with a position above home, else the default."""
+    for _, it in reversed(positioned):
+        if it.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT:
+            alt = it.z
+        elif it.frame == MAV_FRAME_GLOBAL_INT:
+            alt = it.z - home_amsl
+        else:
+            continue
+        if alt > 0:
+            return float(alt)
+    return DEFAULT_ALTITUDE_M
+
+
+def _geofence(
+    path: Path, doc: dict[str, Any]
+) -> tuple[tuple[Ring, ...], tuple[Ring, ...], tuple[GeoCircle, ...], tuple[GeoCircle, ...]]:
+    """Inclusion polygons, exclusion polygons, inclusion circles, exclusion circles."""
+    fence = doc.get("geoFence")
+    if fence is None:
+        return (), (), (), ()
+    if not isinstance(fence, dict):
+        raise MissionFileError(path, "geoFence", "must be an object")
+    rings: dict[bool, list[Ring]] = {True: [], False: []}
+    circles: dict[bool, list[GeoCircle]] = {True: [], False: []}
+    for i, poly in enumerate(checks.array(path, "geoFence.polygons", fence.get("polygons", []))):
+        where = f"geoFence.polygons[{i}]"
+        inclusion = _inclusion(path, where, poly)
+        pts = checks.array(path, f"{where}.polygon", poly.get("polygon"))
+        latlons = [_latlon_pair(path, f"{where}.polygon[{k}]", v) for k, v in enumerate(pts)]
+        rings[inclusion].append(checks.ring(path, where, latlons))
+    for i, circ in enumerate(checks.array(path, "geoFence.circles", fence.get("circles", []))):
+        where = f"geoFence.circles[{i}]"
+        inclusion = _inclusion(path, where, circ)
+        body = circ.get("circle")
+        if not isinstance(body, dict):
+            raise MissionFileError(path, f"{where}.circle", "missing {center, radius}")
+        center = _latlon_pair(path, f"{where}.circle.center", body.get("center"))
+        radius = checks.number(path, f"{where}.circle.radius", body.get("radius"))
+        if radius <= 0:
+            raise MissionFileError(path, f"{where}.circle.radius", f"is {radius:g}, must be > 0")
+        circles[inclusion].append(GeoCircle(center, radius))
+    return tuple(rings[True]), tuple(rings[False]), tuple(circles[True]), tuple(circles[False])
+
+
+def _inclusion(path: Path, where: str, entry: Any) -> bool:
+    if not isinstance(entry, dict):
+        raise MissionFileError(path, where, "must be an object")
+    inclusion = entry.get("inclusion", True)
+    if not isinstance(inclusion, bool):
+        raise MissionFileError(path, f"{where}.inclusion", "expected true or false")
+    return inclusion
+
+
+def _latlon_pair(path: Path, where: str, value: Any) -> LatLon:
+    if not isinstance(value, list) or len(value) < 2:
+        raise MissionFileError(path, where, f"expected [lat, lon], got {json.dumps(value)[:40]}")
+    return checks.latlon(path, where, value[0], value[1])
+
+
+def _rally(path: Path, doc: dict[str, Any]) -> tuple[tuple[float, float, float], ...]:
+    rally = doc.get("rallyPoints")
+    if rally is None:
+        return ()
+    if not isinstance(rally, dict):
+        raise MissionFileError(path, "rallyPoints", "must be an object")
+    out = []
+    for i, p in enumerate(checks.array(path, "rallyPoints.points", rally.get("points", []))):
+        where = f"rallyPoints.points[{i}]"
+        lat, lon = _latlon_pair(path, where, p)
+        alt = checks.number(path, f"{where}[2]", p[2]) if len(p) > 2 else 0.0
+        out.append((lat, lon, alt))
+    return tuple(out)
+
+
+def _check_route(path: Path, geometry: Mission, items: list[tuple[int, MissionItem]]) -> None:
+    """Raise unless each leg between consecutive positioned items stays in the free space."""
+    positioned = [(i, it) for i, it in items if has_position(it)]
+    zones = (geometry.fence, geometry.no_fly, geometry.fence_circles, geometry.no_fly_circles)
+    if len(positioned) < 2 or not any(zones):
+        return
+    first, last = positioned[0], positioned[-1]
+    try:
+        ws = Workspace.from_mission(
+            replace(geometry, home=(first[1].lat, first[1].lon), goal=(last[1].lat, last[1].lon))
+        )
+    except MissionError as e:
+        index = first[0] if e.where == "start" else last[0]
+        raise MissionFileError(path, f"mission.items[{index}]", e.what, e.hint) from None
+    route = ws.frame.to_local(np.array([(it.lat, it.lon) for _, it in positioned]))
+    bad = ws.path_violations(route)
+    if bad:
+        a, b = positioned[bad[0]][0], positioned[bad[0] + 1][0]
+        raise MissionFileError(
+            path,
+            f"mission.items[{b}]",
+            f"the leg from item {a} to item {b} leaves the free space of the file's geofence "
+            f"and no-fly zones (clearance {geometry.clearance_m:g} m)",
+            "plan the route with uav-planner instead of uploading it as it is",
+        )
+
+
+# --- writing -------------------------------------------------------------------------------------
+
+
+def _json_number(value: float) -> float | None:
+    return None if math.isnan(value) else value
+
+
+def _simple_item(index: int, item: MissionItem) -> dict[str, Any]:
+    """One ``SimpleItem``; ``doJumpId`` is the 1-based index (what DO_JUMP refers to)."""
+    positioned = item.frame in _FILE_FRAME
+    frame = _FILE_FRAME.get(item.frame, item.frame)
+    scale = 1e7 if positioned else 1.0
+    params = [item.param1, item.param2, item.param3, item.param4]
+    out: dict[str, Any] = {
+        "type": "SimpleItem",
+        "command": item.command,
+        "frame": frame,
+        "params": [_json_number(v) for v in params]
+        + [item.x / scale, item.y / scale, _json_number(item.z)],
+        "autoContinue": item.autocontinue,
+        "doJumpId": index + 1,
+    }
+    if positioned and frame in _ALTITUDE_MODE:
+        out["AltitudeMode"] = _ALTITUDE_MODE[frame]
+        out["Altitude"] = _json_number(item.z)
+        # Only QGC's "calculated above terrain" mode uses this; QGC itself writes null otherwise.
+        out["AMSLAltAboveTerrain"] = None
+    return out
+
+
+def _geofence_doc(mission: Mission | None) -> dict[str, Any]:
+    polygons: list[dict[str, Any]] = []
+    circles: list[dict[str, Any]] = []
+    if mission is not None:
+        for inclusion, rings in ((True, mission.fence), (False, mission.no_fly)):
+            polygons += [
+                {
+                    "version": 1,
+                    "inclusion": inclusion,
+                    "fenceAction": 2,
+                    "polygon": [[lat, lon] for lat, lon in ring],
+                }
+                for ring in rings
+            ]
+        for inclusion, geo in ((True, mission.fence_circles), (False, mission.no_fly_circles)):
+            circles += [
+                {
+                    "version": 1,
+                    "inclusion": inclusion,
+                    "circle": {"center": list(c.center), "radius": c.radius_m},
+                }
+                for c in geo
+            ]
+    return {"version": 2, "polygons": polygons, "circles": circles}
