@@ -141,6 +141,12 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
     ("unknown_json", "x.json", json.dumps({"hello": 1}), ("not a mission file",)),
     ("json_array", "x.json", "[1, 2, 3]", ("not a mission file",)),
     (
+        "geojson_feature",
+        "x.geojson",
+        json.dumps(_geojson()["features"][0]),
+        ("type", '"Feature"', "a GeoJSON mission is a FeatureCollection"),
+    ),
+    (
         "missing_start",
         "x.plan",
         _edit(_plan, lambda d: _del(d, HOME)),
@@ -360,3 +366,14 @@ def test_goal_override_makes_a_goal_less_plan_usable(tmp_path: Path) -> None:
     m = load_mission(path, goal=(LAT + 3.5 * D, LON + 3.5 * D))
     assert m.goal == (LAT + 3.5 * D, LON + 3.5 * D)
     assert m.altitude_m == 30.0
+
+
+def test_bad_overrides_name_the_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "ok.plan"
+    path.write_text(json.dumps(_plan()))
+    assert main(["validate", str(path), "--goal", "95,8.5"]) == 2
+    assert "--goal: latitude 95 is out of range" in capsys.readouterr().err
+    with pytest.raises(MissionFileError, match="--clearance: is -1, must be ≥ 0"):
+        load_mission(path, clearance_m=-1.0)
+    with pytest.raises(MissionFileError, match="--altitude: is nan"):
+        load_mission(path, altitude_m=float("nan"))

@@ -53,14 +53,16 @@ def load_mission(
     """
     path = Path(path)
     doc = checks.read_json(path)
+    if goal is not None:
+        goal = checks.latlon(path, "--goal", goal[0], goal[1])
     if is_plan(doc):
-        mission = parse_plan(path, doc, goal=_goal(path, goal))
+        mission = parse_plan(path, doc, goal=goal)
     elif is_geojson(doc):
-        mission = parse_geojson(path, doc, goal=_goal(path, goal))
+        mission = parse_geojson(path, doc, goal=goal)
     elif is_local_map(doc):
         mission = parse_local_map(path, doc)
         if goal is not None:
-            mission = replace(mission, goal=checks.latlon(path, "--goal", goal[0], goal[1]))
+            mission = replace(mission, goal=goal)
     else:
         raise _unknown_format(path, doc)
     if clearance_m is not None:
@@ -76,13 +78,21 @@ def load_mission(
     return mission
 
 
-def _goal(path: Path, goal: LatLon | None) -> LatLon | None:
-    return None if goal is None else checks.latlon(path, "--goal", goal[0], goal[1])
+_GEOJSON_TYPES = frozenset(
+    {"Feature", "Point", "MultiPoint", "LineString", "MultiLineString", "Polygon", "MultiPolygon",
+     "GeometryCollection"}
+)  # fmt: skip
 
 
 def _unknown_format(path: Path, doc: Any) -> MissionFileError:
     if path.suffix.lower() == ".plan":
         return not_a_plan(path, doc)
+    if isinstance(doc, dict) and doc.get("type") in _GEOJSON_TYPES:
+        return MissionFileError(
+            path,
+            "type",
+            f'is "{doc["type"]}"; a GeoJSON mission is a FeatureCollection of its features',
+        )
     return MissionFileError(
         path,
         "",

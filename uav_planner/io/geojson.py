@@ -197,11 +197,11 @@ def write_geojson(path: str | Path, mission: Mission, waypoints: ArrayLike) -> N
     MissionError
         The mission itself is unusable.
     ValueError
-        ``waypoints`` is not ``(N, 3)`` with N ≥ 1.
+        ``waypoints`` is not a finite ``(N, 3)`` array with N ≥ 1.
     """
     wp = np.asarray(waypoints, dtype=np.float64)
-    if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0:
-        raise ValueError(f"waypoints must be (N, 3) [lat, lon, alt], got shape {wp.shape}")
+    if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0 or not np.isfinite(wp).all():
+        raise ValueError(f"waypoints must be finite (N, 3) [lat, lon, alt], got shape {wp.shape}")
     ws = Workspace.from_mission(mission)
     ws.validate_path(ws.frame.to_local(wp[:, :2]))
 
