@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
+import shapely
 
 from uav_planner.geometry.raster import Raster, obstacle_mask
 from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import load_mission
 from uav_planner.planning.neural import HeatmapSampler, NeuralInformedSampler
 from uav_planner.planning.planners import Planner
 from uav_planner.planning.samplers import Ellipse, Source
+
+BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
 
 
 class ConstantModel:
@@ -24,8 +29,16 @@ class ConstantModel:
 def test_heatmap_sampler_follows_pixel_weights(dense_ws: Workspace) -> None:
     raster = Raster.for_workspace(dense_ws)
     heat = np.zeros((224, 224))
-    free = ~obstacle_mask(dense_ws, raster)
-    cells = np.argwhere(free)[::997][:6]
+    # Pixels wholly in free space, so that no draw inside them is redrawn.
+    centres = raster.cell_centers()
+    half = raster.cell_m / 2
+    cells = [
+        (r, c)
+        for r, c in np.argwhere(~obstacle_mask(dense_ws, raster))[::997]
+        if dense_ws.planning_free.contains(
+            shapely.box(*(centres[r, c] - half), *(centres[r, c] + half))
+        )
+    ][:6]
     for k, (r, c) in enumerate(cells):
         heat[r, c] = k + 1.0
     pts, src = HeatmapSampler(dense_ws, raster, heat).sample(
@@ -85,9 +98,11 @@ def test_zero_heatmap_falls_back_to_uniform(dense_ws: Workspace) -> None:
     assert np.all(src == Source.UNIFORM)
 
 
-def test_constant_model_never_fails_where_rrt_star_succeeds(dense_ws: Workspace) -> None:
+def test_constant_model_plans_like_rrt_star() -> None:
+    ws = Workspace.from_mission(load_mission(BENCH / "dense_2.json"))
     model = ConstantModel()
     for name in ("neural-rrt-star", "neural-informed-rrt-star"):
-        r = Planner(name, model=model, iterations=4000, seed=0).plan(dense_ws)
-        assert r.success and r.inference_time_s > 0
-        assert dense_ws.path_violations(r.smoothed_path) == []
+        for seed in range(3):
+            r = Planner(name, model=model, iterations=2000, seed=seed).plan(ws)
+            assert r.success and r.inference_time_s > 0
+            assert ws.path_violations(r.smoothed_path) == []

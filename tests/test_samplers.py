@@ -41,7 +41,9 @@ def test_uniform_sampler_is_uniform_over_free_space(dense_ws: Workspace) -> None
     areas = np.array(
         [
             [
-                dense_ws.free.intersection(shapely.box(xs[i], ys[j], xs[i + 1], ys[j + 1])).area
+                dense_ws.planning_free.intersection(
+                    shapely.box(xs[i], ys[j], xs[i + 1], ys[j + 1])
+                ).area
                 for j in range(5)
             ]
             for i in range(5)

@@ -18,7 +18,9 @@ def test_segments_free_agrees_with_shapely_on_concave_map(dense_ws: Workspace) -
     a = rng.uniform(-10, 234, (10_000, 2))
     b = a + rng.normal(0, 25, (10_000, 2))
     ours = dense_ws.segments_free(a, b)
-    ref = shapely.covers(dense_ws.free, [LineString([p, q]) for p, q in zip(a, b, strict=True)])
+    ref = shapely.covers(
+        dense_ws.planning_free, [LineString([p, q]) for p, q in zip(a, b, strict=True)]
+    )
     assert 0.2 < ours.mean() < 0.8
     assert int((ours != ref).sum()) == 0
 
@@ -26,14 +28,18 @@ def test_segments_free_agrees_with_shapely_on_concave_map(dense_ws: Workspace) -
 def test_points_free_agrees_with_shapely(dense_ws: Workspace) -> None:
     rng = np.random.default_rng(8)
     p = rng.uniform(-10, 234, (20_000, 2))
-    assert np.array_equal(dense_ws.points_free(p), shapely.covers(dense_ws.free, shapely.points(p)))
+    assert np.array_equal(
+        dense_ws.points_free(p), shapely.covers(dense_ws.planning_free, shapely.points(p))
+    )
 
 
 def test_long_segments_cross_many_cells(dense_ws: Workspace) -> None:
     rng = np.random.default_rng(9)
     a = rng.uniform(0, 224, (2_000, 2))
     b = rng.uniform(0, 224, (2_000, 2))
-    ref = shapely.covers(dense_ws.free, [LineString([p, q]) for p, q in zip(a, b, strict=True)])
+    ref = shapely.covers(
+        dense_ws.planning_free, [LineString([p, q]) for p, q in zip(a, b, strict=True)]
+    )
     assert np.array_equal(dense_ws.segments_free(a, b), ref)
 
 

@@ -27,6 +27,11 @@ _QUAD_SEGS = 4
 _CHORD_FACTOR = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
 """Growing an offset radius by this makes the chords of its polygon clear the true curve."""
 
+PLANNING_MARGIN_M = 0.05
+"""Planners keep this much more than the clearance, metres, so that a path that grazes a zone
+still passes the final check after its coordinates are rounded to the 1e-7° of MISSION_ITEM_INT
+(about 1 cm)."""
+
 
 def _circle(center: tuple[float, float], radius: float, *, outside: bool) -> Polygon:
     """A circle as a polygon: circumscribed when ``outside`` (for exclusions), else inscribed."""
@@ -67,7 +72,11 @@ class Workspace:
     no_fly
         Each exclusion zone as a polygon, before clearance, in mission order (circles last).
     free
-        The free space: ``fence`` shrunk by the clearance minus ``no_fly`` grown by it.
+        The free space: ``fence`` shrunk by the clearance minus ``no_fly`` grown by it. The final
+        safety check (:meth:`validate_path`) uses this.
+    planning_free
+        ``free`` shrunk by :data:`PLANNING_MARGIN_M`: what the planners' queries
+        (:meth:`points_free`, :meth:`segments_free`) and the raster see.
     start, goal
         ``(2,)`` start and goal, metres.
     clearance_m
@@ -80,6 +89,7 @@ class Workspace:
     fence: BaseGeometry
     no_fly: list[Polygon]
     free: BaseGeometry
+    planning_free: BaseGeometry
     start: NDArray[np.float64]
     goal: NDArray[np.float64]
     clearance_m: float
@@ -132,12 +142,9 @@ class Workspace:
         MissionError
             As :meth:`from_mission`.
         """
-        obstacles = _offset(shapely.union_all(no_fly), clearance_m) if no_fly else Polygon()
-        free = shapely.make_valid(_offset(fence, -clearance_m).difference(obstacles))
-        free = shapely.union_all(
-            [g for g in getattr(free, "geoms", [free]) if isinstance(g, Polygon) and g.area > 0]
-        )
-        if free.is_empty:
+        free = _free_space(fence, no_fly, clearance_m)
+        planning_free = _free_space(fence, no_fly, clearance_m + PLANNING_MARGIN_M)
+        if planning_free.is_empty:
             raise MissionError(
                 "fence",
                 f"no free space is left inside the fence with clearance {clearance_m:g} m",
@@ -148,10 +155,11 @@ class Workspace:
             fence=fence,
             no_fly=no_fly,
             free=free,
+            planning_free=planning_free,
             start=np.asarray(start, dtype=np.float64),
             goal=np.asarray(goal, dtype=np.float64),
             clearance_m=float(clearance_m),
-            grid=build_edge_grid(_boundary_edges(free), free.bounds),
+            grid=build_edge_grid(_boundary_edges(planning_free), planning_free.bounds),
         )
         ws._check_endpoint("start", ws.start)
         ws._check_endpoint("goal", ws.goal)
@@ -182,20 +190,20 @@ class Workspace:
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
-        """``(xmin, ymin, xmax, ymax)`` of the free space, metres."""
-        xmin, ymin, xmax, ymax = self.free.bounds
+        """``(xmin, ymin, xmax, ymax)`` of the planning free space, metres."""
+        xmin, ymin, xmax, ymax = self.planning_free.bounds
         return float(xmin), float(ymin), float(xmax), float(ymax)
 
     def points_free(self, points: ArrayLike) -> NDArray[np.bool_]:
-        """Whether each of ``(N, 2)`` points (metres) is in free space."""
+        """Whether each of ``(N, 2)`` points (metres) is in the planning free space."""
         p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
         return points_free_many(self.grid, p)
 
     def segments_free(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.bool_]:
-        """Whether each segment ``a[i] → b[i]`` (``(N, 2)`` metres) stays in free space.
+        """Whether each segment ``a[i] → b[i]`` (``(N, 2)`` metres) stays in the planning free space.
 
-        Exact: the segment is tested against every boundary edge near it; touching the boundary
-        counts as not free.
+        Exact: the segment is tested against every boundary edge of :attr:`planning_free` near it;
+        touching the boundary counts as not free.
         """
         pa = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
         pb = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
@@ -231,6 +239,14 @@ class Workspace:
                 f"({p[i][0]:.2f}, {p[i][1]:.2f}) → ({p[min(i + 1, len(p) - 1)][0]:.2f}, "
                 f"{p[min(i + 1, len(p) - 1)][1]:.2f}) m leaves the free space; nothing was written"
             )
+
+
+def _free_space(fence: BaseGeometry, no_fly: list[Polygon], clearance_m: float) -> BaseGeometry:
+    obstacles = _offset(shapely.union_all(no_fly), clearance_m) if no_fly else Polygon()
+    free = shapely.make_valid(_offset(fence, -clearance_m).difference(obstacles))
+    return shapely.union_all(
+        [g for g in getattr(free, "geoms", [free]) if isinstance(g, Polygon) and g.area > 0]
+    )
 
 
 def _local_circle(frame: LocalFrame, c: GeoCircle, *, outside: bool) -> Polygon:
