@@ -8,10 +8,12 @@ show a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 from shapely.geometry import LineString
@@ -20,6 +22,7 @@ from . import __version__
 from .errors import UavPlannerError
 from .geometry.workspace import Workspace
 from .io import load_mission
+from .mavlink.items import FinalAction, Flavour
 from .mission import LatLon
 
 
@@ -58,9 +61,101 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def _radius(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected metres or 'auto', got {text!r}") from None
 
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .errors import PlanningError
+    from .export import OUTPUT_SUFFIXES, write_mission
+    from .planning.planners import Planner, PlannerOptions
+    from .planning.smoothing import SmoothingOptions
+
+    if args.out and Path(args.out).suffix.lower() not in OUTPUT_SUFFIXES:
+        raise UavPlannerError(f"--out {args.out}: use a {', '.join(OUTPUT_SUFFIXES)} file")
+    mission = load_mission(
+        args.mission, goal=args.goal, clearance_m=args.clearance, altitude_m=args.altitude
+    )
+    try:
+        options = PlannerOptions(
+            iterations=args.iterations,
+            step_m=args.step,
+            rewire_radius_m=args.rewire_radius,
+            time_budget_s=args.time_budget,
+            alpha=args.alpha,
+            smoothing=SmoothingOptions(
+                turn_radius_m=args.turn_radius, waypoint_spacing_m=args.waypoint_spacing
+            ),
+        )
+    except ValueError as e:
+        raise UavPlannerError(f"invalid option: {e}") from None
+    planner = Planner(args.planner, options, seed=args.seed)
+    recorder = None
+    if args.record:
+        from .record import RerunRecorder
+
+        ws = Workspace.from_mission(mission)
+        recorder = RerunRecorder(args.record, ws, planner.name)
+        result = planner.plan(ws, observer=recorder)
+        result = dataclasses.replace(result, mission=mission)
+        recorder.finish(result)
+    else:
+        result = planner.plan(mission)
+    if args.plot:
+        from .plot import plot_plan
+
+        plot_plan(result, args.plot)
+    summary = {
+        "planner": result.planner,
+        "success": result.success,
+        "path_length_m": round(result.smoothed.length_m, 3) if result.success else None,
+        "raw_path_length_m": round(result.raw.length_m, 3) if result.success else None,
+        "smoothness_rad": round(result.smoothed.smoothness_rad, 4) if result.success else None,
+        "planning_time_s": round(result.planning_time_s, 6),
+        "iterations": result.search.iterations,
+        "waypoints": [
+            [round(float(a), 8), round(float(b), 8), round(float(c), 3)]
+            for a, b, c in result.waypoints()
+        ]
+        if result.success
+        else [],
+    }
+    if not result.success:
+        if args.json:
+            print(json.dumps(summary))
+        raise PlanningError(
+            f"{result.planner} found no path in {result.search.iterations} iterations; "
+            "try more --iterations, a --time-budget, or a smaller --clearance"
+        )
+    final = FinalAction(args.final_action)
+    flavour = Flavour(args.flavour)
+    written = []
+    if args.out:
+        written.append(
+            write_mission(
+                result, args.out, fence=not args.no_fence, final_action=final, flavour=flavour
+            )
+        )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(
+            f"{result.planner}: {summary['path_length_m']:.1f} m (raw {summary['raw_path_length_m']:.1f} m), "
+            f"{len(summary['waypoints'])} waypoints, turning {summary['smoothness_rad']:.2f} rad, "
+            f"planned in {1000 * result.planning_time_s:.1f} ms"
+            + "".join(f"; wrote {p}" for p in written)
+            + (f"; recorded {args.record}" if args.record else "")
+            + (f"; plotted {args.plot}" if args.plot else "")
+        )
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import BenchConfig, run_bench, tables, write_outputs
 
     if args.runs < 1 or args.iterations < 1:
@@ -97,6 +192,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_validate)
+
+    from .planning.planners import RECIPES
+
+    p = sub.add_parser("plan", help="plan a route for a mission and write it")
+    p.add_argument("mission", help="a .plan, .geojson or local-map .json file")
+    p.add_argument(
+        "--planner",
+        default="neural-informed-rrt-star",
+        choices=list(RECIPES),
+        help="default: %(default)s",
+    )
+    p.add_argument("--iterations", type=int, default=1000, help="RRT* iterations (default 1000)")
+    p.add_argument("--step", type=float, help="steering step, m (default: 10 grid cells)")
+    p.add_argument(
+        "--rewire-radius", type=_radius, help="rewiring radius, m or 'auto' (default: the step)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--time-budget", type=float, help="wall-clock budget, s (inference included)")
+    p.add_argument(
+        "--alpha", type=float, default=0.5, help="weight of the learned heatmap (default 0.5)"
+    )
+    p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
+    p.add_argument(
+        "--clearance", type=float, help="clearance from zones and fence, m (overrides the file)"
+    )
+    p.add_argument("--altitude", type=float, help="altitude above home, m (overrides the file)")
+    p.add_argument(
+        "--turn-radius", type=float, default=5.0, help="corner radius of the smoothed path, m"
+    )
+    p.add_argument("--waypoint-spacing", type=float, help="longest leg between waypoints, m")
+    p.add_argument("--final-action", choices=[a.value for a in FinalAction], default="land")
+    p.add_argument(
+        "--flavour", choices=[f.value for f in Flavour], default="px4", help="autopilot conventions"
+    )
+    p.add_argument("--no-fence", action="store_true", help="leave the geofence out of a .plan")
+    p.add_argument("--out", help="write the route: .plan, .waypoints or .geojson")
+    p.add_argument("--record", help="write a rerun recording (.rrd)")
+    p.add_argument("--plot", help="write a PNG figure")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_plan)
 
     from .bench import DEFAULT_MAPS
 

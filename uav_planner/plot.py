@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from .geometry.workspace import Workspace
 from .io.atomic import write_bytes
+from .planning.planners import PlanResult
 
 PLANNER_COLOURS = {
     "rrt-star": "tab:blue",
@@ -84,5 +85,53 @@ def plot_paths(
     if paths:
         ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title)
+    fig.tight_layout()
+    save(fig, out)
+
+
+def draw_tree(ax: Axes, edges: ArrayLike, colour: str = "tab:blue") -> None:
+    """Tree edges ``(n, 2, 2)`` metres as thin lines."""
+    from matplotlib.collections import LineCollection
+
+    e = np.asarray(edges, dtype=np.float64).reshape(-1, 2, 2)
+    ax.add_collection(LineCollection(list(e), colors=colour, linewidths=0.4, alpha=0.6))
+
+
+def plot_plan(result: PlanResult, out: str | Path) -> None:
+    """One run: the map, the tree, the samples by source, the raw and smoothed paths (800 × 800 px)."""
+    from .planning.samplers import Source
+
+    fig, ax = plt.subplots(figsize=(8, 8))
+    ws = result.workspace
+    draw_workspace(ax, ws)
+    draw_tree(ax, result.search.tree.edges(), "0.55")
+    s, src = result.search.samples, result.search.sample_sources
+    for source, colour in (
+        (Source.NEURAL, "tab:orange"),
+        (Source.NEURAL_INFORMED, "tab:red"),
+        (Source.INFORMED, "tab:purple"),
+    ):
+        pick = src == source
+        if pick.any():
+            ax.plot(
+                s[pick, 0],
+                s[pick, 1],
+                ".",
+                ms=2,
+                color=colour,
+                alpha=0.6,
+                label=source.name.lower(),
+            )
+    draw_path(ax, result.raw_path, "raw path", PLANNER_COLOURS.get(result.planner, "tab:blue"))
+    draw_path(ax, result.smoothed_path, "smoothed path", "black", ls="--")
+    ax.legend(loc="upper right", fontsize=8)
+    ok = (
+        f"{result.raw.length_m:.1f} m raw, {result.smoothed.length_m:.1f} m smoothed"
+        if result.success
+        else "no path"
+    )
+    ax.set_title(
+        f"{result.mission.name}: {result.planner} ({ok}, {1000 * result.planning_time_s:.1f} ms)"
+    )
     fig.tight_layout()
     save(fig, out)
