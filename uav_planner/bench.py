@@ -112,6 +112,8 @@ class BenchConfig:
         Add OMPL's planners (needs the ``bench`` extra).
     progress
         Show a progress bar on stderr.
+    record_dir
+        Write a rerun recording of run 0 of every planner on every map here.
     """
 
     maps_dir: Path = DEFAULT_MAPS
@@ -122,6 +124,7 @@ class BenchConfig:
     time_budget_s: float | None = None
     ompl: bool = False
     progress: bool = True
+    record_dir: Path | None = None
 
 
 def load_maps(maps_dir: Path) -> list[BenchMap]:
@@ -199,11 +202,15 @@ class BenchResult:
         One dict per run, keyed by :data:`CSV_COLUMNS` and :data:`EXTRA_COLUMNS`.
     paths
         The first successful raw path per ``(map, planner)``, metres.
+    curves
+        Best cost / optimum after every iteration, ``(runs, iterations)`` per ``(map, planner)``
+        (our planners only).
     """
 
     maps: list[BenchMap]
     rows: list[dict[str, Any]]
     paths: dict[tuple[str, str], np.ndarray]
+    curves: dict[tuple[str, str], np.ndarray]
 
 
 def run_bench(config: BenchConfig) -> BenchResult:
@@ -236,12 +243,30 @@ def run_bench(config: BenchConfig) -> BenchResult:
     total = len(maps) * (len(planners) + len(ompl_names)) * config.runs
     rows: list[dict[str, Any]] = []
     paths: dict[tuple[str, str], np.ndarray] = {}
+    curves: dict[tuple[str, str], np.ndarray] = {}
     with tqdm(total=total, desc="bench", unit="run", disable=not config.progress) as bar:
         for mi, m in enumerate(maps):
             for planner in planners:
+                curve = np.full((config.runs, config.iterations), np.inf)
                 for run in range(config.runs):
                     seed = 1000 * mi + run
-                    r = planner.plan(m.workspace, rng=np.random.default_rng(seed))
+                    recorder = None
+                    if config.record_dir is not None and run == 0:
+                        from .record import RerunRecorder
+
+                        path = Path(config.record_dir) / f"{m.name}_{planner.name}.rrd"
+                        recorder = RerunRecorder(path, m.workspace, planner.name)
+                    r = planner.plan(
+                        m.workspace, rng=np.random.default_rng(seed), observer=recorder
+                    )
+                    if recorder is not None:
+                        recorder.finish(r)
+                    best = r.search.best_cost / m.optimum_m
+                    curve[run, : len(best)] = best
+                    if (
+                        len(best) and len(best) < config.iterations
+                    ):  # stopped early: hold the last value
+                        curve[run, len(best) :] = best[-1]
                     rows.append(
                         _row(
                             m,
@@ -264,6 +289,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
                     if r.success:
                         paths.setdefault((m.name, planner.name), r.raw_path)
                     bar.update()
+                curves[(m.name, planner.name)] = curve
             for name in ompl_names:
                 from .bench_ompl import run_ompl
 
@@ -292,7 +318,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
                     if o.success:
                         paths.setdefault((m.name, name), o.path)
                     bar.update()
-    return BenchResult(maps, rows, paths)
+    return BenchResult(maps, rows, paths, curves)
 
 
 def _fmt(values: np.ndarray, scale: float = 1.0, digits: int = 1) -> str:
@@ -355,8 +381,8 @@ def tables(rows: list[dict[str, Any]]) -> str:
 
 
 def write_outputs(result: BenchResult, out_dir: Path) -> None:
-    """Write ``runs.csv``, ``tables.md`` and one PNG per map into ``out_dir``."""
-    from .plot import plot_paths
+    """Write ``runs.csv``, ``tables.md``, one PNG per map, one per category and convergence curves."""
+    from .plot import plot_category, plot_convergence, plot_paths
 
     out = Path(out_dir)
     rows = result.rows
@@ -370,3 +396,31 @@ def write_outputs(result: BenchResult, out_dir: Path) -> None:
         named = {p: path for (mn, p), path in result.paths.items() if mn == m.name}
         named["optimum"] = m.optimal_path
         plot_paths(m.workspace, named, out / f"{m.name}.png", title=f"{m.name} ({m.category})")
+    for category in dict.fromkeys(m.category for m in result.maps):
+        members = [m for m in result.maps if m.category == category]
+        plot_category(
+            [
+                (
+                    m.name,
+                    m.workspace,
+                    {p: path for (mn, p), path in result.paths.items() if mn == m.name},
+                )
+                for m in members
+            ],
+            out / f"category_{category}.png",
+            title=f"{category} maps",
+        )
+        planners = list(dict.fromkeys(p for (_, p) in result.curves))
+        stacked = {
+            p: np.concatenate(
+                [result.curves[(m.name, p)] for m in members if (m.name, p) in result.curves]
+            )
+            for p in planners
+        }
+        plot_convergence(
+            stacked,
+            out / f"convergence_{category}.png",
+            optimum_m=1.0,
+            title=f"{category} maps: best cost over iterations (median, IQR)",
+            ylabel="best path length / optimum",
+        )

@@ -169,6 +169,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         time_budget_s=args.time_budget,
         ompl=args.ompl,
         progress=not args.no_progress,
+        record_dir=Path(args.record_dir) if args.record_dir else None,
     )
     result = run_bench(config)
     write_outputs(result, config.out_dir)
@@ -248,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--record-dir", help="write a rerun recording of run 0 per planner per map here")
     p.set_defaults(func=_cmd_bench)
     return parser
 

@@ -63,6 +63,12 @@ def draw_path(
         ax.plot(p[:, 0], p[:, 1], label=label, color=colour, lw=1.8, **style)
 
 
+def legend(ax: Axes) -> None:
+    """A small legend, if anything is labelled."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=8)
+
+
 def save(fig: plt.Figure, out: str | Path, dpi: int = 100) -> None:
     """Write ``fig`` as PNG atomically and close it."""
     buf = io.BytesIO()
@@ -82,8 +88,7 @@ def plot_paths(
             draw_path(ax, p, name, "black", ls="--", alpha=0.7)
         else:
             draw_path(ax, p, name, PLANNER_COLOURS.get(name))
-    if paths:
-        ax.legend(loc="upper right", fontsize=8)
+    legend(ax)
     ax.set_title(title)
     fig.tight_layout()
     save(fig, out)
@@ -124,7 +129,7 @@ def plot_plan(result: PlanResult, out: str | Path) -> None:
             )
     draw_path(ax, result.raw_path, "raw path", PLANNER_COLOURS.get(result.planner, "tab:blue"))
     draw_path(ax, result.smoothed_path, "smoothed path", "black", ls="--")
-    ax.legend(loc="upper right", fontsize=8)
+    legend(ax)
     ok = (
         f"{result.raw.length_m:.1f} m raw, {result.smoothed.length_m:.1f} m smoothed"
         if result.success
@@ -134,4 +139,123 @@ def plot_plan(result: PlanResult, out: str | Path) -> None:
         f"{result.mission.name}: {result.planner} ({ok}, {1000 * result.planning_time_s:.1f} ms)"
     )
     fig.tight_layout()
+    save(fig, out)
+
+
+def _ellipse_ring(ws: Workspace, c_best: float) -> np.ndarray:
+    from .planning.samplers import Ellipse
+
+    e = Ellipse.informed(ws.start, ws.goal, c_best)
+    t = np.linspace(0.0, 2 * np.pi, 181)
+    ca, sa = np.cos(e.angle), np.sin(e.angle)
+    u, v = e.a * np.cos(t), e.b * np.sin(t)
+    return np.stack([e.center[0] + u * ca - v * sa, e.center[1] + u * sa + v * ca], 1)
+
+
+def plot_comparison(results: Mapping[str, PlanResult], out: str | Path, title: str = "") -> None:
+    """The paper's Fig. 1: each planner's tree, samples and path, and all final paths (2 × 2).
+
+    Neural samples are orange and the informed ellipse of the final cost is dashed magenta.
+    Expects up to three planners; the fourth panel overlays every final path.
+    """
+    from .planning.samplers import Source
+
+    fig, axes = plt.subplots(2, 2, figsize=(12, 12))
+    flat = list(axes.ravel())
+    for ax, (name, r) in zip(flat[:3], list(results.items())[:3], strict=False):
+        draw_workspace(ax, r.workspace)
+        draw_tree(ax, r.search.tree.edges(), "0.6")
+        s, src = r.search.samples, r.search.sample_sources
+        neural = (src == Source.NEURAL) | (src == Source.NEURAL_INFORMED)
+        if neural.any():
+            ax.plot(
+                s[neural, 0],
+                s[neural, 1],
+                ".",
+                ms=2.5,
+                color="tab:orange",
+                alpha=0.7,
+                label="neural samples",
+            )
+        if r.success and name.endswith("informed-rrt-star"):
+            ring = _ellipse_ring(r.workspace, r.raw.length_m)
+            ax.plot(ring[:, 0], ring[:, 1], "--", color="magenta", lw=1.2, label="informed ellipse")
+        draw_path(ax, r.raw_path, "path", PLANNER_COLOURS.get(name))
+        ok = (
+            f"{r.raw.length_m:.1f} m, {1000 * r.planning_time_s:.1f} ms" if r.success else "no path"
+        )
+        ax.set_title(f"{name} ({ok})")
+        legend(ax)
+        ax.autoscale_view()
+    last = flat[3]
+    first = next(iter(results.values()))
+    draw_workspace(last, first.workspace)
+    for name, r in results.items():
+        draw_path(last, r.raw_path, name, PLANNER_COLOURS.get(name))
+    legend(last)
+    last.set_title("all final paths")
+    for ax in flat[len(results) : 3]:
+        ax.axis("off")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, out)
+
+
+def plot_convergence(
+    curves: Mapping[str, ArrayLike],
+    out: str | Path,
+    optimum_m: float | None = None,
+    title: str = "",
+    ylabel: str = "best path length (m)",
+) -> None:
+    """Best cost against iteration: the median over runs and its interquartile band per planner.
+
+    ``curves[name]`` is ``(runs, iterations)`` best costs (``inf`` before a solution), in metres or
+    as a ratio to the optimum (then pass ``optimum_m=1`` and a matching ``ylabel``).
+    """
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for name, c in curves.items():
+        # Unsolved runs count as +inf, so the median and quartiles show only once most runs
+        # (at least half, and three quarters for the upper quartile) have a path.
+        a = np.asarray(c, dtype=np.float64)
+        its = np.arange(1, a.shape[1] + 1)
+        with np.errstate(invalid="ignore"):
+            lo, med, hi = np.percentile(a, [25, 50, 75], axis=0, method="lower")
+        solved = np.isfinite(med)
+        hi = np.where(np.isfinite(hi), hi, np.nan)
+        colour = PLANNER_COLOURS.get(name)
+        ax.plot(its[solved], med[solved], label=name, color=colour)
+        ax.fill_between(its[solved], lo[solved], hi[solved], color=colour, alpha=0.15)
+    if optimum_m is not None:
+        ax.axhline(optimum_m, color="black", ls="--", lw=1, label="optimum")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save(fig, out)
+
+
+def plot_category(
+    maps: list[tuple[str, Workspace, Mapping[str, ArrayLike]]], out: str | Path, title: str = ""
+) -> None:
+    """One row of maps of a category, each with every planner's path (for the benchmark)."""
+    n = max(len(maps), 1)
+    fig, axes = plt.subplots(1, n, figsize=(4 * n, 4.4), squeeze=False)
+    for ax, (name, ws, paths) in zip(axes[0], maps, strict=False):
+        draw_workspace(ax, ws)
+        for planner, p in paths.items():
+            draw_path(ax, p, planner, PLANNER_COLOURS.get(planner))
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    legend: dict[str, object] = {}
+    for ax in axes[0]:
+        for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(label, h)
+    handles, labels = list(legend.values()), list(legend)
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     save(fig, out)

@@ -63,8 +63,6 @@ class RerunRecorder(Observer):
         The workspace planned on.
     planner
         Planner name (the recording's application id suffix).
-    heatmap
-        ``(224, 224)`` probability map to record (neural planners).
     snapshot_every
         Smallest interval between tree snapshots, iterations.
     """
@@ -74,7 +72,6 @@ class RerunRecorder(Observer):
         path: str | Path,
         ws: Workspace,
         planner: str = "plan",
-        heatmap: NDArray[np.floating] | None = None,
         snapshot_every: int = MIN_SNAPSHOT_EVERY,
     ) -> None:
         self.path = Path(path)
@@ -87,9 +84,9 @@ class RerunRecorder(Observer):
         self._pending: dict[int, list[NDArray[np.float64]]] = {}
         self._nodes: list[NDArray[np.float64]] = [ws.start.copy()]
         self._parents: list[int] = [-1]
-        self._static(heatmap)
+        self._static()
 
-    def _static(self, heatmap: NDArray[np.floating] | None) -> None:
+    def _static(self) -> None:
         from .geometry.raster import Raster
 
         rec, ws = self.rec, self.ws
@@ -119,17 +116,6 @@ class RerunRecorder(Observer):
         rec.log(
             "grid/obstacles", rr.Image((~occ).astype(np.uint8) * 255, color_model="L"), static=True
         )
-        if heatmap is not None:
-            rec.log(
-                "grid/heatmap",
-                rr.DepthImage(
-                    np.asarray(heatmap, dtype=np.float32),
-                    meter=1.0,
-                    colormap="viridis",
-                    depth_range=[0.0, 1.0],
-                ),
-                static=True,
-            )
 
     def on_iteration(
         self,
@@ -202,7 +188,18 @@ class RerunRecorder(Observer):
             )
 
     def finish(self, plan: PlanResult) -> None:
-        """Log the raw and smoothed paths and the mission waypoints, then close the file."""
+        """Log the heatmap, the raw and smoothed paths and the mission waypoints; close the file."""
+        if plan.heatmap is not None:
+            self.rec.log(
+                "grid/heatmap",
+                rr.DepthImage(
+                    np.asarray(plan.heatmap, dtype=np.float32),
+                    meter=1.0,
+                    colormap="viridis",
+                    depth_range=[0.0, 1.0],
+                ),
+                static=True,
+            )
         self.rec.set_time("iteration", sequence=max(plan.search.iterations - 1, 0))
         if plan.success:
             self.rec.log(
