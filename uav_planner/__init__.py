@@ -19,21 +19,37 @@ from .errors import (
     PlanningError,
     UavPlannerError,
 )
+from .export import write_mission
 from .geometry.workspace import Workspace
 from .io import load_mission
+from .mavlink.items import FinalAction, Flavour, MissionItem, fence_items, rally_items, route_items
 from .mission import GeoCircle, Mission
+from .planning.planners import RECIPES, Planner, PlannerOptions, PlanResult
+from .planning.smoothing import SmoothingOptions
 
 __all__ = [
+    "RECIPES",
+    "FinalAction",
+    "Flavour",
     "GeoCircle",
     "MavlinkError",
     "MavlinkResult",
     "Mission",
     "MissionError",
     "MissionFileError",
+    "MissionItem",
     "ModelError",
+    "PlanResult",
+    "Planner",
+    "PlannerOptions",
     "PlanningError",
+    "SmoothingOptions",
     "UavPlannerError",
     "Workspace",
     "__version__",
+    "fence_items",
     "load_mission",
+    "rally_items",
+    "route_items",
+    "write_mission",
 ]
