@@ -45,8 +45,10 @@ def draw_workspace(ax: Axes, ws: Workspace) -> None:
     for zone in ws.no_fly:
         _polygons(ax, zone, color="0.35", lw=0)
     if ws.clearance_m > 0:
-        obstacles = ws.fence.difference(ws.free)
-        _polygons(ax, obstacles, color="0.35", alpha=0.35, lw=0)
+        for poly in getattr(ws.free, "geoms", [ws.free]):
+            for ring in [poly.exterior, *poly.interiors]:
+                x, y = ring.xy
+                ax.plot(x, y, color="tab:red", lw=0.6, ls="--")
     ax.plot(*ws.start, "o", color="red", ms=7, zorder=5)
     ax.plot(*ws.goal, "*", color="green", ms=12, zorder=5)
     ax.set_aspect("equal")
@@ -66,7 +68,7 @@ def draw_path(
 def legend(ax: Axes) -> None:
     """A small legend, if anything is labelled."""
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
 
 
 def save(fig: plt.Figure, out: str | Path, dpi: int = 100) -> None:
@@ -136,7 +138,8 @@ def plot_plan(result: PlanResult, out: str | Path) -> None:
         else "no path"
     )
     ax.set_title(
-        f"{result.mission.name}: {result.planner} ({ok}, {1000 * result.planning_time_s:.1f} ms)"
+        f"{result.mission.name}\n{result.planner}: {ok}, {1000 * result.planning_time_s:.1f} ms",
+        fontsize=10,
     )
     fig.tight_layout()
     save(fig, out)
