@@ -108,6 +108,21 @@ class MissionItem:
         return self.command in POSITION_COMMANDS and not (self.x == 0 and self.y == 0)
 
 
+_LOCAL_FRAMES = frozenset({1, 4, 7, 8, 9, 12, 13, 20, 21})
+_MISSION_FRAMES = frozenset({MAV_FRAME_MISSION})
+
+
+def position_scale(frame: int) -> float:
+    """How MISSION_ITEM_INT scales x/y in ``frame`` relative to the float MISSION_ITEM (and to a
+    QGC WPL file): 1e7 for global frames (degrees·1e7), 1e4 for local frames (metres·1e4), 1 for
+    MAV_FRAME_MISSION, whose x/y are plain parameters."""
+    if frame in _MISSION_FRAMES:
+        return 1.0
+    if frame in _LOCAL_FRAMES:
+        return 1e4
+    return 1e7
+
+
 def deg_e7(value: float) -> int:
     """Degrees to the int32 degrees·1e7 of MISSION_ITEM_INT (rounded to nearest)."""
     return round(value * 1e7)

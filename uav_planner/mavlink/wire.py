@@ -1,0 +1,229 @@
+"""What the client and the simulated vehicle share on the wire: links, signing keys, item
+conversion and item comparison.
+
+Import this module (or :mod:`uav_planner.mavlink`) before anything else imports pymavlink, so that
+MAVLink 2 is selected.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from pymavlink import mavutil
+
+from ..errors import MavlinkError, MavlinkResult
+from .items import MissionItem, position_scale
+
+mavlink = mavutil.mavlink
+
+MISSION_TYPE_NAMES: dict[int, str] = {0: "mission", 1: "fence", 2: "rally", 255: "all"}
+"""mission_type → the name used in errors and the CLI."""
+
+_HEX_KEY = re.compile(r"[0-9a-fA-F]{64}")
+
+
+def signing_key(text: str) -> bytes:
+    """The 32-byte MAVLink 2 signing secret for a key given on a command line or in code.
+
+    Parameters
+    ----------
+    text
+        64 hexadecimal digits (the raw key), or a passphrase, hashed with SHA-256 as MAVProxy's
+        ``signing setup`` does.
+
+    Returns
+    -------
+    bytes
+        The 32-byte secret.
+
+    Raises
+    ------
+    MavlinkError
+        ``SIGNING`` if ``text`` is empty.
+    """
+    if not text:
+        raise MavlinkError(MavlinkResult.SIGNING, "signing", "the signing key is empty")
+    if _HEX_KEY.fullmatch(text):
+        return bytes.fromhex(text)
+    return hashlib.sha256(text.encode("utf-8")).digest()
+
+
+def open_link(url: str, *, source_system: int, source_component: int) -> Any:
+    """Open a pymavlink connection (``udpin:``, ``udpout:``, ``tcp:``, ``tcpin:``, serial ``DEV,BAUD``).
+
+    Raises
+    ------
+    MavlinkError
+        ``CONNECTION_FAILED`` if the address is malformed or cannot be opened.
+    """
+    device, baud = url, 115200
+    if "," in url and not url.startswith(("udp", "tcp")):
+        device, _, baud_text = url.partition(",")
+        try:
+            baud = int(baud_text)
+        except ValueError:
+            raise MavlinkError(
+                MavlinkResult.CONNECTION_FAILED, f"connect({url})", f"bad baud rate {baud_text!r}"
+            ) from None
+    try:
+        return mavutil.mavlink_connection(
+            device,
+            baud=baud,
+            source_system=source_system,
+            source_component=source_component,
+            autoreconnect=False,
+        )
+    except (OSError, ValueError, mavutil.mavlink.MAVError) as e:
+        raise MavlinkError(MavlinkResult.CONNECTION_FAILED, f"connect({url})", str(e)) from None
+
+
+def enable_signing(link: Any, key: bytes) -> None:
+    """Sign everything ``link`` sends with ``key`` and refuse every unsigned or badly signed packet.
+
+    Refused packets come out of ``recv_match`` as ``BAD_DATA`` with reason "Invalid signature".
+    """
+
+    def refuse(_mav: Any, _msg_id: int) -> bool:
+        return False
+
+    link.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=refuse)
+
+
+def is_signed(msg: Any) -> bool:
+    """Whether a received message carried a MAVLink 2 signature (checked or not)."""
+    header = getattr(msg, "_header", None)
+    return bool(header is not None and header.incompat_flags & mavlink.MAVLINK_IFLAG_SIGNED)
+
+
+def item_from_msg(msg: Any) -> MissionItem:
+    """A MISSION_ITEM_INT or (deprecated, float) MISSION_ITEM message as a :class:`MissionItem`."""
+    x, y = msg.x, msg.y
+    if msg.get_type() == "MISSION_ITEM":
+        scale = position_scale(msg.frame)
+        x, y = round(x * scale), round(y * scale)
+    return MissionItem(
+        command=int(msg.command),
+        frame=int(msg.frame),
+        x=int(x),
+        y=int(y),
+        z=float(msg.z),
+        param1=float(msg.param1),
+        param2=float(msg.param2),
+        param3=float(msg.param3),
+        param4=float(msg.param4),
+        autocontinue=bool(msg.autocontinue),
+        mission_type=int(msg.mission_type),
+    )
+
+
+def send_item(
+    link: Any, item: MissionItem, seq: int, target: tuple[int, int], *, current: int = 0
+) -> None:
+    """Send ``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``."""
+    link.mav.mission_item_int_send(
+        target[0],
+        target[1],
+        seq,
+        item.frame,
+        item.command,
+        current,
+        int(item.autocontinue),
+        item.param1,
+        item.param2,
+        item.param3,
+        item.param4,
+        item.x,
+        item.y,
+        item.z,
+        item.mission_type,
+    )
+
+
+def send_float_item(
+    link: Any, item: MissionItem, seq: int, target: tuple[int, int], *, current: int = 0
+) -> None:
+    """Send ``item`` as the deprecated float MISSION_ITEM (positions in degrees)."""
+    scale = position_scale(item.frame)
+    link.mav.mission_item_send(
+        target[0],
+        target[1],
+        seq,
+        item.frame,
+        item.command,
+        current,
+        int(item.autocontinue),
+        item.param1,
+        item.param2,
+        item.param3,
+        item.param4,
+        item.x / scale,
+        item.y / scale,
+        item.z,
+        item.mission_type,
+    )
+
+
+def _same_float(a: float, b: float) -> bool:
+    # Parameters travel as float32, so a value comes back rounded to about 7 digits.
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-6)
+
+
+def item_differences(sent: MissionItem, got: MissionItem) -> list[str]:
+    """The fields in which ``got`` differs from ``sent``: integers exactly, floats to float32
+    precision (NaN equals NaN). Empty if they match."""
+    diffs = [
+        f"{name} {getattr(sent, name)!r} != {getattr(got, name)!r}"
+        for name in ("command", "frame", "x", "y", "autocontinue", "mission_type")
+        if getattr(sent, name) != getattr(got, name)
+    ]
+    diffs += [
+        f"{name} {getattr(sent, name)!r} != {getattr(got, name)!r}"
+        for name in ("z", "param1", "param2", "param3", "param4")
+        if not _same_float(getattr(sent, name), getattr(got, name))
+    ]
+    return diffs
+
+
+def compare_items(sent: Sequence[MissionItem], got: Sequence[MissionItem], call: str) -> None:
+    """Raise unless ``got`` (read back) matches ``sent`` item by item.
+
+    Raises
+    ------
+    MavlinkError
+        ``VERIFY_MISMATCH`` naming the first item that differs, or the counts.
+    """
+    if len(sent) != len(got):
+        raise MavlinkError(
+            MavlinkResult.VERIFY_MISMATCH,
+            call,
+            f"uploaded {len(sent)} items but the vehicle holds {len(got)}",
+        )
+    for seq, (a, b) in enumerate(zip(sent, got, strict=True)):
+        diffs = item_differences(a, b)
+        if diffs:
+            raise MavlinkError(
+                MavlinkResult.VERIFY_MISMATCH, call, f"item {seq} differs: {'; '.join(diffs)}"
+            )
+
+
+def mission_result(value: int) -> MavlinkResult:
+    """The :class:`MavlinkResult` of a MAV_MISSION_RESULT value (unknown values: ``MAV_MISSION_ERROR``)."""
+    if 0 <= value < MavlinkResult.TIMEOUT and value in MavlinkResult._value2member_map_:
+        return MavlinkResult(value)
+    return MavlinkResult.MAV_MISSION_ERROR
+
+
+def result_name(value: int) -> str:
+    """The MAV_MISSION_RESULT name of ``value`` (``MAV_MISSION_NO_SPACE``), or the number."""
+    result = mission_result(value)
+    return result.name if result == value else f"MAV_MISSION_RESULT {value}"
+
+
+Progress = Callable[[int, int], None]
+"""Progress callback: ``(items done, items in all)``."""

@@ -1,0 +1,677 @@
+"""A simulated MAVLink autopilot: heartbeat, the vehicle side of the mission protocol for
+missions, geofences and rally points (with the refusals a real autopilot gives), and a simple
+kinematic flight of the mission, all over a real pymavlink link on UDP or TCP.
+
+It runs in a background thread (:meth:`SimVehicle.start` / :meth:`SimVehicle.stop`) for tests,
+or in the foreground (:meth:`SimVehicle.run`) for ``uav-planner sim``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from ..mavlink import items as mi
+from ..mavlink.items import Flavour, MissionItem
+from ..mavlink.wire import (
+    enable_signing,
+    item_from_msg,
+    mavlink,
+    open_link,
+    send_float_item,
+    send_item,
+)
+from .faults import Faults, FaultyQueue
+
+log = logging.getLogger(__name__)
+
+_MISSION_FRAMES = frozenset({0, 2, 3, 5, 6, 10, 11})
+_FENCE_FRAMES = frozenset({0, 3, 5, 6})
+_GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+_AMSL_FRAMES = frozenset({0, 5})
+_FENCE_COMMANDS = frozenset(range(5000, 5005))
+_POLYGON_COMMANDS = frozenset({5001, 5002})
+_CIRCLE_COMMANDS = frozenset({5003, 5004})
+_RALLY_COMMANDS = frozenset({mi.MAV_CMD_NAV_RALLY_POINT})
+_ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+_REREQUEST_GAP_S = 0.03
+"""Wall seconds after a request within which a copy of the previous item is taken for a duplicate."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """How the simulated vehicle behaves.
+
+    Attributes
+    ----------
+    flavour
+        ArduPilot (HEARTBEAT.autopilot 3; mission item 0 is home and is not flown) or PX4 (12).
+    system_id, component_id
+        The vehicle's MAVLink ids.
+    home
+        ``(lat, lon, amsl)``: degrees, degrees, metres.
+    capacity
+        Most items held per mission type ``(mission, fence, rally)``; more is refused with
+        MAV_MISSION_NO_SPACE.
+    speed_m_s, climb_m_s
+        Flight speed along legs and vertical speed, metres per simulated second.
+    time_scale
+        Simulated seconds per wall-clock second (e.g. 50 to fly a 2 km route in a second or two).
+    position_rate_hz
+        GLOBAL_POSITION_INT messages per wall-clock second while flying.
+    faults
+        Link faults (loss each way, duplicates, delay, reordering).
+    seed
+        Seed of the fault generator.
+    signing_key
+        32-byte MAVLink 2 key: when set, everything sent is signed and unsigned or badly signed
+        commands are refused.
+    force_nack
+        ``(MAV_MISSION_RESULT, seq)``: refuse item ``seq`` of every upload with that result
+        (``seq`` = -1 refuses the MISSION_COUNT), for tests of the client's error reports.
+    legacy_requests
+        Ask for upload items with the deprecated MISSION_REQUEST instead of MISSION_REQUEST_INT.
+    accept_float_items
+        Take float MISSION_ITEM uploads; real vehicles ignore them, and so does this one by default.
+    answer_float_requests
+        Answer the deprecated MISSION_REQUEST with a float MISSION_ITEM (off: only
+        MISSION_REQUEST_INT is answered).
+    upload_timeout_s
+        An upload with no item for this long (wall seconds) is abandoned; the old items stay.
+    """
+
+    flavour: Flavour = Flavour.ARDUPILOT
+    system_id: int = 1
+    component_id: int = mavlink.MAV_COMP_ID_AUTOPILOT1
+    home: tuple[float, float, float] = LOCAL_MAP_ORIGIN
+    capacity: tuple[int, int, int] = (724, 84, 20)
+    speed_m_s: float = 10.0
+    climb_m_s: float = 3.0
+    time_scale: float = 1.0
+    position_rate_hz: float = 10.0
+    faults: Faults = field(default_factory=Faults)
+    seed: int = 0
+    signing_key: bytes | None = None
+    force_nack: tuple[int, int] | None = None
+    legacy_requests: bool = False
+    accept_float_items: bool = False
+    answer_float_requests: bool = False
+    upload_timeout_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "speed_m_s",
+            "climb_m_s",
+            "time_scale",
+            "position_rate_hz",
+            "upload_timeout_s",
+        ):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be a positive number, got {v}")
+        if self.signing_key is not None and len(self.signing_key) != 32:
+            raise ValueError("signing_key must be 32 bytes")
+
+
+@dataclass(frozen=True)
+class SimStats:
+    """Counters of a simulated vehicle's link.
+
+    Attributes
+    ----------
+    received
+        Messages accepted from the ground station (after loss).
+    rejected_signature
+        Packets refused for a bad or missing signature.
+    dropped_in, dropped_out
+        Packets lost by fault injection, each way.
+    duplicated
+        Packets delivered twice.
+    uploads
+        Uploads completed, all mission types.
+    """
+
+    received: int
+    rejected_signature: int
+    dropped_in: int
+    dropped_out: int
+    duplicated: int
+    uploads: int
+
+
+@dataclass
+class _Upload:
+    mission_type: int
+    count: int
+    items: list[MissionItem]
+    last_activity: float
+    last_request: float
+
+
+@dataclass
+class _Leg:
+    seq: int
+    target: np.ndarray | None  # (x, y, z) local metres, z above home; None: reached at once
+    then_land: bool = False
+    hold: bool = False  # stay at the target when reached (loiter, land)
+
+
+class _Outbox:
+    """Stands in for the link as pymavlink's write target, so that sent packets go through the
+    fault queue."""
+
+    def __init__(self, vehicle: SimVehicle) -> None:
+        self._vehicle = vehicle
+
+    def write(self, buf: bytes) -> None:
+        self._vehicle._send_raw(bytes(buf))
+
+
+class SimVehicle:
+    """A simulated autopilot on a MAVLink link.
+
+    Parameters
+    ----------
+    listen
+        pymavlink connection string for the vehicle's side: ``udpin:127.0.0.1:0`` or
+        ``tcpin:127.0.0.1:0`` (port 0: a free port; see :attr:`client_url`), or ``udpout:HOST:PORT``
+        towards a ground station that listens.
+    config
+        Behaviour, faults, signing.
+
+    Raises
+    ------
+    MavlinkError
+        ``CONNECTION_FAILED`` if the address cannot be opened.
+    """
+
+    def __init__(self, listen: str = "udpin:127.0.0.1:0", config: SimConfig | None = None) -> None:
+        self.config = cfg = config or SimConfig()
+        self._link = open_link(
+            listen, source_system=cfg.system_id, source_component=cfg.component_id
+        )
+        self.listen = listen
+        if cfg.signing_key is not None:
+            enable_signing(self._link, cfg.signing_key)
+        rng = np.random.default_rng(cfg.seed)
+        self._in: FaultyQueue[Any] = FaultyQueue(cfg.faults, cfg.faults.drop_in, rng)
+        self._out: FaultyQueue[bytes] = FaultyQueue(cfg.faults, cfg.faults.drop_out, rng)
+        self._link.mav.file = _Outbox(self)
+        self._frame = LocalFrame(cfg.home[0], cfg.home[1], cfg.home[2])
+        self._stored: dict[int, list[MissionItem]] = {0: [], 1: [], 2: []}
+        self._upload: _Upload | None = None
+        self._last_done: tuple[int, int] | None = None
+        self._gcs = (255, 0)
+        self._received = 0
+        self._rejected = 0
+        self._uploads = 0
+        self.silent = False
+        """When True the vehicle neither answers nor sends anything (a lost link)."""
+        self.armed = False
+        self._current = 0
+        self._legs: list[_Leg] = []
+        self._flying = False
+        self._pos = np.zeros(3)
+        self._t0 = time.monotonic()
+        self._next_beat = 0.0
+        self._next_position = 0.0
+        self._next_current = 0.0
+        self._complete = False
+        self._last_step = self._t0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- life cycle ------------------------------------------------------------------------
+
+    @property
+    def client_url(self) -> str:
+        """The connection string a ground station uses to reach this vehicle."""
+        kind, _, rest = self.listen.partition(":")
+        host = rest.rsplit(":", 1)[0]
+        if kind == "udpin":
+            return f"udpout:{host}:{self._link.port.getsockname()[1]}"
+        if kind == "tcpin":
+            return f"tcp:{host}:{self._link.listen.getsockname()[1]}"
+        if kind == "udpout":
+            return f"udpin:{rest}"
+        return self.listen
+
+    def start(self) -> SimVehicle:
+        """Run the vehicle in a background (daemon) thread; returns ``self``."""
+        if self._thread is not None:
+            raise RuntimeError("the simulated vehicle is already running")
+        self._stop.clear()
+        self._thread = threading.Thread(target=self.run, name="sim-vehicle", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Stop the background thread (waiting at most ``timeout_s`` seconds) and close the link."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+            if self._thread.is_alive():
+                log.warning("simulated vehicle thread did not stop within %g s", timeout_s)
+            self._thread = None
+        self._link.close()
+
+    def __enter__(self) -> SimVehicle:
+        return self.start()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.stop()
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Serve the link until :meth:`stop` (or for ``duration_s`` wall seconds)."""
+        end = None if duration_s is None else time.monotonic() + duration_s
+        while not self._stop.is_set() and (end is None or time.monotonic() < end):
+            self._tick()
+
+    # -- state seen from tests -------------------------------------------------------------
+
+    def items(self, mission_type: int = mi.MISSION_TYPE_MISSION) -> list[MissionItem]:
+        """The items the vehicle holds for ``mission_type``."""
+        return list(self._stored[mission_type])
+
+    def stats(self) -> SimStats:
+        """Link counters so far."""
+        return SimStats(
+            received=self._received,
+            rejected_signature=self._rejected,
+            dropped_in=self._in.dropped,
+            dropped_out=self._out.dropped,
+            duplicated=self._in.duplicated + self._out.duplicated,
+            uploads=self._uploads,
+        )
+
+    @property
+    def position(self) -> tuple[float, float, float]:
+        """Current ``(lat, lon, altitude above home)``: degrees, degrees, metres."""
+        lat, lon = self._frame.to_geo(self._pos[:2])
+        return float(lat), float(lon), float(self._pos[2])
+
+    # -- the loop --------------------------------------------------------------------------
+
+    def _tick(self) -> None:
+        link = self._link
+        msg = link.recv_match(blocking=True, timeout=0.005)
+        now = time.monotonic()
+        while msg is not None:
+            self._arrive(msg, now)
+            msg = link.recv_match(blocking=False)
+        for m in self._in.due(now):
+            if not self.silent:
+                self._handle(m, now)
+        self._timers(now)
+        for buf in self._out.due(time.monotonic()):
+            link.write(buf)
+
+    def _arrive(self, msg: Any, now: float) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            if "signature" in str(getattr(msg, "reason", "")):
+                self._rejected += 1
+            return
+        if msg.get_srcSystem() == self.config.system_id:
+            return
+        self._in.put(msg, now)
+
+    def _send_raw(self, buf: bytes) -> None:
+        if not self.silent:
+            self._out.put(buf, time.monotonic())
+
+    def _timers(self, now: float) -> None:
+        cfg = self.config
+        if now >= self._next_beat:
+            self._next_beat = now + 1.0
+            self._heartbeat()
+        if self._flying:
+            self._fly(now)
+        self._last_step = now
+        if now >= self._next_position:
+            self._next_position = now + (1.0 / cfg.position_rate_hz if self._flying else 1.0)
+            self._send_position()
+        if now >= self._next_current:
+            self._next_current = now + 1.0
+            self._send_current()
+        up = self._upload
+        if up is not None and now - up.last_activity > cfg.upload_timeout_s:
+            log.info("abandoning an unfinished upload of %d items", up.count)
+            self._upload = None
+
+    def _heartbeat(self) -> None:
+        mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        if self._flying:
+            mode |= mavlink.MAV_MODE_FLAG_AUTO_ENABLED
+        autopilot = (
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+            if self.config.flavour is Flavour.ARDUPILOT
+            else mavlink.MAV_AUTOPILOT_PX4
+        )
+        state = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
+        self._link.mav.heartbeat_send(mavlink.MAV_TYPE_QUADROTOR, autopilot, mode, 0, state)
+
+    # -- messages --------------------------------------------------------------------------
+
+    def _handle(self, msg: Any, now: float) -> None:
+        self._received += 1
+        self._gcs = (msg.get_srcSystem(), msg.get_srcComponent())
+        if getattr(msg, "target_system", self.config.system_id) not in (0, self.config.system_id):
+            return
+        handler = getattr(self, f"_on_{msg.get_type().lower()}", None)
+        if handler is not None:
+            handler(msg, now)
+
+    def _ack(self, result: int, mission_type: int) -> None:
+        self._link.mav.mission_ack_send(*self._gcs, result, mission_type)
+
+    def _request(self, seq: int, mission_type: int) -> None:
+        if self.config.legacy_requests:
+            self._link.mav.mission_request_send(*self._gcs, seq, mission_type)
+        else:
+            self._link.mav.mission_request_int_send(*self._gcs, seq, mission_type)
+
+    def _on_mission_count(self, msg: Any, now: float) -> None:
+        mt, n = int(msg.mission_type), int(msg.count)
+        if mt not in self._stored:
+            self._ack(mavlink.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        forced = self.config.force_nack
+        if forced is not None and forced[1] == -1:
+            self._ack(forced[0], mt)
+            return
+        if n > self.config.capacity[mt]:
+            self._ack(mavlink.MAV_MISSION_NO_SPACE, mt)
+            return
+        if n == 0:
+            self._clear(mt)
+            self._ack(_ACCEPTED, mt)
+            return
+        self._upload = _Upload(mt, n, [], now, now)
+        self._request(0, mt)
+
+    def _on_mission_item(self, msg: Any, now: float) -> None:
+        if self.config.accept_float_items:
+            self._on_mission_item_int(msg, now)
+
+    def _on_mission_item_int(self, msg: Any, now: float) -> None:
+        mt, seq = int(msg.mission_type), int(msg.seq)
+        up = self._upload
+        if up is None or up.mission_type != mt:
+            # The ACK of a finished upload was lost and the last item comes again: ACK again.
+            if self._last_done == (mt, seq + 1):
+                self._ack(_ACCEPTED, mt)
+            return
+        up.last_activity = now
+        expected = len(up.items)
+        if seq >= up.count:
+            self._upload = None
+            self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
+            return
+        if seq != expected:
+            # Out of order: drop it. The ground station resending the item before the one we
+            # want means our request was lost, so ask again; but not for a copy that comes hard
+            # on the heels of our request (a duplicate), or each duplicate would breed more.
+            if seq == expected - 1 and now - up.last_request >= _REREQUEST_GAP_S:
+                self._request(expected, mt)
+                up.last_request = now
+            return
+        item = item_from_msg(msg)
+        result = self._check(item, mt)
+        forced = self.config.force_nack
+        if result == _ACCEPTED and forced is not None and forced[1] == seq:
+            result = forced[0]
+        if result != _ACCEPTED:
+            self._upload = None  # an error ends the transfer; the old items stay
+            self._ack(result, mt)
+            return
+        up.items.append(item)
+        if len(up.items) < up.count:
+            self._request(len(up.items), mt)
+            up.last_request = now
+            return
+        self._stored[mt] = up.items
+        self._upload = None
+        self._last_done = (mt, up.count)
+        self._uploads += 1
+        if mt == mi.MISSION_TYPE_MISSION:
+            self._flying = False
+            self._current = self._first_seq()
+        self._ack(_ACCEPTED, mt)
+        self._send_current()
+
+    def _check(self, item: MissionItem, mt: int) -> int:
+        """The MAV_MISSION_RESULT a real autopilot would give ``item`` of mission type ``mt``."""
+        if mt == mi.MISSION_TYPE_MISSION:
+            frames, ok = _MISSION_FRAMES, item.command not in _FENCE_COMMANDS | _RALLY_COMMANDS
+        elif mt == mi.MISSION_TYPE_FENCE:
+            frames, ok = _FENCE_FRAMES, item.command in _FENCE_COMMANDS
+        else:
+            frames, ok = _FENCE_FRAMES, item.command in _RALLY_COMMANDS
+        if not ok or item.command not in mavlink.enums["MAV_CMD"]:
+            return mavlink.MAV_MISSION_UNSUPPORTED
+        if item.frame not in frames:
+            return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+        positional = item.command in mi.POSITION_COMMANDS or mt != mi.MISSION_TYPE_MISSION
+        if positional and item.frame in _GLOBAL_FRAMES:
+            if abs(item.x) > 900_000_000:
+                return mavlink.MAV_MISSION_INVALID_PARAM5_X
+            if abs(item.y) > 1_800_000_000:
+                return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+        if positional and not math.isfinite(item.z):
+            return mavlink.MAV_MISSION_INVALID_PARAM7
+        if item.command == mi.MAV_CMD_NAV_WAYPOINT:
+            if not item.param1 >= 0:
+                return mavlink.MAV_MISSION_INVALID_PARAM1
+            if item.param2 < 0:
+                return mavlink.MAV_MISSION_INVALID_PARAM2
+        if item.command in _POLYGON_COMMANDS and not item.param1 >= 3:
+            return mavlink.MAV_MISSION_INVALID_PARAM1
+        if item.command in _CIRCLE_COMMANDS and not item.param1 > 0:
+            return mavlink.MAV_MISSION_INVALID_PARAM1
+        return _ACCEPTED
+
+    def _on_mission_request_list(self, msg: Any, now: float) -> None:
+        mt = int(msg.mission_type)
+        if mt not in self._stored:
+            self._ack(mavlink.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        self._link.mav.mission_count_send(*self._gcs, len(self._stored[mt]), mt)
+
+    def _on_mission_request_int(self, msg: Any, now: float) -> None:
+        self._serve(msg, float_item=False)
+
+    def _on_mission_request(self, msg: Any, now: float) -> None:
+        if self.config.answer_float_requests:
+            self._serve(msg, float_item=True)
+
+    def _serve(self, msg: Any, *, float_item: bool) -> None:
+        mt, seq = int(msg.mission_type), int(msg.seq)
+        stored = self._stored.get(mt)
+        if stored is None:
+            self._ack(mavlink.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        if not 0 <= seq < len(stored):
+            self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
+            return
+        send = send_float_item if float_item else send_item
+        current = int(mt == mi.MISSION_TYPE_MISSION and seq == self._current)
+        send(self._link, stored[seq], seq, self._gcs, current=current)
+
+    def _on_mission_clear_all(self, msg: Any, now: float) -> None:
+        mt = int(msg.mission_type)
+        if mt == mavlink.MAV_MISSION_TYPE_ALL:
+            for t in self._stored:
+                self._clear(t)
+        elif mt in self._stored:
+            self._clear(mt)
+        else:
+            self._ack(mavlink.MAV_MISSION_UNSUPPORTED, mt)
+            return
+        self._ack(_ACCEPTED, mt)
+
+    def _clear(self, mt: int) -> None:
+        self._stored[mt] = []
+        self._last_done = None
+        if mt == mi.MISSION_TYPE_MISSION:
+            self._flying = False
+            self._current = 0
+            self._send_current()
+
+    def _on_mission_set_current(self, msg: Any, now: float) -> None:
+        self._set_current(int(msg.seq))
+        self._send_current()
+
+    def _set_current(self, seq: int) -> bool:
+        if not 0 <= seq < len(self._stored[0]):
+            return False
+        self._current = seq
+        if self._flying:
+            self._plan_legs()
+        return True
+
+    def _on_command_long(self, msg: Any, now: float) -> None:
+        cmd = int(msg.command)
+        result = mavlink.MAV_RESULT_ACCEPTED
+        if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            if msg.param1 == 1:
+                self.armed = True
+            elif self._flying and self._pos[2] > 0.1:
+                result = mavlink.MAV_RESULT_DENIED
+            else:
+                self.armed = self._flying = False
+        elif cmd == mavlink.MAV_CMD_MISSION_START:
+            if not self.armed or not self._stored[0]:
+                result = mavlink.MAV_RESULT_DENIED
+            elif not self._flying:
+                self._current = max(self._current, self._first_seq())
+                self._plan_legs()
+                self._flying = True
+        elif cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+            if not self._set_current(int(msg.param1)):
+                result = mavlink.MAV_RESULT_DENIED
+            self._send_current()
+        else:
+            result = mavlink.MAV_RESULT_UNSUPPORTED
+        self._link.mav.command_ack_send(cmd, result)
+
+    # -- flight ----------------------------------------------------------------------------
+
+    def _first_seq(self) -> int:
+        return 1 if self.config.flavour is Flavour.ARDUPILOT and self._stored[0] else 0
+
+    def _target(self, item: MissionItem, here: np.ndarray) -> np.ndarray:
+        z = item.z - self.config.home[2] if item.frame in _AMSL_FRAMES else item.z
+        if item.x == 0 and item.y == 0:
+            return np.array([here[0], here[1], z])
+        x, y = self._frame.to_local(np.array([item.lat, item.lon]))
+        return np.array([float(x), float(y), z])
+
+    def _plan_legs(self) -> None:
+        self._complete = False
+        legs: list[_Leg] = []
+        here = self._pos.copy()
+        for seq in range(self._current, len(self._stored[0])):
+            item = self._stored[0][seq]
+            cmd = item.command
+            if cmd == mi.MAV_CMD_NAV_TAKEOFF:
+                target = np.array([here[0], here[1], self._target(item, here)[2]])
+            elif cmd in (mi.MAV_CMD_NAV_WAYPOINT, mi.MAV_CMD_NAV_LOITER_UNLIM):
+                target = self._target(item, here)
+            elif cmd == mi.MAV_CMD_NAV_LAND:
+                t = self._target(item, here)
+                target = np.array([t[0], t[1], here[2]])
+            elif cmd == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+                target = np.array([0.0, 0.0, here[2]])
+            else:
+                legs.append(_Leg(seq, None))
+                continue
+            land = cmd in (mi.MAV_CMD_NAV_LAND, mi.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+            hold = land or cmd == mi.MAV_CMD_NAV_LOITER_UNLIM
+            legs.append(_Leg(seq, target, then_land=land, hold=hold))
+            here = target
+            if hold:
+                break
+        self._legs = legs
+
+    def _fly(self, now: float) -> None:
+        cfg = self.config
+        budget = (now - self._last_step) * cfg.time_scale  # simulated seconds to spend
+        while budget > 0 and self._legs:
+            leg = self._legs[0]
+            self._current = leg.seq
+            if leg.target is None:
+                self._reached(leg)
+                continue
+            delta = leg.target - self._pos
+            horizontal = float(np.hypot(delta[0], delta[1]))
+            need = max(horizontal / cfg.speed_m_s, abs(delta[2]) / cfg.climb_m_s)
+            if need <= budget:
+                self._pos = leg.target.copy()
+                budget -= need
+                if leg.then_land:
+                    leg.target = np.array([self._pos[0], self._pos[1], 0.0])
+                    leg.then_land = False
+                    continue
+                self._reached(leg)
+            else:
+                self._pos = self._pos + delta * (budget / need)
+                budget = 0.0
+        if not self._legs:
+            self._flying = False
+            self._complete = True
+            if self._pos[2] <= 0.0:
+                self.armed = False
+
+    def _reached(self, leg: _Leg) -> None:
+        # Send the position at the waypoint itself, so that the streamed track has the corners.
+        self._send_position()
+        self._link.mav.mission_item_reached_send(leg.seq)
+        self._legs.pop(0)
+        if leg.hold:
+            self._legs.clear()
+        elif self._legs:
+            self._current = self._legs[0].seq
+        self._send_current()
+
+    def _send_position(self) -> None:
+        lat, lon, rel = self.position
+        amsl = self.config.home[2] + rel
+        self._link.mav.global_position_int_send(
+            int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF,
+            mi.deg_e7(lat),
+            mi.deg_e7(lon),
+            round(amsl * 1000),
+            round(rel * 1000),
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def _send_current(self) -> None:
+        n = len(self._stored[0])
+        if n == 0:
+            state = mavlink.MISSION_STATE_NO_MISSION
+        elif self._flying:
+            state = mavlink.MISSION_STATE_ACTIVE
+        elif self._complete:
+            state = mavlink.MISSION_STATE_COMPLETE
+        else:
+            state = mavlink.MISSION_STATE_NOT_STARTED
+        self._link.mav.mission_current_send(self._current, n, state, int(self._flying))
