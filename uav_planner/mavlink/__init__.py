@@ -7,5 +7,11 @@ module of this package imports pymavlink's ``mavutil`` (which reads ``MAVLINK20`
 from __future__ import annotations
 
 import os
+import sys
 
 os.environ["MAVLINK20"] = "1"
+
+_mavutil = sys.modules.get("pymavlink.mavutil")
+if _mavutil is not None and _mavutil.mavlink.WIRE_PROTOCOL_VERSION != "2.0":
+    # pymavlink was imported (as MAVLink 1) before this package: load the dialect again as MAVLink 2.
+    _mavutil.set_dialect(_mavutil.current_dialect)

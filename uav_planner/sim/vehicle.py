@@ -565,10 +565,10 @@ class SimVehicle:
         elif cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             if not self._set_current(int(msg.param1)):
                 result = mavlink.MAV_RESULT_DENIED
-            self._send_current()
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
         self._link.mav.command_ack_send(cmd, result)
+        self._send_current()
 
     # -- flight ----------------------------------------------------------------------------
 

@@ -1,0 +1,124 @@
+"""Upload, read back, clear: missions, geofences and rally points over UDP and TCP."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import pytest
+from conftest import MakeSim, same_items, straight_route
+
+from uav_planner.errors import MavlinkError, MavlinkResult
+from uav_planner.mavlink import items as mi
+from uav_planner.mavlink.client import connect
+from uav_planner.mavlink.items import Flavour
+from uav_planner.mavlink.wire import mavlink, open_link
+from uav_planner.mission import Mission
+
+
+@pytest.mark.parametrize("flavour", [Flavour.ARDUPILOT, Flavour.PX4])
+def test_100_item_mission_uploads_and_verifies(
+    make_sim: MakeSim, sparse_mission: Mission, flavour: Flavour
+) -> None:
+    sim = make_sim(flavour=flavour)
+    with connect(sim.client_url, timeout=3) as vehicle:
+        assert vehicle.flavour is flavour and vehicle.target == (1, 1)
+        items = straight_route(sparse_mission, 100 - 2 - (flavour is Flavour.ARDUPILOT), flavour)
+        assert len(items) == 100
+        seen: list[tuple[int, int]] = []
+        vehicle.upload(items, progress=lambda done, total: seen.append((done, total)))
+        assert same_items(sim.items(0), items)
+        assert seen[-1] == (100, 100) and len(seen) == 100
+        assert same_items(vehicle.download(0), items)
+
+
+def test_fence_and_rally_points(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim(listen="tcpin:127.0.0.1:0")
+    mission = replace(
+        sparse_mission,
+        rally=(
+            (sparse_mission.home[0] + 1e-4, sparse_mission.home[1], 20.0),
+            (sparse_mission.goal[0], sparse_mission.goal[1], 25.0),
+        ),
+    )
+    fence, rally = mi.fence_items(mission), mi.rally_items(mission)
+    assert len(fence) > 10 and len(rally) == 2
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(fence)
+        vehicle.upload(rally)
+        assert same_items(sim.items(mi.MISSION_TYPE_FENCE), fence)
+        assert same_items(sim.items(mi.MISSION_TYPE_RALLY), rally)
+        assert sim.items(mi.MISSION_TYPE_MISSION) == []
+
+
+def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim()
+    with connect(sim.client_url, timeout=3) as vehicle:
+        items = straight_route(sparse_mission, 5, vehicle.flavour)
+        vehicle.upload(items)
+        vehicle.clear(0)
+        assert sim.items(0) == [] and vehicle.download(0) == []
+        vehicle.upload(mi.fence_items(sparse_mission))
+        vehicle.upload([], mi.MISSION_TYPE_FENCE)  # clears with MISSION_CLEAR_ALL, then verifies
+        assert sim.items(mi.MISSION_TYPE_FENCE) == []
+
+
+def test_deprecated_mission_request_is_answered(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim(legacy_requests=True)
+    with connect(sim.client_url, timeout=3) as vehicle:
+        items = straight_route(sparse_mission, 20, vehicle.flavour)
+        vehicle.upload(items)
+        assert same_items(sim.items(0), items)
+
+
+def test_vehicle_that_ignores_float_items_still_works(
+    make_sim: MakeSim, sparse_mission: Mission
+) -> None:
+    """Real vehicles drop float MISSION_ITEM uploads silently and answer only MISSION_REQUEST_INT;
+    the client must use the _INT messages throughout."""
+    sim = make_sim(accept_float_items=False, answer_float_requests=False)
+    items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
+    # A float item is ignored: no ACK, nothing stored.
+    raw = open_link(sim.client_url, source_system=250, source_component=190)
+    try:
+        raw.mav.mission_count_send(1, 1, 1, 0)
+        raw.recv_match(type="MISSION_REQUEST_INT", blocking=True, timeout=1.0)
+        raw.mav.mission_item_send(1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 47.4, 8.5, 30, 0)
+        assert raw.recv_match(type="MISSION_ACK", blocking=True, timeout=0.3) is None
+        raw.mav.mission_request_send(1, 1, 0, 0)  # the deprecated request gets no answer either
+        assert raw.recv_match(type="MISSION_ITEM", blocking=True, timeout=0.3) is None
+    finally:
+        raw.close()
+    assert sim.items(0) == []
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(items)
+    assert same_items(sim.items(0), items)
+
+
+def test_mission_current_and_set_current(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim()
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(straight_route(sparse_mission, 6, vehicle.flavour))
+        vehicle.set_current(4)
+        deadline = time.monotonic() + 3
+        seq = None
+        while time.monotonic() < deadline and seq != 4:
+            msg = vehicle._link.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
+            seq = None if msg is None else msg.seq
+        assert seq == 4 and msg.total == 9
+        with pytest.raises(MavlinkError) as e:
+            vehicle.set_current(99)
+        assert "DENIED" in str(e.value)
+
+
+def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim()
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(straight_route(sparse_mission, 3, vehicle.flavour))
+        with pytest.raises(MavlinkError) as e:
+            vehicle.start_mission()
+        assert e.value.result is MavlinkResult.MAV_MISSION_DENIED
+        assert "MAV_RESULT_DENIED" in str(e.value)
+        assert not sim.armed
+        vehicle.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+        assert sim.armed

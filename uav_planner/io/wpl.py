@@ -1,0 +1,180 @@
+"""QGC WPL 110 text files of mission items (the ``.waypoints`` format of QGroundControl, Mission
+Planner and MAVProxy).
+
+Line 1 is ``QGC WPL 110``; then one tab-separated line per item:
+``seq current frame command p1 p2 p3 p4 x/lat y/lon z/alt autocontinue``. Latitude and longitude
+are written with 8 decimals, so a file read back gives the same degrees·1e7 integers. Files are
+readable by pymavlink's ``mavwp.MAVWPLoader`` (and its fence and rally loaders).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..errors import MissionFileError
+from ..mavlink.items import (
+    MAV_CMD_NAV_RALLY_POINT,
+    MISSION_TYPE_FENCE,
+    MISSION_TYPE_MISSION,
+    MISSION_TYPE_RALLY,
+    MissionItem,
+    position_scale,
+)
+from .atomic import write_text
+
+HEADER = "QGC WPL 110"
+_ACCEPTED_HEADERS = ("QGC WPL 110", "QGC WPL 100", "QGC WPL PB 110")
+_INT32 = 2**31
+_FENCE_COMMANDS = range(5000, 5005)
+
+
+def _num(value: float, decimals: int) -> str:
+    if math.isnan(value):
+        return "nan"
+    text = f"{value:.{decimals}f}".rstrip("0").rstrip(".")
+    return "0" if text in ("", "-0") else text
+
+
+def wpl_text(items: Sequence[MissionItem]) -> str:
+    """The QGC WPL 110 text of ``items`` (seq = position in the list; item 0 is marked current)."""
+    lines = [HEADER]
+    for seq, it in enumerate(items):
+        scale = position_scale(it.frame)
+        xy_decimals = 8 if scale == 1e7 else 5 if scale == 1e4 else 1
+        fields = [
+            str(seq),
+            "1" if seq == 0 else "0",
+            str(it.frame),
+            str(it.command),
+            *(_num(p, 8) for p in (it.param1, it.param2, it.param3, it.param4)),
+            _num(it.x / scale, xy_decimals),
+            _num(it.y / scale, xy_decimals),
+            _num(it.z, 6),
+            str(int(it.autocontinue)),
+        ]
+        lines.append("\t".join(fields))
+    return "\n".join(lines) + "\n"
+
+
+def write_wpl(path: str | Path, items: Sequence[MissionItem]) -> None:
+    """Write ``items`` to ``path`` as QGC WPL 110, atomically.
+
+    Parameters
+    ----------
+    path
+        The output file (conventionally ``.waypoints``).
+    items
+        Mission, fence or rally items; positions in degrees·1e7.
+    """
+    write_text(Path(path), wpl_text(items))
+
+
+def _infer_type(path: Path, commands: list[int]) -> int:
+    fence = [c in _FENCE_COMMANDS for c in commands]
+    rally = [c == MAV_CMD_NAV_RALLY_POINT for c in commands]
+    if commands and all(fence):
+        return MISSION_TYPE_FENCE
+    if commands and all(rally):
+        return MISSION_TYPE_RALLY
+    if any(fence) or any(rally):
+        raise MissionFileError(
+            path,
+            "",
+            "mixes fence or rally items with mission items",
+            "keep the mission, the fence and the rally points in separate files",
+        )
+    return MISSION_TYPE_MISSION
+
+
+def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionItem]:
+    """Read a QGC WPL 110 (or 100) file.
+
+    Parameters
+    ----------
+    path
+        The file.
+    mission_type
+        0 mission, 1 fence, 2 rally; default: fence if every command is a fence item, rally if
+        every command is a rally point, else mission.
+
+    Returns
+    -------
+    list of MissionItem
+        The items in file order; positions as degrees·1e7 (rounded to nearest).
+
+    Raises
+    ------
+    MissionFileError
+        Missing file, wrong header, a malformed line (naming the line and column), items out of
+        sequence, or mixed item types.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MissionFileError(path, "", "no such file", "check the path") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise MissionFileError(path, "", f"cannot be read ({e})") from None
+    lines = text.splitlines()
+    if not lines or lines[0].strip() not in _ACCEPTED_HEADERS:
+        first = lines[0].strip()[:40] if lines else ""
+        raise MissionFileError(
+            path,
+            "line 1",
+            f"expected the header {HEADER!r}, got {first!r}",
+            "is it a .waypoints file?",
+        )
+    rows: list[tuple[int, list[str]]] = [
+        (n, line.split())
+        for n, line in enumerate(lines[1:], start=2)
+        if line.strip() and not line.lstrip().startswith("#")
+    ]
+    parsed: list[tuple[int, int, int, list[float], float, float, float, bool]] = []
+    for n, cols in rows:
+        where = f"line {n}"
+        if len(cols) != 12:
+            raise MissionFileError(path, where, f"expected 12 columns, got {len(cols)}")
+        try:
+            seq, _current, frame, command = (int(c) for c in cols[:4])
+            autocontinue = int(cols[11])
+        except ValueError:
+            raise MissionFileError(
+                path, where, "seq, current, frame, command and autocontinue must be integers"
+            ) from None
+        try:
+            p = [float(c) for c in cols[4:11]]
+        except ValueError:
+            raise MissionFileError(path, where, "params, x, y and z must be numbers") from None
+        if seq != len(parsed):
+            raise MissionFileError(path, where, f"item number {seq}, expected {len(parsed)}")
+        for name, v in (("x/lat", p[4]), ("y/lon", p[5]), ("z/alt", p[6])):
+            if not math.isfinite(v):
+                raise MissionFileError(path, where, f"{name} is {v}, not a finite number")
+        parsed.append((seq, frame, command, p[:4], p[4], p[5], p[6], bool(autocontinue)))
+    mt = _infer_type(path, [r[2] for r in parsed]) if mission_type is None else mission_type
+    items: list[MissionItem] = []
+    for (seq, frame, command, params, x, y, z, autocontinue), (n, _) in zip(
+        parsed, rows, strict=True
+    ):
+        scale = position_scale(frame)
+        xi, yi = round(x * scale), round(y * scale)
+        if not (-_INT32 <= xi < _INT32 and -_INT32 <= yi < _INT32):
+            raise MissionFileError(path, f"line {n}", f"item {seq}: x/y out of the int32 range")
+        items.append(
+            MissionItem(
+                command=command,
+                frame=frame,
+                x=xi,
+                y=yi,
+                z=z,
+                param1=params[0],
+                param2=params[1],
+                param3=params[2],
+                param4=params[3],
+                autocontinue=autocontinue,
+                mission_type=mt,
+            )
+        )
+    return items
