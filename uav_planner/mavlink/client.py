@@ -237,7 +237,11 @@ class Vehicle:
         else:
             self._upload(items, mt, call, progress)
         if verify:
-            compare_items(items, self.download(mt), call)
+            try:
+                got = self.download(mt)
+            except MavlinkError as e:
+                raise MavlinkError(e.result, call, f"reading the items back: {e.detail}") from None
+            compare_items(items, got, call)
             log.info("%s: %d items verified", call, len(items))
 
     def _upload(

@@ -76,6 +76,7 @@ def open_link(url: str, *, source_system: int, source_component: int) -> Any:
             source_system=source_system,
             source_component=source_component,
             autoreconnect=False,
+            retries=1,  # one TCP connect attempt: pymavlink otherwise sleeps and prints between tries
         )
     except (OSError, ValueError, mavutil.mavlink.MAVError) as e:
         raise MavlinkError(MavlinkResult.CONNECTION_FAILED, f"connect({url})", str(e)) from None

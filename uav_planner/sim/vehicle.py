@@ -562,6 +562,7 @@ class SimVehicle:
                 self._current = max(self._current, self._first_seq())
                 self._plan_legs()
                 self._flying = True
+                self._next_position = 0.0  # stream at the flight rate from now on
         elif cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             if not self._set_current(int(msg.param1)):
                 result = mavlink.MAV_RESULT_DENIED

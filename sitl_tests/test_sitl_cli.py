@@ -1,0 +1,147 @@
+"""``uav-planner upload``, ``download`` and ``sim`` against the simulated vehicle."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, MakeSim, same_items, straight_route
+
+from uav_planner.cli import main
+from uav_planner.io.wpl import read_wpl, write_wpl
+from uav_planner.mavlink import items as mi
+from uav_planner.mavlink.items import Flavour
+from uav_planner.mavlink.wire import signing_key
+from uav_planner.mission import Mission
+
+
+def test_upload_and_download_waypoints(
+    make_sim: MakeSim, sparse_mission: Mission, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sim = make_sim()
+    items = straight_route(sparse_mission, 60, Flavour.ARDUPILOT)
+    src, out = tmp_path / "route.waypoints", tmp_path / "back.waypoints"
+    write_wpl(src, items)
+    assert (
+        main(["upload", str(src), "--connection", sim.client_url, "--timeout", "3", "--json"]) == 0
+    )
+    report = json.loads(capsys.readouterr().out)
+    assert report["uploads"] == [{"type": "mission", "items": 63, "verified": True}]
+    assert report["flavour"] == "ardupilot" and report["system"] == 1
+    assert same_items(sim.items(0), items)
+    assert (
+        main(["download", "--connection", sim.client_url, "--out", str(out), "--timeout", "3"]) == 0
+    )
+    assert "downloaded 63 mission items from system 1" in capsys.readouterr().out
+    assert same_items(read_wpl(out), items)
+
+
+def test_upload_a_fence_file_with_signing(
+    make_sim: MakeSim, sparse_mission: Mission, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sim = make_sim(signing_key=signing_key("secret"))
+    fence = mi.fence_items(sparse_mission)
+    src = tmp_path / "fence.waypoints"
+    write_wpl(src, fence)
+    argv = ["upload", str(src), "--connection", sim.client_url, "--signing-key"]
+    assert main([*argv, "secret", "--timeout", "3"]) == 0
+    assert (
+        f"uploaded {len(fence)} fence items to system 1 (ardupilot), verified"
+        in capsys.readouterr().out
+    )
+    assert same_items(sim.items(mi.MISSION_TYPE_FENCE), fence)
+    assert main([*argv, "wrong", "--timeout", "1"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert (
+        err.startswith("uav-planner upload: error: connect(")
+        and "SIGNING" in err
+        and "\n" not in err
+    )
+
+
+def test_refusal_is_one_line_naming_the_result(
+    make_sim: MakeSim, sparse_mission: Mission, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sim = make_sim(capacity=(5, 5, 5))
+    src = tmp_path / "route.waypoints"
+    write_wpl(src, straight_route(sparse_mission, 10, Flavour.ARDUPILOT))
+    assert main(["upload", str(src), "--connection", sim.client_url, "--timeout", "3"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        "uav-planner upload: error: upload(mission) failed: MAV_MISSION_NO_SPACE: "
+        "the vehicle refused the count of 13 items (MAV_MISSION_NO_SPACE)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["upload", "missing.waypoints", "--connection", "udpout:127.0.0.1:9"], "no such file"),
+        (
+            ["upload", "route.kml", "--connection", "udpout:127.0.0.1:9"],
+            "expected a .plan or .waypoints",
+        ),
+        (
+            ["download", "--connection", "udpout:127.0.0.1:9", "--out", "x.plan"],
+            "written as .waypoints",
+        ),
+    ],
+)
+def test_bad_input_exits_2(
+    argv: list[str],
+    message: str,
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "route.kml").write_text("<kml/>")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_no_vehicle_exits_1_with_timeout(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    import socket
+
+    src = tmp_path / "r.waypoints"
+    write_wpl(src, [mi.MissionItem(16, 6, 473977420, 85455940, 30.0)])
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as quiet:
+        quiet.bind(("127.0.0.1", 0))
+        url = f"udpout:127.0.0.1:{quiet.getsockname()[1]}"
+        assert main(["upload", str(src), "--connection", url, "--timeout", "0.3"]) == 1
+    assert "TIMEOUT: no vehicle heartbeat in 0.3 s" in capsys.readouterr().err
+
+
+def test_sim_command_serves_a_ground_station(sparse_mission: Mission, tmp_path: Path) -> None:
+    command = [sys.executable, "-m", "uav_planner", "sim", "--listen", "udpin:127.0.0.1:0"]
+    command += ["--flavour", "px4", "--loss", "0.1", "--duration", "8"]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, text=True, cwd=ROOT) as proc:
+        try:
+            assert proc.stdout is not None
+            line = proc.stdout.readline()
+            assert line.startswith(
+                "simulated px4 vehicle on udpin:127.0.0.1:0; connect with udpout:127.0.0.1:"
+            )
+            url = line.rsplit(" ", 1)[1].strip()
+            src = tmp_path / "r.waypoints"
+            write_wpl(src, straight_route(sparse_mission, 8, Flavour.PX4))
+            argv = [
+                "upload",
+                str(src),
+                "--connection",
+                url,
+                "--timeout",
+                "5",
+                "--step-timeout",
+                "0.1",
+            ]
+            assert main(argv) == 0
+        finally:
+            proc.terminate()
+            proc.wait(timeout=5)

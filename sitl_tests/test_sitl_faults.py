@@ -1,0 +1,106 @@
+"""A lossy, duplicating, reordering link: the upload completes and verifies, or fails with a clear
+error, and the vehicle never holds a partial mission. A silent vehicle times out within the bound."""
+
+from __future__ import annotations
+
+import re
+import socket
+import time
+
+import pytest
+from conftest import MakeSim, same_items, straight_route
+
+from uav_planner.errors import MavlinkError, MavlinkResult
+from uav_planner.mavlink.client import connect
+from uav_planner.mavlink.items import Flavour
+from uav_planner.mission import Mission
+from uav_planner.sim.faults import Faults
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_upload_under_20_percent_loss_and_duplicates(
+    make_sim: MakeSim, sparse_mission: Mission, seed: int
+) -> None:
+    sim = make_sim(faults=Faults(drop_in=0.2, drop_out=0.2, duplicate=0.1), seed=seed)
+    old = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
+    new = straight_route(sparse_mission, 27, Flavour.ARDUPILOT)
+    with connect(sim.client_url, timeout=3, step_timeout_s=0.08, retries=5) as vehicle:
+        for _ in range(6):
+            try:
+                vehicle.upload(old)
+                break
+            except MavlinkError:
+                continue
+        try:
+            vehicle.upload(new)
+        except MavlinkError as e:
+            assert e.result in (MavlinkResult.TIMEOUT, MavlinkResult.VERIFY_MISMATCH), e
+            assert "after 6 tries" in str(e) or "differs" in str(e)
+        else:
+            assert same_items(sim.items(0), new)
+    held = sim.items(0)
+    assert same_items(held, new) or same_items(held, old) or held == []
+    stats = sim.stats()
+    assert stats.dropped_in > 0 and stats.dropped_out > 0 and stats.duplicated > 0
+
+
+def test_upload_with_delay_and_reordering(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim(
+        faults=Faults(delay_s=0.005, reorder=0.2, reorder_delay_s=0.03, duplicate=0.2), seed=5
+    )
+    items = straight_route(sparse_mission, 30, Flavour.ARDUPILOT)
+    with connect(sim.client_url, timeout=3, step_timeout_s=0.15) as vehicle:
+        vehicle.upload(items)
+    assert same_items(sim.items(0), items)
+
+
+def test_vehicle_that_stops_answering_times_out(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim()
+    items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
+    with connect(sim.client_url, timeout=3, step_timeout_s=0.1, retries=3) as vehicle:
+        sim.silent = True
+        start = time.monotonic()
+        with pytest.raises(MavlinkError) as e:
+            vehicle.upload(items)
+        elapsed = time.monotonic() - start
+    assert e.value.result is MavlinkResult.TIMEOUT
+    assert "no request for item 0 after 4 tries of 0.1 s" in str(e.value)
+    assert 0.35 < elapsed < 1.0
+
+
+def test_vehicle_silent_mid_transfer_times_out_and_keeps_old_mission(
+    make_sim: MakeSim, sparse_mission: Mission
+) -> None:
+    sim = make_sim(force_nack=None)
+    items = straight_route(sparse_mission, 40, Flavour.ARDUPILOT)
+    with connect(sim.client_url, timeout=3, step_timeout_s=0.1, retries=2) as vehicle:
+
+        def go_silent(done: int, total: int) -> None:
+            if done == 20:
+                sim.silent = True
+
+        with pytest.raises(MavlinkError) as e:
+            vehicle.upload(items, progress=go_silent)
+    # The vehicle may have asked for item 20 before it fell silent; it never answers after.
+    assert e.value.result is MavlinkResult.TIMEOUT
+    assert re.search(r"no request for item 2[01] after 3 tries", str(e.value)), e.value
+    assert sim.items(0) == []
+
+
+def test_no_vehicle_gives_a_connect_timeout() -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as quiet:
+        quiet.bind(("127.0.0.1", 0))
+        port = quiet.getsockname()[1]
+        start = time.monotonic()
+        with pytest.raises(MavlinkError) as e:
+            connect(f"udpout:127.0.0.1:{port}", timeout=0.5)
+    assert e.value.result is MavlinkResult.TIMEOUT and "no vehicle heartbeat in 0.5 s" in str(
+        e.value
+    )
+    assert time.monotonic() - start < 1.5
+
+
+def test_bad_address_is_a_connection_error() -> None:
+    with pytest.raises(MavlinkError) as e:
+        connect("tcp:127.0.0.1:1", timeout=0.5)
+    assert e.value.result is MavlinkResult.CONNECTION_FAILED

@@ -1,0 +1,106 @@
+"""A simulated flight of a route with straight legs never leaves the fence nor enters a no-fly
+zone, checked on the positions the vehicle streams."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import MakeSim, same_items
+from numpy.typing import NDArray
+
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.mavlink import items as mi
+from uav_planner.mavlink.client import connect
+from uav_planner.mavlink.items import FinalAction, Flavour
+from uav_planner.mission import Mission
+
+MARGIN_M = 1.0
+"""Extra clearance of the hand-made route, so that rounding positions to 1e-7° (about 1 cm) in
+GLOBAL_POSITION_INT cannot take a streamed point across a boundary."""
+
+
+def free_route(ws: Workspace) -> NDArray[np.float64]:
+    """A short route start → via → goal (or start → via → via → goal) whose legs are free with
+    ``MARGIN_M`` to spare, found on a 4 m grid; local metres."""
+    safe = Workspace.from_local(
+        ws.frame, ws.fence, ws.no_fly, ws.start, ws.goal, ws.clearance_m + MARGIN_M
+    )
+    xmin, ymin, xmax, ymax = safe.bounds
+    gx, gy = np.meshgrid(np.arange(xmin, xmax, 4.0), np.arange(ymin, ymax, 4.0))
+    grid = np.c_[gx.ravel(), gy.ravel()]
+    grid = grid[safe.points_free(grid)]
+    a, b = np.broadcast_to(ws.start, grid.shape), np.broadcast_to(ws.goal, grid.shape)
+    from_start = safe.segments_free(a, grid)
+    to_goal = safe.segments_free(grid, b)
+    both = from_start & to_goal
+    if both.any():
+        cost = np.hypot(*(grid - ws.start).T) + np.hypot(*(grid - ws.goal).T)
+        k = int(np.argmin(np.where(both, cost, np.inf)))
+        return np.array([ws.start, grid[k], ws.goal])
+    p, q = grid[from_start], grid[to_goal]
+    i, j = np.meshgrid(np.arange(len(p)), np.arange(len(q)), indexing="ij")
+    ok = safe.segments_free(p[i.ravel()], q[j.ravel()])
+    cost = (
+        np.hypot(*(p[i.ravel()] - ws.start).T)
+        + np.hypot(*(p[i.ravel()] - q[j.ravel()]).T)
+        + np.hypot(*(q[j.ravel()] - ws.goal).T)
+    )
+    k = int(np.argmin(np.where(ok, cost, np.inf)))
+    assert ok[k], "no free route with two via points"
+    return np.array([ws.start, p[i.ravel()[k]], q[j.ravel()[k]], ws.goal])
+
+
+def test_flight_stays_in_free_space(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    ws = Workspace.from_mission(sparse_mission)
+    assert not ws.segments_free([ws.start], [ws.goal])[0]  # the straight line is blocked
+    route = free_route(ws)
+    ws.validate_path(route)
+    waypoints = ws.frame.to_geo(route)
+    items = mi.route_items(
+        waypoints, sparse_mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.LAND
+    )
+    home = (*sparse_mission.home, sparse_mission.home_amsl_m)
+    sim = make_sim(home=home, speed_m_s=12.0, climb_m_s=6.0, time_scale=40.0, position_rate_hz=50.0)
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(items)
+        vehicle.upload(mi.fence_items(sparse_mission))
+        vehicle.arm()
+        vehicle.start_mission()
+        flight = vehicle.follow(len(items) - 1, timeout_s=8.0)
+    assert same_items(sim.items(0), items)
+    assert flight.reached == tuple(range(1, len(items)))
+    xy = ws.frame.to_local(flight.positions[:, :2])
+    assert len(xy) > 20
+    assert ws.points_free(xy).all()
+    assert ws.path_violations(xy) == []  # every streamed leg, corners included
+    assert (flight.positions[:, 2] >= -1e-3).all() and flight.positions[:, 2].max() > 29.0
+    # The track passes through every via point (streamed at each waypoint).
+    for p in route[1:-1]:
+        assert np.min(np.hypot(*(xy - p).T)) < 0.05
+    assert np.hypot(*(xy[-1] - route[-1])) < 0.05
+
+
+def test_the_check_catches_a_route_through_a_zone(
+    make_sim: MakeSim, sparse_mission: Mission
+) -> None:
+    """The same check on a flight of the blocked straight line finds the violation."""
+    ws = Workspace.from_mission(sparse_mission)
+    items = mi.route_items(
+        [sparse_mission.home, sparse_mission.goal], sparse_mission, flavour=Flavour.PX4
+    )
+    home = (*sparse_mission.home, sparse_mission.home_amsl_m)
+    sim = make_sim(
+        flavour=Flavour.PX4,
+        home=home,
+        speed_m_s=12.0,
+        climb_m_s=6.0,
+        time_scale=40.0,
+        position_rate_hz=50.0,
+    )
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(items)
+        vehicle.arm()
+        vehicle.start_mission()
+        flight = vehicle.follow(len(items) - 1, timeout_s=8.0)
+    assert flight.reached == tuple(range(len(items)))
+    xy = ws.frame.to_local(flight.positions[:, :2])
+    assert not ws.points_free(xy).all() or ws.path_violations(xy)

@@ -1,0 +1,108 @@
+"""Every refusal from the vehicle comes back as a MavlinkError naming the result and the item;
+the vehicle keeps its previous mission."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+from conftest import MakeSim, same_items, straight_route
+
+from uav_planner.errors import MavlinkError, MavlinkResult
+from uav_planner.mavlink import items as mi
+from uav_planner.mavlink.client import connect
+from uav_planner.mavlink.items import Flavour, MissionItem
+from uav_planner.mavlink.wire import mavlink, open_link
+from uav_planner.mission import Mission
+
+NACKS = [r for r in MavlinkResult if 0 < r < MavlinkResult.TIMEOUT]
+
+
+@pytest.mark.parametrize("result", NACKS, ids=lambda r: r.name)
+def test_every_nack_is_named(
+    make_sim: MakeSim, sparse_mission: Mission, result: MavlinkResult
+) -> None:
+    sim = make_sim(force_nack=(int(result), 3))
+    items = straight_route(sparse_mission, 8, Flavour.ARDUPILOT)
+    with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(MavlinkError) as e:
+        vehicle.upload(items)
+    assert e.value.result is result
+    assert e.value.call == "upload(mission)"
+    assert result.name in str(e.value) and "item 3 (NAV_WAYPOINT)" in str(e.value)
+    assert sim.items(0) == []
+
+
+def test_refused_count_is_reported(make_sim: MakeSim, sparse_mission: Mission) -> None:
+    sim = make_sim(force_nack=(int(MavlinkResult.MAV_MISSION_DENIED), -1))
+    with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(MavlinkError) as e:
+        vehicle.upload(straight_route(sparse_mission, 4, Flavour.ARDUPILOT))
+    assert e.value.result is MavlinkResult.MAV_MISSION_DENIED
+    assert "refused the count of 7 items" in str(e.value)
+
+
+def _mission_with(items: list[MissionItem], k: int, **change: float | int) -> list[MissionItem]:
+    out = list(items)
+    out[k] = replace(out[k], **change)  # type: ignore[arg-type]
+    return out
+
+
+def test_real_refusals_and_the_old_mission_stays(
+    make_sim: MakeSim, sparse_mission: Mission
+) -> None:
+    sim = make_sim(capacity=(12, 8, 2))
+    items = straight_route(sparse_mission, 5, Flavour.ARDUPILOT)
+    fence = mi.fence_items(sparse_mission)
+    cases: list[tuple[list[MissionItem], MavlinkResult, str]] = [
+        (
+            straight_route(sparse_mission, 11, Flavour.ARDUPILOT),
+            MavlinkResult.MAV_MISSION_NO_SPACE,
+            "count of 14",
+        ),
+        (_mission_with(items, 2, frame=1), MavlinkResult.MAV_MISSION_UNSUPPORTED_FRAME, "item 2"),
+        (_mission_with(items, 3, param2=-1.0), MavlinkResult.MAV_MISSION_INVALID_PARAM2, "item 3"),
+        (
+            _mission_with(items, 3, param1=math.nan),
+            MavlinkResult.MAV_MISSION_INVALID_PARAM1,
+            "item 3",
+        ),
+        (
+            _mission_with(items, 2, x=950_000_000),
+            MavlinkResult.MAV_MISSION_INVALID_PARAM5_X,
+            "item 2",
+        ),
+        (
+            _mission_with(items, 2, y=-1_850_000_000),
+            MavlinkResult.MAV_MISSION_INVALID_PARAM6_Y,
+            "item 2",
+        ),
+        (_mission_with(items, 4, z=math.inf), MavlinkResult.MAV_MISSION_INVALID_PARAM7, "item 4"),
+        (_mission_with(items, 1, command=5001), MavlinkResult.MAV_MISSION_UNSUPPORTED, "item 1"),
+        (
+            [replace(f, param1=2.0) for f in fence[:2]],
+            MavlinkResult.MAV_MISSION_INVALID_PARAM1,
+            "item 0",
+        ),
+    ]
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(items)
+        for bad, result, where in cases:
+            with pytest.raises(MavlinkError) as e:
+                vehicle.upload(bad)
+            assert e.value.result is result, (result, e.value)
+            assert result.name in str(e.value) and where in str(e.value)
+        assert same_items(sim.items(0), items)
+        assert same_items(vehicle.download(0), items)
+
+
+def test_out_of_range_item_gets_invalid_sequence(make_sim: MakeSim) -> None:
+    sim = make_sim()
+    raw = open_link(sim.client_url, source_system=250, source_component=190)
+    try:
+        raw.mav.mission_count_send(1, 1, 2, 0)
+        assert raw.recv_match(type="MISSION_REQUEST_INT", blocking=True, timeout=1.0).seq == 0
+        raw.mav.mission_item_int_send(1, 1, 5, 6, 16, 0, 1, 0, 0, 0, 0, 473977420, 85455940, 30, 0)
+        ack = raw.recv_match(type="MISSION_ACK", blocking=True, timeout=1.0)
+        assert ack.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
+    finally:
+        raw.close()
