@@ -44,6 +44,7 @@ def sweep(
     items = route_items(wp, mission, flavour=Flavour.ARDUPILOT)
     assert len(items) == n_items
     outcomes: Counter[str] = Counter()
+    examples: dict[str, str] = {}
     seconds: list[float] = []
     for seed in range(runs):
         faults = Faults(drop_in=loss, drop_out=loss, duplicate=duplicate)
@@ -57,6 +58,7 @@ def sweep(
             outcome = "ok"
         except MavlinkError as e:
             outcome = e.result.name
+            examples.setdefault(outcome, f"seed {seed}: {e}")
         finally:
             seconds.append(time.monotonic() - start)
             sim.stop()
@@ -82,6 +84,7 @@ def sweep(
         "retries": retries,
         "success_rate": outcomes["ok"] / runs,
         "outcomes": dict(outcomes),
+        "first_error_of_each_kind": examples,
         "median_s": round(float(np.median(seconds)), 3),
     }
 
