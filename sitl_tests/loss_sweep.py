@@ -47,7 +47,7 @@ def sweep(
     examples: dict[str, str] = {}
     seconds: list[float] = []
     for seed in range(runs):
-        faults = Faults(drop_in=loss, drop_out=loss, duplicate=duplicate)
+        faults = Faults.loss(loss, duplicate=duplicate)
         sim = SimVehicle("udpin:127.0.0.1:0", SimConfig(faults=faults, seed=seed)).start()
         start = time.monotonic()
         try:

@@ -11,10 +11,11 @@ import argparse
 import importlib
 import json
 import logging
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from shapely.geometry import LineString
@@ -24,6 +25,9 @@ from .errors import UavPlannerError
 from .geometry.workspace import Workspace
 from .io import load_mission
 from .mission import LatLon
+
+if TYPE_CHECKING:
+    from .mavlink.client import Vehicle
 
 
 def _latlon(text: str) -> LatLon:
@@ -81,6 +85,18 @@ def _transfer_callback(bar: Any) -> Callable[[int, int], None]:
     return update
 
 
+def _connect(args: argparse.Namespace) -> Vehicle:
+    from .mavlink.client import connect
+
+    return connect(
+        args.connection,
+        timeout=args.timeout,
+        signing_key=args.signing_key,
+        step_timeout_s=args.step_timeout,
+        retries=args.retries,
+    )
+
+
 def _upload_sets(args: argparse.Namespace) -> list[tuple[int, list[Any]]]:
     from .errors import MissionFileError
     from .io.wpl import read_wpl
@@ -110,19 +126,12 @@ def _upload_sets(args: argparse.Namespace) -> list[tuple[int, list[Any]]]:
 def _cmd_upload(args: argparse.Namespace) -> int:
     import time
 
-    from .mavlink.client import connect
     from .mavlink.wire import MISSION_TYPE_NAMES
 
     sets = _upload_sets(args)
     started = time.monotonic()
     report: dict[str, Any] = {"connection": args.connection, "uploads": []}
-    with connect(
-        args.connection,
-        timeout=args.timeout,
-        signing_key=args.signing_key,
-        step_timeout_s=args.step_timeout,
-        retries=args.retries,
-    ) as vehicle:
+    with _connect(args) as vehicle:
         report["system"], report["flavour"] = vehicle.target[0], vehicle.flavour.value
         for mission_type, items in sets:
             name = MISSION_TYPE_NAMES[mission_type]
@@ -149,20 +158,13 @@ def _cmd_upload(args: argparse.Namespace) -> int:
 def _cmd_download(args: argparse.Namespace) -> int:
     from .errors import MissionFileError
     from .io.wpl import write_wpl
-    from .mavlink.client import connect
 
     out = Path(args.out)
     if out.suffix.lower() not in (".waypoints", ".txt"):
         raise MissionFileError(out, "", "downloads are written as .waypoints (QGC WPL 110) files")
     mission_type = {"mission": 0, "fence": 1, "rally": 2}[args.type]
     with (
-        connect(
-            args.connection,
-            timeout=args.timeout,
-            signing_key=args.signing_key,
-            step_timeout_s=args.step_timeout,
-            retries=args.retries,
-        ) as vehicle,
+        _connect(args) as vehicle,
         _progress_bar(args, f"download {args.type}") as bar,
     ):
         items = vehicle.download(mission_type, progress=_transfer_callback(bar))
@@ -191,20 +193,17 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     from .sim.faults import Faults
     from .sim.vehicle import SimConfig, SimVehicle
 
-    try:
-        faults = Faults(
-            drop_in=args.loss, drop_out=args.loss, duplicate=args.duplicate, delay_s=args.delay
-        )
-        config = SimConfig(
-            flavour=Flavour(args.flavour),
-            faults=faults,
-            seed=args.seed,
-            signing_key=signing_key(args.signing_key) if args.signing_key else None,
-            speed_m_s=args.speed,
-            time_scale=args.time_scale,
-        )
-    except ValueError as e:
-        raise UavPlannerError(f"sim: {e}") from None
+    faults = Faults(
+        drop_in=args.loss, drop_out=args.loss, duplicate=args.duplicate, delay_s=args.delay
+    )
+    config = SimConfig(
+        flavour=Flavour(args.flavour),
+        faults=faults,
+        seed=args.seed,
+        signing_key=signing_key(args.signing_key) if args.signing_key else None,
+        speed_m_s=args.speed,
+        time_scale=args.time_scale,
+    )
     vehicle = SimVehicle(args.listen, config)
     print(
         f"simulated {args.flavour} vehicle on {args.listen}; connect with {vehicle.client_url}",
@@ -217,6 +216,35 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     finally:
         vehicle.stop()
     return 0
+
+
+def _number(
+    kind: type[float] | type[int],
+    low: float,
+    *,
+    high: float = math.inf,
+    open_low: bool = False,
+    open_high: bool = False,
+) -> Callable[[str], float]:
+    """An argparse type: a number of ``kind`` in the range from ``low`` to ``high``."""
+
+    def parse(text: str) -> float:
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not (low < v if open_low else low <= v) or not (v < high if open_high else v <= high):
+            left, right = "(" if open_low else "[", ")" if open_high else "]"
+            raise argparse.ArgumentTypeError(f"{text} is outside {left}{low:g}, {high:g}{right}")
+        return v
+
+    return parse
+
+
+_POSITIVE = _number(float, 0.0, open_low=True, open_high=True)
+_NON_NEGATIVE = _number(float, 0.0, open_high=True)
+_LOSS = _number(float, 0.0, high=1.0, open_high=True)
+_FRACTION = _number(float, 0.0, high=1.0)
 
 
 def _add_link_options(p: argparse.ArgumentParser) -> None:
@@ -233,19 +261,21 @@ def _add_link_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--timeout",
-        type=float,
+        type=_POSITIVE,
         default=10.0,
         metavar="S",
         help="seconds to wait for the vehicle's heartbeat (default 10)",
     )
     p.add_argument(
         "--step-timeout",
-        type=float,
+        type=_POSITIVE,
         default=1.5,
         metavar="S",
         help="seconds each protocol step waits before retrying (default 1.5)",
     )
-    p.add_argument("--retries", type=int, default=5, help="retries per protocol step (default 5)")
+    p.add_argument(
+        "--retries", type=_number(int, 0), default=5, help="retries per protocol step (default 5)"
+    )
     p.add_argument(
         "--progress",
         action="store_true",
@@ -294,21 +324,21 @@ def _add_mavlink_commands(sub: Any) -> None:
     )
     p.add_argument(
         "--loss",
-        type=float,
+        type=_LOSS,
         default=0.0,
         metavar="F",
         help="fraction of packets lost each way (default 0)",
     )
     p.add_argument(
         "--duplicate",
-        type=float,
+        type=_FRACTION,
         default=0.0,
         metavar="F",
         help="fraction of packets delivered twice (default 0)",
     )
     p.add_argument(
         "--delay",
-        type=float,
+        type=_NON_NEGATIVE,
         default=0.0,
         metavar="S",
         help="latency added to every packet, seconds (default 0)",
@@ -320,18 +350,18 @@ def _add_mavlink_commands(sub: Any) -> None:
         help="require MAVLink 2 signing with this key (64 hex digits or a passphrase)",
     )
     p.add_argument(
-        "--speed", type=float, default=10.0, metavar="M/S", help="flight speed (default 10)"
+        "--speed", type=_POSITIVE, default=10.0, metavar="M/S", help="flight speed (default 10)"
     )
     p.add_argument(
         "--time-scale",
-        type=float,
+        type=_POSITIVE,
         default=1.0,
         metavar="X",
         help="simulated seconds per wall-clock second (default 1)",
     )
     p.add_argument(
         "--duration",
-        type=float,
+        type=_POSITIVE,
         metavar="S",
         help="stop after this many seconds (default: run until interrupted)",
     )

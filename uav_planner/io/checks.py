@@ -14,14 +14,19 @@ from shapely.validation import explain_validity
 from ..errors import MissionFileError
 
 
-def read_json(path: Path) -> Any:
-    """Parse a JSON file; a missing, empty or malformed file is a MissionFileError."""
+def read_text(path: Path) -> str:
+    """A UTF-8 text file's content; a missing or unreadable file is a MissionFileError."""
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise MissionFileError(path, "", "no such file", "check the path") from None
     except (OSError, UnicodeDecodeError) as e:
         raise MissionFileError(path, "", f"cannot be read ({e})") from None
+
+
+def read_json(path: Path) -> Any:
+    """Parse a JSON file; a missing, empty or malformed file is a MissionFileError."""
+    text = read_text(path)
     if not text.strip():
         raise MissionFileError(
             path, "", "the file is empty", "give a .plan, .geojson or local-map JSON file"

@@ -23,6 +23,7 @@ from ..mavlink.items import (
     position_scale,
 )
 from .atomic import write_text
+from .checks import read_text
 
 HEADER = "QGC WPL 110"
 _ACCEPTED_HEADERS = ("QGC WPL 110", "QGC WPL 100", "QGC WPL PB 110")
@@ -111,13 +112,7 @@ def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionI
         sequence, or mixed item types.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionFileError(path, "", "no such file", "check the path") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise MissionFileError(path, "", f"cannot be read ({e})") from None
-    lines = text.splitlines()
+    lines = read_text(path).splitlines()
     if not lines or lines[0].strip() not in _ACCEPTED_HEADERS:
         first = lines[0].strip()[:40] if lines else ""
         raise MissionFileError(

@@ -122,10 +122,22 @@ def item_from_msg(msg: Any) -> MissionItem:
 
 
 def send_item(
-    link: Any, item: MissionItem, seq: int, target: tuple[int, int], *, current: int = 0
+    link: Any,
+    item: MissionItem,
+    seq: int,
+    target: tuple[int, int],
+    *,
+    current: int = 0,
+    as_float: bool = False,
 ) -> None:
-    """Send ``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``."""
-    link.mav.mission_item_int_send(
+    """Send ``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``,
+    or, with ``as_float``, as the deprecated float MISSION_ITEM (positions in degrees)."""
+    if as_float:
+        scale = position_scale(item.frame)
+        send, x, y = link.mav.mission_item_send, item.x / scale, item.y / scale
+    else:
+        send, x, y = link.mav.mission_item_int_send, item.x, item.y
+    send(
         target[0],
         target[1],
         seq,
@@ -137,32 +149,8 @@ def send_item(
         item.param2,
         item.param3,
         item.param4,
-        item.x,
-        item.y,
-        item.z,
-        item.mission_type,
-    )
-
-
-def send_float_item(
-    link: Any, item: MissionItem, seq: int, target: tuple[int, int], *, current: int = 0
-) -> None:
-    """Send ``item`` as the deprecated float MISSION_ITEM (positions in degrees)."""
-    scale = position_scale(item.frame)
-    link.mav.mission_item_send(
-        target[0],
-        target[1],
-        seq,
-        item.frame,
-        item.command,
-        current,
-        int(item.autocontinue),
-        item.param1,
-        item.param2,
-        item.param3,
-        item.param4,
-        item.x / scale,
-        item.y / scale,
+        x,
+        y,
         item.z,
         item.mission_type,
     )

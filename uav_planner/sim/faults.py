@@ -60,11 +60,6 @@ class Faults:
         """The same loss ``fraction`` each way (and optional duplicates)."""
         return cls(drop_in=fraction, drop_out=fraction, duplicate=duplicate)
 
-    @property
-    def any(self) -> bool:
-        """Whether any fault is set."""
-        return any((self.drop_in, self.drop_out, self.duplicate, self.delay_s, self.reorder))
-
 
 class FaultyQueue(Generic[T]):
     """Packets of one direction on their way: dropped, duplicated and delayed as ``Faults`` say.

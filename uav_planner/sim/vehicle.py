@@ -26,7 +26,6 @@ from ..mavlink.wire import (
     item_from_msg,
     mavlink,
     open_link,
-    send_float_item,
     send_item,
 )
 from .faults import Faults, FaultyQueue
@@ -509,9 +508,8 @@ class SimVehicle:
         if not 0 <= seq < len(stored):
             self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
-        send = send_float_item if float_item else send_item
         current = int(mt == mi.MISSION_TYPE_MISSION and seq == self._current)
-        send(self._link, stored[seq], seq, self._gcs, current=current)
+        send_item(self._link, stored[seq], seq, self._gcs, current=current, as_float=float_item)
 
     def _on_mission_clear_all(self, msg: Any, now: float) -> None:
         mt = int(msg.mission_type)
