@@ -32,10 +32,11 @@ def test_upload_and_download_waypoints(
     assert report["uploads"] == [{"type": "mission", "items": 63, "verified": True}]
     assert report["flavour"] == "ardupilot" and report["system"] == 1
     assert same_items(sim.items(0), items)
-    assert (
-        main(["download", "--connection", sim.client_url, "--out", str(out), "--timeout", "3"]) == 0
-    )
-    assert "downloaded 63 mission items from system 1" in capsys.readouterr().out
+    argv = ["download", "--connection", sim.client_url, "--out", str(out), "--timeout", "3"]
+    assert main([*argv, "--progress"]) == 0
+    captured = capsys.readouterr()
+    assert "downloaded 63 mission items from system 1" in captured.out
+    assert "download mission" in captured.err  # the progress bar, asked for
     assert same_items(read_wpl(out), items)
 
 

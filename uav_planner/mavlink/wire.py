@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+import socket
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -70,7 +71,7 @@ def open_link(url: str, *, source_system: int, source_component: int) -> Any:
                 MavlinkResult.CONNECTION_FAILED, f"connect({url})", f"bad baud rate {baud_text!r}"
             ) from None
     try:
-        return mavutil.mavlink_connection(
+        link = mavutil.mavlink_connection(
             device,
             baud=baud,
             source_system=source_system,
@@ -78,8 +79,35 @@ def open_link(url: str, *, source_system: int, source_component: int) -> Any:
             autoreconnect=False,
             retries=1,  # one TCP connect attempt: pymavlink otherwise sleeps and prints between tries
         )
+        if device.startswith("udpin:"):
+            _bind_exclusive(link, int(device.rsplit(":", 1)[1]))
     except (OSError, ValueError, mavutil.mavlink.MAVError) as e:
         raise MavlinkError(MavlinkResult.CONNECTION_FAILED, f"connect({url})", str(e)) from None
+    return link
+
+
+def _bind_exclusive(link: Any, port: int) -> None:
+    """Bind a ``udpin`` link's socket again without SO_REUSEADDR.
+
+    pymavlink sets SO_REUSEADDR, with which Linux lets two UDP sockets bind the same port: a
+    port-0 bind can then be handed a port that another process's vehicle already uses, and the
+    two links talk across each other. Without it a port belongs to one socket.
+    """
+    host = link.port.getsockname()[0]
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        if port:  # the fixed port must be free once our own reusable socket is gone
+            link.port.close()
+        sock.bind((host, port))
+    except OSError:
+        sock.close()
+        raise
+    if not port:
+        link.port.close()
+    sock.setblocking(False)
+    sock.set_inheritable(False)
+    link.port = sock
+    link.fd = sock.fileno()
 
 
 def enable_signing(link: Any, key: bytes) -> None:

@@ -1,0 +1,56 @@
+"""Links: a listening UDP port belongs to one socket, so parallel tests never share a vehicle."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+
+from uav_planner.errors import MavlinkError, MavlinkResult
+from uav_planner.mavlink.wire import open_link
+
+
+def _reusable_socket() -> socket.socket:
+    # What pymavlink's own udpin does: SO_REUSEADDR, with which Linux shares UDP ports.
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    s.bind(("127.0.0.1", 0))
+    return s
+
+
+def test_a_taken_port_is_refused() -> None:
+    with _reusable_socket() as other:
+        port = other.getsockname()[1]
+        with pytest.raises(MavlinkError) as e:
+            open_link(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1)
+    assert e.value.result is MavlinkResult.CONNECTION_FAILED
+
+
+def test_port_zero_never_lands_on_a_used_port() -> None:
+    held = [_reusable_socket() for _ in range(200)]
+    links = [
+        open_link("udpin:127.0.0.1:0", source_system=1, source_component=1) for _ in range(100)
+    ]
+    try:
+        used = {s.getsockname()[1] for s in held}
+        ports = [link.port.getsockname()[1] for link in links]
+        assert len(set(ports)) == len(ports) and not used & set(ports)
+    finally:
+        for s in held:
+            s.close()
+        for link in links:
+            link.close()
+
+
+def test_udpin_link_still_talks() -> None:
+    server = open_link("udpin:127.0.0.1:0", source_system=1, source_component=1)
+    port = server.port.getsockname()[1]
+    client = open_link(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+    try:
+        client.mav.heartbeat_send(6, 8, 0, 0, 0)
+        assert server.recv_match(type="HEARTBEAT", blocking=True, timeout=1.0) is not None
+        server.mav.heartbeat_send(2, 3, 0, 0, 0)
+        assert client.recv_match(type="HEARTBEAT", blocking=True, timeout=1.0).autopilot == 3
+    finally:
+        server.close()
+        client.close()
