@@ -16,19 +16,16 @@ import json
 import sys
 import time
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
+from sitl_helpers import ROOT, same_items, straight_route
 
 from uav_planner.errors import MavlinkError
 from uav_planner.io import load_mission
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import Flavour, route_items
-from uav_planner.mavlink.wire import item_differences
+from uav_planner.mavlink.items import Flavour
 from uav_planner.sim.faults import Faults
 from uav_planner.sim.vehicle import SimConfig, SimVehicle
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def sweep(
@@ -36,12 +33,7 @@ def sweep(
 ) -> dict[str, object]:
     """Run ``runs`` seeded uploads at ``loss`` and return the tallies."""
     mission = load_mission(ROOT / "missions" / "bench" / "sparse_1.json")
-    n_wp = n_items - 3  # home, takeoff and land come with the waypoints
-    wp = np.c_[
-        np.linspace(mission.home[0], mission.goal[0], n_wp + 1),
-        np.linspace(mission.home[1], mission.goal[1], n_wp + 1),
-    ]
-    items = route_items(wp, mission, flavour=Flavour.ARDUPILOT)
+    items = straight_route(mission, n_items - 3, Flavour.ARDUPILOT)  # + home, takeoff, land
     assert len(items) == n_items
     outcomes: Counter[str] = Counter()
     examples: dict[str, str] = {}
@@ -63,9 +55,7 @@ def sweep(
             seconds.append(time.monotonic() - start)
             sim.stop()
         held = sim.items(0)
-        whole = len(held) == len(items) and all(
-            not item_differences(a, b) for a, b in zip(items, held, strict=True)
-        )
+        whole = same_items(held, items)
         if outcome == "ok" and not whole:
             raise SystemExit(
                 f"seed {seed}: upload reported success but the vehicle holds {len(held)} other items"

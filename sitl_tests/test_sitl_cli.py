@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, MakeSim, same_items, straight_route
+from sitl_helpers import ROOT, MakeSim, same_items, straight_route
 
 from uav_planner.cli import main
 from uav_planner.io.wpl import read_wpl, write_wpl

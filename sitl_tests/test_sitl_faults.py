@@ -8,7 +8,7 @@ import socket
 import time
 
 import pytest
-from conftest import MakeSim, same_items, straight_route
+from sitl_helpers import MakeSim, same_items, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.mavlink.client import connect

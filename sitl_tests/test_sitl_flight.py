@@ -4,8 +4,8 @@ zone, checked on the positions the vehicle streams."""
 from __future__ import annotations
 
 import numpy as np
-from conftest import MakeSim, same_items
 from numpy.typing import NDArray
+from sitl_helpers import MakeSim, same_items
 
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.mavlink import items as mi

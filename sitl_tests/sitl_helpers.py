@@ -1,0 +1,32 @@
+"""Helpers shared by the tests against the simulated vehicle (fixtures are in conftest.py)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from uav_planner.mavlink import items as mi
+from uav_planner.mavlink.items import Flavour, MissionItem
+from uav_planner.mavlink.wire import item_differences
+from uav_planner.mission import Mission
+from uav_planner.sim.vehicle import SimVehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MakeSim = Callable[..., SimVehicle]
+"""The ``make_sim`` fixture: ``make_sim(listen="udpin:127.0.0.1:0", **SimConfig fields)``."""
+
+
+def same_items(a: Sequence[MissionItem], b: Sequence[MissionItem]) -> bool:
+    """Whether two item lists match field by field (NaN equal to NaN, floats to float32)."""
+    return len(a) == len(b) and all(not item_differences(x, y) for x, y in zip(a, b, strict=True))
+
+
+def straight_route(mission: Mission, n_waypoints: int, flavour: Flavour) -> list[MissionItem]:
+    """Mission items along the straight line home → goal with ``n_waypoints`` waypoints (for
+    protocol tests, where the path does not matter)."""
+    lat = np.linspace(mission.home[0], mission.goal[0], n_waypoints + 1)
+    lon = np.linspace(mission.home[1], mission.goal[1], n_waypoints + 1)
+    return mi.route_items(np.c_[lat, lon], mission, flavour=flavour)
