@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import types
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -146,3 +148,33 @@ def test_sim_command_serves_a_ground_station(sparse_mission: Mission, tmp_path: 
         finally:
             proc.terminate()
             proc.wait(timeout=5)
+
+
+def test_plan_upload_checks_the_route_against_its_fence(
+    make_sim: MakeSim,
+    sparse_mission: Mission,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A .plan's mission, fence and rally items (read by io/qgc_plan.read_plan_items, stood in
+    for here) go up together; a route through a no-fly zone of the fence never leaves."""
+    blocked = straight_route(sparse_mission, 4, Flavour.ARDUPILOT)  # home → goal crosses a zone
+    fence = mi.fence_items(sparse_mission)
+    rally = mi.rally_items(replace(sparse_mission, rally=((*sparse_mission.home, 20.0),)))
+    plan = types.ModuleType("uav_planner.io.qgc_plan")
+    route = {"items": blocked}
+    plan.read_plan_items = lambda path: (route["items"], fence, rally)  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "uav_planner.io.qgc_plan", plan)
+    sim = make_sim()
+    src = tmp_path / "site.plan"
+    src.write_text("{}")
+    argv = ["upload", str(src), "--fence", "--connection", sim.client_url, "--timeout", "3"]
+    assert main(argv) == 1
+    assert "safety check failed: leg" in capsys.readouterr().err
+    assert sim.items(0) == [] and sim.items(1) == []
+    route["items"] = straight_route(sparse_mission, 0, Flavour.ARDUPILOT)[:2]  # home, takeoff
+    assert main([*argv, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [u["type"] for u in report["uploads"]] == ["mission", "fence", "rally"]
+    assert same_items(sim.items(1), fence) and same_items(sim.items(2), rally)

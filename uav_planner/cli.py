@@ -126,9 +126,13 @@ def _upload_sets(args: argparse.Namespace) -> list[tuple[int, list[Any]]]:
 def _cmd_upload(args: argparse.Namespace) -> int:
     import time
 
+    from .mavlink.safety import check_route
     from .mavlink.wire import MISSION_TYPE_NAMES
 
     sets = _upload_sets(args)
+    by_type = dict(sets)
+    # Every leg that leaves for the vehicle is checked against the geofence that goes with it.
+    check_route(by_type.get(0, []), by_type.get(1, []))
     started = time.monotonic()
     report: dict[str, Any] = {"connection": args.connection, "uploads": []}
     with _connect(args) as vehicle:

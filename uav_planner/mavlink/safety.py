@@ -1,0 +1,108 @@
+"""The last check before a route leaves for a vehicle: every leg of the mission items lies inside
+the geofence items and outside their exclusion zones (DESIGN.md, safety invariant)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import MissionError, PlanningError
+from ..geometry.workspace import Workspace
+from ..mission import GeoCircle, Mission, Ring
+from . import items as mi
+from .items import MissionItem
+
+
+def fence_zones(
+    fence: Sequence[MissionItem],
+) -> tuple[list[Ring], list[Ring], list[GeoCircle], list[GeoCircle]]:
+    """Inclusion rings, exclusion rings, inclusion circles and exclusion circles of FENCE items.
+
+    Raises
+    ------
+    MissionError
+        A polygon's vertices do not come in a run of ``param1`` items of one command.
+    """
+    rings: dict[int, list[Ring]] = {
+        mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION: [],
+        mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION: [],
+    }
+    circles: dict[int, list[GeoCircle]] = {
+        mi.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION: [],
+        mi.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: [],
+    }
+    k = 0
+    while k < len(fence):
+        item = fence[k]
+        if item.command in rings:
+            n = int(item.param1)
+            run = fence[k : k + n]
+            if n < 3 or len(run) < n or any(v.command != item.command for v in run):
+                raise MissionError(
+                    f"fence item {k}",
+                    f"a polygon of {n} vertices needs {n} vertex items of command {item.command} in a row",
+                )
+            rings[item.command].append(tuple((v.lat, v.lon) for v in run))
+            k += n
+            continue
+        if item.command in circles:
+            circles[item.command].append(GeoCircle((item.lat, item.lon), item.param1))
+        k += 1
+    return (
+        rings[mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION],
+        rings[mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION],
+        circles[mi.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION],
+        circles[mi.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION],
+    )
+
+
+def route_track(items: Sequence[MissionItem]) -> NDArray[np.float64]:
+    """The horizontal track ``(N, 2)`` (lat, lon degrees) the items fly: each positioned NAV item
+    in order, and back to the first point for RETURN_TO_LAUNCH."""
+    track = [(it.lat, it.lon) for it in items if it.has_position]
+    if track and any(it.command == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH for it in items):
+        track.append(track[0])
+    return np.array(track, dtype=np.float64).reshape(-1, 2)
+
+
+def check_route(
+    mission_items: Sequence[MissionItem], fence: Sequence[MissionItem], *, clearance_m: float = 0.0
+) -> None:
+    """Raise unless every leg of ``mission_items`` stays inside ``fence`` (its inclusion zones,
+    outside its exclusion zones, with ``clearance_m`` metres to spare). Nothing to check without
+    fence items or positions.
+
+    Raises
+    ------
+    PlanningError
+        Naming the first leg that leaves the free space, or why the fence cannot hold the route.
+    """
+    track = route_track(mission_items)
+    if not len(track) or not fence:
+        return
+    inside, outside, inside_c, outside_c = fence_zones(fence)
+    mission = Mission(
+        name="upload",
+        home=(float(track[0, 0]), float(track[0, 1])),
+        goal=(float(track[-1, 0]), float(track[-1, 1])),
+        clearance_m=clearance_m,
+        fence=tuple(inside),
+        no_fly=tuple(outside),
+        fence_circles=tuple(inside_c),
+        no_fly_circles=tuple(outside_c),
+    )
+    try:
+        ws = Workspace.from_mission(mission)
+    except MissionError as e:
+        raise PlanningError(f"safety check failed: {e}; nothing was uploaded") from None
+    xy = ws.frame.to_local(track)
+    bad = ws.path_violations(xy)
+    if bad:
+        i = bad[0]
+        raise PlanningError(
+            f"safety check failed: leg {i} of {len(xy) - 1} ({track[i][0]:.7f}, {track[i][1]:.7f}) → "
+            f"({track[min(i + 1, len(track) - 1)][0]:.7f}, {track[min(i + 1, len(track) - 1)][1]:.7f}) "
+            "leaves the geofence's free space; nothing was uploaded"
+        )
