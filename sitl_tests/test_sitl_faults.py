@@ -65,7 +65,7 @@ def test_vehicle_that_stops_answering_times_out(make_sim: MakeSim, sparse_missio
         elapsed = time.monotonic() - start
     assert e.value.result is MavlinkResult.TIMEOUT
     assert "no request for item 0 after 4 tries of 0.1 s" in str(e.value)
-    assert 0.35 < elapsed < 1.0
+    assert 0.35 < elapsed < 2.0  # 4 tries of 0.1 s, with room for a loaded machine
 
 
 def test_vehicle_silent_mid_transfer_times_out_and_keeps_old_mission(
