@@ -66,7 +66,7 @@ def test_vehicle_refuses_a_wrong_key_mid_session(
     with connect(
         sim.client_url, timeout=3, signing_key=KEY, step_timeout_s=0.1, retries=2
     ) as vehicle:
-        vehicle._link.setup_signing(signing_key("not the key"), sign_outgoing=True)
+        vehicle.link.setup_signing(signing_key("not the key"), sign_outgoing=True)
         before = sim.stats().rejected_signature
         with pytest.raises(MavlinkError) as e:
             vehicle.upload(straight_route(sparse_mission, 3, Flavour.ARDUPILOT))

@@ -103,7 +103,7 @@ def test_mission_current_and_set_current(make_sim: MakeSim, sparse_mission: Miss
         deadline = time.monotonic() + 3
         seq = None
         while time.monotonic() < deadline and seq != 4:
-            msg = vehicle._link.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
+            msg = vehicle.link.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
             seq = None if msg is None else msg.seq
         assert seq == 4 and msg.total == 9
         with pytest.raises(MavlinkError) as e:

@@ -120,6 +120,11 @@ class Vehicle:
         self._bad_signatures = 0
         self._next_heartbeat = 0.0
 
+    @property
+    def link(self) -> Any:
+        """The pymavlink connection, for messages this class does not wrap."""
+        return self._link
+
     # -- context manager -------------------------------------------------------------------
 
     def __enter__(self) -> Vehicle:
