@@ -38,8 +38,10 @@ def main() -> None:
                 grow_tree(ws, sampler, np.random.default_rng(seed), opts, Termination(1000))
                 times.append(time.perf_counter() - t0)
         q = statistics.quantiles(times, n=4)
-        print(f"{name}: 1000 iterations, median {1000 * statistics.median(times):.2f} ms "
-              f"(IQR {1000 * q[0]:.2f}–{1000 * q[2]:.2f} ms) over {len(times)} runs")
+        print(
+            f"{name}: 1000 iterations, median {1000 * statistics.median(times):.2f} ms "
+            f"(IQR {1000 * q[0]:.2f}–{1000 * q[2]:.2f} ms) over {len(times)} runs"
+        )
     ws = spaces[0]
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     tracemalloc.start()
@@ -47,8 +49,10 @@ def main() -> None:
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(f"10000 iterations: {len(r.tree.nodes)} nodes, peak traced {peak / 1e6:.1f} MB, "
-          f"peak RSS growth {(rss1 - rss0) / 1e3:.1f} MB ({sys.platform})")
+    print(
+        f"10000 iterations: {len(r.tree.nodes)} nodes, peak traced {peak / 1e6:.1f} MB, "
+        f"peak RSS growth {(rss1 - rss0) / 1e3:.1f} MB ({sys.platform})"
+    )
 
 
 if __name__ == "__main__":

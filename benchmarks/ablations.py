@@ -1,0 +1,144 @@
+"""Ablations of the neural planners: ``python benchmarks/ablations.py [--runs R] [--out FILE]``.
+
+On the 15 benchmark maps (1000 iterations, step 10, radius 10 unless said):
+
+1. α ∈ {0, 0.25, 0.5, 0.75, 1} for neural-rrt-star and neural-informed-rrt-star;
+2. a model that outputs a constant heatmap (it must behave like RRT* and never fail where it
+   does not);
+3. iterations to reach 1.05 × the optimum: informed-rrt-star against neural-informed-rrt-star
+   (up to 10 000 iterations);
+4. neural-informed-rrt-star with a 50 ms wall-clock budget (inference included) on dense maps.
+
+Prints Markdown tables (medians over maps × runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+from uav_planner.bench import BenchMap, load_maps
+from uav_planner.io.atomic import write_text
+from uav_planner.planning.planners import Planner, PlannerOptions
+
+BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
+
+
+class ConstantModel:
+    """A model that has learned nothing."""
+
+    def predict(self, image: np.ndarray) -> np.ndarray:
+        return np.full(image.shape[1:], 0.5, dtype=np.float32)
+
+
+def _runs(planner: Planner, maps: list[BenchMap], runs: int) -> dict[str, float]:
+    ok, ratio, times = [], [], []
+    for mi, m in enumerate(maps):
+        for run in range(runs):
+            r = planner.plan(m.workspace, rng=np.random.default_rng(1000 * mi + run))
+            ok.append(r.success)
+            times.append(r.planning_time_s)
+            if r.success:
+                ratio.append(r.raw.length_m / m.optimum_m)
+    return {
+        "success": 100 * float(np.mean(ok)),
+        "ratio": statistics.median(ratio) if ratio else float("nan"),
+        "time_ms": 1000 * statistics.median(times),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    maps = load_maps(BENCH)
+    lines = [
+        "## α ablation (1000 iterations)",
+        "",
+        "| planner | α | success | length / optimum | time (ms) |",
+        "|---|---|---|---|---|",
+    ]
+    shared = {}
+    for name in ("neural-rrt-star", "neural-informed-rrt-star"):
+        for alpha in (0.0, 0.25, 0.5, 0.75, 1.0):
+            base = shared.get(name)
+            planner = Planner(name, PlannerOptions(alpha=alpha), model=base.model if base else None)
+            shared.setdefault(name, planner)
+            s = _runs(planner, maps, args.runs)
+            lines.append(
+                f"| {name} | {alpha:g} | {s['success']:.0f} % | {s['ratio']:.3f} | {s['time_ms']:.2f} |"
+            )
+            print(lines[-1], flush=True)
+    lines += [
+        "",
+        "## Constant heatmap",
+        "",
+        "| planner | model | success | length / optimum | time (ms) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, model in (
+        ("rrt-star", None),
+        ("neural-rrt-star", ConstantModel()),
+        ("neural-informed-rrt-star", ConstantModel()),
+    ):
+        s = _runs(Planner(name, model=model), maps, args.runs)
+        lines.append(
+            f"| {name} | {'constant' if model else '–'} | {s['success']:.0f} % | {s['ratio']:.3f} | {s['time_ms']:.2f} |"
+        )
+        print(lines[-1], flush=True)
+    lines += [
+        "",
+        "## Iterations to reach 1.05 × optimum (≤ 10 000)",
+        "",
+        "| planner | median iterations | reached |",
+        "|---|---|---|",
+    ]
+    for name in ("informed-rrt-star", "neural-informed-rrt-star"):
+        model = shared["neural-informed-rrt-star"].model if name.startswith("neural") else None
+        planner = Planner(name, PlannerOptions(iterations=10_000), model=model)
+        its = []
+        for mi, m in enumerate(maps):
+            for run in range(args.runs):
+                best = planner.plan(
+                    m.workspace, rng=np.random.default_rng(1000 * mi + run)
+                ).search.best_cost
+                hit = np.flatnonzero(best <= 1.05 * m.optimum_m)
+                its.append(int(hit[0]) + 1 if len(hit) else 10_001)
+        reached = float(np.mean(np.array(its) <= 10_000))
+        lines.append(f"| {name} | {statistics.median(its):.0f} | {100 * reached:.0f} % |")
+        print(lines[-1], flush=True)
+    dense = [m for m in maps if m.category == "dense"]
+    lines += [
+        "",
+        "## 50 ms budget on dense maps",
+        "",
+        "| planner | success | length / optimum | iterations |",
+        "|---|---|---|---|",
+    ]
+    planner = Planner(
+        "neural-informed-rrt-star",
+        PlannerOptions(iterations=1_000_000, time_budget_s=0.05),
+        model=shared["neural-informed-rrt-star"].model,
+    )
+    ok, ratio, its = [], [], []
+    for mi, m in enumerate(dense):
+        for run in range(args.runs):
+            r = planner.plan(m.workspace, rng=np.random.default_rng(1000 * mi + run))
+            ok.append(r.success)
+            its.append(r.search.iterations)
+            if r.success:
+                ratio.append(r.raw.length_m / m.optimum_m)
+    lines.append(
+        f"| neural-informed-rrt-star | {100 * np.mean(ok):.0f} % | {statistics.median(ratio):.4f} | {statistics.median(its):.0f} |"
+    )
+    print(lines[-1], flush=True)
+    if args.out:
+        write_text(args.out, "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
