@@ -24,7 +24,7 @@ def _rows(path: Path) -> Counter[str]:
 
 def test_recording_holds_the_run(dense_ws: Workspace, tmp_path: Path) -> None:
     out = tmp_path / "run.rrd"
-    rec = RerunRecorder(out, dense_ws, "informed-rrt-star")
+    rec = RerunRecorder(out, "informed-rrt-star")
     result = Planner("informed-rrt-star", iterations=3000, seed=0).plan(dense_ws, observer=rec)
     rec.finish(result)
     rows = _rows(out)
@@ -51,7 +51,7 @@ def test_recording_holds_the_run(dense_ws: Workspace, tmp_path: Path) -> None:
 
 def test_ten_thousand_iterations_stay_small(dense_ws: Workspace, tmp_path: Path) -> None:
     out = tmp_path / "long.rrd"
-    rec = RerunRecorder(out, dense_ws, "rrt-star")
+    rec = RerunRecorder(out, "rrt-star")
     rec.finish(Planner("rrt-star", iterations=10_000, seed=0).plan(dense_ws, observer=rec))
     assert _rows(out)["/plots/tree_size"] == 10_000
     assert out.stat().st_size < 20_000_000

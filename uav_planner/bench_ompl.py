@@ -72,7 +72,7 @@ def run_ompl(
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(lambda s: bool(kernels.point_free(g, s[0], s[1])))
 
-    class ExactMotion(ob.MotionValidator):  # type: ignore[misc, name-defined]
+    class ExactMotion(ob.MotionValidator):  # type: ignore[name-defined]
         def checkMotion(self, s1, s2, *rest):  # type: ignore[no-untyped-def]
             return bool(kernels.segment_free(g, s1[0], s1[1], s2[0], s2[1]))
 

@@ -105,18 +105,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.record:
         from .record import RerunRecorder
 
-        ws = Workspace.from_mission(mission)
-        recorder = RerunRecorder(args.record, ws, planner.name)
-        result = planner.plan(ws, observer=recorder)
-        result = dataclasses.replace(result, mission=mission)
+        recorder = RerunRecorder(args.record, planner.name)
+    result = planner.plan(mission, observer=recorder)
+    if recorder is not None:
         recorder.finish(result)
-    else:
-        result = planner.plan(mission)
     if args.plot:
         from .plot import plot_plan
 
         plot_plan(result, args.plot)
-    summary = {
+    summary: dict[str, Any] = {
         "planner": result.planner,
         "success": result.success,
         "path_length_m": round(result.smoothed.length_m, 3) if result.success else None,
@@ -141,11 +138,29 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     final = FinalAction(args.final_action)
     flavour = Flavour(args.flavour)
     written = []
+    uploaded = ""
     if args.out:
         written.append(
             write_mission(
                 result, args.out, fence=not args.no_fence, final_action=final, flavour=flavour
             )
+        )
+    if args.connection:
+        from .export import upload_plan
+
+        with _connect(args) as vehicle, _progress_bar(args, "upload") as bar:
+            sent = upload_plan(
+                vehicle,
+                result,
+                fence=not args.no_fence,
+                final_action=final,
+                progress=_transfer_callback(bar),
+            )
+        summary["upload"] = dataclasses.asdict(sent)
+        uploaded = (
+            f"; uploaded to {args.connection} ("
+            + ", ".join(f"{n} {k}" for k, n in sent.counts.items())
+            + f" items, {sent.flavour}, verified)"
         )
     if args.json:
         print(json.dumps(summary))
@@ -157,7 +172,84 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             + "".join(f"; wrote {p}" for p in written)
             + (f"; recorded {args.record}" if args.record else "")
             + (f"; plotted {args.plot}" if args.plot else "")
+            + uploaded
         )
+    return 0
+
+
+DEFAULT_MISSION = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
+"""The bundled default mission (in a source checkout)."""
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    import time
+
+    from .errors import PlanningError
+    from .export import upload_plan, write_mission
+    from .mavlink.client import connect
+    from .planning.planners import Planner
+    from .plot import plot_plan
+    from .record import RerunRecorder
+    from .sim.vehicle import SimConfig, SimVehicle
+
+    out = Path(args.out)
+    mission = load_mission(args.mission)
+    planner = Planner(args.planner, seed=args.seed)
+    recorder = RerunRecorder(out / "route.rrd", planner.name)
+    result = planner.plan(mission, observer=recorder)
+    recorder.finish(result)
+    if not result.success:
+        raise PlanningError(f"{planner.name} found no path for {args.mission}")
+    write_mission(result, out / "route.plan")
+    plot_plan(result, out / "route.png")
+    print(
+        f"planned {mission.name!r} with {planner.name}: {result.smoothed.length_m:.1f} m "
+        f"(raw {result.raw.length_m:.1f} m, straight line "
+        f"{float(np.hypot(*(result.workspace.goal - result.workspace.start))):.1f} m) in "
+        f"{1000 * result.planning_time_s:.1f} ms, {len(result.smoothed_path)} waypoints"
+    )
+    print(
+        f"wrote {out / 'route.plan'}, {out / 'route.rrd'} (open: rerun {out / 'route.rrd'}), {out / 'route.png'}"
+    )
+    config = SimConfig(
+        home=(mission.home[0], mission.home[1], mission.home_amsl_m),
+        speed_m_s=15.0,
+        climb_m_s=5.0,
+        time_scale=args.time_scale,
+        position_rate_hz=20.0,
+    )
+    sim = SimVehicle("udpin:127.0.0.1:0", config).start()
+    try:
+        t0 = time.monotonic()
+        with connect(sim.client_url, timeout=10) as vehicle:
+            sent = upload_plan(vehicle, result)
+            print(
+                f"uploaded to a simulated {sent.flavour} vehicle on {sim.client_url}: "
+                + ", ".join(f"{n} {k}" for k, n in sent.counts.items())
+                + f" items, each verified by download ({time.monotonic() - t0:.2f} s)"
+            )
+            if args.no_fly:
+                return 0
+            vehicle.arm()
+            vehicle.start_mission()
+            flight = vehicle.follow(sent.counts["mission"] - 1, timeout_s=args.flight_timeout)
+    finally:
+        sim.stop()
+    ws = result.workspace
+    track = ws.frame.to_local(flight.positions[:, :2])
+    bad = ws.path_violations(track)
+    flown = float(np.hypot(*np.diff(track, axis=0).T).sum())
+    print(
+        f"simulated flight: {len(track)} streamed positions over {flown:.0f} m, items reached "
+        f"{list(flight.reached)}; "
+        + (
+            "every leg inside the fence and clear of every no-fly zone"
+            if not bad
+            else f"{len(bad)} legs OUTSIDE free space"
+        )
+    )
+    if bad:
+        raise PlanningError(f"the simulated flight left the free space on {len(bad)} legs")
     return 0
 
 
@@ -370,10 +462,13 @@ _LOSS = _number(float, 0.0, high=1.0, open_high=True)
 _FRACTION = _number(float, 0.0, high=1.0)
 
 
-def _add_link_options(p: argparse.ArgumentParser) -> None:
+def _add_link_options(
+    p: argparse.ArgumentParser, url_flag: str = "--connection", *, own_output: bool = True
+) -> None:
     p.add_argument(
-        "--connection",
-        required=True,
+        url_flag,
+        dest="connection",
+        required=url_flag == "--connection",
         metavar="URL",
         help="pymavlink connection string, e.g. udpout:127.0.0.1:14550, tcp:HOST:PORT, /dev/ttyACM0,57600",
     )
@@ -404,7 +499,8 @@ def _add_link_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="show a progress bar even when stderr is not a terminal",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    if own_output:
+        p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _add_mavlink_commands(sub: Any) -> None:
@@ -548,7 +644,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", help="write a rerun recording (.rrd)")
     p.add_argument("--plot", help="write a PNG figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_link_options(p, "--upload", own_output=False)
     p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser("demo", help="the main job end to end on the bundled default mission")
+    p.add_argument(
+        "--mission", default=str(DEFAULT_MISSION), help="default: the bundled default.plan"
+    )
+    p.add_argument("--planner", default="neural-informed-rrt-star", choices=list(RECIPES))
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", default="demo-out", help="output folder (default demo-out)")
+    p.add_argument(
+        "--time-scale", type=float, default=40.0, help="simulated flight speed-up (default 40)"
+    )
+    p.add_argument("--flight-timeout", type=float, default=60.0, help="longest simulated flight, s")
+    p.add_argument("--no-fly", action="store_true", help="stop after the upload")
+    p.set_defaults(func=_cmd_demo)
 
     from .bench import DEFAULT_MAPS
 

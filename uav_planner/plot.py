@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -27,13 +28,13 @@ PLANNER_COLOURS = {
 """One colour per planner, the same in every figure."""
 
 
-def _polygons(ax: Axes, geom: object, **style: object) -> None:
+def _polygons(ax: Axes, geom: object, **style: Any) -> None:
     for poly in getattr(geom, "geoms", [geom]):
         if getattr(poly, "is_empty", True):
             continue
-        x, y = poly.exterior.xy  # type: ignore[attr-defined]
+        x, y = poly.exterior.xy
         ax.fill(x, y, **style)
-        for hole in poly.interiors:  # type: ignore[attr-defined]
+        for hole in poly.interiors:
             hx, hy = hole.xy
             ax.fill(hx, hy, color="white")
 
@@ -57,7 +58,7 @@ def draw_workspace(ax: Axes, ws: Workspace) -> None:
 
 
 def draw_path(
-    ax: Axes, path: ArrayLike, label: str, colour: str | None = None, **style: object
+    ax: Axes, path: ArrayLike, label: str, colour: str | None = None, **style: Any
 ) -> None:
     """A path in metres."""
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
@@ -252,7 +253,7 @@ def plot_category(
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("")
         ax.set_ylabel("")
-    legend: dict[str, object] = {}
+    legend: dict[str, Any] = {}
     for ax in axes[0]:
         for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
             legend.setdefault(label, h)

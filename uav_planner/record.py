@@ -24,7 +24,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-from .geometry.raster import obstacle_mask
+from .geometry.raster import Raster, obstacle_mask
 from .geometry.workspace import Workspace
 from .planning.engine import Observer, SearchResult
 from .planning.planners import PlanResult
@@ -47,8 +47,8 @@ def _rings(geom: object) -> list[NDArray[np.float64]]:
     for poly in getattr(geom, "geoms", [geom]):
         if getattr(poly, "is_empty", True):
             continue
-        out.append(np.asarray(poly.exterior.coords))  # type: ignore[attr-defined]
-        out.extend(np.asarray(r.coords) for r in poly.interiors)  # type: ignore[attr-defined]
+        out.append(np.asarray(poly.exterior.coords))
+        out.extend(np.asarray(r.coords) for r in poly.interiors)
     return out
 
 
@@ -59,8 +59,6 @@ class RerunRecorder(Observer):
     ----------
     path
         Output file.
-    ws
-        The workspace planned on.
     planner
         Planner name (the recording's application id suffix).
     snapshot_every
@@ -70,26 +68,24 @@ class RerunRecorder(Observer):
     def __init__(
         self,
         path: str | Path,
-        ws: Workspace,
         planner: str = "plan",
         snapshot_every: int = MIN_SNAPSHOT_EVERY,
     ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.ws = ws
         self.rec = rr.RecordingStream(f"uav-planner-{planner}")
         self.rec.save(str(self.path))
         self.snapshot_every = snapshot_every
         self._next_snapshot = snapshot_every
         self._pending: dict[int, list[NDArray[np.float64]]] = {}
-        self._nodes: list[NDArray[np.float64]] = [ws.start.copy()]
-        self._parents: list[int] = [-1]
-        self._static()
+        self._nodes: list[NDArray[np.float64]] = []
+        self._parents: list[int] = []
 
-    def _static(self) -> None:
-        from .geometry.raster import Raster
-
-        rec, ws = self.rec, self.ws
+    def on_start(self, ws: Workspace) -> None:
+        """Log the static layers of ``ws``: fence, zones, start, goal and the obstacle grid."""
+        self.ws = ws
+        self._nodes, self._parents = [ws.start.copy()], [-1]
+        rec = self.rec
         rec.log("world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True)
         rec.log(
             "world/no_fly/raw",

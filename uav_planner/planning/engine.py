@@ -183,6 +183,9 @@ class SearchResult:
 class Observer:
     """Receives the engine's progress; every method does nothing unless overridden."""
 
+    def on_start(self, ws: Workspace) -> None:
+        """A search on ``ws`` begins."""
+
     def on_iteration(
         self,
         iteration: int,
@@ -485,6 +488,8 @@ def grow_tree(
     counters = np.array([1, 0, 0, -1], dtype=np.int64)
     c_best = np.array([np.inf])
 
+    if observer is not None:
+        observer.on_start(ws)
     endpoints_ok = ws.points_free(np.stack([start, goal]))
     if not endpoints_ok.all():
         return _result(

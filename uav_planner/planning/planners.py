@@ -269,10 +269,22 @@ class Planner:
         self,
         mission: Mission | Workspace,
         *,
+        workspace: Workspace | None = None,
         rng: np.random.Generator | None = None,
         observer: Observer | None = None,
     ) -> PlanResult:
         """Plan a route for ``mission`` (or an already built workspace).
+
+        Parameters
+        ----------
+        mission
+            The mission, or just its workspace.
+        workspace
+            ``mission``'s workspace if already built (saves rebuilding it for many runs).
+        rng
+            Random generator for this run (default: a fresh one from the planner's seed).
+        observer
+            Told of the search's progress (e.g. a :class:`~uav_planner.record.RerunRecorder`).
 
         Raises
         ------
@@ -282,7 +294,10 @@ class Planner:
             The smoothed path failed the final safety check (a bug; nothing is output).
         """
         t0 = time.perf_counter()
-        ws = mission if isinstance(mission, Workspace) else Workspace.from_mission(mission)
+        if isinstance(mission, Workspace):
+            ws = mission
+        else:
+            ws = workspace if workspace is not None else Workspace.from_mission(mission)
         m = mission if isinstance(mission, Mission) else None
         raster = Raster.for_workspace(ws)
         heatmap = occ = None
