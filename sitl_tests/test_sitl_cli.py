@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import types
 from dataclasses import replace
 from pathlib import Path
 
@@ -13,11 +12,13 @@ import pytest
 from sitl_helpers import ROOT, MakeSim, same_items, straight_route
 
 from uav_planner.cli import main
+from uav_planner.export import write_mission
 from uav_planner.io.wpl import read_wpl, write_wpl
 from uav_planner.mavlink import items as mi
 from uav_planner.mavlink.items import Flavour
 from uav_planner.mavlink.wire import signing_key
 from uav_planner.mission import Mission
+from uav_planner.planning.planners import Planner
 
 
 def test_upload_and_download_waypoints(
@@ -150,31 +151,40 @@ def test_sim_command_serves_a_ground_station(sparse_mission: Mission, tmp_path: 
             proc.wait(timeout=5)
 
 
-def test_plan_upload_checks_the_route_against_its_fence(
-    make_sim: MakeSim,
-    sparse_mission: Mission,
-    tmp_path: Path,
-    capsys: pytest.CaptureFixture[str],
-    monkeypatch: pytest.MonkeyPatch,
+def test_upload_plan_file_checks_its_route(
+    make_sim: MakeSim, sparse_mission: Mission, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A .plan's mission, fence and rally items (read by io/qgc_plan.read_plan_items, stood in
-    for here) go up together; a route through a no-fly zone of the fence never leaves."""
-    blocked = straight_route(sparse_mission, 4, Flavour.ARDUPILOT)  # home → goal crosses a zone
-    fence = mi.fence_items(sparse_mission)
-    rally = mi.rally_items(replace(sparse_mission, rally=((*sparse_mission.home, 20.0),)))
-    plan = types.ModuleType("uav_planner.io.qgc_plan")
-    route = {"items": blocked}
-    plan.read_plan_items = lambda path: (route["items"], fence, rally)  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "uav_planner.io.qgc_plan", plan)
+    """A planned .plan's mission, fence and rally items go up together; a route edited to cross
+    a no-fly zone never leaves."""
+    mission = replace(sparse_mission, rally=((*sparse_mission.home, 20.0),))
+    result = Planner("rrt-star", iterations=3000, seed=0).plan(mission)
+    src = write_mission(result, tmp_path / "site.plan", flavour=Flavour.ARDUPILOT)
     sim = make_sim()
-    src = tmp_path / "site.plan"
-    src.write_text("{}")
-    argv = ["upload", str(src), "--fence", "--connection", sim.client_url, "--timeout", "3"]
-    assert main(argv) == 1
-    assert "safety check failed: leg" in capsys.readouterr().err
-    assert sim.items(0) == [] and sim.items(1) == []
-    route["items"] = straight_route(sparse_mission, 0, Flavour.ARDUPILOT)[:2]  # home, takeoff
-    assert main([*argv, "--json"]) == 0
+    argv = [
+        "upload",
+        str(src),
+        "--fence",
+        "--connection",
+        sim.client_url,
+        "--timeout",
+        "3",
+        "--json",
+    ]
+    assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     assert [u["type"] for u in report["uploads"]] == ["mission", "fence", "rally"]
-    assert same_items(sim.items(1), fence) and same_items(sim.items(2), rally)
+    assert same_items(sim.items(1), mi.fence_items(mission))
+    assert same_items(sim.items(2), mi.rally_items(mission))
+    # Now the same file with the route cut straight from home to the goal, through a zone.
+    doc = json.loads(src.read_text())
+    items = doc["mission"]["items"]
+    doc["mission"]["items"] = [items[0], items[-1]]
+    bad = tmp_path / "edited.plan"
+    bad.write_text(json.dumps(doc))
+    sim2 = make_sim()
+    assert (
+        main(["upload", str(bad), "--fence", "--connection", sim2.client_url, "--timeout", "3"])
+        != 0
+    )
+    assert "leaves the free space" in capsys.readouterr().err
+    assert sim2.items(0) == [] and sim2.items(1) == []

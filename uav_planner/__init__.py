@@ -22,6 +22,7 @@ from .errors import (
 from .export import write_mission
 from .geometry.workspace import Workspace
 from .io import load_mission
+from .mavlink.client import Vehicle, connect
 from .mavlink.items import FinalAction, Flavour, MissionItem, fence_items, rally_items, route_items
 from .mission import GeoCircle, Mission
 from .planning.planners import RECIPES, Planner, PlannerOptions, PlanResult
@@ -45,8 +46,10 @@ __all__ = [
     "PlanningError",
     "SmoothingOptions",
     "UavPlannerError",
+    "Vehicle",
     "Workspace",
     "__version__",
+    "connect",
     "fence_items",
     "load_mission",
     "rally_items",

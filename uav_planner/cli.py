@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import json
 import logging
 import math
@@ -315,15 +314,9 @@ def _upload_sets(args: argparse.Namespace) -> list[tuple[int, list[Any]]]:
     path = Path(args.file)
     suffix = path.suffix.lower()
     if suffix == ".plan":
-        # Imported by name: io/qgc_plan.py (read_plan_items) is written on another branch, and
-        # this keeps the type check passing before and after it lands.
-        try:
-            qgc_plan = importlib.import_module("uav_planner.io.qgc_plan")
-        except ModuleNotFoundError:
-            raise MissionFileError(
-                path, "", "this installation cannot read .plan files", "use a .waypoints file"
-            ) from None
-        mission_items, fence, rally = qgc_plan.read_plan_items(path)
+        from .io.qgc_plan import read_plan_items
+
+        mission_items, fence, rally = read_plan_items(path)
         sets = [(0, list(mission_items))]
         if args.fence:
             sets += [(1, list(fence)), (2, list(rally))]
