@@ -19,7 +19,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -268,38 +268,54 @@ def _unlink(first_child: NDArray[np.int64], next_sib: NDArray[np.int64], p: int,
     next_sib[c] = -1
 
 
+class _State(NamedTuple):
+    """The growing tree and the run's logs, as arrays the kernel updates in place.
+
+    ``counters`` = [nodes, goal nodes, rewires, best goal node]; ``c_best`` = [best cost];
+    ``grid_origin``/``grid_shape`` and ``head``/``nxt`` bucket the nodes on a grid of cells
+    ``params[0]`` metres wide (linked lists per cell); ``params`` = [cell, step, radius, gamma,
+    goal tolerance]; the children of each node are a linked list (``first_child``/``next_sib``).
+    """
+
+    pos: NDArray[np.float64]
+    parent: NDArray[np.int64]
+    cost: NDArray[np.float64]
+    node_iter: NDArray[np.int64]
+    first_child: NDArray[np.int64]
+    next_sib: NDArray[np.int64]
+    grid_origin: NDArray[np.float64]
+    grid_shape: NDArray[np.int64]
+    head: NDArray[np.int64]
+    nxt: NDArray[np.int64]
+    goal: NDArray[np.float64]
+    goal_nodes: NDArray[np.int64]
+    counters: NDArray[np.int64]
+    c_best: NDArray[np.float64]
+    new_node: NDArray[np.int64]
+    best_log: NDArray[np.float64]
+    params: NDArray[np.float64]
+
+
 @njit(cache=True)
 def _grow(
-    g: EdgeGrid,
-    samples: NDArray[np.float64],
-    it0: int,
-    pos: NDArray[np.float64],
-    parent: NDArray[np.int64],
-    cost: NDArray[np.float64],
-    node_iter: NDArray[np.int64],
-    first_child: NDArray[np.int64],
-    next_sib: NDArray[np.int64],
-    org: NDArray[np.float64],
-    cs: float,
-    shp: NDArray[np.int64],
-    head: NDArray[np.int64],
-    nxt: NDArray[np.int64],
-    goal: NDArray[np.float64],
-    goal_nodes: NDArray[np.int64],
-    counters: NDArray[np.int64],
-    c_best: NDArray[np.float64],
-    rewires: NDArray[np.int64],
-    new_node_log: NDArray[np.int64],
-    best_log: NDArray[np.float64],
-    step: float,
-    radius: float,
-    gamma: float,
-    goal_tol: float,
+    g: EdgeGrid, samples: NDArray[np.float64], it0: int, st: _State, rewires: NDArray[np.int64]
 ) -> tuple[int, int]:
     """Grow the tree with ``samples``; returns (samples used, code 0 | improved | log full).
 
-    counters = [n nodes, n goal nodes, n rewires, best goal node].
+    Each sample is one iteration: nearest → steer → check → choose parent → insert → rewire →
+    connect to the goal. Returns early when the best cost improves (so the sampler can adapt).
     """
+    pos, parent, cost, node_iter = st.pos, st.parent, st.cost, st.node_iter
+    first_child, next_sib, head, nxt = st.first_child, st.next_sib, st.head, st.nxt
+    org, shp, goal, goal_nodes = st.grid_origin, st.grid_shape, st.goal, st.goal_nodes
+    counters, c_best, new_node_log, best_log = st.counters, st.c_best, st.new_node, st.best_log
+    cs, step, radius, gamma, goal_tol = (
+        st.params[0],
+        st.params[1],
+        st.params[2],
+        st.params[3],
+        st.params[4],
+    )
     cap = pos.shape[0]
     nb = np.empty(cap, dtype=np.int64)
     nb_cost = np.empty(cap, dtype=np.float64)
@@ -473,105 +489,62 @@ def grow_tree(
     n_iter = term.iterations
     cap = n_iter + 1
     start, goal = ws.start.astype(np.float64), ws.goal.astype(np.float64)
-    pos = np.zeros((cap, 2))
-    parent = np.full(cap, -1, dtype=np.int64)
-    cost = np.zeros(cap)
-    node_iter = np.full(cap, -1, dtype=np.int64)
-    first_child = np.full(cap, -1, dtype=np.int64)
-    next_sib = np.full(cap, -1, dtype=np.int64)
-    samples = np.zeros((n_iter, 2))
-    sources = np.zeros(n_iter, dtype=np.int8)
-    new_node = np.full(n_iter, -1, dtype=np.int64)
-    best_log = np.full(n_iter, np.inf)
-    rewires = np.zeros((4 * cap, 4), dtype=np.int64)
-    goal_nodes = np.zeros(cap, dtype=np.int64)
-    counters = np.array([1, 0, 0, -1], dtype=np.int64)
-    c_best = np.array([np.inf])
-
-    if observer is not None:
-        observer.on_start(ws)
-    endpoints_ok = ws.points_free(np.stack([start, goal]))
-    if not endpoints_ok.all():
-        return _result(
-            Status.INVALID_START_GOAL,
-            start,
-            goal,
-            pos,
-            parent,
-            cost,
-            node_iter,
-            counters,
-            samples,
-            sources,
-            new_node,
-            best_log,
-            rewires,
-            0,
-            t0,
-            math.nan,
-            -1,
-        )
-    pos[0] = start
-    xmin, ymin, xmax, ymax = ws.bounds
     radius = opts.rewire_radius_m
     gamma = 0.0
     if radius == "auto":
         gamma = 2.0 * math.sqrt(1.5 * ws.free.area / math.pi)
         radius = opts.step_m
     cs = max(opts.step_m, float(radius))
-    org = np.array([xmin, ymin])
-    shp = np.array(
-        [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))],
-        dtype=np.int64,
+    xmin, ymin, xmax, ymax = ws.bounds
+    shape = [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))]
+    st = _State(
+        pos=np.zeros((cap, 2)),
+        parent=np.full(cap, -1, dtype=np.int64),
+        cost=np.zeros(cap),
+        node_iter=np.full(cap, -1, dtype=np.int64),
+        first_child=np.full(cap, -1, dtype=np.int64),
+        next_sib=np.full(cap, -1, dtype=np.int64),
+        grid_origin=np.array([xmin, ymin]),
+        grid_shape=np.array(shape, dtype=np.int64),
+        head=np.full(shape[0] * shape[1], -1, dtype=np.int64),
+        nxt=np.full(cap, -1, dtype=np.int64),
+        goal=goal,
+        goal_nodes=np.zeros(cap, dtype=np.int64),
+        counters=np.array([1, 0, 0, -1], dtype=np.int64),
+        c_best=np.array([np.inf]),
+        new_node=np.full(n_iter, -1, dtype=np.int64),
+        best_log=np.full(n_iter, np.inf),
+        params=np.array(
+            [cs, opts.step_m, float(radius), gamma, opts.goal_tolerance_m or opts.step_m]
+        ),
     )
-    head = np.full(int(shp[0] * shp[1]), -1, dtype=np.int64)
-    nxt = np.full(cap, -1, dtype=np.int64)
-    hx, hy = (
-        min(int((start[0] - xmin) / cs), shp[0] - 1),
-        min(int((start[1] - ymin) / cs), shp[1] - 1),
-    )
-    head[hy * shp[0] + hx] = 0
-    goal_tol = opts.goal_tolerance_m or opts.step_m
+    samples = np.zeros((n_iter, 2))
+    sources = np.zeros(n_iter, dtype=np.int8)
+    rewires = np.zeros((4 * cap, 4), dtype=np.int64)
+
+    if observer is not None:
+        observer.on_start(ws)
+    if not ws.points_free(np.stack([start, goal])).all():
+        st.counters[0] = 0
+        return _result(
+            Status.INVALID_START_GOAL, st, samples, sources, rewires, 0, t0, math.nan, -1
+        )
+    st.pos[0] = start
+    hx = min(int((start[0] - xmin) / cs), shape[0] - 1)
+    hy = min(int((start[1] - ymin) / cs), shape[1] - 1)
+    st.head[hy * shape[0] + hx] = 0
 
     it = 0
     t_first = math.nan
     it_first = -1
-    reported = 0
-    reported_rewires = 0
+    reported = (0, 0)
     while it < n_iter:
         if term.time_s is not None and time.perf_counter() - t0 >= term.time_s:
             break
-        want = min(opts.batch, n_iter - it)
-        pts, src = sampler.sample(rng, want, float(c_best[0]))
+        pts, src = sampler.sample(rng, min(opts.batch, n_iter - it), float(st.c_best[0]))
         if len(pts) == 0:
             break
-        used, code = _grow(
-            ws.grid,
-            np.ascontiguousarray(pts, dtype=np.float64),
-            it,
-            pos,
-            parent,
-            cost,
-            node_iter,
-            first_child,
-            next_sib,
-            org,
-            cs,
-            shp,
-            head,
-            nxt,
-            goal,
-            goal_nodes,
-            counters,
-            c_best,
-            rewires,
-            new_node,
-            best_log,
-            opts.step_m,
-            float(radius),
-            gamma,
-            goal_tol,
-        )
+        used, code = _grow(ws.grid, np.ascontiguousarray(pts, dtype=np.float64), it, st, rewires)
         samples[it : it + used] = pts[:used]
         sources[it : it + used] = src[:used]
         it += used
@@ -581,44 +554,13 @@ def grow_tree(
             t_first = time.perf_counter() - t0
             it_first = it - 1
         if observer is not None:
-            reported, reported_rewires = _report(
-                observer,
-                reported,
-                it,
-                reported_rewires,
-                samples,
-                sources,
-                new_node,
-                parent,
-                pos,
-                rewires,
-                counters,
-                best_log,
-                code == _IMPROVED,
-                goal,
+            reported = _report(
+                observer, reported, it, st, samples, sources, rewires, code == _IMPROVED
             )
         if code == _IMPROVED and term.first_solution:
             break
-    status = Status.SOLVED if counters[3] >= 0 else Status.NO_PATH
-    result = _result(
-        status,
-        start,
-        goal,
-        pos,
-        parent,
-        cost,
-        node_iter,
-        counters,
-        samples,
-        sources,
-        new_node,
-        best_log,
-        rewires,
-        it,
-        t0,
-        t_first,
-        it_first,
-    )
+    status = Status.SOLVED if st.counters[3] >= 0 else Status.NO_PATH
+    result = _result(status, st, samples, sources, rewires, it, t0, t_first, it_first)
     if observer is not None:
         observer.on_finish(result)
     return result
@@ -626,85 +568,67 @@ def grow_tree(
 
 def _report(
     observer: Observer,
-    done: int,
+    done: tuple[int, int],
     it: int,
-    done_rw: int,
+    st: _State,
     samples: NDArray[np.float64],
     sources: NDArray[np.int8],
-    new_node: NDArray[np.int64],
-    parent: NDArray[np.int64],
-    pos: NDArray[np.float64],
     rewires: NDArray[np.int64],
-    counters: NDArray[np.int64],
-    best_log: NDArray[np.float64],
     improved: bool,
-    goal: NDArray[np.float64],
 ) -> tuple[int, int]:
-    # Parents may have changed by later rewires in the batch; the rewire events say how.
-    n_rw = int(counters[2])
-    rw = rewires[done_rw:n_rw]
-    for i in range(done, it):
-        node = int(new_node[i])
-        first_parent = int(parent[node]) if node >= 0 else -1
+    """Tell ``observer`` of iterations ``done[0]`` … ``it`` − 1 and of the rewires since ``done[1]``."""
+    n_rw = int(st.counters[2])
+    rw = rewires[done[1] : n_rw]
+    for i in range(done[0], it):
+        node = int(st.new_node[i])
+        first_parent = int(st.parent[node]) if node >= 0 else -1
         if node >= 0:
+            # Later rewires in the batch may have moved it; the first one says where it began.
             moved = rw[rw[:, 1] == node]
             if len(moved):
                 first_parent = int(moved[0, 2])
-        observer.on_iteration(
-            i,
-            samples[i],
-            int(sources[i]),
-            node,
-            first_parent,
-            pos[node] if node >= 0 else samples[i],
-        )
+        where = st.pos[node] if node >= 0 else samples[i]
+        observer.on_iteration(i, samples[i], int(sources[i]), node, first_parent, where)
         for row in rw[rw[:, 0] == i]:
             observer.on_rewire(i, int(row[1]), int(row[2]), int(row[3]))
     if improved:
-        observer.on_best_cost(
-            it - 1, float(best_log[it - 1]), _trace(pos, parent, int(counters[3]), goal)
-        )
+        path = _trace(st.pos, st.parent, int(st.counters[3]), st.goal)
+        observer.on_best_cost(it - 1, float(st.best_log[it - 1]), path)
     return it, n_rw
 
 
 def _result(
     status: Status,
-    start: NDArray[np.float64],
-    goal: NDArray[np.float64],
-    pos: NDArray[np.float64],
-    parent: NDArray[np.int64],
-    cost: NDArray[np.float64],
-    node_iter: NDArray[np.int64],
-    counters: NDArray[np.int64],
+    st: _State,
     samples: NDArray[np.float64],
     sources: NDArray[np.int8],
-    new_node: NDArray[np.int64],
-    best_log: NDArray[np.float64],
     rewires: NDArray[np.int64],
     it: int,
     t0: float,
     t_first: float,
     it_first: int,
 ) -> SearchResult:
-    n = int(counters[0]) if status is not Status.INVALID_START_GOAL else 0
+    n = int(st.counters[0])
     if status is Status.SOLVED:
-        g = int(counters[3])
-        path = _trace(pos, parent, g, goal)
-        c = float(cost[g] + np.hypot(*(pos[g] - goal)))
+        g = int(st.counters[3])
+        path = _trace(st.pos, st.parent, g, st.goal)
+        c = float(st.cost[g] + np.hypot(*(st.pos[g] - st.goal)))
     else:
         path, c = np.zeros((0, 2)), math.inf
     return SearchResult(
         status=status,
         path=path,
         cost=c,
-        best_cost=best_log[:it].copy(),
+        best_cost=st.best_log[:it].copy(),
         iterations=it,
         time_s=time.perf_counter() - t0,
         time_to_first_s=t_first,
         iteration_of_first=it_first,
-        tree=Tree(pos[:n].copy(), parent[:n].copy(), cost[:n].copy(), node_iter[:n].copy()),
+        tree=Tree(
+            st.pos[:n].copy(), st.parent[:n].copy(), st.cost[:n].copy(), st.node_iter[:n].copy()
+        ),
         samples=samples[:it].copy(),
         sample_sources=sources[:it].copy(),
-        new_node=new_node[:it].copy(),
-        rewires=rewires[: int(counters[2])].copy(),
+        new_node=st.new_node[:it].copy(),
+        rewires=rewires[: int(st.counters[2])].copy(),
     )
