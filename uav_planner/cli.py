@@ -12,6 +12,7 @@ import json
 import logging
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 from shapely.geometry import LineString
@@ -58,6 +59,87 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- learning: dataset and train (torch is imported only inside these commands) ---
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from .learning.dataset import generate
+
+    manifest = generate(
+        Path(args.out),
+        args.maps,
+        args.pairs_per_map,
+        seed=args.seed,
+        workers=args.workers,
+        clearance_px=args.clearance_px,
+        progress=not args.quiet,
+    )
+    print(
+        f"{manifest['samples']} samples from {manifest['maps']} maps in {args.out} "
+        f"({manifest['seconds']:.1f} s, {manifest['samples_per_s']:.1f} samples/s "
+        f"with {manifest['workers']} worker(s))"
+    )
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from .learning.train import TrainConfig, train
+
+    config = TrainConfig(
+        encoder=args.encoder,
+        epochs=args.epochs,
+        lr=args.lr,
+        batch_size=args.batch_size,
+        val_fraction=args.val_fraction,
+        seed=args.seed,
+        device=args.device,
+        threads=args.threads,
+        max_minutes=args.max_minutes,
+        bce_weight=args.bce_weight,
+    )
+    result = train(
+        Path(args.data), Path(args.out), config, resume=args.resume, progress=not args.quiet
+    )
+    print(
+        f"best validation Dice {result.best_val_dice:.3f} (IoU {result.best_val_iou:.3f}) "
+        f"at epoch {result.best_epoch}; {result.epochs_run} epochs in "
+        f"{result.seconds / 60:.1f} min; weights {args.out}, log {result.log_path}"
+    )
+    return 0
+
+
+def _add_learning_commands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("dataset", help="generate A*-labelled training maps for the U-Net")
+    p.add_argument("--maps", type=int, required=True, help="number of random maps")
+    p.add_argument("--pairs-per-map", type=int, default=3, help="start-goal pairs per map")
+    p.add_argument("--out", required=True, help="output folder (shards + manifest.json)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes")
+    p.add_argument("--seed", type=int, default=0, help="first map seed (training range)")
+    p.add_argument("--clearance-px", type=float, default=0.0, help="A* clearance, cells")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_dataset)
+
+    p = sub.add_parser("train", help="train the heatmap U-Net on a dataset folder")
+    p.add_argument("--data", required=True, help="dataset folder from `uav-planner dataset`")
+    p.add_argument("--out", required=True, help="weights file to write (.pt)")
+    p.add_argument("--encoder", choices=["compact", "resnet50"], default="compact")
+    p.add_argument("--epochs", type=int, default=10)
+    p.add_argument("--lr", type=float, default=2e-3, help="Adam learning rate")
+    p.add_argument("--batch-size", type=int, default=16)
+    p.add_argument("--val-fraction", type=float, default=0.1, help="share of maps for validation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
+    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
+    p.add_argument("--bce-weight", type=float, default=0.0, help="add this × BCE to the Dice loss")
+    p.add_argument("--resume", action="store_true", help="continue from OUT's checkpoint")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
+
+
+# --- end learning ---
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     parser = argparse.ArgumentParser(
@@ -73,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_validate)
+    _add_learning_commands(sub)
     return parser
 
 

@@ -1,0 +1,79 @@
+"""Inference speed of the heatmap model: median wall time of ``HeatmapModel.predict`` on one map.
+
+Usage::
+
+    python benchmarks/bench_infer.py [--calls 100] [--warmup 10] [--threads 2] [--weights PATH]
+
+The images are benchmark-style maps from fresh seeds (the benchmark generator's family, not the
+15 benchmark maps), cycled over the calls. Each call is timed with ``time.perf_counter`` around
+``predict`` alone (numpy in, numpy out, sigmoid included). Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from uav_planner.learning.dataset import UNSEEN_SEED_BASE, map_samples
+from uav_planner.learning.infer import INFER_THREADS, HeatmapModel
+from uav_planner.mapgen import DENSITIES
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=100, help="timed calls (at least 50)")
+    parser.add_argument("--warmup", type=int, default=10, help="untimed calls first")
+    parser.add_argument("--threads", type=int, default=INFER_THREADS, help="torch threads")
+    parser.add_argument("--weights", type=Path, help="a weights file (default: shipped model)")
+    args = parser.parse_args()
+    if args.calls < 50:
+        parser.error("--calls must be at least 50")
+    model = (
+        HeatmapModel.load(path=args.weights, threads=args.threads)
+        if args.weights
+        else HeatmapModel.load(threads=args.threads)
+    )
+    names = list(DENSITIES)
+    images = [
+        map_samples(UNSEEN_SEED_BASE + i, names[i % 3], 1, training=False)[0].image
+        for i in range(12)
+    ]
+    for i in range(args.warmup):
+        model.predict(images[i % len(images)])
+    times = []
+    for i in range(args.calls):
+        t = time.perf_counter()
+        p = model.predict(images[i % len(images)])
+        times.append(1e3 * (time.perf_counter() - t))
+        assert p.shape == (224, 224)
+    q = np.percentile(times, [10, 50, 90])
+    print(
+        json.dumps(
+            {
+                "model": model.name,
+                "calls": args.calls,
+                "median_ms": round(statistics.median(times), 3),
+                "p10_ms": round(float(q[0]), 3),
+                "p90_ms": round(float(q[2]), 3),
+                "mean_ms": round(statistics.fmean(times), 3),
+                "torch_threads": torch.get_num_threads(),
+                "torch_interop_threads": torch.get_num_interop_threads(),
+                "torch": torch.__version__,
+                "cpu_count": os.cpu_count(),
+                "cpu": platform.processor() or platform.machine(),
+                "load_avg_1min": round(os.getloadavg()[0], 2),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,76 @@
+"""Shipped weights: found, checked, loaded; broken files are clear ModelErrors; packaging."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from uav_planner.errors import ModelError
+from uav_planner.geometry.raster import unet_image
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.learning.infer import HeatmapModel
+from uav_planner.learning.unet import unet_compact
+from uav_planner.learning.weights import Weights, load_model, sha256_of
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_default_weights_are_shipped_and_checked() -> None:
+    w = Weights.DEFAULT
+    assert w.path == ROOT / "models" / w.value.file
+    assert sha256_of(w.path) == w.value.sha256
+    assert w.path.stat().st_size <= 20 * 2**20
+
+
+def test_shipped_model_predicts_a_heatmap(dense_ws: Workspace) -> None:
+    model = HeatmapModel.load()
+    p = model.predict(unet_image(dense_ws))
+    assert p.shape == (224, 224) and p.dtype == np.float32
+    assert p.min() >= 0.0 and p.max() <= 1.0
+    with pytest.raises(ModelError, match="shape"):
+        model.predict(np.zeros((224, 224), dtype=np.float32))
+    assert isinstance(unet_compact(weights="DEFAULT"), torch.nn.Module)
+
+
+def test_missing_or_corrupt_weights_are_model_errors(tmp_path: Path) -> None:
+    with pytest.raises(ModelError, match=r"no such weights file.*uav-planner train"):
+        load_model(tmp_path / "none.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(Weights.DEFAULT.path.read_bytes()[:5000])
+    with pytest.raises(ModelError, match=r"bad\.pt: unreadable weights file"):
+        load_model(bad)
+    with pytest.raises(ModelError, match="sha256 mismatch"):
+        load_model(bad, Weights.DEFAULT.value.sha256)
+    other = tmp_path / "other.pt"
+    torch.save({"format": 1, "encoder": "compact", "state_dict": {"x": torch.zeros(1)}}, other)
+    with pytest.raises(ModelError, match="do not fit"):
+        load_model(other)
+    with pytest.raises(ModelError, match="unknown weights"):
+        HeatmapModel.load("NOPE")
+
+
+def test_cli_without_learning_commands_never_imports_torch() -> None:
+    code = (
+        "import sys; from uav_planner.cli import main; "
+        f"rc = main(['validate', {str(ROOT / 'missions/bench/dense_1.json')!r}]); "
+        "assert 'torch' not in sys.modules, 'torch imported'; sys.exit(rc)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+
+
+def test_pyproject_lists_every_package_and_ships_the_weights() -> None:
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for p in (ROOT / "uav_planner").rglob("__init__.py")
+    }
+    assert found | {"uav_planner._models"} == set(tool["packages"])
+    assert tool["package-dir"]["uav_planner._models"] == "models"
+    assert "*.pt" in tool["package-data"]["uav_planner._models"]
