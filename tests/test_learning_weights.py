@@ -74,3 +74,13 @@ def test_pyproject_lists_every_package_and_ships_the_weights() -> None:
     assert found | {"uav_planner._models"} == set(tool["packages"])
     assert tool["package-dir"]["uav_planner._models"] == "models"
     assert "*.pt" in tool["package-data"]["uav_planner._models"]
+
+
+def test_inference_folding_keeps_the_outputs(dense_ws: Workspace) -> None:
+    image = unet_image(dense_ws)
+    plain = load_model(Weights.DEFAULT.path)
+    with torch.inference_mode():
+        ref = torch.sigmoid(plain(torch.from_numpy(image)[None]))[0, 0].numpy()
+    fast = HeatmapModel.load()
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.net.modules())
+    assert np.abs(fast.predict(image) - ref).max() < 1e-4

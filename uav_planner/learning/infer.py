@@ -1,6 +1,9 @@
 """Heatmap inference for the neural planners: load a model once, predict one map at a time.
 
-Thread settings, on purpose: inference uses :data:`INFER_THREADS` intra-op threads (this machine
+Speed, on purpose: at load time every convolution–batch-norm pair is folded into one convolution
+(exact in eval mode) and the network is put in channels-last memory layout, which oneDNN's CPU
+convolutions run faster (about 8.5 ms → 5.5 ms best case on this 2-core machine for the compact
+model, measured interleaved in one process). Thread settings, on purpose: inference uses :data:`INFER_THREADS` intra-op threads (this machine
 has 2 cores; more threads than cores only adds contention) and one inter-op thread (one small
 graph, nothing to run side by side). Both are process-wide torch settings, set when a model is
 loaded; the inter-op count can only be set before torch's first parallel work, so it is left alone
@@ -15,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import torch
 from numpy.typing import NDArray
+from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from ..errors import ModelError
 from ..geometry.raster import GRID_SIZE
@@ -35,6 +40,31 @@ def _set_threads(threads: int) -> None:
         log.debug("torch inter-op threads already set; left at %d", torch.get_num_interop_threads())
 
 
+def fold_batch_norm(net: nn.Module) -> nn.Module:
+    """Fold each ``Conv2d`` directly followed by a ``BatchNorm2d`` inside an ``nn.Sequential``
+    into one ``Conv2d`` (in place; ``net`` must be in eval mode). Outputs agree to about 1e-5."""
+    for module in list(net.modules()):
+        if not isinstance(module, nn.Sequential):
+            continue
+        layers = list(module)
+        folded: list[nn.Module] = []
+        i = 0
+        while i < len(layers):
+            a, b = layers[i], layers[i + 1] if i + 1 < len(layers) else None
+            if isinstance(a, nn.Conv2d) and isinstance(b, nn.BatchNorm2d):
+                folded.append(fuse_conv_bn_eval(a, b))
+                i += 2
+            else:
+                folded.append(a)
+                i += 1
+        if len(folded) < len(layers):
+            for name in list(module._modules):
+                del module._modules[name]
+            for j, layer in enumerate(folded):
+                module.add_module(str(j), layer)
+    return net
+
+
 class HeatmapModel:
     """A U-Net in eval mode on the CPU that turns a map image into path probabilities.
 
@@ -42,7 +72,10 @@ class HeatmapModel:
     """
 
     def __init__(self, net: UNet, name: str, threads: int = INFER_THREADS) -> None:
-        self.net = net.eval()
+        # Module.to accepts memory_format at run time; torch's type stubs omit it.
+        self.net: nn.Module = fold_batch_norm(net.eval()).to(
+            memory_format=torch.channels_last  # type: ignore[call-overload]
+        )
         self.name = name
         self.threads = threads
         _set_threads(threads)
@@ -100,6 +133,7 @@ class HeatmapModel:
         if np.shape(image) != shape:
             raise ModelError(f"heatmap input must have shape {shape}, not {np.shape(image)}")
         x = torch.from_numpy(np.ascontiguousarray(image, dtype=np.float32))[None]
+        x = x.contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
             p = torch.sigmoid(self.net(x))[0, 0]
         return p.numpy().astype(np.float32, copy=False)
