@@ -21,7 +21,7 @@ from uav_planner.learning.dataset import (
     load,
     map_samples,
 )
-from uav_planner.mapgen import BENCH_SEED_BASE
+from uav_planner.mapgen import BENCH_SEED_BASE, generate_map
 
 
 def _dijkstra(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> float:
@@ -106,7 +106,11 @@ def test_storage_is_lossless_and_augmentation_keeps_pairs() -> None:
 def test_training_refuses_benchmark_seeds() -> None:
     with pytest.raises(DatasetError):
         map_samples(BENCH_SEED_BASE, "sparse", 1)
-    assert map_samples(BENCH_SEED_BASE + 7, "sparse", 1, training=False)
+    (s,) = map_samples(BENCH_SEED_BASE + 7, "sparse", 1, training=False)
+    # The first pair is the benchmark generator's own map: same start and goal cells.
+    m = generate_map(BENCH_SEED_BASE + 7, "sparse")
+    assert tuple(s.path[0]) == (int(224 - m["start"][1]), int(m["start"][0]))
+    assert tuple(s.path[-1]) == (int(224 - m["goal"][1]), int(m["goal"][0]))
 
 
 def test_dataset_cli_writes_shards_and_manifest(tmp_path: Path) -> None:

@@ -163,8 +163,9 @@ def map_samples(
     """Up to ``pairs`` labelled samples of map ``seed`` (fewer when A* finds no path).
 
     The map is the one :func:`uav_planner.mapgen.generate_map` makes for ``seed``, rebuilt here
-    with the same random stream so its obstacles are not rounded. ``training=False`` allows seeds
-    of the benchmark range, for measuring generalisation; training seeds are refused there.
+    with the same random stream so its obstacles are not rounded. Training seeds must lie below
+    :data:`~uav_planner.mapgen.BENCH_SEED_BASE`; ``training=False`` lifts that, to measure
+    generalisation on benchmark-range maps.
     """
     if training and not 0 <= seed < BENCH_SEED_BASE:
         raise DatasetError(f"training seeds must be in [0, {BENCH_SEED_BASE}), not {seed}")

@@ -29,8 +29,10 @@ FORMAT = 1
 """Version of the weights-file layout."""
 
 MAKE_HINT = (
-    "make one with `uav-planner dataset --maps 6000 --pairs-per-map 3 --out data/train` then "
-    "`uav-planner train --data data/train --out {path}`"
+    "restore the shipped file from the repository's models/, or make one with "
+    "`uav-planner dataset --maps 6000 --pairs-per-map 3 --out data/train && "
+    "uav-planner train --data data/train --out {path}` and load it with "
+    "HeatmapModel.load(path=...)"
 )
 """How to make a weights file, for error messages."""
 
