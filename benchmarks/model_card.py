@@ -43,7 +43,7 @@ def _scores(model: torch.nn.Module, samples: list[Sample]) -> dict[str, float]:
 
 
 def _figure(model: torch.nn.Module, samples: list[Sample], path: Path) -> None:
-    fig, axes = plt.subplots(2, 4, figsize=(16, 8.4))
+    fig, axes = plt.subplots(2, 4, figsize=(16, 8.4), layout="constrained")
     with torch.inference_mode():
         x = torch.from_numpy(np.stack([s.image for s in samples]))
         heat = torch.sigmoid(model(x))[:, 0].numpy()
@@ -62,8 +62,7 @@ def _figure(model: torch.nn.Module, samples: list[Sample], path: Path) -> None:
         ax.set_yticks([])
     axes.flat[0].legend(loc="lower left", fontsize=8)
     fig.suptitle("Validation maps (grey: obstacles): predicted heatmap p ≥ 0.05 and the A* path")
-    fig.tight_layout()
-    fig.colorbar(im, ax=list(axes.flat), shrink=0.6, label="p (path)")
+    fig.colorbar(im, ax=axes, fraction=0.02, pad=0.01, label="p (path)")
     fig.savefig(path, dpi=80)
 
 

@@ -66,7 +66,7 @@ class Weights(Enum):
 
     COMPACT_V1 = WeightsInfo(
         file="unet_compact_v1.pt",
-        sha256="51d81ad04b94d04ece445acd4eed7b5a5c99b1643d8a0436473f1d6e70c03efe",
+        sha256="ad1ce13be8f413caebacbccce77309e9d41edef135836fd0523cda61c656475f",
         encoder="compact",
         val_dice=0.0,
         val_iou=0.0,
