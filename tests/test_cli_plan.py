@@ -112,6 +112,8 @@ def test_bench_writes_the_paper_tables(tmp_path: Path, capsys: pytest.CaptureFix
                 "--out",
                 str(out),
                 "--no-progress",
+                "--record-dir",
+                str(tmp_path / "rec"),
             ]
         )
         == 0
@@ -128,5 +130,11 @@ def test_bench_writes_the_paper_tables(tmp_path: Path, capsys: pytest.CaptureFix
     tables = (out / "tables.md").read_text()
     assert "## Per map" in tables and "## Per category" in tables
     assert (out / "sparse_1.png").exists() and (out / "category_medium.png").exists()
+    assert sorted(p.name for p in (tmp_path / "rec").iterdir()) == [
+        "medium_2_informed-rrt-star.rrd",
+        "medium_2_rrt-star.rrd",
+        "sparse_1_informed-rrt-star.rrd",
+        "sparse_1_rrt-star.rrd",
+    ]
     assert main(["bench", "--maps", str(tmp_path / "none"), "--out", str(out)]) == 2
     assert "no *.json maps" in capsys.readouterr().err

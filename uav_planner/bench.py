@@ -255,9 +255,12 @@ def run_bench(config: BenchConfig) -> BenchResult:
                         from .record import RerunRecorder
 
                         path = Path(config.record_dir) / f"{m.name}_{planner.name}.rrd"
-                        recorder = RerunRecorder(path, m.workspace, planner.name)
+                        recorder = RerunRecorder(path, planner.name)
                     r = planner.plan(
-                        m.workspace, rng=np.random.default_rng(seed), observer=recorder
+                        m.mission,
+                        workspace=m.workspace,
+                        rng=np.random.default_rng(seed),
+                        observer=recorder,
                     )
                     if recorder is not None:
                         recorder.finish(r)
