@@ -79,6 +79,9 @@ class HeatmapModel:
         self.name = name
         self.threads = threads
         _set_threads(threads)
+        # The first forward pass pays for torch's lazy set-up (tens of ms); pay it here, once,
+        # so that every planning query sees the steady-state time.
+        self.predict(np.zeros((3, GRID_SIZE, GRID_SIZE), dtype=np.float32))
 
     @classmethod
     def load(
