@@ -136,6 +136,8 @@ class PlannerOptions:
             raise ValueError(f"alpha must be in [0, 1], got {self.alpha}")
         if self.iterations < 1:
             raise ValueError(f"iterations must be ≥ 1, got {self.iterations}")
+        if self.time_budget_s is not None and not self.time_budget_s > 0:
+            raise ValueError(f"time budget must be > 0 s, got {self.time_budget_s}")
 
 
 @dataclass(frozen=True)
