@@ -66,10 +66,10 @@ class Weights(Enum):
 
     COMPACT_V1 = WeightsInfo(
         file="unet_compact_v1.pt",
-        sha256="ad1ce13be8f413caebacbccce77309e9d41edef135836fd0523cda61c656475f",
+        sha256="5c184bbedd74fe04fc7169667b40a029c508a9616fb9c4e59519801378ec559d",
         encoder="compact",
-        val_dice=0.0,
-        val_iou=0.0,
+        val_dice=0.586,
+        val_iou=0.431,
     )
     DEFAULT = COMPACT_V1
 

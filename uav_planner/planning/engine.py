@@ -82,12 +82,18 @@ class EngineOptions:
         A new node this close to the goal connects to it if the segment is free (default: step).
     batch
         Samples asked of the sampler at once.
+    refresh_fraction
+        A batch is cut short, so that the sampler sees the new best cost, at the first solution
+        and whenever the best cost has fallen by more than this fraction since the sampler last
+        saw it. A sampler never sees a cost below the true one, so an informed set drawn from is
+        always a superset of the current one (admissible); 0 refreshes on every improvement.
     """
 
     step_m: float = 10.0
     rewire_radius_m: float | Literal["auto"] = 10.0
     goal_tolerance_m: float | None = None
     batch: int = 32
+    refresh_fraction: float = 0.01
 
     def __post_init__(self) -> None:
         if not self.step_m > 0:
@@ -99,6 +105,8 @@ class EngineOptions:
             raise ValueError(f"goal tolerance must be > 0 m, got {self.goal_tolerance_m}")
         if self.batch < 1:
             raise ValueError("batch must be ≥ 1")
+        if not 0.0 <= self.refresh_fraction < 1.0:
+            raise ValueError(f"refresh fraction must be in [0, 1), got {self.refresh_fraction}")
 
 
 @dataclass(frozen=True)
@@ -274,7 +282,7 @@ class _State(NamedTuple):
     ``counters`` = [nodes, goal nodes, rewires, best goal node]; ``c_best`` = [best cost];
     ``grid_origin``/``grid_shape`` and ``head``/``nxt`` bucket the nodes on a grid of cells
     ``params[0]`` metres wide (linked lists per cell); ``params`` = [cell, step, radius, gamma,
-    goal tolerance]; the children of each node are a linked list (``first_child``/``next_sib``).
+    goal tolerance, refresh fraction]; the children of each node are a linked list (``first_child``/``next_sib``).
     """
 
     pos: NDArray[np.float64]
@@ -316,6 +324,8 @@ def _grow(
         st.params[3],
         st.params[4],
     )
+    refresh = st.params[5]
+    c_seen = c_best[0]  # the best cost the sampler drew this batch for
     cap = pos.shape[0]
     nb = np.empty(cap, dtype=np.int64)
     nb_cost = np.empty(cap, dtype=np.float64)
@@ -438,8 +448,10 @@ def _grow(
         if best < c_best[0] - _EPS:
             c_best[0] = best
             counters[3] = best_g
-            return s + 1, _IMPROVED
-        c_best[0] = best
+            if math.isinf(c_seen) or best < c_seen * (1.0 - refresh):
+                return s + 1, _IMPROVED
+        else:
+            c_best[0] = best
     return samples.shape[0], 0
 
 
@@ -515,7 +527,14 @@ def grow_tree(
         new_node=np.full(n_iter, -1, dtype=np.int64),
         best_log=np.full(n_iter, np.inf),
         params=np.array(
-            [cs, opts.step_m, float(radius), gamma, opts.goal_tolerance_m or opts.step_m]
+            [
+                cs,
+                opts.step_m,
+                float(radius),
+                gamma,
+                opts.goal_tolerance_m or opts.step_m,
+                opts.refresh_fraction,
+            ]
         ),
     )
     samples = np.zeros((n_iter, 2))
