@@ -107,7 +107,8 @@ class BenchConfig:
     iterations
         Iterations per run.
     time_budget_s
-        Wall-clock budget per run (``None``: iterations only).
+        If set, every planner (OMPL's too) runs a second time on this wall-clock budget per run,
+        seconds, in the same benchmark; those rows are named ``planner@<ms>ms``.
     ompl
         Add OMPL's planners (needs the ``bench`` extra).
     progress
@@ -232,95 +233,101 @@ def run_bench(config: BenchConfig) -> BenchResult:
             f"unknown planner(s) {', '.join(unknown)}; choose from {', '.join(RECIPES)}"
         )
     maps = load_maps(config.maps_dir)
-    options = PlannerOptions(iterations=config.iterations, time_budget_s=config.time_budget_s)
-    planners = [Planner(n, options) for n in names]
-    budget = "time" if config.time_budget_s is not None else "iterations"
+    # The paper's protocol (iterations), then, with a budget, everything again on that budget.
+    passes: list[tuple[str, int, float | None]] = [("", config.iterations, None)]
+    if config.time_budget_s is not None:
+        cap = max(config.iterations, int(config.time_budget_s * 1e6))  # never the limit
+        passes.append((f"@{1000 * config.time_budget_s:g}ms", cap, config.time_budget_s))
     ompl_names: list[str] = []
     if config.ompl:
-        from .bench_ompl import OMPL_PLANNERS
+        from .bench_ompl import OMPL_PLANNERS, run_ompl
 
         ompl_names = list(OMPL_PLANNERS)
-    total = len(maps) * (len(planners) + len(ompl_names)) * config.runs
+    total = len(maps) * (len(names) + len(ompl_names)) * config.runs * len(passes)
     rows: list[dict[str, Any]] = []
     paths: dict[tuple[str, str], np.ndarray] = {}
     curves: dict[tuple[str, str], np.ndarray] = {}
+    models: dict[str, Any] = {}
     with tqdm(total=total, desc="bench", unit="run", disable=not config.progress) as bar:
-        for mi, m in enumerate(maps):
-            for planner in planners:
-                curve = np.full((config.runs, config.iterations), np.inf)
-                for run in range(config.runs):
-                    seed = 1000 * mi + run
-                    recorder = None
-                    if config.record_dir is not None and run == 0:
-                        from .record import RerunRecorder
+        for suffix, iterations, budget_s in passes:
+            budget = "time" if budget_s is not None else "iterations"
+            options = PlannerOptions(iterations=iterations, time_budget_s=budget_s)
+            planners = [Planner(n, options, model=models.get(n)) for n in names]
+            models.update({p.name: p.model for p in planners})
+            for mi, m in enumerate(maps):
+                for planner in planners:
+                    label = planner.name + suffix
+                    curve = np.full((config.runs, iterations), np.inf)
+                    for run in range(config.runs):
+                        seed = 1000 * mi + run
+                        recorder = None
+                        if config.record_dir is not None and run == 0:
+                            from .record import RerunRecorder
 
-                        path = Path(config.record_dir) / f"{m.name}_{planner.name}.rrd"
-                        recorder = RerunRecorder(path, planner.name)
-                    r = planner.plan(
-                        m.mission,
-                        workspace=m.workspace,
-                        rng=np.random.default_rng(seed),
-                        observer=recorder,
-                    )
-                    if recorder is not None:
-                        recorder.finish(r)
-                    best = r.search.best_cost / m.optimum_m
-                    curve[run, : len(best)] = best
-                    if (
-                        len(best) and len(best) < config.iterations
-                    ):  # stopped early: hold the last value
-                        curve[run, len(best) :] = best[-1]
-                    rows.append(
-                        _row(
-                            m,
-                            planner.name,
-                            run,
-                            seed,
-                            r.success,
-                            r.raw.length_m,
-                            r.planning_time_s,
-                            r.raw.smoothness_rad,
-                            r.search.iterations,
-                            r.search.time_to_first_s,
-                            ompl_s=r.raw.ompl_smoothness,
-                            smoothed_len=r.smoothed.length_m,
-                            smoothed_s=r.smoothed.smoothness_rad,
-                            inference_s=r.inference_time_s,
-                            budget=budget,
+                            path = Path(config.record_dir) / f"{m.name}_{label}.rrd"
+                            recorder = RerunRecorder(path, planner.name)
+                        r = planner.plan(
+                            m.mission,
+                            workspace=m.workspace,
+                            rng=np.random.default_rng(seed),
+                            observer=recorder,
                         )
-                    )
-                    if r.success:
-                        paths.setdefault((m.name, planner.name), r.raw_path)
-                    bar.update()
-                curves[(m.name, planner.name)] = curve
-            for name in ompl_names:
-                from .bench_ompl import run_ompl
-
-                for run in range(config.runs):
-                    seed = 1000 * mi + run
-                    o = run_ompl(name, m.workspace, seed, config.iterations, config.time_budget_s)
-                    rows.append(
-                        _row(
-                            m,
-                            name,
-                            run,
-                            seed,
-                            o.success,
-                            o.length,
-                            o.time_s,
-                            smoothness_rad(o.path),
-                            o.iterations,
-                            math.nan,
-                            ompl_s=ompl_smoothness(o.path),
-                            smoothed_len=math.nan,
-                            smoothed_s=math.nan,
-                            inference_s=0.0,
-                            budget=budget,
+                        if recorder is not None:
+                            recorder.finish(r)
+                        best = r.search.best_cost / m.optimum_m
+                        curve[run, : len(best)] = best
+                        if len(best) and len(best) < iterations:  # stopped early: hold the last
+                            curve[run, len(best) :] = best[-1]
+                        rows.append(
+                            _row(
+                                m,
+                                label,
+                                run,
+                                seed,
+                                r.success,
+                                r.raw.length_m,
+                                r.planning_time_s,
+                                r.raw.smoothness_rad,
+                                r.search.iterations,
+                                r.search.time_to_first_s,
+                                ompl_s=r.raw.ompl_smoothness,
+                                smoothed_len=r.smoothed.length_m,
+                                smoothed_s=r.smoothed.smoothness_rad,
+                                inference_s=r.inference_time_s,
+                                budget=budget,
+                            )
                         )
-                    )
-                    if o.success:
-                        paths.setdefault((m.name, name), o.path)
-                    bar.update()
+                        if r.success:
+                            paths.setdefault((m.name, label), r.raw_path)
+                        bar.update()
+                    if budget_s is None:
+                        curves[(m.name, label)] = curve
+                for name in ompl_names:
+                    for run in range(config.runs):
+                        seed = 1000 * mi + run
+                        o = run_ompl(name, m.workspace, seed, iterations, budget_s)
+                        rows.append(
+                            _row(
+                                m,
+                                name + suffix,
+                                run,
+                                seed,
+                                o.success,
+                                o.length,
+                                o.time_s,
+                                smoothness_rad(o.path),
+                                o.iterations,
+                                math.nan,
+                                ompl_s=ompl_smoothness(o.path),
+                                smoothed_len=math.nan,
+                                smoothed_s=math.nan,
+                                inference_s=0.0,
+                                budget=budget,
+                            )
+                        )
+                        if o.success:
+                            paths.setdefault((m.name, name + suffix), o.path)
+                        bar.update()
     return BenchResult(maps, rows, paths, curves)
 
 

@@ -257,6 +257,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if args.runs < 1 or args.iterations < 1:
         raise UavPlannerError("--runs and --iterations must be ≥ 1")
+    if args.time_budget is not None and not args.time_budget > 0:
+        raise UavPlannerError(f"--time-budget must be > 0 s, got {args.time_budget:g}")
     config = BenchConfig(
         maps_dir=Path(args.maps),
         out_dir=Path(args.out),
@@ -740,7 +742,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", type=int, default=10, help="runs per planner per map (default 10)")
     p.add_argument("--planners", help="comma-separated planner names (default: all)")
     p.add_argument("--iterations", type=int, default=1000, help="iterations per run (default 1000)")
-    p.add_argument("--time-budget", type=float, help="wall-clock budget per run, seconds")
+    p.add_argument(
+        "--time-budget",
+        type=float,
+        help="also run every planner on this wall-clock budget per run, s",
+    )
     p.add_argument(
         "--ompl",
         action="store_true",
