@@ -25,7 +25,15 @@ from numpy.typing import NDArray
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Workspace
 from .planners import PlanContext, Recipe, register
-from .samplers import Ellipse, InformedSampler, MixtureSampler, Samples, Source, UniformSampler
+from .samplers import (
+    Ellipse,
+    InformedSampler,
+    MixtureSampler,
+    Samples,
+    Source,
+    UniformSampler,
+    draw_until,
+)
 
 _LEVELS = 4096
 """Quantisation levels of the focal sum (pixels are ordered by level)."""
@@ -153,18 +161,11 @@ class HeatmapSampler:
         index: NDArray[np.int64] | None,
         ellipse: Ellipse | None,
     ) -> Samples:
-        out: list[NDArray[np.float64]] = []
-        got = 0
-        for _ in range(20):
-            p = self._draw(rng, n - got + 4, cdf, index)
+        def keep(p: NDArray[np.float64]) -> NDArray[np.bool_]:
             ok = self.ws.points_free(p)
-            if ellipse is not None:
-                ok &= ellipse.contains(p)
-            out.append(p[ok])
-            got += int(ok.sum())
-            if got >= n:
-                break
-        pts = np.concatenate(out)[:n]
+            return ok & ellipse.contains(p) if ellipse is not None else ok
+
+        pts = draw_until(n, lambda m: self._draw(rng, m + 4, cdf, index), keep, tries=20)
         return pts, np.full(len(pts), self.source, dtype=np.int8)
 
 

@@ -13,6 +13,7 @@ direct sampling of an admissible ellipsoidal heuristic", IROS 2014.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Protocol
@@ -114,6 +115,27 @@ class Ellipse:
         return math.pi * self.a * self.b
 
 
+def draw_until(
+    n: int,
+    draw: Callable[[int], NDArray[np.float64]],
+    keep: Callable[[NDArray[np.float64]], NDArray[np.bool_]],
+    tries: int,
+) -> NDArray[np.float64]:
+    """Rejection sampling: ``draw(m)`` candidates and ``keep`` the accepted ones until ``n``
+    points are accepted or ``tries`` draws are spent; ``draw`` is asked for what is still missing
+    (it may ask for more). Returns at most ``n`` points, fewer if the tries ran out."""
+    out: list[NDArray[np.float64]] = []
+    got = 0
+    for _ in range(tries):
+        p = draw(n - got)
+        p = p[keep(p)]
+        out.append(p)
+        got += len(p)
+        if got >= n:
+            break
+    return np.concatenate(out)[:n] if out else np.zeros((0, 2))
+
+
 class UniformSampler:
     """Uniform over the free space, by rejection from its bounding box."""
 
@@ -126,17 +148,12 @@ class UniformSampler:
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points uniform in free space (``c_best`` is ignored)."""
-        out: list[NDArray[np.float64]] = []
-        got = 0
-        for _ in range(50):
-            m = int((n - got) / self._accept * 1.2) + 8
-            p = self._lo + rng.random((m, 2)) * self._span
-            p = p[self.ws.points_free(p)]
-            out.append(p)
-            got += len(p)
-            if got >= n:
-                break
-        pts = np.concatenate(out)[:n]
+
+        def draw(missing: int) -> NDArray[np.float64]:
+            m = int(missing / self._accept * 1.2) + 8  # enough, at the expected acceptance
+            return self._lo + rng.random((m, 2)) * self._span
+
+        pts = draw_until(n, draw, self.ws.points_free, tries=50)
         return pts, np.full(len(pts), Source.UNIFORM, dtype=np.int8)
 
 
@@ -161,16 +178,7 @@ class InformedSampler:
         if not math.isfinite(c_best):
             return self.before.sample(rng, n, c_best)
         e = Ellipse.informed(self.ws.start, self.ws.goal, c_best)
-        out: list[NDArray[np.float64]] = []
-        got = 0
-        for _ in range(20):
-            p = e.from_unit_disc(rng, 2 * (n - got) + 8)
-            p = p[self.ws.points_free(p)]
-            out.append(p)
-            got += len(p)
-            if got >= n:
-                break
-        pts = np.concatenate(out)[:n]
+        pts = draw_until(n, lambda m: e.from_unit_disc(rng, 2 * m + 8), self.ws.points_free, 20)
         if len(pts) < n:  # the ellipse is almost all obstacle: fill up from the whole space
             extra, _ = self._fallback.sample(rng, n - len(pts), c_best)
             pts = np.concatenate([pts, extra])
