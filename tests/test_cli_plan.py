@@ -112,6 +112,7 @@ def test_bench_writes_the_paper_tables(tmp_path: Path, capsys: pytest.CaptureFix
                 "--out",
                 str(out),
                 "--no-progress",
+                "--no-ompl",
                 "--record-dir",
                 str(tmp_path / "rec"),
             ]

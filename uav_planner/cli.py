@@ -92,6 +92,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             step_m=args.step,
             rewire_radius_m=args.rewire_radius,
             time_budget_s=args.time_budget,
+            stop_at_first=args.first_solution,
             alpha=args.alpha,
             smoothing=SmoothingOptions(
                 turn_radius_m=args.turn_radius, waypoint_spacing_m=args.waypoint_spacing
@@ -252,6 +253,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ompl_installed() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("ompl") is not None
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import BenchConfig, run_bench, tables, write_outputs
 
@@ -266,7 +273,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         runs=args.runs,
         iterations=args.iterations,
         time_budget_s=args.time_budget,
-        ompl=args.ompl,
+        ompl=_ompl_installed() if args.ompl is None else args.ompl,
         progress=not args.no_progress,
         record_dir=Path(args.record_dir) if args.record_dir else None,
     )
@@ -697,6 +704,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--time-budget", type=float, help="wall-clock budget, s (inference included)")
+    p.add_argument("--first-solution", action="store_true", help="stop at the first path found")
     p.add_argument(
         "--alpha", type=float, default=0.5, help="weight of the learned heatmap (default 0.5)"
     )
@@ -749,8 +757,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--ompl",
-        action="store_true",
-        help="add OMPL's RRTstar, InformedRRTstar, BITstar (bench extra)",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="add OMPL's RRTstar, InformedRRTstar, BITstar (default: when the bench extra is installed)",
     )
     p.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
