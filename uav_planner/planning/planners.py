@@ -13,9 +13,11 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from ..errors import PlanningError
+from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..geometry.raster import Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
 from ..mavlink.items import FinalAction, Flavour, MissionItem, route_items
@@ -261,6 +263,7 @@ class Planner:
             from ..learning.infer import HeatmapModel
 
             self.model = HeatmapModel.load()
+        _compile_once(self)
 
     @property
     def name(self) -> str:
@@ -349,6 +352,23 @@ class Planner:
             raster=raster,
             heatmap=heatmap,
         )
+
+
+_COMPILED: set[str] = set()
+"""Recipes whose JIT-compiled code has run in this process."""
+
+
+def _compile_once(planner: Planner) -> None:
+    """Plan once on a tiny map, the first time a recipe is built in a process, so that numba's
+    compilation (seconds on a new machine, then read from its cache) never counts as planning
+    time."""
+    if planner.name in _COMPILED:
+        return
+    frame = LocalFrame(*LOCAL_MAP_ORIGIN)
+    fence = shapely.box(0.0, 0.0, 40.0, 40.0)
+    ws = Workspace.from_local(frame, fence, [shapely.box(15.0, 0.0, 25.0, 30.0)], (5, 5), (35, 5))
+    planner.plan(ws, rng=np.random.default_rng(0))
+    _COMPILED.add(planner.name)
 
 
 def _replace(options: PlannerOptions, overrides: dict[str, object]) -> PlannerOptions:
