@@ -35,18 +35,20 @@ class ConstantModel:
 
 
 def _runs(planner: Planner, maps: list[BenchMap], runs: int) -> dict[str, float]:
-    ok, ratio, times = [], [], []
+    ok, ratio, times, its = [], [], [], []
     for mi, m in enumerate(maps):
         for run in range(runs):
             r = planner.plan(m.workspace, rng=np.random.default_rng(1000 * mi + run))
             ok.append(r.success)
             times.append(r.planning_time_s)
+            its.append(r.search.iterations)
             if r.success:
                 ratio.append(r.raw.length_m / m.optimum_m)
     return {
         "success": 100 * float(np.mean(ok)),
         "ratio": statistics.median(ratio) if ratio else float("nan"),
         "time_ms": 1000 * statistics.median(times),
+        "iterations": statistics.median(its),
     }
 
 
@@ -119,21 +121,15 @@ def main() -> None:
         "| planner | success | length / optimum | iterations |",
         "|---|---|---|---|",
     ]
+    # 50 000 iterations never bind within 50 ms (about 4000 fit); the budget ends each run.
     planner = Planner(
         "neural-informed-rrt-star",
-        PlannerOptions(iterations=1_000_000, time_budget_s=0.05),
+        PlannerOptions(iterations=50_000, time_budget_s=0.05),
         model=shared["neural-informed-rrt-star"].model,
     )
-    ok, ratio, its = [], [], []
-    for mi, m in enumerate(dense):
-        for run in range(args.runs):
-            r = planner.plan(m.workspace, rng=np.random.default_rng(1000 * mi + run))
-            ok.append(r.success)
-            its.append(r.search.iterations)
-            if r.success:
-                ratio.append(r.raw.length_m / m.optimum_m)
+    s = _runs(planner, dense, args.runs)
     lines.append(
-        f"| neural-informed-rrt-star | {100 * np.mean(ok):.0f} % | {statistics.median(ratio):.4f} | {statistics.median(its):.0f} |"
+        f"| neural-informed-rrt-star | {s['success']:.0f} % | {s['ratio']:.4f} | {s['iterations']:.0f} |"
     )
     print(lines[-1], flush=True)
     if args.out:
