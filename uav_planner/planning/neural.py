@@ -16,7 +16,6 @@ representations under admissible ellipsoidal constraints", ICRA 2024.
 from __future__ import annotations
 
 import math
-from typing import Protocol
 
 import numpy as np
 from numba import njit
@@ -29,6 +28,7 @@ from .samplers import (
     Ellipse,
     InformedSampler,
     MixtureSampler,
+    Sampler,
     Samples,
     Source,
     UniformSampler,
@@ -40,14 +40,6 @@ _LEVELS = 4096
 
 MIN_ELLIPSE_MASS = 1e-3
 """Below this share of P's mass inside the ellipse, the informed phase samples it uniformly."""
-
-
-class HeatmapPredictor(Protocol):
-    """Anything that maps the U-Net image to a probability map."""
-
-    def predict(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
-        """``(3, 224, 224)`` image → ``(224, 224)`` probabilities in ``[0, 1]``."""
-        ...
 
 
 class HeatmapSampler:
@@ -261,9 +253,9 @@ class NeuralInformedSampler:
         return self.after.sample(rng, n, c_best)
 
 
-def _mixture(alpha: float, learned: object, uniform: object) -> MixtureSampler:
+def _mixture(alpha: float, learned: Sampler, uniform: Sampler) -> MixtureSampler:
     parts = [(alpha, learned), (1.0 - alpha, uniform)]
-    return MixtureSampler([(w, s) for w, s in parts if w > 0])  # type: ignore[misc]
+    return MixtureSampler([(w, s) for w, s in parts if w > 0])
 
 
 def _heatmap(ctx: PlanContext) -> NDArray[np.float32]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 import shapely
@@ -76,6 +76,14 @@ class Recipe:
     summary: str
     make_sampler: Callable[[PlanContext], Sampler]
     needs_model: bool = False
+
+
+class HeatmapPredictor(Protocol):
+    """A heatmap model: the U-Net image in, a probability map out."""
+
+    def predict(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
+        """``(3, 224, 224)`` image → ``(224, 224)`` probabilities in ``[0, 1]``."""
+        ...
 
 
 RECIPES: dict[str, Recipe] = {}
@@ -247,7 +255,7 @@ class Planner:
         options: PlannerOptions | None = None,
         *,
         seed: int | None = 0,
-        model: object | None = None,
+        model: HeatmapPredictor | None = None,
         **overrides: object,
     ) -> None:
         if name not in RECIPES:
@@ -258,7 +266,7 @@ class Planner:
         except (TypeError, ValueError) as e:
             raise PlanningError(f"invalid planner options: {e}") from None
         self.seed = seed
-        self.model = model
+        self.model: HeatmapPredictor | None = model
         if self.recipe.needs_model and self.model is None:
             from ..learning.infer import HeatmapModel
 
@@ -307,10 +315,10 @@ class Planner:
         raster = Raster.for_workspace(ws)
         heatmap = occ = None
         t_inf = 0.0
-        if self.recipe.needs_model:
+        if self.recipe.needs_model and self.model is not None:
             occ = obstacle_mask(ws, raster)
             t1 = time.perf_counter()
-            heatmap = self.model.predict(unet_image(ws, raster, occ))  # type: ignore[union-attr]
+            heatmap = self.model.predict(unet_image(ws, raster, occ))
             t_inf = time.perf_counter() - t1
         o = self.options
         step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
