@@ -21,7 +21,7 @@ from uav_planner.learning.dataset import (
     load,
     map_samples,
 )
-from uav_planner.mapgen import BENCH_SEED_BASE, generate_map
+from uav_planner.mapgen import BENCH_SEED_BASE, DENSITIES, generate_map
 
 
 def _dijkstra(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> float:
@@ -89,6 +89,43 @@ def test_astar_clearance_and_unreachable() -> None:
     assert not dilate(blocked, 2)[wide[:, 0], wide[:, 1]].any()
     blocked[:, 10] = True
     assert astar(blocked, (10, 2), (10, 18)) is None
+
+
+def _deviation(path: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> float:
+    """Largest distance, cells, of a path's cells from the line through ``a`` and ``b``."""
+    v = np.subtract(b, a)
+    cross = (path[:, 0] - a[0]) * v[1] - (path[:, 1] - a[1]) * v[0]
+    return float(np.abs(cross).max() / np.hypot(*v))
+
+
+def test_centred_ties_hug_the_straight_line_and_keep_the_length() -> None:
+    open_map = np.zeros((224, 224), dtype=bool)
+    a, b = (10, 5), (200, 120)
+    plain = astar(open_map, a, b, centred=False)
+    centred = astar(open_map, a, b)
+    assert plain is not None and centred is not None
+    assert path_length(centred) == pytest.approx(path_length(plain), abs=1e-9)
+    assert _deviation(plain, a, b) > 10  # the heap's order: a diagonal run, then a straight one
+    assert _deviation(centred, a, b) < 1.0  # the staircase along the line
+
+
+def test_centred_labels_turn_with_the_map() -> None:
+    """A map turned by 90° gets (nearly) the turned label; the heap's own order does not."""
+    agree = {True: [], False: []}
+    for seed in range(40):
+        for s in map_samples(seed, list(DENSITIES)[seed % 3], pairs=2):
+            occ, h = s.obstacles, s.obstacles.shape[0]
+            (sr, sc), (gr, gc) = s.path[0], s.path[-1]
+            for centred in agree:
+                here = astar(occ, (sr, sc), (gr, gc), centred=centred)
+                turned = astar(np.rot90(occ), (h - 1 - sc, sr), (h - 1 - gc, gr), centred=centred)
+                assert here is not None and turned is not None
+                assert path_length(here) == pytest.approx(path_length(turned), abs=1e-6)
+                m1 = np.rot90(dilate(_line(here, occ.shape), LABEL_RADIUS_PX))
+                m2 = dilate(_line(turned, occ.shape), LABEL_RADIUS_PX)
+                agree[centred].append(2 * (m1 & m2).sum() / (m1.sum() + m2.sum()))
+    assert np.median(agree[True]) > 0.9
+    assert np.median(agree[True]) > np.median(agree[False]) + 0.1
 
 
 def test_storage_is_lossless_and_augmentation_keeps_pairs() -> None:

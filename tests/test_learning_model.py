@@ -52,3 +52,7 @@ def test_two_epochs_lower_the_loss_and_resume(tmp_path: Path) -> None:
     assert resumed.history[0] == first.history[0]
     assert out.is_file() and out.with_suffix(".csv").read_text().count("\n") == 3
     assert resumed.train_samples + resumed.val_samples == manifest["samples"]
+    half = train(
+        data, tmp_path / "bf16.pt", TrainConfig(**{**config.__dict__, "precision": "bf16"})
+    )
+    assert half.history[1]["train_loss"] < half.history[0]["train_loss"]

@@ -627,6 +627,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         threads=args.threads,
         max_minutes=args.max_minutes,
         bce_weight=args.bce_weight,
+        precision=args.precision,
     )
     result = train(
         Path(args.data), Path(args.out), config, resume=args.resume, progress=not args.quiet
@@ -663,6 +664,11 @@ def _add_learning_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
     p.add_argument("--bce-weight", type=float, default=0.0, help="add this × BCE to the Dice loss")
+    p.add_argument(
+        "--precision",
+        default="fp32",
+        help="fp32, or bf16: forward pass under bfloat16 autocast (about 2x faster on AMX CPUs)",
+    )
     p.add_argument("--resume", action="store_true", help="continue from OUT's checkpoint")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)

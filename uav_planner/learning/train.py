@@ -49,6 +49,8 @@ LOG_FIELDS = (
 )
 """Columns of the CSV log (``seconds``: wall time since the run began, resumed runs included)."""
 
+PRECISIONS = ("fp32", "bf16")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -76,6 +78,10 @@ class TrainConfig:
         Stop (after validating) once this wall time is spent; ``None`` for no limit.
     bce_weight
         Weight of a binary cross-entropy term added to the Dice loss (0 = Dice only, the paper's).
+    precision
+        ``"fp32"``, or ``"bf16"``: the forward pass under bfloat16 autocast (weights, optimiser,
+        loss and validation stay float32) — about twice the training speed on a CPU with AMX or
+        AVX-512 BF16, and on recent GPUs.
     """
 
     encoder: str = "compact"
@@ -88,6 +94,7 @@ class TrainConfig:
     threads: int = 2
     max_minutes: float | None = None
     bce_weight: float = 0.0
+    precision: str = "fp32"
 
     def __post_init__(self) -> None:
         checks = [
@@ -100,6 +107,7 @@ class TrainConfig:
             (self.threads >= 1, "--threads must be at least 1"),
             (self.max_minutes is None or self.max_minutes > 0, "--max-minutes must be positive"),
             (self.bce_weight >= 0, "--bce-weight must not be negative"),
+            (self.precision in PRECISIONS, f"--precision must be one of {PRECISIONS}"),
         ]
         for ok, text in checks:
             if not ok:
@@ -272,7 +280,8 @@ def train(
     if resume:
         state = _read_checkpoint(_ckpt_path(out))
         free = {"epochs", "max_minutes"}  # a resumed run may be extended or given more time
-        if {k: v for k, v in state["config"].items() if k not in free} != {
+        saved = {**asdict(TrainConfig()), **state["config"]}  # fields added since: defaults
+        if {k: v for k, v in saved.items() if k not in free} != {
             k: v for k, v in asdict(config).items() if k not in free
         }:
             raise ModelError(f"{_ckpt_path(out)}: was made with other settings than these")
@@ -301,7 +310,8 @@ def train(
             idx = np.sort(order[i : i + config.batch_size])
             c, y_np = dataset.augment(rng, codes[idx], labels[idx])
             x, y = batch_tensors(c, y_np, device)
-            logits = model(x)
+            with torch.autocast(device.type, torch.bfloat16, enabled=config.precision == "bf16"):
+                logits = model(x).float()
             loss = dice_loss(logits, y)
             if config.bce_weight > 0:
                 loss = loss + config.bce_weight * F.binary_cross_entropy_with_logits(logits, y)
