@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from uav_planner.cli import main
 from uav_planner.errors import ModelError
 from uav_planner.geometry.raster import unet_image
 from uav_planner.geometry.workspace import Workspace
@@ -53,6 +54,26 @@ def test_missing_or_corrupt_weights_are_model_errors(tmp_path: Path) -> None:
         load_model(other)
     with pytest.raises(ModelError, match="unknown weights"):
         HeatmapModel.load("NOPE")
+
+
+def test_plan_and_bench_take_a_weights_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mission = str(ROOT / "missions/bench/sparse_1.json")
+    own = tmp_path / "own.pt"
+    own.write_bytes(Weights.DEFAULT.path.read_bytes())
+    assert main(["plan", mission, "--planner", "neural-rrt-star", "--weights", str(own)]) == 0
+    missing = tmp_path / "none.pt"
+    assert main(["plan", mission, "--planner", "neural-rrt-star", "--weights", str(missing)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "none.pt: no such weights file" in err[0] and "train" in err[0]
+    args = ["bench", "--maps", str(tmp_path / "maps"), "--runs", "1", "--no-ompl"]
+    (tmp_path / "maps").mkdir()
+    (tmp_path / "maps" / "sparse_1.json").write_text(Path(mission).read_text())
+    args += ["--planners", "neural-rrt-star", "--out", str(tmp_path / "b"), "--no-progress"]
+    assert main([*args, "--weights", str(missing)]) == 1
+    assert main([*args, "--weights", str(own)]) == 0
+    assert (tmp_path / "b" / "runs.csv").is_file()
 
 
 def test_cli_without_learning_commands_never_imports_torch() -> None:

@@ -115,6 +115,9 @@ class BenchConfig:
         Show a progress bar on stderr.
     record_dir
         Write a rerun recording of run 0 of every planner on every map here.
+    weights
+        A weights file (from ``uav-planner train``) for the neural planners instead of the
+        shipped model.
     """
 
     maps_dir: Path = DEFAULT_MAPS
@@ -126,6 +129,7 @@ class BenchConfig:
     ompl: bool = False
     progress: bool = True
     record_dir: Path | None = None
+    weights: Path | None = None
 
 
 def load_maps(maps_dir: Path) -> list[BenchMap]:
@@ -248,6 +252,11 @@ def run_bench(config: BenchConfig) -> BenchResult:
     paths: dict[tuple[str, str], np.ndarray] = {}
     curves: dict[tuple[str, str], np.ndarray] = {}
     models: dict[str, Any] = {}
+    if config.weights is not None and any(RECIPES[n].needs_model for n in names):
+        from .learning.infer import HeatmapModel
+
+        own = HeatmapModel.load(path=config.weights)
+        models = {n: own for n in names if RECIPES[n].needs_model}
     with tqdm(total=total, desc="bench", unit="run", disable=not config.progress) as bar:
         for suffix, iterations, budget_s in passes:
             budget = "time" if budget_s is not None else "iterations"

@@ -78,7 +78,7 @@ def _radius(text: str) -> float | str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .errors import PlanningError
     from .export import OUTPUT_SUFFIXES, write_mission
-    from .planning.planners import Planner, PlannerOptions
+    from .planning.planners import RECIPES, Planner, PlannerOptions
     from .planning.smoothing import SmoothingOptions
 
     if args.out and Path(args.out).suffix.lower() not in OUTPUT_SUFFIXES:
@@ -100,7 +100,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     except ValueError as e:
         raise UavPlannerError(f"invalid option: {e}") from None
-    planner = Planner(args.planner, options, seed=args.seed)
+    model = None
+    if args.weights and RECIPES[args.planner].needs_model:
+        from .learning.infer import HeatmapModel
+
+        model = HeatmapModel.load(path=Path(args.weights))
+    planner = Planner(args.planner, options, seed=args.seed, model=model)
     recorder = None
     if args.record:
         from .record import RerunRecorder
@@ -176,6 +181,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     return 0
 
+
+WEIGHTS_HELP = "heatmap weights file from `uav-planner train` (default: the shipped model)"
 
 DEFAULT_MISSION = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
 """The bundled default mission (in a source checkout)."""
@@ -276,6 +283,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         ompl=_ompl_installed() if args.ompl is None else args.ompl,
         progress=not args.no_progress,
         record_dir=Path(args.record_dir) if args.record_dir else None,
+        weights=Path(args.weights) if args.weights else None,
     )
     result = run_bench(config)
     write_outputs(result, config.out_dir)
@@ -714,6 +722,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--alpha", type=float, default=0.5, help="weight of the learned heatmap (default 0.5)"
     )
+    p.add_argument("--weights", help=WEIGHTS_HELP)
     p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
     p.add_argument(
         "--clearance", type=float, help="clearance from zones and fence, m (overrides the file)"
@@ -770,6 +779,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--record-dir", help="write a rerun recording of run 0 per planner per map here")
+    p.add_argument("--weights", help=WEIGHTS_HELP)
     p.set_defaults(func=_cmd_bench)
     _add_mavlink_commands(sub)
     _add_learning_commands(sub)

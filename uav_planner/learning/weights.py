@@ -29,12 +29,17 @@ FORMAT = 1
 """Version of the weights-file layout."""
 
 MAKE_HINT = (
-    "restore the shipped file from the repository's models/, or make one with "
-    "`uav-planner dataset --maps 6000 --pairs-per-map 3 --out data/train && "
-    "uav-planner train --data data/train --out {path}` and load it with "
-    "HeatmapModel.load(path=...)"
+    "make one with `uav-planner dataset --maps 6000 --pairs-per-map 3 --out data/train && "
+    "uav-planner train --data data/train --out {path}`"
 )
 """How to make a weights file, for error messages."""
+
+SHIPPED_HINT = (
+    "restore the shipped file from the repository's models/, or "
+    + MAKE_HINT
+    + " and load it with HeatmapModel.load(path=...)"
+)
+"""What to do when a shipped weights file is missing or damaged, for error messages."""
 
 
 @dataclass(frozen=True)
@@ -146,7 +151,7 @@ def read_weights(path: Path, sha256: str | None = None) -> dict[str, Any]:
         Missing, checksum mismatch, unreadable or not a weights file; the message names the file
         and the command that makes one.
     """
-    hint = MAKE_HINT.format(path=path)
+    hint = (MAKE_HINT if sha256 is None else SHIPPED_HINT).format(path=path)
     if not path.is_file():
         raise ModelError(f"{path}: no such weights file ({hint})")
     if sha256 is not None and sha256_of(path) != sha256:
