@@ -2,8 +2,8 @@
 
 Usage::
 
-    python benchmarks/model_card.py --weights models/unet_compact_v1.pt --data DIR \
-        [--fresh 300] [--figure models/unet_compact_v1_val.png]
+    python benchmarks/model_card.py --weights models/unet_compact_v2.pt --data DIR \
+        [--fresh 300] [--figure models/unet_compact_v2_val.png]
 
 - validation: the weights' own validation split of ``DIR`` (same split as training: the seed and
   validation share are read from the weights file), per density and overall;

@@ -69,18 +69,18 @@ class Weights(Enum):
     """Known weights, in the style of torchvision's weight enums; ``DEFAULT`` is the one the
     neural planners load."""
 
-    COMPACT_V1 = WeightsInfo(
-        file="unet_compact_v1.pt",
-        sha256="5c184bbedd74fe04fc7169667b40a029c508a9616fb9c4e59519801378ec559d",
+    COMPACT_V2 = WeightsInfo(
+        file="unet_compact_v2.pt",
+        sha256="227f0f657d94a01c47e6d184fed8a05ada4a3a21167799e569cbc1be5d51f72d",
         encoder="compact",
-        val_dice=0.586,
-        val_iou=0.431,
+        val_dice=0.719,
+        val_iou=0.591,
     )
-    DEFAULT = COMPACT_V1
+    DEFAULT = COMPACT_V2
 
     @classmethod
     def resolve(cls, weights: Weights | str) -> Weights:
-        """A member from itself or its name (``"DEFAULT"``, ``"COMPACT_V1"``).
+        """A member from itself or its name (``"DEFAULT"``, ``"COMPACT_V2"``).
 
         Raises
         ------
