@@ -251,18 +251,15 @@ def run_bench(config: BenchConfig) -> BenchResult:
     rows: list[dict[str, Any]] = []
     paths: dict[tuple[str, str], np.ndarray] = {}
     curves: dict[tuple[str, str], np.ndarray] = {}
-    models: dict[str, Any] = {}
-    if config.weights is not None and any(RECIPES[n].needs_model for n in names):
-        from .learning.infer import HeatmapModel
-
-        own = HeatmapModel.load(path=config.weights)
-        models = {n: own for n in names if RECIPES[n].needs_model}
+    model = None  # the heatmap model, loaded by the first neural planner and shared after
     with tqdm(total=total, desc="bench", unit="run", disable=not config.progress) as bar:
         for suffix, iterations, budget_s in passes:
             budget = "time" if budget_s is not None else "iterations"
             options = PlannerOptions(iterations=iterations, time_budget_s=budget_s)
-            planners = [Planner(n, options, model=models.get(n)) for n in names]
-            models.update({p.name: p.model for p in planners})
+            planners = []
+            for n in names:
+                planners.append(Planner(n, options, model=model, weights=config.weights))
+                model = model or planners[-1].model
             for mi, m in enumerate(maps):
                 for planner in planners:
                     label = planner.name + suffix

@@ -78,7 +78,7 @@ def _radius(text: str) -> float | str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .errors import PlanningError
     from .export import OUTPUT_SUFFIXES, write_mission
-    from .planning.planners import RECIPES, Planner, PlannerOptions
+    from .planning.planners import Planner, PlannerOptions
     from .planning.smoothing import SmoothingOptions
 
     if args.out and Path(args.out).suffix.lower() not in OUTPUT_SUFFIXES:
@@ -100,12 +100,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     except ValueError as e:
         raise UavPlannerError(f"invalid option: {e}") from None
-    model = None
-    if args.weights and RECIPES[args.planner].needs_model:
-        from .learning.infer import HeatmapModel
-
-        model = HeatmapModel.load(path=Path(args.weights))
-    planner = Planner(args.planner, options, seed=args.seed, model=model)
+    weights = Path(args.weights) if args.weights else None
+    planner = Planner(args.planner, options, seed=args.seed, weights=weights)
     recorder = None
     if args.record:
         from .record import RerunRecorder

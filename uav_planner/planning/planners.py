@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Literal, Protocol
 
 import numpy as np
@@ -240,8 +241,11 @@ class Planner:
     seed
         Seed of a fresh ``numpy.random.Generator`` per :meth:`plan` call (same seed, same path).
     model
-        A heatmap model with ``predict(image) -> (224, 224)`` probabilities; loaded from the
-        shipped weights when a neural recipe needs one and none is given.
+        A heatmap model with ``predict(image) -> (224, 224)`` probabilities; loaded when a
+        neural recipe needs one and none is given.
+    weights
+        The weights file (from ``uav-planner train``) that model is loaded from; ``None`` for
+        the shipped weights.
 
     Raises
     ------
@@ -256,6 +260,7 @@ class Planner:
         *,
         seed: int | None = 0,
         model: HeatmapPredictor | None = None,
+        weights: Path | None = None,
         **overrides: object,
     ) -> None:
         if name not in RECIPES:
@@ -270,7 +275,7 @@ class Planner:
         if self.recipe.needs_model and self.model is None:
             from ..learning.infer import HeatmapModel
 
-            self.model = HeatmapModel.load()
+            self.model = HeatmapModel.load(path=weights)
         _compile_once(self)
 
     @property
