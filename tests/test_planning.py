@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +15,14 @@ from shapely.geometry import LineString
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
 from uav_planner.mission import Mission
-from uav_planner.planning.engine import EngineOptions, Status, Termination, grow_tree
+from uav_planner.planning.engine import (
+    EngineOptions,
+    Status,
+    Termination,
+    _cell_index,
+    _nearest,
+    grow_tree,
+)
 from uav_planner.planning.planners import RECIPES, Planner
 from uav_planner.planning.samplers import UniformSampler
 
@@ -117,3 +127,75 @@ def test_auto_radius_and_invalid_options(dense_ws: Workspace) -> None:
         EngineOptions(step_m=0)
     with pytest.raises(ValueError, match="radius"):
         EngineOptions(rewire_radius_m=-1)
+
+
+def test_nearest_lists_the_k_nearest_nodes_in_order() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        n, cs, k = int(rng.integers(1, 150)), float(rng.uniform(1.0, 12.0)), int(rng.integers(1, 9))
+        pos = rng.uniform(0.0, 100.0, (n, 2))
+        shp = np.array([int(np.ceil(100.0 / cs))] * 2, dtype=np.int64)
+        org = np.zeros(2)
+        head, nxt = np.full(shp[0] * shp[1], -1, dtype=np.int64), np.full(n, -1, dtype=np.int64)
+        for j in range(n):
+            ix, iy = _cell_index(pos[j, 0], pos[j, 1], org, cs, shp)
+            nxt[j], head[iy * shp[0] + ix] = head[iy * shp[0] + ix], j
+        x, y = rng.uniform(-10.0, 110.0, 2)
+        out, out_d = np.empty(k, dtype=np.int64), np.empty(k)
+        m = _nearest(x, y, pos, org, cs, shp, head, nxt, out, out_d)
+        brute = np.sort(np.hypot(pos[:, 0] - x, pos[:, 1] - y))[:k]
+        assert m == min(k, n)
+        assert np.allclose(out_d[:m], brute) and np.all(np.diff(out_d[:m]) >= 0)
+        assert np.allclose(np.hypot(*(pos[out[:m]] - [x, y]).T), out_d[:m])
+
+
+def test_steering_from_the_next_nearest_node_wastes_fewer_samples(dense_ws: Workspace) -> None:
+    failed = {}
+    for k in (1, 8):
+        r = grow_tree(
+            dense_ws,
+            UniformSampler(dense_ws),
+            np.random.default_rng(2),
+            EngineOptions(steer_candidates=k),
+            Termination(iterations=1000),
+        )
+        failed[k] = int((r.new_node < 0).sum())
+        edges = [LineString(e) for e in r.tree.edges()]
+        assert shapely.covers(dense_ws.free, edges).all()
+        step = np.hypot(*(r.tree.nodes[1:] - r.tree.nodes[r.tree.parents[1:]]).T)
+        assert np.all(step <= 10.0 + 1e-9)
+    # Textbook RRT* drops a sample whose nearest node is behind a wall; trying the next
+    # nearest nodes grows the tree with most of those samples instead.
+    assert failed[8] < 0.7 * failed[1]
+    with pytest.raises(ValueError, match="steer candidates"):
+        EngineOptions(steer_candidates=0)
+
+
+def test_cached_engine_reloads_in_a_new_process(tmp_path: Path) -> None:
+    """numba's on-disk cache, written by one process and read by the next, must run the same.
+
+    The engine is compiled in a process that read the geometry kernels from the cache, then
+    loaded by a fresh process: the sequence under which an earlier form of the kernel crashed.
+    """
+    code = (
+        "import numpy as np\n"
+        "from uav_planner.io import load_mission\n"
+        "from uav_planner.planning.planners import Planner\n"
+        f"m = load_mission({str(BENCH[0])!r})\n"
+        "r = Planner('neural-informed-rrt-star', iterations=1000).plan(m)\n"
+        "print('solved' if r.success else 'unsolved')\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run() -> None:
+        p = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+        )
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert p.stdout.strip() == "solved"
+
+    run()  # compiles everything
+    for f in tmp_path.rglob("engine.*"):
+        f.unlink()
+    run()  # compiles the engine, the kernels read from the cache
+    run()  # reads everything from the cache

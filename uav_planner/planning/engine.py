@@ -82,6 +82,11 @@ class EngineOptions:
         A new node this close to the goal connects to it if the segment is free (default: step).
     batch
         Samples asked of the sampler at once.
+    steer_candidates
+        Nodes tried, nearest first, to steer from: when the motion from the nearest node towards
+        a sample is blocked, the next nearest is tried, up to this many (1: textbook RRT*, which
+        drops the sample). Samples then still grow the tree where a thin wall puts the nearest
+        node on its far side; the rest of the iteration (parent choice, rewiring) is unchanged.
     refresh_fraction
         A batch is cut short, so that the sampler sees the new best cost, at the first solution
         and whenever the best cost has fallen by more than this fraction since the sampler last
@@ -93,6 +98,7 @@ class EngineOptions:
     rewire_radius_m: float | Literal["auto"] = 10.0
     goal_tolerance_m: float | None = None
     batch: int = 32
+    steer_candidates: int = 8
     refresh_fraction: float = 0.01
 
     def __post_init__(self) -> None:
@@ -105,6 +111,8 @@ class EngineOptions:
             raise ValueError(f"goal tolerance must be > 0 m, got {self.goal_tolerance_m}")
         if self.batch < 1:
             raise ValueError("batch must be ≥ 1")
+        if self.steer_candidates < 1:
+            raise ValueError(f"steer candidates must be ≥ 1, got {self.steer_candidates}")
         if not 0.0 <= self.refresh_fraction < 1.0:
             raise ValueError(f"refresh fraction must be in [0, 1), got {self.refresh_fraction}")
 
@@ -239,10 +247,14 @@ def _nearest(
     shp: NDArray[np.int64],
     head: NDArray[np.int64],
     nxt: NDArray[np.int64],
+    out: NDArray[np.int64],
+    out_d: NDArray[np.float64],
 ) -> int:
+    """The ``len(out)`` nodes nearest to ``(x, y)``, nearest first, into ``out``/``out_d``;
+    returns how many were found (fewer when the tree is smaller)."""
+    kmax = out.shape[0]
     cx, cy = _cell_index(x, y, org, cs, shp)
-    best = -1
-    best_d = math.inf
+    m = 0
     for k in range(max(shp[0], shp[1]) + 1):
         for iy in range(cy - k, cy + k + 1):
             if iy < 0 or iy >= shp[1]:
@@ -254,14 +266,51 @@ def _nearest(
                     j = head[iy * shp[0] + ix]
                     while j >= 0:
                         d = _dist(x, y, pos[j, 0], pos[j, 1])
-                        if d < best_d:
-                            best_d = d
-                            best = j
+                        if m < kmax or d < out_d[m - 1]:
+                            # Insert j in the sorted list, dropping the farthest if full.
+                            q = m if m < kmax else kmax - 1
+                            while q > 0 and out_d[q - 1] > d:
+                                out[q] = out[q - 1]
+                                out_d[q] = out_d[q - 1]
+                                q -= 1
+                            out[q] = j
+                            out_d[q] = d
+                            if m < kmax:
+                                m += 1
                         j = nxt[j]
                 ix += 1 if (edge_row or k == 0) else 2 * k
-        if best >= 0 and best_d <= k * cs:
+        # Nodes in rings beyond k lie at least k cells away.
+        if m == kmax and out_d[m - 1] <= k * cs:
             break
-    return best
+    return m
+
+
+@njit(cache=True)
+def _steer(
+    g: EdgeGrid,
+    pos: NDArray[np.float64],
+    sx: float,
+    sy: float,
+    step: float,
+    cand: NDArray[np.int64],
+    cand_d: NDArray[np.float64],
+    n_cand: int,
+) -> tuple[int, float, float]:
+    """The first of the ``n_cand`` candidate nodes (nearest first) whose step towards the sample
+    ``(sx, sy)`` is a free motion, and the point reached: ``(node, x, y)``, or ``(-1, 0, 0)``.
+
+    A function of its own rather than a loop inside :func:`_grow`: with the loop inlined there,
+    numba's cached ``_grow`` crashed when loaded by a later process (the test
+    ``test_cached_engine_reloads_in_a_new_process`` reproduces it).
+    """
+    for ci in range(n_cand):
+        j = cand[ci]
+        f = min(1.0, step / cand_d[ci])
+        xn = pos[j, 0] + (sx - pos[j, 0]) * f
+        yn = pos[j, 1] + (sy - pos[j, 1]) * f
+        if segment_free(g, pos[j, 0], pos[j, 1], xn, yn):
+            return j, xn, yn
+    return -1, 0.0, 0.0
 
 
 @njit(cache=True)
@@ -282,7 +331,7 @@ class _State(NamedTuple):
     ``counters`` = [nodes, goal nodes, rewires, best goal node]; ``c_best`` = [best cost];
     ``grid_origin``/``grid_shape`` and ``head``/``nxt`` bucket the nodes on a grid of cells
     ``params[0]`` metres wide (linked lists per cell); ``params`` = [cell, step, radius, gamma,
-    goal tolerance, refresh fraction]; the children of each node are a linked list (``first_child``/``next_sib``).
+    goal tolerance, refresh fraction, steer candidates]; the children of each node are a linked list (``first_child``/``next_sib``).
     """
 
     pos: NDArray[np.float64]
@@ -331,6 +380,8 @@ def _grow(
     nb_cost = np.empty(cap, dtype=np.float64)
     nb_feas = np.empty(cap, dtype=np.int8)  # -1 unknown, 0 blocked, 1 free
     stack = np.empty(cap, dtype=np.int64)
+    cand = np.empty(int(st.params[6]), dtype=np.int64)
+    cand_d = np.empty(int(st.params[6]), dtype=np.float64)
     for s in range(samples.shape[0]):
         it = it0 + s
         new_node_log[it] = -1
@@ -338,15 +389,13 @@ def _grow(
         n = counters[0]
         if counters[2] + n > rewires.shape[0] or n >= cap:
             return s, _LOG_FULL
-        near = _nearest(sx, sy, pos, org, cs, shp, head, nxt)
-        d = _dist(sx, sy, pos[near, 0], pos[near, 1])
-        if d <= _EPS:
+        # Steer from the nearest node; if that motion is blocked, from the next nearest.
+        n_cand = _nearest(sx, sy, pos, org, cs, shp, head, nxt, cand, cand_d)
+        if cand_d[0] <= _EPS:
             best_log[it] = c_best[0]
             continue
-        f = min(1.0, step / d)
-        xn = pos[near, 0] + (sx - pos[near, 0]) * f
-        yn = pos[near, 1] + (sy - pos[near, 1]) * f
-        if not segment_free(g, pos[near, 0], pos[near, 1], xn, yn):
+        near, xn, yn = _steer(g, pos, sx, sy, step, cand, cand_d, n_cand)
+        if near < 0:
             best_log[it] = c_best[0]
             continue
         r = radius
@@ -534,6 +583,7 @@ def grow_tree(
                 gamma,
                 opts.goal_tolerance_m or opts.step_m,
                 opts.refresh_fraction,
+                opts.steer_candidates,
             ]
         ),
     )

@@ -123,6 +123,9 @@ class PlannerOptions:
         Rewiring radius; ``None``: the step; ``"auto"``: Karaman–Frazzoli, capped at the step.
     goal_tolerance_m
         Distance from which a node connects to the goal; ``None``: the step.
+    steer_candidates
+        Nodes tried, nearest first, to steer from when the nearest one's motion is blocked
+        (1: textbook RRT*); see :class:`~.engine.EngineOptions`.
     time_budget_s
         Wall-clock budget for the search, including model inference; ``None``: none.
     stop_at_first
@@ -137,6 +140,7 @@ class PlannerOptions:
     step_m: float | None = None
     rewire_radius_m: float | Literal["auto"] | None = None
     goal_tolerance_m: float | None = None
+    steer_candidates: int = EngineOptions.steer_candidates
     time_budget_s: float | None = None
     stop_at_first: bool = False
     alpha: float = 0.5
@@ -335,7 +339,10 @@ class Planner:
         )
         try:
             engine = EngineOptions(
-                step_m=step, rewire_radius_m=radius, goal_tolerance_m=o.goal_tolerance_m
+                step_m=step,
+                rewire_radius_m=radius,
+                goal_tolerance_m=o.goal_tolerance_m,
+                steer_candidates=o.steer_candidates,
             )
             term = Termination(
                 iterations=o.iterations, time_s=budget, first_solution=o.stop_at_first
