@@ -11,10 +11,12 @@ from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.planning.samplers import (
     Ellipse,
+    FreeSpace,
     InformedSampler,
-    MixtureSampler,
+    PixelWeights,
     Source,
     UniformSampler,
+    draw_points,
 )
 
 # 99.9 % quantile of chi-square with 15 and 24 degrees of freedom.
@@ -79,7 +81,31 @@ def test_informed_sampler_is_uniform_before_a_solution() -> None:
 
 def test_mixture_follows_its_weights() -> None:
     ws = _open_ws()
-    mix = MixtureSampler([(0.25, UniformSampler(ws)), (0.75, InformedSampler(ws))])
-    _, src = mix.sample(np.random.default_rng(3), 20_000, 250.0)
-    frac = float(np.mean(src == Source.INFORMED))
-    assert abs(frac - 0.75) < 4 * math.sqrt(0.75 * 0.25 / 20_000)
+    # One pixel of weight: the learned part puts every point in that 1 m² cell.
+    pixels = PixelWeights(np.ones(1), np.array([50 * 224 + 7]), np.array([0.0, 224.0, 1.0, 224.0]))
+    pts, src = draw_points(
+        np.random.default_rng(3), FreeSpace.of(ws), 20_000, alpha=0.25, pixels=pixels
+    )
+    frac = float(np.mean(src == Source.NEURAL))
+    assert len(pts) == 20_000 and abs(frac - 0.25) < 4 * math.sqrt(0.75 * 0.25 / 20_000)
+    cell = pts[src == Source.NEURAL]
+    assert np.all((cell[:, 0] >= 7) & (cell[:, 0] < 8) & (cell[:, 1] <= 174) & (cell[:, 1] > 173))
+    e = Ellipse.informed(ws.start, ws.goal, 250.0)
+    _, src = draw_points(np.random.default_rng(4), FreeSpace.of(ws), 2000, ellipse=e)
+    assert np.all(src == Source.INFORMED)
+
+
+def test_ellipse_with_no_free_space_falls_back_to_the_whole_space() -> None:
+    ws = Workspace.from_local(
+        LocalFrame(*LOCAL_MAP_ORIGIN),
+        shapely.box(0, 0, 200, 200),
+        [shapely.box(30, 30, 170, 170)],
+        (10, 100),
+        (190, 100),
+    )
+    # The ellipse of a cost just above the straight line lies inside the obstacle (but its ends).
+    e = Ellipse.informed(ws.start, ws.goal, 180.5)
+    pts, src = InformedSampler(ws).sample(np.random.default_rng(5), 200, 180.5)
+    assert len(pts) == 200 and ws.points_free(pts).all()
+    assert set(np.unique(src)) <= {Source.INFORMED, Source.UNIFORM}
+    assert e.contains(pts[src == Source.INFORMED]).all()

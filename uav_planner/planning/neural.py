@@ -24,16 +24,7 @@ from numpy.typing import NDArray
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Workspace
 from .planners import PlanContext, Recipe, register
-from .samplers import (
-    Ellipse,
-    InformedSampler,
-    MixtureSampler,
-    Sampler,
-    Samples,
-    Source,
-    UniformSampler,
-    draw_until,
-)
+from .samplers import Ellipse, FreeSpace, PixelWeights, Samples, Source, draw_points
 
 _LEVELS = 4096
 """Quantisation levels of the focal sum (pixels are ordered by level)."""
@@ -45,8 +36,9 @@ MIN_ELLIPSE_MASS = 1e-3
 class HeatmapSampler:
     """Draws a pixel with probability ∝ P (obstacle pixels set to zero), then a uniform point in it.
 
-    One O(pixels) set-up (cumulative sums), then O(log pixels) per sample (searchsorted). A
-    point that falls in the obstacle part of a pixel is drawn again.
+    One O(pixels) set-up (the pixels in focal-sum order and their cumulative weights), then
+    O(log pixels) per sample (binary search). A point that falls in the obstacle part of a pixel
+    is drawn again.
 
     Parameters
     ----------
@@ -58,8 +50,6 @@ class HeatmapSampler:
         ``(size, size)`` non-negative weights (the model's sigmoid output).
     obstacles
         The grid's :func:`~uav_planner.geometry.raster.obstacle_mask`, if already computed.
-    source
-        Tag of the samples.
     """
 
     def __init__(
@@ -68,28 +58,25 @@ class HeatmapSampler:
         raster: Raster,
         heatmap: NDArray[np.floating],
         obstacles: NDArray[np.bool_] | None = None,
-        source: Source = Source.NEURAL,
     ) -> None:
         self.ws = ws
+        self.space = FreeSpace.of(ws)
         self.raster = raster
         p = np.clip(np.asarray(heatmap, dtype=np.float64), 0.0, None)
         if p.shape != (raster.size, raster.size) or not np.isfinite(p).all():
             raise ValueError(f"heatmap must be a finite {raster.size}×{raster.size} array")
         p[obstacle_mask(ws, raster) if obstacles is None else obstacles] = 0.0
-        self.weights = p.ravel()
-        self.source = source
-        self._cdf = np.cumsum(self.weights)
-        # For the informed restriction: the pixels with weight, ordered by the focal sum
-        # |x − start| + |x − goal| of their centres, quantised to _LEVELS levels (a counting
-        # sort). The pixels that meet the ellipse of c_best are then a prefix of this order.
+        # The pixels with weight, ordered by the focal sum |x − start| + |x − goal| of their
+        # centres, quantised to _LEVELS levels (a counting sort). All of them are P; the pixels
+        # that meet the ellipse of c_best are a prefix of this order.
         self._f_lo = float(np.hypot(*(ws.goal - ws.start)))
         side = raster.size * raster.cell_m
         self._f_step = 2.0 * math.sqrt(2.0) * side / (_LEVELS - 1)  # the largest focal sum fits
         # A pixel's centre may lie outside the ellipse while a corner lies inside: the focal sum
         # changes by at most 2 × half a diagonal across a pixel.
         self._f_pad = raster.cell_m * math.sqrt(2.0)
-        self._by_focal, self._level_end, self._focal_cdf = _focal_order(
-            self.weights,
+        order, self._level_end, cdf = _focal_order(
+            p.ravel(),
             raster.x0,
             raster.y1,
             raster.cell_m,
@@ -100,28 +87,17 @@ class HeatmapSampler:
             self._f_step,
             _LEVELS,
         )
+        grid = np.array([raster.x0, raster.y1, raster.cell_m, float(raster.size)])
+        self.pixels = PixelWeights(cdf, order, grid)
 
     @property
     def total_mass(self) -> float:
         """Sum of the weights over free pixels."""
-        return float(self._cdf[-1]) if len(self._cdf) else 0.0
-
-    def _draw(
-        self,
-        rng: np.random.Generator,
-        n: int,
-        cdf: NDArray[np.float64],
-        index: NDArray[np.int64] | None,
-    ) -> NDArray[np.float64]:
-        k = np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right")
-        k = np.minimum(k, len(cdf) - 1)
-        pix = k if index is None else index[k]
-        r, c = np.divmod(pix, self.raster.size)
-        return self.raster.to_world(np.stack([r + rng.random(n), c + rng.random(n)], 1))
+        return float(self.pixels.cdf[-1]) if len(self.pixels.cdf) else 0.0
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` free points from P (``c_best`` is ignored; see :meth:`sample_in`)."""
-        return self._sample(rng, n, self._cdf, None, None)
+        return draw_points(rng, self.space, n, alpha=1.0, pixels=self.pixels)
 
     def _prefix(self, c_best: float) -> int:
         """How many pixels, in focal order, may hold points of the ellipse of ``c_best``."""
@@ -133,7 +109,8 @@ class HeatmapSampler:
     def ellipse_mass(self, c_best: float) -> float:
         """Share of P's mass in the pixels that meet the informed ellipse of ``c_best``."""
         k = self._prefix(c_best)
-        return float(self._focal_cdf[k - 1]) / self.total_mass if k and self.total_mass > 0 else 0.0
+        total = self.total_mass
+        return float(self.pixels.cdf[k - 1]) / total if k and total > 0 else 0.0
 
     def sample_in(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` free points from P restricted to the informed ellipse of ``c_best``.
@@ -141,24 +118,23 @@ class HeatmapSampler:
         Nothing is recomputed when ``c_best`` improves: the restriction is a prefix of the pixels
         in focal-sum order, found by one look-up; points that fall outside the ellipse are redrawn.
         """
-        k = self._prefix(c_best)
-        e = Ellipse.informed(self.ws.start, self.ws.goal, c_best)
-        return self._sample(rng, n, self._focal_cdf[:k], self._by_focal[:k], e)
+        return self.mixture(rng, n, c_best, 1.0)
 
-    def _sample(
-        self,
-        rng: np.random.Generator,
-        n: int,
-        cdf: NDArray[np.float64],
-        index: NDArray[np.int64] | None,
-        ellipse: Ellipse | None,
-    ) -> Samples:
-        def keep(p: NDArray[np.float64]) -> NDArray[np.bool_]:
-            ok = self.ws.points_free(p)
-            return ok & ellipse.contains(p) if ellipse is not None else ok
-
-        pts = draw_until(n, lambda m: self._draw(rng, m + 4, cdf, index), keep, tries=20)
-        return pts, np.full(len(pts), self.source, dtype=np.int8)
+    def mixture(self, rng: np.random.Generator, n: int, c_best: float, alpha: float) -> Samples:
+        """``n`` points of ``α·P + (1 − α)·U`` over free space, both restricted to the informed
+        ellipse of ``c_best`` when it is finite (metres)."""
+        if not math.isfinite(c_best):
+            return draw_points(rng, self.space, n, alpha=alpha, pixels=self.pixels)
+        return draw_points(
+            rng,
+            self.space,
+            n,
+            alpha=alpha,
+            pixels=self.pixels,
+            prefix=self._prefix(c_best),
+            ellipse=Ellipse.informed(self.ws.start, self.ws.goal, c_best),
+            learned=Source.NEURAL_INFORMED,
+        )
 
 
 @njit(cache=True)
@@ -207,26 +183,15 @@ def _focal_order(
     return order, level_end, cdf
 
 
-class _EllipseHeatmap:
-    """P restricted to the current informed ellipse (a sampler view of :class:`HeatmapSampler`)."""
-
-    def __init__(self, heat: HeatmapSampler) -> None:
-        self.heat = heat
-
-    def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
-        pts, _ = self.heat.sample_in(rng, n, c_best)
-        return pts, np.full(len(pts), Source.NEURAL_INFORMED, dtype=np.int8)
-
-
-class NeuralInformedSampler:
-    """Neural RRT*'s mixture before the first solution; the informed mixture after it.
+class NeuralSampler:
+    """Neural RRT*: ``x ~ α·P + (1 − α)·U(free)`` (a heatmap with no weight: uniform only).
 
     Parameters
     ----------
-    ws, raster, heatmap
+    ws, raster, heatmap, obstacles
         As for :class:`HeatmapSampler`.
     alpha
-        Weight of P in both phases.
+        Weight of P.
     """
 
     def __init__(
@@ -238,24 +203,26 @@ class NeuralInformedSampler:
         obstacles: NDArray[np.bool_] | None = None,
     ) -> None:
         self.heat = HeatmapSampler(ws, raster, heatmap, obstacles)
-        self.alpha = alpha
-        uniform = UniformSampler(ws)
-        self.before = _mixture(alpha, self.heat, uniform)
-        self.informed = InformedSampler(ws)
-        self.after = _mixture(alpha, _EllipseHeatmap(self.heat), self.informed)
+        self.alpha = alpha if self.heat.total_mass > 0 else 0.0  # the model sees nothing
+
+    def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
+        """Draw ``n`` points (``c_best`` is ignored)."""
+        return self.heat.mixture(rng, n, math.inf, self.alpha)
+
+
+class NeuralInformedSampler(NeuralSampler):
+    """Neural RRT*'s mixture before the first solution; the informed mixture after it.
+
+    After a solution of cost ``c_best``: ``α·(P restricted to the ellipse) + (1 − α)·U(ellipse)``;
+    when P has less than :data:`MIN_ELLIPSE_MASS` of its mass there, the ellipse uniformly.
+    """
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points for the current best cost ``c_best`` (metres)."""
-        if not math.isfinite(c_best):
-            return self.before.sample(rng, n, c_best)
-        if self.heat.ellipse_mass(c_best) < MIN_ELLIPSE_MASS:
-            return self.informed.sample(rng, n, c_best)
-        return self.after.sample(rng, n, c_best)
-
-
-def _mixture(alpha: float, learned: Sampler, uniform: Sampler) -> MixtureSampler:
-    parts = [(alpha, learned), (1.0 - alpha, uniform)]
-    return MixtureSampler([(w, s) for w, s in parts if w > 0])
+        alpha = self.alpha
+        if math.isfinite(c_best) and self.heat.ellipse_mass(c_best) < MIN_ELLIPSE_MASS:
+            alpha = 0.0
+        return self.heat.mixture(rng, n, c_best, alpha)
 
 
 def _heatmap(ctx: PlanContext) -> NDArray[np.float32]:
@@ -264,17 +231,12 @@ def _heatmap(ctx: PlanContext) -> NDArray[np.float32]:
     return ctx.heatmap
 
 
-def _neural(ctx: PlanContext) -> MixtureSampler | HeatmapSampler:
-    heat = HeatmapSampler(ctx.ws, ctx.raster, _heatmap(ctx), ctx.obstacles)
-    if heat.total_mass <= 0:  # the model sees nothing: behave as RRT*
-        return _mixture(0.0, heat, UniformSampler(ctx.ws))
-    return _mixture(ctx.alpha, heat, UniformSampler(ctx.ws))
+def _neural(ctx: PlanContext) -> NeuralSampler:
+    return NeuralSampler(ctx.ws, ctx.raster, _heatmap(ctx), ctx.alpha, ctx.obstacles)
 
 
 def _neural_informed(ctx: PlanContext) -> NeuralInformedSampler:
-    heatmap = _heatmap(ctx)
-    alpha = ctx.alpha if float(np.clip(heatmap, 0, None).sum()) > 0 else 0.0
-    return NeuralInformedSampler(ctx.ws, ctx.raster, heatmap, alpha, ctx.obstacles)
+    return NeuralInformedSampler(ctx.ws, ctx.raster, _heatmap(ctx), ctx.alpha, ctx.obstacles)
 
 
 register(Recipe("neural-rrt-star", "Neural RRT*: α·P + (1 − α)·U(free)", _neural, needs_model=True))

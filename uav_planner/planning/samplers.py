@@ -3,6 +3,7 @@
 Every sampler draws a batch of points in free space given the current best cost ``c_best``
 (``inf`` before the first solution) and tags each point with its source, so that a recording can
 colour samples by where they came from. The engine asks for batches; it never samples by itself.
+All of them draw through :func:`draw_points`, one JIT-compiled call per batch.
 
 References
 ----------
@@ -13,14 +14,15 @@ direct sampling of an admissible ellipsoidal heuristic", IROS 2014.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
+from ..geometry.kernels import EdgeGrid, point_free
 from ..geometry.workspace import Workspace
 
 
@@ -101,113 +103,258 @@ class Ellipse:
         q = self.to_unit(p)
         return np.asarray(q[:, 0] ** 2 + q[:, 1] ** 2 <= 1.0)
 
-    def from_unit_disc(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
-        """``n`` points uniform in the ellipse (uniform in the unit disc, then scaled and rotated)."""
-        r = np.sqrt(rng.random(n))
-        t = rng.random(n) * 2 * math.pi
-        u, v = r * np.cos(t) * self.a, r * np.sin(t) * self.b
-        ca, sa = math.cos(self.angle), math.sin(self.angle)
-        return np.stack([self.center[0] + u * ca - v * sa, self.center[1] + u * sa + v * ca], 1)
 
-    @property
-    def area(self) -> float:
-        """Area, square metres."""
-        return math.pi * self.a * self.b
+@dataclass(frozen=True)
+class PixelWeights:
+    """A distribution over raster pixels, for :func:`draw_points`.
+
+    Attributes
+    ----------
+    cdf
+        ``(m,)`` cumulative weights of the pixels, in the order of :attr:`index`.
+    index
+        ``(m,)`` flat pixel index ``row * size + col`` of each weighted pixel.
+    grid
+        ``[x0, y1, cell, size]``: the raster's west and north edges and cell side (metres) and
+        its size (cells).
+    """
+
+    cdf: NDArray[np.float64]
+    index: NDArray[np.int64]
+    grid: NDArray[np.float64]
 
 
-def draw_until(
+_TRIES = 1000
+"""Draws per point, at least, before a region counts as having no free space."""
+
+
+@dataclass(frozen=True)
+class FreeSpace:
+    """What :func:`draw_points` needs of a workspace, computed once per sampler.
+
+    Attributes
+    ----------
+    grid
+        The exact free-space test (the workspace's edge grid).
+    box
+        ``[xmin, ymin, width, height]`` of the free space's bounding box, metres.
+    tries
+        Draws per point before a region counts as having no free space (enough for the box).
+    """
+
+    grid: EdgeGrid
+    box: NDArray[np.float64]
+    tries: int
+
+    @classmethod
+    def of(cls, ws: Workspace) -> FreeSpace:
+        """The free space of ``ws``."""
+        xmin, ymin, xmax, ymax = ws.bounds
+        box = np.array([xmin, ymin, xmax - xmin, ymax - ymin])
+        share = max(ws.free.area, 1e-9) / float(box[2] * box[3])
+        return cls(ws.grid, box, max(_TRIES, math.ceil(20.0 / share)))
+
+
+_NO_PIXELS = PixelWeights(np.ones(1), np.zeros(1, dtype=np.int64), np.array([0.0, 0.0, 1.0, 1.0]))
+
+
+def draw_points(
+    rng: np.random.Generator,
+    space: FreeSpace,
     n: int,
-    draw: Callable[[int], NDArray[np.float64]],
-    keep: Callable[[NDArray[np.float64]], NDArray[np.bool_]],
+    *,
+    alpha: float = 0.0,
+    pixels: PixelWeights | None = None,
+    prefix: int | None = None,
+    ellipse: Ellipse | None = None,
+    learned: Source = Source.NEURAL,
+) -> Samples:
+    """Draw ``n`` free points, each from the learned part with probability ``alpha``, else uniform.
+
+    The learned part picks one of the first ``prefix`` pixels of ``pixels`` with probability ∝
+    its weight, then a uniform point inside it; the uniform part is uniform over the workspace's
+    bounding box, or over ``ellipse`` when one is given. A point outside free space (or, from
+    the learned part, outside ``ellipse``) is drawn again from the same part, so each part's
+    distribution is exactly restricted to free space. An ellipse with (almost) no free space
+    in reach is replaced by the bounding box for the uniform part; a learned part that finds no
+    free point gives fewer than ``n`` points. One JIT-compiled call per batch.
+
+    Parameters
+    ----------
+    rng
+        The run's random generator.
+    space
+        The workspace's free space.
+    n
+        How many points.
+    alpha
+        Probability of the learned part, in [0, 1].
+    pixels, prefix
+        The learned part's pixel distribution and how many of its pixels take part (default
+        all); needed when ``alpha > 0``.
+    ellipse
+        The informed set, or ``None``.
+    learned
+        Source tag of the learned part's points.
+    """
+    px = pixels if pixels is not None and alpha > 0 else _NO_PIXELS
+    k = len(px.cdf) if prefix is None else prefix
+    if alpha > 0 and (k < 1 or px.cdf[k - 1] <= 0):
+        raise ValueError("the learned part has no weight")
+    if ellipse is None:
+        ell = np.zeros(6)
+    else:
+        ell = np.array(
+            [
+                *ellipse.center,
+                ellipse.a,
+                ellipse.b,
+                math.cos(ellipse.angle),
+                math.sin(ellipse.angle),
+            ]
+        )
+    uniform = Source.UNIFORM if ellipse is None else Source.INFORMED
+    return _draw_points(
+        rng,
+        space.grid,
+        n,
+        float(alpha),
+        px.cdf,
+        px.index,
+        k,
+        px.grid,
+        ellipse is not None,
+        ell,
+        space.box,
+        space.tries,
+        int(learned),
+        int(uniform),
+    )
+
+
+@njit(cache=True)
+def _in_ellipse(ell: NDArray[np.float64], x: float, y: float) -> bool:
+    dx, dy = x - ell[0], y - ell[1]
+    u = (dx * ell[4] + dy * ell[5]) / ell[2]
+    v = (-dx * ell[5] + dy * ell[4]) / max(ell[3], 1e-12)
+    return u * u + v * v <= 1.0
+
+
+@njit(cache=True)
+def _from_pixels(
+    rng: np.random.Generator,
+    g: EdgeGrid,
+    cdf: NDArray[np.float64],
+    index: NDArray[np.int64],
+    k: int,
+    grid: NDArray[np.float64],
+    use_ellipse: bool,
+    ell: NDArray[np.float64],
     tries: int,
-) -> NDArray[np.float64]:
-    """Rejection sampling: ``draw(m)`` candidates and ``keep`` the accepted ones until ``n``
-    points are accepted or ``tries`` draws are spent; ``draw`` is asked for what is still missing
-    (it may ask for more). Returns at most ``n`` points, fewer if the tries ran out."""
-    out: list[NDArray[np.float64]] = []
-    got = 0
+) -> tuple[bool, float, float]:
+    """A free point from the first ``k`` weighted pixels (and in the ellipse if asked)."""
+    size = int(grid[3])
+    head = cdf[:k]
     for _ in range(tries):
-        p = draw(n - got)
-        p = p[keep(p)]
-        out.append(p)
-        got += len(p)
-        if got >= n:
-            break
-    return np.concatenate(out)[:n] if out else np.zeros((0, 2))
+        j = min(np.searchsorted(head, rng.random() * head[k - 1], side="right"), k - 1)
+        r, c = divmod(index[j], size)
+        x = grid[0] + (c + rng.random()) * grid[2]
+        y = grid[1] - (r + rng.random()) * grid[2]
+        if (not use_ellipse or _in_ellipse(ell, x, y)) and point_free(g, x, y):
+            return True, x, y
+    return False, 0.0, 0.0
+
+
+@njit(cache=True)
+def _from_region(
+    rng: np.random.Generator,
+    g: EdgeGrid,
+    use_ellipse: bool,
+    ell: NDArray[np.float64],
+    box: NDArray[np.float64],
+    tries: int,
+) -> tuple[bool, float, float]:
+    """A free point uniform in the ellipse (uniform in the unit disc, scaled), else the box."""
+    for _ in range(tries):
+        if use_ellipse:
+            rad = math.sqrt(rng.random())
+            t = 2.0 * math.pi * rng.random()
+            u, v = rad * math.cos(t) * ell[2], rad * math.sin(t) * ell[3]
+            x = ell[0] + u * ell[4] - v * ell[5]
+            y = ell[1] + u * ell[5] + v * ell[4]
+        else:
+            x = box[0] + rng.random() * box[2]
+            y = box[1] + rng.random() * box[3]
+        if point_free(g, x, y):
+            return True, x, y
+    return False, 0.0, 0.0
+
+
+@njit(cache=True)
+def _draw_points(
+    rng: np.random.Generator,
+    g: EdgeGrid,
+    n: int,
+    alpha: float,
+    cdf: NDArray[np.float64],
+    index: NDArray[np.int64],
+    k: int,
+    grid: NDArray[np.float64],
+    use_ellipse: bool,
+    ell: NDArray[np.float64],
+    box: NDArray[np.float64],
+    tries: int,
+    src_learned: int,
+    src_uniform: int,
+) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
+    pts = np.empty((n, 2))
+    src = np.empty(n, dtype=np.int8)
+    m = 0
+    for _ in range(n):
+        if alpha > 0.0 and rng.random() < alpha:
+            ok, x, y = _from_pixels(rng, g, cdf, index, k, grid, use_ellipse, ell, tries)
+            tag = src_learned
+        else:
+            ok, x, y = _from_region(rng, g, use_ellipse, ell, box, tries)
+            tag = src_uniform
+            if not ok and use_ellipse:  # the ellipse is (almost) all obstacle
+                ok, x, y = _from_region(rng, g, False, ell, box, tries)
+                tag = 0  # Source.UNIFORM
+        if ok:
+            pts[m, 0] = x
+            pts[m, 1] = y
+            src[m] = tag
+            m += 1
+    return pts[:m], src[:m]
 
 
 class UniformSampler:
     """Uniform over the free space, by rejection from its bounding box."""
 
     def __init__(self, ws: Workspace) -> None:
-        self.ws = ws
-        xmin, ymin, xmax, ymax = ws.bounds
-        self._lo = np.array([xmin, ymin])
-        self._span = np.array([xmax - xmin, ymax - ymin])
-        self._accept = max(ws.free.area / float(np.prod(self._span)), 1e-3)
+        self.space = FreeSpace.of(ws)
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points uniform in free space (``c_best`` is ignored)."""
-
-        def draw(missing: int) -> NDArray[np.float64]:
-            m = int(missing / self._accept * 1.2) + 8  # enough, at the expected acceptance
-            return self._lo + rng.random((m, 2)) * self._span
-
-        pts = draw_until(n, draw, self.ws.points_free, tries=50)
-        return pts, np.full(len(pts), Source.UNIFORM, dtype=np.int8)
+        return draw_points(rng, self.space, n)
 
 
 class InformedSampler:
-    """Uniform over free space ∩ the informed ellipse once a solution exists, else ``before``.
+    """Uniform over free space ∩ the informed ellipse once a solution exists, else uniform.
 
     Parameters
     ----------
     ws
         The workspace (its start and goal are the ellipse's foci).
-    before
-        Sampler used while ``c_best`` is infinite (uniform by default).
     """
 
-    def __init__(self, ws: Workspace, before: Sampler | None = None) -> None:
+    def __init__(self, ws: Workspace) -> None:
         self.ws = ws
-        self.before = before or UniformSampler(ws)
-        self._fallback = UniformSampler(ws)
+        self.space = FreeSpace.of(ws)
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points; uniform in the ellipse of ``c_best`` once it is finite."""
         if not math.isfinite(c_best):
-            return self.before.sample(rng, n, c_best)
+            return draw_points(rng, self.space, n)
         e = Ellipse.informed(self.ws.start, self.ws.goal, c_best)
-        pts = draw_until(n, lambda m: e.from_unit_disc(rng, 2 * m + 8), self.ws.points_free, 20)
-        if len(pts) < n:  # the ellipse is almost all obstacle: fill up from the whole space
-            extra, _ = self._fallback.sample(rng, n - len(pts), c_best)
-            pts = np.concatenate([pts, extra])
-        return pts, np.full(len(pts), Source.INFORMED, dtype=np.int8)
-
-
-class MixtureSampler:
-    """Each point from component ``k`` with probability ``weights[k]``.
-
-    Parameters
-    ----------
-    components
-        ``(weight, sampler)`` pairs; weights are normalised; zero-weight components are skipped.
-    """
-
-    def __init__(self, components: list[tuple[float, Sampler]]) -> None:
-        w = np.array([c[0] for c in components], dtype=np.float64)
-        if len(w) == 0 or np.any(w < 0) or w.sum() <= 0:
-            raise ValueError("mixture weights must be ≥ 0 and not all zero")
-        self.weights = w / w.sum()
-        self.samplers = [c[1] for c in components]
-
-    def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
-        """Draw ``n`` points, split among the components by a multinomial draw, in random order."""
-        counts = rng.multinomial(n, self.weights)
-        parts = [
-            s.sample(rng, int(k), c_best) for k, s in zip(counts, self.samplers, strict=True) if k
-        ]
-        pts = np.concatenate([p[0] for p in parts])
-        src = np.concatenate([p[1] for p in parts])
-        order = rng.permutation(len(pts))
-        return pts[order], src[order]
+        return draw_points(rng, self.space, n, ellipse=e)
