@@ -7,7 +7,11 @@ On the 15 benchmark maps (1000 iterations, step 10, radius 10 unless said):
    does not);
 3. iterations to reach 1.05 × the optimum: informed-rrt-star against neural-informed-rrt-star
    (up to 10 000 iterations);
-4. neural-informed-rrt-star with a 50 ms wall-clock budget (inference included) on dense maps.
+4. neural-informed-rrt-star with a 50 ms wall-clock budget (inference included) on dense maps;
+5. steering candidates (the nodes tried, nearest first, when the nearest node's motion is
+   blocked; 1 is textbook RRT*) for our four planners, on the benchmark maps and on 60 held-out
+   maps of the same generator (``--heldout``; seeds unseen by training, the bench and the
+   model card), where the default was chosen.
 
 Prints Markdown tables (medians over maps × runs).
 """
@@ -21,10 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from uav_planner.bench import BenchMap, load_maps
+from uav_planner.geometry.workspace import Workspace
 from uav_planner.io.atomic import write_text
-from uav_planner.planning.planners import Planner, PlannerOptions
+from uav_planner.io.localmap import parse_local_map
+from uav_planner.learning.dataset import UNSEEN_SEED_BASE
+from uav_planner.mapgen import generate_map
+from uav_planner.planning.planners import HeatmapPredictor, Planner, PlannerOptions
 
 BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
+HELDOUT_SEED_BASE = UNSEEN_SEED_BASE + 20_000
+"""Seeds of the held-out maps (the model card's unseen maps use the 300 below it)."""
 
 
 class ConstantModel:
@@ -56,6 +66,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--out", type=Path)
+    parser.add_argument("--heldout", type=int, default=60, help="held-out maps for section 5")
     args = parser.parse_args()
     maps = load_maps(BENCH)
     lines = [
@@ -64,7 +75,7 @@ def main() -> None:
         "| planner | α | success | length / optimum | time (ms) |",
         "|---|---|---|---|---|",
     ]
-    shared = {}
+    shared: dict[str, Planner] = {}
     for name in ("neural-rrt-star", "neural-informed-rrt-star"):
         for alpha in (0.0, 0.25, 0.5, 0.75, 1.0):
             base = shared.get(name)
@@ -100,8 +111,8 @@ def main() -> None:
         "|---|---|---|",
     ]
     for name in ("informed-rrt-star", "neural-informed-rrt-star"):
-        model = shared["neural-informed-rrt-star"].model if name.startswith("neural") else None
-        planner = Planner(name, PlannerOptions(iterations=10_000), model=model)
+        learned = shared["neural-informed-rrt-star"].model if name.startswith("neural") else None
+        planner = Planner(name, PlannerOptions(iterations=10_000), model=learned)
         its = []
         for mi, m in enumerate(maps):
             for run in range(args.runs):
@@ -132,8 +143,52 @@ def main() -> None:
         f"| neural-informed-rrt-star | {s['success']:.0f} % | {s['ratio']:.4f} | {s['iterations']:.0f} |"
     )
     print(lines[-1], flush=True)
+    lines += _steering(maps, args.runs, args.heldout, shared["neural-rrt-star"].model)
     if args.out:
         write_text(args.out, "\n".join(lines) + "\n")
+
+
+def _heldout_maps(n: int) -> list[Workspace]:
+    out = []
+    for i in range(n):
+        density = ("sparse", "medium", "dense")[i % 3]
+        doc = generate_map(HELDOUT_SEED_BASE + i, density)
+        out.append(Workspace.from_mission(parse_local_map(Path(f"{doc['name']}.json"), doc)))
+    return out
+
+
+def _steering(
+    maps: list[BenchMap], runs: int, n_heldout: int, model: HeatmapPredictor | None
+) -> list[str]:
+    heldout = _heldout_maps(n_heldout)
+    lines = [
+        "",
+        f"## Steering candidates (1000 iterations; success on the benchmark maps, {runs} runs, "
+        f"and on {n_heldout} held-out maps, 5 runs)",
+        "",
+        "| planner | candidates | bench success | bench length / optimum | bench time (ms) "
+        "| held-out success |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name in ("rrt-star", "informed-rrt-star", "neural-rrt-star", "neural-informed-rrt-star"):
+        for k in (1, 2, 4, 8, 16):
+            planner = Planner(
+                name,
+                PlannerOptions(steer_candidates=k),
+                model=model if name.startswith("neural") else None,
+            )
+            s = _runs(planner, maps, runs)
+            ok = [
+                planner.plan(ws, rng=np.random.default_rng(1000 * i + run)).success
+                for i, ws in enumerate(heldout)
+                for run in range(5)
+            ]
+            lines.append(
+                f"| {name} | {k} | {s['success']:.0f} % | {s['ratio']:.3f} | {s['time_ms']:.2f} "
+                f"| {100 * float(np.mean(ok)):.1f} % |"
+            )
+            print(lines[-1], flush=True)
+    return lines
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import subprocess
 import sys
@@ -199,3 +200,55 @@ def test_cached_engine_reloads_in_a_new_process(tmp_path: Path) -> None:
         f.unlink()
     run()  # compiles the engine, the kernels read from the cache
     run()  # reads everything from the cache
+
+
+class _Marks:
+    """An observer that notes how many collections had started when the search began and ended."""
+
+    def __init__(self, seen: list[str]) -> None:
+        self.seen = seen
+        self.marks: list[int] = []
+
+    def on_start(self, ws: Workspace) -> None:
+        self.marks.append(len(self.seen))
+
+    def on_iteration(self, *args: object) -> None:
+        pass
+
+    def on_rewire(self, *args: object) -> None:
+        pass
+
+    def on_best_cost(self, *args: object) -> None:
+        pass
+
+    def on_finish(self, result: object) -> None:
+        self.marks.append(len(self.seen))
+
+
+def test_no_garbage_collection_inside_the_timed_search(dense_ws: Workspace) -> None:
+    planner = Planner("rrt-star", iterations=300, seed=0)
+    seen: list[str] = []
+    marks = _Marks(seen)
+
+    def note(phase: str, info: dict[str, int]) -> None:
+        seen.append(phase)
+
+    threshold = gc.get_threshold()
+    gc.set_threshold(1)  # any allocation of a container starts a collection
+    gc.callbacks.append(note)
+    try:
+        result = planner.plan(dense_ws, observer=marks)
+        gc.collect()
+    finally:
+        gc.callbacks.remove(note)
+        gc.set_threshold(*threshold)
+    assert result.search.iterations == 300
+    start, end = marks.marks
+    assert end == start, "a collection ran during the search"
+    assert gc.isenabled() and "start" in seen[end:]  # and runs again after
+    gc.disable()
+    try:
+        planner.plan(dense_ws)
+        assert not gc.isenabled()  # the caller's choice is kept
+    finally:
+        gc.enable()

@@ -8,6 +8,12 @@ kernel that checks motions with the workspace's exact segment query. It never to
 torch. An optional :class:`Observer` is told, batch by batch, of every iteration, rewire and new
 best cost, so a recorder can replay the run.
 
+One departure from the textbook loop (:attr:`EngineOptions.steer_candidates`): when the motion
+from the nearest node towards a sample is blocked, the step is tried from the next nearest nodes
+before the sample is given up. Near a thin wall the nearest node is often on the wall's far side;
+textbook RRT* then wastes the sample, and a tree creeping along a corridor beside a wall grows
+only from samples that happen to be nearer to its tip than to anything behind the wall.
+
 References
 ----------
 Karaman, Frazzoli, "Sampling-based algorithms for optimal motion planning", IJRR 2011.
@@ -294,16 +300,18 @@ def _steer(
     step: float,
     cand: NDArray[np.int64],
     cand_d: NDArray[np.float64],
-    n_cand: int,
+    first: int,
+    end: int,
 ) -> tuple[int, float, float]:
-    """The first of the ``n_cand`` candidate nodes (nearest first) whose step towards the sample
-    ``(sx, sy)`` is a free motion, and the point reached: ``(node, x, y)``, or ``(-1, 0, 0)``.
+    """The first of the candidate nodes ``cand[first:end]`` (nearest first) whose step towards
+    the sample ``(sx, sy)`` is a free motion, and the point reached: ``(node, x, y)``, or
+    ``(-1, 0, 0)``.
 
     A function of its own rather than a loop inside :func:`_grow`: with the loop inlined there,
     numba's cached ``_grow`` crashed when loaded by a later process (the test
     ``test_cached_engine_reloads_in_a_new_process`` reproduces it).
     """
-    for ci in range(n_cand):
+    for ci in range(first, end):
         j = cand[ci]
         f = min(1.0, step / cand_d[ci])
         xn = pos[j, 0] + (sx - pos[j, 0]) * f
@@ -390,18 +398,21 @@ def _grow(
         if counters[2] + n > rewires.shape[0] or n >= cap:
             return s, _LOG_FULL
         # Steer from the nearest node; if that motion is blocked, from the next nearest.
-        n_cand = _nearest(sx, sy, pos, org, cs, shp, head, nxt, cand, cand_d)
+        _nearest(sx, sy, pos, org, cs, shp, head, nxt, cand[:1], cand_d[:1])
         if cand_d[0] <= _EPS:
             best_log[it] = c_best[0]
             continue
-        near, xn, yn = _steer(g, pos, sx, sy, step, cand, cand_d, n_cand)
+        near, xn, yn = _steer(g, pos, sx, sy, step, cand, cand_d, 0, 1)
+        if near < 0 and cand.shape[0] > 1:
+            n_cand = _nearest(sx, sy, pos, org, cs, shp, head, nxt, cand, cand_d)
+            near, xn, yn = _steer(g, pos, sx, sy, step, cand, cand_d, 1, n_cand)
         if near < 0:
             best_log[it] = c_best[0]
             continue
         r = radius
         if gamma > 0.0:
             r = min(gamma * math.sqrt(math.log(n + 1.0) / (n + 1.0)), step)
-        # Neighbours within r (the nearest node always takes part).
+        # Neighbours within r (the node steered from always takes part).
         k = 0
         reach = math.ceil(r / cs)
         cx, cy = _cell_index(xn, yn, org, cs, shp)

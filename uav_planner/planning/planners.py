@@ -7,8 +7,10 @@ too. A new planner is a new recipe, never a copied loop.
 
 from __future__ import annotations
 
+import gc
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal, Protocol
@@ -315,45 +317,48 @@ class Planner:
         PlanningError
             The smoothed path failed the final safety check (a bug; nothing is output).
         """
-        t0 = time.perf_counter()
-        if isinstance(mission, Workspace):
-            ws = mission
-        else:
-            ws = workspace if workspace is not None else Workspace.from_mission(mission)
-        m = mission if isinstance(mission, Mission) else None
-        raster = Raster.for_workspace(ws)
-        heatmap = occ = None
-        t_inf = 0.0
-        if self.recipe.needs_model and self.model is not None:
-            occ = obstacle_mask(ws, raster)
-            t1 = time.perf_counter()
-            heatmap = self.model.predict(unet_image(ws, raster, occ))
-            t_inf = time.perf_counter() - t1
-        o = self.options
-        step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
-        radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
-        budget = (
-            None
-            if o.time_budget_s is None
-            else max(o.time_budget_s - (time.perf_counter() - t0), 1e-4)
-        )
-        try:
-            engine = EngineOptions(
-                step_m=step,
-                rewire_radius_m=radius,
-                goal_tolerance_m=o.goal_tolerance_m,
-                steer_candidates=o.steer_candidates,
+        # No garbage-collector pause inside the timed part: a full collection of a process
+        # holding torch takes tens of ms, a whole budget. It runs after, if it is due.
+        with _gc_paused():
+            t0 = time.perf_counter()
+            if isinstance(mission, Workspace):
+                ws = mission
+            else:
+                ws = workspace if workspace is not None else Workspace.from_mission(mission)
+            m = mission if isinstance(mission, Mission) else None
+            raster = Raster.for_workspace(ws)
+            heatmap = occ = None
+            t_inf = 0.0
+            if self.recipe.needs_model and self.model is not None:
+                occ = obstacle_mask(ws, raster)
+                t1 = time.perf_counter()
+                heatmap = self.model.predict(unet_image(ws, raster, occ))
+                t_inf = time.perf_counter() - t1
+            o = self.options
+            step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
+            radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
+            budget = (
+                None
+                if o.time_budget_s is None
+                else max(o.time_budget_s - (time.perf_counter() - t0), 1e-4)
             )
-            term = Termination(
-                iterations=o.iterations, time_s=budget, first_solution=o.stop_at_first
-            )
-        except ValueError as e:
-            raise PlanningError(f"invalid planner options: {e}") from None
-        ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ)
-        sampler = self.recipe.make_sampler(ctx)
-        rng = rng if rng is not None else np.random.default_rng(self.seed)
-        search = grow_tree(ws, sampler, rng, engine, term, observer)
-        planning_time = time.perf_counter() - t0
+            try:
+                engine = EngineOptions(
+                    step_m=step,
+                    rewire_radius_m=radius,
+                    goal_tolerance_m=o.goal_tolerance_m,
+                    steer_candidates=o.steer_candidates,
+                )
+                term = Termination(
+                    iterations=o.iterations, time_s=budget, first_solution=o.stop_at_first
+                )
+            except ValueError as e:
+                raise PlanningError(f"invalid planner options: {e}") from None
+            ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ)
+            sampler = self.recipe.make_sampler(ctx)
+            rng = rng if rng is not None else np.random.default_rng(self.seed)
+            search = grow_tree(ws, sampler, rng, engine, term, observer)
+            planning_time = time.perf_counter() - t0
         raw = search.path
         smoothed = smooth(ws, raw, o.smoothing) if search.solved else raw
         if search.solved:
@@ -372,6 +377,18 @@ class Planner:
             raster=raster,
             heatmap=heatmap,
         )
+
+
+@contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Hold off Python's cyclic garbage collector for the duration (restored as it was)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 _COMPILED: set[str] = set()
