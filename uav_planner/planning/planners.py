@@ -337,6 +337,9 @@ class Planner:
             o = self.options
             step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
             radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
+            ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ)
+            sampler = self.recipe.make_sampler(ctx)
+            # What is left of the budget once the map, the model and the sampler are ready.
             budget = (
                 None
                 if o.time_budget_s is None
@@ -354,8 +357,6 @@ class Planner:
                 )
             except ValueError as e:
                 raise PlanningError(f"invalid planner options: {e}") from None
-            ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ)
-            sampler = self.recipe.make_sampler(ctx)
             rng = rng if rng is not None else np.random.default_rng(self.seed)
             search = grow_tree(ws, sampler, rng, engine, term, observer)
             planning_time = time.perf_counter() - t0
