@@ -34,7 +34,7 @@ from uav_planner.planning.planners import HeatmapPredictor, Planner, PlannerOpti
 
 BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
 HELDOUT_SEED_BASE = UNSEEN_SEED_BASE + 20_000
-"""Seeds of the held-out maps (the model card's unseen maps use the 300 below it)."""
+"""Seeds of the held-out maps (the model card's unseen maps start 20 000 below)."""
 
 
 class ConstantModel:

@@ -11,7 +11,7 @@ import shapely
 from uav_planner.geometry.raster import Raster, obstacle_mask
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
-from uav_planner.planning.neural import HeatmapSampler, NeuralInformedSampler
+from uav_planner.planning.neural import HeatmapSampler, NeuralInformedSampler, NeuralSampler
 from uav_planner.planning.planners import Planner
 from uav_planner.planning.samplers import Ellipse, Source
 
@@ -93,9 +93,10 @@ def test_informed_phase_switches_on_a_solution(dense_ws: Workspace) -> None:
 
 def test_zero_heatmap_falls_back_to_uniform(dense_ws: Workspace) -> None:
     raster = Raster.for_workspace(dense_ws)
-    s = NeuralInformedSampler(dense_ws, raster, np.zeros((224, 224)), alpha=0.0)
-    _, src = s.sample(np.random.default_rng(4), 100, math.inf)
-    assert np.all(src == Source.UNIFORM)
+    for make in (NeuralSampler, NeuralInformedSampler):
+        s = make(dense_ws, raster, np.zeros((224, 224)), alpha=0.5)
+        _, src = s.sample(np.random.default_rng(4), 100, math.inf)
+        assert s.alpha == 0.0 and np.all(src == Source.UNIFORM)
 
 
 def test_constant_model_plans_like_rrt_star() -> None:

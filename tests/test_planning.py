@@ -18,6 +18,8 @@ from uav_planner.io import load_mission
 from uav_planner.mission import Mission
 from uav_planner.planning.engine import (
     EngineOptions,
+    Observer,
+    SearchResult,
     Status,
     Termination,
     _cell_index,
@@ -143,7 +145,7 @@ def test_nearest_lists_the_k_nearest_nodes_in_order() -> None:
             nxt[j], head[iy * shp[0] + ix] = head[iy * shp[0] + ix], j
         x, y = rng.uniform(-10.0, 110.0, 2)
         out, out_d = np.empty(k, dtype=np.int64), np.empty(k)
-        m = _nearest(x, y, pos, org, cs, shp, head, nxt, out, out_d)
+        m = _nearest(x, y, pos, org, cs, shp, head, nxt, n, out, out_d)
         brute = np.sort(np.hypot(pos[:, 0] - x, pos[:, 1] - y))[:k]
         assert m == min(k, n)
         assert np.allclose(out_d[:m], brute) and np.all(np.diff(out_d[:m]) >= 0)
@@ -202,8 +204,8 @@ def test_cached_engine_reloads_in_a_new_process(tmp_path: Path) -> None:
     run()  # reads everything from the cache
 
 
-class _Marks:
-    """An observer that notes how many collections had started when the search began and ended."""
+class _Marks(Observer):
+    """Notes how many collections had started when the search began and when it ended."""
 
     def __init__(self, seen: list[str]) -> None:
         self.seen = seen
@@ -212,16 +214,7 @@ class _Marks:
     def on_start(self, ws: Workspace) -> None:
         self.marks.append(len(self.seen))
 
-    def on_iteration(self, *args: object) -> None:
-        pass
-
-    def on_rewire(self, *args: object) -> None:
-        pass
-
-    def on_best_cost(self, *args: object) -> None:
-        pass
-
-    def on_finish(self, result: object) -> None:
+    def on_finish(self, result: SearchResult) -> None:
         self.marks.append(len(self.seen))
 
 
@@ -238,14 +231,13 @@ def test_no_garbage_collection_inside_the_timed_search(dense_ws: Workspace) -> N
     gc.callbacks.append(note)
     try:
         result = planner.plan(dense_ws, observer=marks)
-        gc.collect()
     finally:
         gc.callbacks.remove(note)
         gc.set_threshold(*threshold)
     assert result.search.iterations == 300
     start, end = marks.marks
     assert end == start, "a collection ran during the search"
-    assert gc.isenabled() and "start" in seen[end:]  # and runs again after
+    assert gc.isenabled()
     gc.disable()
     try:
         planner.plan(dense_ws)

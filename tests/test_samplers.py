@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import shapely
 
 from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
@@ -97,15 +98,31 @@ def test_mixture_follows_its_weights() -> None:
 
 def test_ellipse_with_no_free_space_falls_back_to_the_whole_space() -> None:
     ws = Workspace.from_local(
-        LocalFrame(*LOCAL_MAP_ORIGIN),
-        shapely.box(0, 0, 200, 200),
-        [shapely.box(30, 30, 170, 170)],
-        (10, 100),
-        (190, 100),
+        LocalFrame(*LOCAL_MAP_ORIGIN), shapely.box(0, 0, 200, 200), [], (95, 100), (105, 100)
     )
-    # The ellipse of a cost just above the straight line lies inside the obstacle (but its ends).
-    e = Ellipse.informed(ws.start, ws.goal, 180.5)
-    pts, src = InformedSampler(ws).sample(np.random.default_rng(5), 200, 180.5)
+    # An ellipse of 10⁵ m semi-axes around a 200 m map: about 10⁻⁶ of it is free space.
+    pts, src = InformedSampler(ws).sample(np.random.default_rng(5), 200, 2e5)
     assert len(pts) == 200 and ws.points_free(pts).all()
-    assert set(np.unique(src)) <= {Source.INFORMED, Source.UNIFORM}
-    assert e.contains(pts[src == Source.INFORMED]).all()
+    assert np.mean(src == Source.UNIFORM) > 0.9
+
+
+def test_learned_part_without_free_space_gives_way_to_the_uniform_part() -> None:
+    ws = _open_ws()
+    c_best = 1.05 * float(np.hypot(*(ws.goal - ws.start)))
+    e = Ellipse.informed(ws.start, ws.goal, c_best)
+    # All the weight on one pixel far outside the ellipse (near the map's north-west corner).
+    pixels = PixelWeights(np.ones(1), np.array([30 * 224 + 10]), np.array([0.0, 224.0, 1.0, 224.0]))
+    pts, src = draw_points(
+        np.random.default_rng(6),
+        FreeSpace.of(ws),
+        300,
+        alpha=1.0,
+        pixels=pixels,
+        prefix=1,
+        ellipse=e,
+    )
+    assert len(pts) == 300 and np.all(src == Source.INFORMED) and e.contains(pts).all()
+    with pytest.raises(ValueError, match="pixels"):
+        draw_points(np.random.default_rng(6), FreeSpace.of(ws), 10, alpha=0.5)
+    with pytest.raises(ValueError, match="alpha"):
+        draw_points(np.random.default_rng(6), FreeSpace.of(ws), 10, alpha=1.5, pixels=pixels)

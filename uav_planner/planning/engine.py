@@ -253,12 +253,13 @@ def _nearest(
     shp: NDArray[np.int64],
     head: NDArray[np.int64],
     nxt: NDArray[np.int64],
+    n_nodes: int,
     out: NDArray[np.int64],
     out_d: NDArray[np.float64],
 ) -> int:
-    """The ``len(out)`` nodes nearest to ``(x, y)``, nearest first, into ``out``/``out_d``;
-    returns how many were found (fewer when the tree is smaller)."""
-    kmax = out.shape[0]
+    """The ``len(out)`` nodes nearest to ``(x, y)`` of the ``n_nodes`` in the tree, nearest
+    first, into ``out``/``out_d``; returns how many were found (fewer when the tree is smaller)."""
+    kmax = min(out.shape[0], n_nodes)
     cx, cy = _cell_index(x, y, org, cs, shp)
     m = 0
     for k in range(max(shp[0], shp[1]) + 1):
@@ -286,7 +287,7 @@ def _nearest(
                         j = nxt[j]
                 ix += 1 if (edge_row or k == 0) else 2 * k
         # Nodes in rings beyond k lie at least k cells away.
-        if m == kmax and out_d[m - 1] <= k * cs:
+        if m == kmax and (m == n_nodes or out_d[m - 1] <= k * cs):
             break
     return m
 
@@ -339,7 +340,8 @@ class _State(NamedTuple):
     ``counters`` = [nodes, goal nodes, rewires, best goal node]; ``c_best`` = [best cost];
     ``grid_origin``/``grid_shape`` and ``head``/``nxt`` bucket the nodes on a grid of cells
     ``params[0]`` metres wide (linked lists per cell); ``params`` = [cell, step, radius, gamma,
-    goal tolerance, refresh fraction, steer candidates]; the children of each node are a linked list (``first_child``/``next_sib``).
+    goal tolerance, refresh fraction, steer candidates]; the children of each node are a linked
+    list (``first_child``/``next_sib``).
     """
 
     pos: NDArray[np.float64]
@@ -398,13 +400,13 @@ def _grow(
         if counters[2] + n > rewires.shape[0] or n >= cap:
             return s, _LOG_FULL
         # Steer from the nearest node; if that motion is blocked, from the next nearest.
-        _nearest(sx, sy, pos, org, cs, shp, head, nxt, cand[:1], cand_d[:1])
+        _nearest(sx, sy, pos, org, cs, shp, head, nxt, n, cand[:1], cand_d[:1])
         if cand_d[0] <= _EPS:
             best_log[it] = c_best[0]
             continue
         near, xn, yn = _steer(g, pos, sx, sy, step, cand, cand_d, 0, 1)
         if near < 0 and cand.shape[0] > 1:
-            n_cand = _nearest(sx, sy, pos, org, cs, shp, head, nxt, cand, cand_d)
+            n_cand = _nearest(sx, sy, pos, org, cs, shp, head, nxt, n, cand, cand_d)
             near, xn, yn = _steer(g, pos, sx, sy, step, cand, cand_d, 1, n_cand)
         if near < 0:
             best_log[it] = c_best[0]

@@ -151,7 +151,7 @@ class FreeSpace:
         """The free space of ``ws``."""
         xmin, ymin, xmax, ymax = ws.bounds
         box = np.array([xmin, ymin, xmax - xmin, ymax - ymin])
-        share = max(ws.free.area, 1e-9) / float(box[2] * box[3])
+        share = max(ws.planning_free.area, 1e-9) / float(box[2] * box[3])
         return cls(ws.grid, box, max(_TRIES, math.ceil(20.0 / share)))
 
 
@@ -175,9 +175,11 @@ def draw_points(
     its weight, then a uniform point inside it; the uniform part is uniform over the workspace's
     bounding box, or over ``ellipse`` when one is given. A point outside free space (or, from
     the learned part, outside ``ellipse``) is drawn again from the same part, so each part's
-    distribution is exactly restricted to free space. An ellipse with (almost) no free space
-    in reach is replaced by the bounding box for the uniform part; a learned part that finds no
-    free point gives fewer than ``n`` points. One JIT-compiled call per batch.
+    distribution is exactly restricted to free space and each point comes from the learned part
+    with probability ``alpha``. Where a part finds no free point in its tries, the point comes
+    from the next one: learned → uniform (ellipse) → bounding box, the rest of the batch
+    included; so the shares hold only where every part has free space. One JIT-compiled call
+    per batch.
 
     Parameters
     ----------
@@ -196,7 +198,16 @@ def draw_points(
         The informed set, or ``None``.
     learned
         Source tag of the learned part's points.
+
+    Raises
+    ------
+    ValueError
+        ``alpha`` outside [0, 1], or a learned part without pixels or weight.
     """
+    if not 0.0 <= alpha <= 1.0:
+        raise ValueError(f"alpha must be in [0, 1], got {alpha}")
+    if alpha > 0 and pixels is None:
+        raise ValueError("alpha > 0 needs the pixels of the learned part")
     px = pixels if pixels is not None and alpha > 0 else _NO_PIXELS
     k = len(px.cdf) if prefix is None else prefix
     if alpha > 0 and (k < 1 or px.cdf[k - 1] <= 0):
@@ -229,6 +240,7 @@ def draw_points(
         space.tries,
         int(learned),
         int(uniform),
+        int(Source.UNIFORM),
     )
 
 
@@ -306,20 +318,28 @@ def _draw_points(
     tries: int,
     src_learned: int,
     src_uniform: int,
+    src_box: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
     pts = np.empty((n, 2))
     src = np.empty(n, dtype=np.int8)
     m = 0
+    learned_ok = True  # the learned part has found free points so far this batch
+    ellipse_ok = use_ellipse  # likewise the ellipse
     for _ in range(n):
-        if alpha > 0.0 and rng.random() < alpha:
+        ok = False
+        x = y = 0.0
+        tag = src_box
+        if alpha > 0.0 and rng.random() < alpha and learned_ok:
             ok, x, y = _from_pixels(rng, g, cdf, index, k, grid, use_ellipse, ell, tries)
             tag = src_learned
-        else:
-            ok, x, y = _from_region(rng, g, use_ellipse, ell, box, tries)
+            learned_ok = ok
+        if not ok and ellipse_ok:
+            ok, x, y = _from_region(rng, g, True, ell, box, tries)
             tag = src_uniform
-            if not ok and use_ellipse:  # the ellipse is (almost) all obstacle
-                ok, x, y = _from_region(rng, g, False, ell, box, tries)
-                tag = 0  # Source.UNIFORM
+            ellipse_ok = ok
+        if not ok:
+            ok, x, y = _from_region(rng, g, False, ell, box, tries)
+            tag = src_uniform if not use_ellipse else src_box
         if ok:
             pts[m, 0] = x
             pts[m, 1] = y
