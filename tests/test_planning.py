@@ -177,16 +177,19 @@ def test_steering_from_the_next_nearest_node_wastes_fewer_samples(dense_ws: Work
 def test_cached_engine_reloads_in_a_new_process(tmp_path: Path) -> None:
     """numba's on-disk cache, written by one process and read by the next, must run the same.
 
-    The engine is compiled in a process that read the geometry kernels from the cache, then
-    loaded by a fresh process: the sequence under which an earlier form of the kernel crashed.
+    For each module with kernels that call into another module's (the engine and the samplers
+    call the geometry kernels), its cache is dropped, rebuilt by a process that read everything
+    else from the cache, then read by a fresh process: the sequence under which an earlier form
+    of the engine kernel crashed (native names that depend on the order of compilation; the
+    crash needs the neural planner built first, as here).
     """
     code = (
-        "import numpy as np\n"
         "from uav_planner.io import load_mission\n"
         "from uav_planner.planning.planners import Planner\n"
-        f"m = load_mission({str(BENCH[0])!r})\n"
-        "r = Planner('neural-informed-rrt-star', iterations=1000).plan(m)\n"
-        "print('solved' if r.success else 'unsolved')\n"
+        f"m = load_mission({str(BENCH[-1])!r})\n"  # sparse_5: RRT* solves it too
+        "for name in ('neural-informed-rrt-star', 'rrt-star'):\n"
+        "    assert Planner(name, iterations=1000).plan(m).success, name\n"
+        "print('solved')\n"
     )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
 
@@ -198,10 +201,11 @@ def test_cached_engine_reloads_in_a_new_process(tmp_path: Path) -> None:
         assert p.stdout.strip() == "solved"
 
     run()  # compiles everything
-    for f in tmp_path.rglob("engine.*"):
-        f.unlink()
-    run()  # compiles the engine, the kernels read from the cache
-    run()  # reads everything from the cache
+    for module in ("engine", "samplers", "kernels"):
+        for f in tmp_path.rglob(f"{module}.*"):
+            f.unlink()
+        run()  # compiles this module's kernels, the others read from the cache
+        run()  # reads everything from the cache
 
 
 class _Marks(Observer):
