@@ -126,3 +126,15 @@ def test_learned_part_without_free_space_gives_way_to_the_uniform_part() -> None
         draw_points(np.random.default_rng(6), FreeSpace.of(ws), 10, alpha=0.5)
     with pytest.raises(ValueError, match="alpha"):
         draw_points(np.random.default_rng(6), FreeSpace.of(ws), 10, alpha=1.5, pixels=pixels)
+
+
+def test_reserve_hands_out_the_points_fresh_draws_would() -> None:
+    ws = _open_ws()
+    sampler, space = UniformSampler(ws), FreeSpace.of(ws)
+    rng = np.random.default_rng(7)
+    batches = [sampler.sample(rng, k, math.inf)[0] for k in (32, 32, 5, 300, 32)]
+    fresh = draw_points(np.random.default_rng(7), space, 401)[0]
+    assert np.array_equal(np.concatenate(batches), fresh)
+    # Another generator (another run) does not get the first one's points.
+    again = sampler.sample(np.random.default_rng(7), 32, math.inf)[0]
+    assert np.array_equal(again, fresh[:32])

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Workspace
 from .planners import PlanContext, Recipe, register
-from .samplers import Ellipse, FreeSpace, PixelWeights, Samples, Source, draw_points
+from .samplers import Ellipse, FreeSpace, PixelWeights, Reserve, Samples, Source, draw_points
 
 _LEVELS = 4096
 """Quantisation levels of the focal sum (pixels are ordered by level)."""
@@ -204,10 +204,11 @@ class NeuralSampler:
     ) -> None:
         self.heat = HeatmapSampler(ws, raster, heatmap, obstacles)
         self.alpha = alpha if self.heat.total_mass > 0 else 0.0  # the model sees nothing
+        self._reserve = Reserve(lambda rng, n: self.heat.mixture(rng, n, math.inf, self.alpha))
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points (``c_best`` is ignored)."""
-        return self.heat.mixture(rng, n, math.inf, self.alpha)
+        return self._reserve.take(rng, n)
 
 
 class NeuralInformedSampler(NeuralSampler):

@@ -14,6 +14,7 @@ direct sampling of an admissible ellipsoidal heuristic", IROS 2014.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Protocol
@@ -348,15 +349,52 @@ def _draw_points(
     return pts[:m], src[:m]
 
 
+class Reserve:
+    """Points of a distribution that does not change, drawn ahead in one call and handed out in
+    order, so that a batch costs no kernel call of its own.
+
+    The points handed out are exactly those that drawing each batch afresh would give: the
+    kernel draws point after point from the generator. A different generator (another run)
+    starts a new reserve.
+
+    Parameters
+    ----------
+    draw
+        ``draw(rng, n)``: ``n`` points of the distribution.
+    ahead
+        How many points to draw at a time, at least.
+    """
+
+    def __init__(self, draw: Callable[[np.random.Generator, int], Samples], ahead: int = 256):
+        self.draw = draw
+        self.ahead = ahead
+        self._rng: np.random.Generator | None = None
+        self._pts = np.zeros((0, 2))
+        self._src = np.zeros(0, dtype=np.int8)
+
+    def take(self, rng: np.random.Generator, n: int) -> Samples:
+        """The next ``n`` points for ``rng`` (fewer only if the distribution ran dry)."""
+        if rng is not self._rng:
+            self._rng, self._pts, self._src = rng, self._pts[:0], self._src[:0]
+        if len(self._pts) < n:
+            pts, src = self.draw(rng, max(n - len(self._pts), self.ahead))
+            self._pts = np.concatenate([self._pts, pts])
+            self._src = np.concatenate([self._src, src])
+        out = self._pts[:n], self._src[:n]
+        self._pts, self._src = self._pts[n:], self._src[n:]
+        return out
+
+
 class UniformSampler:
     """Uniform over the free space, by rejection from its bounding box."""
 
     def __init__(self, ws: Workspace) -> None:
         self.space = FreeSpace.of(ws)
+        self._reserve = Reserve(lambda rng, n: draw_points(rng, self.space, n))
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points uniform in free space (``c_best`` is ignored)."""
-        return draw_points(rng, self.space, n)
+        return self._reserve.take(rng, n)
 
 
 class InformedSampler:
