@@ -6,6 +6,7 @@ import gc
 import os
 import subprocess
 import sys
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -108,13 +109,20 @@ def test_termination_limits(dense_ws: Workspace) -> None:
         termination=Termination(iterations=20_000, first_solution=True),
     )
     assert first.solved and first.iterations == first.iteration_of_first + 1
-    timed = grow_tree(
-        dense_ws,
-        UniformSampler(dense_ws),
-        np.random.default_rng(0),
-        termination=Termination(iterations=10_000_000, time_s=0.05),
-    )
+    tracemalloc.start()
+    try:
+        timed = grow_tree(
+            dense_ws,
+            UniformSampler(dense_ws),
+            np.random.default_rng(0),
+            termination=Termination(iterations=10_000_000, time_s=0.05),
+        )
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
     assert timed.iterations < 10_000_000
+    # The arrays grow with the search, not with the iteration cap (10⁷ would need ~2.5 GB).
+    assert peak < 50e6, f"peak {peak / 1e6:.0f} MB"
 
 
 def test_auto_radius_and_invalid_options(dense_ws: Workspace) -> None:

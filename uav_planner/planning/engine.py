@@ -25,7 +25,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -561,7 +561,10 @@ def grow_tree(
     term = termination or Termination()
     t0 = time.perf_counter()
     n_iter = term.iterations
-    cap = n_iter + 1
+    # Arrays start small and double as the tree grows, so that a large iteration cap with a
+    # short time budget costs only what the search uses.
+    cap = min(n_iter, _FIRST_CAPACITY) + 1
+    n_log = cap - 1
     start, goal = ws.start.astype(np.float64), ws.goal.astype(np.float64)
     radius = opts.rewire_radius_m
     gamma = 0.0
@@ -586,8 +589,8 @@ def grow_tree(
         goal_nodes=np.zeros(cap, dtype=np.int64),
         counters=np.array([1, 0, 0, -1], dtype=np.int64),
         c_best=np.array([np.inf]),
-        new_node=np.full(n_iter, -1, dtype=np.int64),
-        best_log=np.full(n_iter, np.inf),
+        new_node=np.full(n_log, -1, dtype=np.int64),
+        best_log=np.full(n_log, np.inf),
         params=np.array(
             [
                 cs,
@@ -600,9 +603,9 @@ def grow_tree(
             ]
         ),
     )
-    samples = np.zeros((n_iter, 2))
-    sources = np.zeros(n_iter, dtype=np.int8)
-    rewires = np.zeros((4 * cap, 4), dtype=np.int64)
+    samples: NDArray[np.float64] = np.zeros((n_log, 2))
+    sources: NDArray[np.int8] = np.zeros(n_log, dtype=np.int8)
+    rewires: NDArray[np.int64] = np.zeros((4 * cap, 4), dtype=np.int64)
 
     if observer is not None:
         observer.on_start(ws)
@@ -620,18 +623,36 @@ def grow_tree(
     t_first = math.nan
     it_first = -1
     reported = (0, 0)
+    rest: tuple[NDArray[np.float64], NDArray[np.int8]] | None = None  # a batch's unused part
     while it < n_iter:
         if term.time_s is not None and time.perf_counter() - t0 >= term.time_s:
             break
-        pts, src = sampler.sample(rng, min(opts.batch, n_iter - it), float(st.c_best[0]))
-        if len(pts) == 0:
-            break
+        if rest is None:
+            pts, src = sampler.sample(rng, min(opts.batch, n_iter - it), float(st.c_best[0]))
+            if len(pts) == 0:
+                break
+        else:
+            (pts, src), rest = rest, None
+        if it + len(pts) > len(samples):  # room in the per-iteration logs
+            size = min(n_iter, max(2 * len(samples), it + len(pts)))
+            samples, sources = _grown(samples, size, 0.0), _grown(sources, size, 0)
+            st = st._replace(
+                new_node=_grown(st.new_node, size, -1), best_log=_grown(st.best_log, size, np.inf)
+            )
         used, code = _grow(ws.grid, np.ascontiguousarray(pts, dtype=np.float64), it, st, rewires)
         samples[it : it + used] = pts[:used]
         sources[it : it + used] = src[:used]
         it += used
-        if code == _LOG_FULL:
-            rewires = np.concatenate([rewires, np.zeros_like(rewires)])
+        if code == _LOG_FULL:  # grow the arrays, then go on with the rest of the batch
+            n, n_rw = int(st.counters[0]), int(st.counters[2])
+            if n >= len(st.pos):
+                size = min(n_iter + 1, 2 * len(st.pos))
+                st = st._replace(
+                    **{f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL}
+                )
+            if n_rw + n > len(rewires):
+                rewires = _grown(rewires, max(2 * len(rewires), n_rw + n + 1), 0)
+            rest = (pts[used:], src[used:]) if used < len(pts) else None
         if code == _IMPROVED and it_first < 0:
             t_first = time.perf_counter() - t0
             it_first = it - 1
@@ -646,6 +667,29 @@ def grow_tree(
     if observer is not None:
         observer.on_finish(result)
     return result
+
+
+_FIRST_CAPACITY = 4096
+"""Nodes (and iterations) the arrays of a search hold before they first grow."""
+
+_NODE_FILL = {
+    "pos": 0.0,
+    "parent": -1,
+    "cost": 0.0,
+    "node_iter": -1,
+    "first_child": -1,
+    "next_sib": -1,
+    "nxt": -1,
+    "goal_nodes": 0,
+}
+"""The per-node arrays of :class:`_State` and the value their unused rows hold."""
+
+
+def _grown(a: NDArray[Any], size: int, fill: float) -> NDArray[Any]:
+    """``a`` with its first axis extended to ``size`` rows of ``fill``."""
+    out = np.full((size, *a.shape[1:]), fill, dtype=a.dtype)
+    out[: len(a)] = a
+    return out
 
 
 def _report(
