@@ -61,7 +61,6 @@ class HeatmapSampler:
     ) -> None:
         self.ws = ws
         self.space = FreeSpace.of(ws)
-        self.raster = raster
         p = np.clip(np.asarray(heatmap, dtype=np.float64), 0.0, None)
         if p.shape != (raster.size, raster.size) or not np.isfinite(p).all():
             raise ValueError(f"heatmap must be a finite {raster.size}×{raster.size} array")
@@ -183,15 +182,15 @@ def _focal_order(
     return order, level_end, cdf
 
 
-class NeuralSampler:
-    """Neural RRT*: ``x ~ α·P + (1 − α)·U(free)`` (a heatmap with no weight: uniform only).
+class _HeatmapMixture:
+    """The heatmap sampler and the weight α of P, shared by the two neural samplers.
 
     Parameters
     ----------
     ws, raster, heatmap, obstacles
         As for :class:`HeatmapSampler`.
     alpha
-        Weight of P.
+        Weight of P (0 when the heatmap has no weight: the model sees nothing).
     """
 
     def __init__(
@@ -203,7 +202,24 @@ class NeuralSampler:
         obstacles: NDArray[np.bool_] | None = None,
     ) -> None:
         self.heat = HeatmapSampler(ws, raster, heatmap, obstacles)
-        self.alpha = alpha if self.heat.total_mass > 0 else 0.0  # the model sees nothing
+        self.alpha = alpha if self.heat.total_mass > 0 else 0.0
+
+
+class NeuralSampler(_HeatmapMixture):
+    """Neural RRT*: ``x ~ α·P + (1 − α)·U(free)`` (a heatmap with no weight: uniform only).
+
+    The distribution never changes, so points are drawn ahead (:class:`~.samplers.Reserve`).
+    """
+
+    def __init__(
+        self,
+        ws: Workspace,
+        raster: Raster,
+        heatmap: NDArray[np.floating],
+        alpha: float,
+        obstacles: NDArray[np.bool_] | None = None,
+    ) -> None:
+        super().__init__(ws, raster, heatmap, alpha, obstacles)
         self._reserve = Reserve(lambda rng, n: self.heat.mixture(rng, n, math.inf, self.alpha))
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
@@ -211,7 +227,7 @@ class NeuralSampler:
         return self._reserve.take(rng, n)
 
 
-class NeuralInformedSampler(NeuralSampler):
+class NeuralInformedSampler(_HeatmapMixture):
     """Neural RRT*'s mixture before the first solution; the informed mixture after it.
 
     After a solution of cost ``c_best``: ``α·(P restricted to the ellipse) + (1 − α)·U(ellipse)``;

@@ -338,9 +338,9 @@ def _draw_points(
             ok, x, y = _from_region(rng, g, True, ell, box, tries)
             tag = src_uniform
             ellipse_ok = ok
-        if not ok:
+        if not ok:  # the bounding box (without an ellipse, the uniform part itself)
             ok, x, y = _from_region(rng, g, False, ell, box, tries)
-            tag = src_uniform if not use_ellipse else src_box
+            tag = src_box
         if ok:
             pts[m, 0] = x
             pts[m, 1] = y
