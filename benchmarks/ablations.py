@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_planner.bench import BenchMap, load_maps
+from uav_planner.bench.mapgen import generate_map
+from uav_planner.bench.runner import BenchMap, load_maps
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io.atomic import write_text
 from uav_planner.io.localmap import parse_local_map
 from uav_planner.learning.dataset import UNSEEN_SEED_BASE
-from uav_planner.mapgen import generate_map
 from uav_planner.planning.planners import HeatmapPredictor, Planner, PlannerOptions
 
 BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"

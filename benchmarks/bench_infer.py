@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from uav_planner.bench.mapgen import DENSITIES
 from uav_planner.learning.dataset import UNSEEN_SEED_BASE, map_samples
 from uav_planner.learning.infer import INFER_THREADS, HeatmapModel
-from uav_planner.mapgen import DENSITIES
 
 
 def main() -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from uav_planner.io import load_mission
 from uav_planner.planning.planners import Planner
-from uav_planner.plot import plot_comparison, plot_plan
+from uav_planner.viz.plot import plot_comparison, plot_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -26,10 +26,10 @@ import matplotlib
 import numpy as np
 import torch
 
+from uav_planner.bench.mapgen import BENCH_SEED_BASE, DENSITIES
 from uav_planner.learning.dataset import UNSEEN_SEED_BASE, Sample, encode, load, map_samples
 from uav_planner.learning.train import evaluate, split_by_map
 from uav_planner.learning.weights import load_model, read_weights, sha256_of
-from uav_planner.mapgen import BENCH_SEED_BASE, DENSITIES
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt

@@ -12,7 +12,7 @@ import pytest
 from sitl_helpers import ROOT, MakeSim, same_items, straight_route
 
 from uav_planner.cli import main
-from uav_planner.export import write_mission
+from uav_planner.io.export import write_mission
 from uav_planner.io.wpl import read_wpl, write_wpl
 from uav_planner.mavlink import items as mi
 from uav_planner.mavlink.items import Flavour

@@ -8,9 +8,9 @@ import pytest
 from sitl_helpers import MakeSim
 
 from uav_planner.cli import main
-from uav_planner.export import upload_plan
 from uav_planner.io import load_mission
 from uav_planner.mavlink.client import connect
+from uav_planner.mavlink.upload import upload_plan
 from uav_planner.planning.planners import Planner
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uav_planner.bench import CSV_COLUMNS
+from uav_planner.bench.runner import CSV_COLUMNS
 from uav_planner.cli import main
 from uav_planner.io import load_mission
 from uav_planner.io.qgc_plan import read_plan_items

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uav_planner.bench.mapgen import BENCH_SEED_BASE, DENSITIES, generate_map
 from uav_planner.cli import main
 from uav_planner.learning.astar import astar, dilate, path_length
 from uav_planner.learning.dataset import (
@@ -21,7 +22,6 @@ from uav_planner.learning.dataset import (
     load,
     map_samples,
 )
-from uav_planner.mapgen import BENCH_SEED_BASE, DENSITIES, generate_map
 
 
 def _dijkstra(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> float:

@@ -9,7 +9,7 @@ import torch
 
 from uav_planner.learning.dataset import generate
 from uav_planner.learning.train import TrainConfig, dice_loss, hard_scores, train
-from uav_planner.learning.unet import unet_compact, unet_resnet50
+from uav_planner.learning.weights import unet_compact, unet_resnet50
 
 
 @pytest.mark.parametrize(("build", "batch"), [(unet_compact, 2), (unet_resnet50, 1)])

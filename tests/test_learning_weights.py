@@ -16,8 +16,7 @@ from uav_planner.errors import ModelError
 from uav_planner.geometry.raster import unet_image
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.learning.infer import HeatmapModel
-from uav_planner.learning.unet import unet_compact
-from uav_planner.learning.weights import Weights, load_model, sha256_of
+from uav_planner.learning.weights import Weights, load_model, sha256_of, unet_compact
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -11,8 +11,8 @@ from rerun.chunk import RrdReader
 
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.planning.planners import Planner
-from uav_planner.plot import plot_comparison, plot_convergence, plot_plan
-from uav_planner.record import RerunRecorder
+from uav_planner.viz.plot import plot_comparison, plot_convergence, plot_plan
+from uav_planner.viz.record import RerunRecorder
 
 
 def _rows(path: Path) -> Counter[str]:

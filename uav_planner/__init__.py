@@ -3,7 +3,9 @@ and Neural Informed RRT*, and sent to autopilots over MAVLink."""
 
 from __future__ import annotations
 
+import importlib
 from importlib.metadata import PackageNotFoundError, version
+from types import ModuleType
 
 try:
     __version__ = version("uav-planner")
@@ -19,9 +21,9 @@ from .errors import (
     PlanningError,
     UavPlannerError,
 )
-from .export import write_mission
 from .geometry.workspace import Workspace
 from .io import load_mission
+from .io.export import write_mission
 from .mavlink.client import Vehicle, connect
 from .mavlink.items import FinalAction, Flavour, MissionItem, fence_items, rally_items, route_items
 from .mission import GeoCircle, Mission
@@ -56,3 +58,15 @@ __all__ = [
     "route_items",
     "write_mission",
 ]
+
+_LAZY_MODULES = {"record": ".viz.record", "plot": ".viz.plot"}
+"""Submodules reachable as attributes (``up.record.RerunRecorder``) but imported only when first
+used: they pull in rerun and matplotlib, which planning alone does not need."""
+
+
+def __getattr__(name: str) -> ModuleType:
+    if name in _LAZY_MODULES:
+        module = importlib.import_module(_LAZY_MODULES[name], __name__)
+        globals()[name] = module
+        return module
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -77,7 +77,7 @@ def _radius(text: str) -> float | str:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .errors import PlanningError
-    from .export import OUTPUT_SUFFIXES, write_mission
+    from .io.export import OUTPUT_SUFFIXES, write_mission
     from .planning.planners import Planner, PlannerOptions
     from .planning.smoothing import SmoothingOptions
 
@@ -104,14 +104,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     planner = Planner(args.planner, options, seed=args.seed, weights=weights)
     recorder = None
     if args.record:
-        from .record import RerunRecorder
+        from .viz.record import RerunRecorder
 
         recorder = RerunRecorder(args.record, planner.name)
     result = planner.plan(mission, observer=recorder)
     if recorder is not None:
         recorder.finish(result)
     if args.plot:
-        from .plot import plot_plan
+        from .viz.plot import plot_plan
 
         plot_plan(result, args.plot)
     summary: dict[str, Any] = {
@@ -147,7 +147,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             )
         )
     if args.connection:
-        from .export import upload_plan
+        from .mavlink.upload import upload_plan
 
         with _connect(args) as vehicle, _progress_bar(args, "upload") as bar:
             sent = upload_plan(
@@ -188,12 +188,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     import time
 
     from .errors import PlanningError
-    from .export import upload_plan, write_mission
+    from .io.export import write_mission
     from .mavlink.client import connect
+    from .mavlink.upload import upload_plan
     from .planning.planners import Planner
-    from .plot import plot_plan
-    from .record import RerunRecorder
     from .sim.vehicle import SimConfig, SimVehicle
+    from .viz.plot import plot_plan
+    from .viz.record import RerunRecorder
 
     out = Path(args.out)
     mission = load_mission(args.mission)
@@ -263,7 +264,7 @@ def _ompl_installed() -> bool:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import BenchConfig, run_bench, tables, write_outputs
+    from .bench.runner import BenchConfig, run_bench, tables, write_outputs
 
     if args.runs < 1 or args.iterations < 1:
         raise UavPlannerError("--runs and --iterations must be ≥ 1")
@@ -754,7 +755,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-fly", action="store_true", help="stop after the upload")
     p.set_defaults(func=_cmd_demo)
 
-    from .bench import DEFAULT_MAPS
+    from .bench.runner import DEFAULT_MAPS
 
     p = sub.add_parser("bench", help="the paper's benchmark over every planner and map")
     p.add_argument("--maps", default=str(DEFAULT_MAPS), help="folder of local-map JSON files")

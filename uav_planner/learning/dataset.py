@@ -4,8 +4,8 @@ A sample is one map with one start–goal pair: the input is :func:`~uav_planner
 of the map (exactly the encoding the planners feed the model), the label the 8-connected A*
 optimal grid path (:mod:`.astar`) dilated by :data:`LABEL_RADIUS_PX` cells.
 
-Maps come from :func:`uav_planner.mapgen.generate_map` (the benchmark maps' generator) with seeds
-below :data:`~uav_planner.mapgen.BENCH_SEED_BASE`, densities in turn sparse, medium, dense. The
+Maps come from :func:`uav_planner.bench.mapgen.generate_map` (the benchmark maps' generator) with seeds
+below :data:`~uav_planner.bench.mapgen.BENCH_SEED_BASE`, densities in turn sparse, medium, dense. The
 first pair of a map is the generator's own; each further pair is a start–goal repositioning on the
 same obstacles or, half the time, on a random variation of them (obstacles dropped, moved, turned
 and scaled), each re-labelled by A* — the paper's augmentations. Flips and 90° rotations are
@@ -34,12 +34,12 @@ from numpy.typing import NDArray
 from shapely import affinity
 from shapely.geometry import Polygon
 
+from ..bench.mapgen import BENCH_SEED_BASE, DENSITIES, MAP_SIZE_M, pick_start_goal, random_obstacles
 from ..errors import MissionError, UavPlannerError
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..geometry.raster import GRID_SIZE, Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
 from ..io.atomic import write_bytes, write_text
-from ..mapgen import BENCH_SEED_BASE, DENSITIES, MAP_SIZE_M, pick_start_goal, random_obstacles
 from .astar import astar, dilate, path_length
 
 log = logging.getLogger(__name__)
@@ -162,9 +162,9 @@ def map_samples(
 ) -> list[Sample]:
     """Up to ``pairs`` labelled samples of map ``seed`` (fewer when A* finds no path).
 
-    The map is the one :func:`uav_planner.mapgen.generate_map` makes for ``seed``, rebuilt here
+    The map is the one :func:`uav_planner.bench.mapgen.generate_map` makes for ``seed``, rebuilt here
     with the same random stream so its obstacles are not rounded. Training seeds must lie below
-    :data:`~uav_planner.mapgen.BENCH_SEED_BASE`; ``training=False`` lifts that, to measure
+    :data:`~uav_planner.bench.mapgen.BENCH_SEED_BASE`; ``training=False`` lifts that, to measure
     generalisation on benchmark-range maps.
     """
     if training and not 0 <= seed < BENCH_SEED_BASE:
@@ -335,7 +335,7 @@ class Loaded(NamedTuple):
     seeds
         ``(N,)`` map seed of each sample.
     density
-        ``(N,)`` index into :data:`~uav_planner.mapgen.DENSITIES` of each sample.
+        ``(N,)`` index into :data:`~uav_planner.bench.mapgen.DENSITIES` of each sample.
     """
 
     codes: NDArray[np.uint8]

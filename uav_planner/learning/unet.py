@@ -15,21 +15,15 @@ Two encoders:
     widths 256 … 2048), written here and trained from scratch since no pretrained download exists
     on these machines. He et al., "Deep Residual Learning for Image Recognition", CVPR 2016.
 
-Builders take a keyword-only ``weights=`` in the style of torchvision: a :class:`~.weights.Weights`
-member (or ``"DEFAULT"``) loads a shipped checkpoint from ``models/``, ``None`` leaves the network
-randomly initialised.
+The builders that take a keyword-only ``weights=`` (torchvision style) live in :mod:`.weights`,
+which imports this module; this module never imports the weights registry.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
-
-if TYPE_CHECKING:
-    from .weights import Weights
 
 COMPACT_WIDTHS = (12, 24, 48, 96, 128, 160)
 """Channels of the compact encoder's levels, strides 2, 4, …, 64."""
@@ -164,44 +158,3 @@ class UNet(nn.Module):
             y = F.interpolate(y, size=skip.shape[-2:], mode="bilinear", align_corners=False)
             y = block(torch.cat([y, skip], 1))
         return F.interpolate(self.head(y), size=x.shape[-2:], mode="bilinear", align_corners=False)
-
-
-def _build(encoder: str, weights: Weights | str | None) -> UNet:
-    from ..errors import ModelError
-    from .weights import Weights, load_model
-
-    if weights is None:
-        return UNet(encoder)
-    w = Weights.resolve(weights)
-    if w.value.encoder != encoder:
-        raise ModelError(f"{w.name} holds a {w.value.encoder} U-Net, not a {encoder} one")
-    return load_model(w.path, w.value.sha256)
-
-
-def unet_compact(*, weights: Weights | str | None = None) -> UNet:
-    """The compact U-Net (the default model).
-
-    Parameters
-    ----------
-    weights
-        A :class:`~.weights.Weights` member or its name (``"DEFAULT"``) to load from ``models/``;
-        ``None`` for random initial weights. Loaded weights come in eval mode.
-
-    Raises
-    ------
-    ModelError
-        The weights file is missing, corrupt or does not fit the network.
-    """
-    return _build("compact", weights)
-
-
-def unet_resnet50(*, weights: Weights | str | None = None) -> UNet:
-    """The paper's U-Net with a ResNet-50 encoder (about 33 M parameters).
-
-    Parameters
-    ----------
-    weights
-        As for :func:`unet_compact`; no ResNet-50 checkpoint is shipped, so a trained one must be
-        registered in :class:`~.weights.Weights` first.
-    """
-    return _build("resnet50", weights)

@@ -15,15 +15,13 @@ from dataclasses import dataclass
 from enum import Enum
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
 
 from ..errors import ModelError
 from ..io.atomic import write_bytes
-
-if TYPE_CHECKING:
-    from .unet import UNet
+from .unet import ENCODERS, UNet
 
 FORMAT = 1
 """Version of the weights-file layout."""
@@ -180,8 +178,6 @@ def load_model(path: Path, sha256: str | None = None) -> UNet:
     ModelError
         As :func:`read_weights`, or the weights do not fit the network.
     """
-    from .unet import ENCODERS, UNet
-
     data = read_weights(path, sha256)
     if data["encoder"] not in ENCODERS:
         raise ModelError(f"{path}: unknown encoder {data['encoder']!r}")
@@ -194,3 +190,41 @@ def load_model(path: Path, sha256: str | None = None) -> UNet:
             f"{path}: weights do not fit the {data['encoder']} U-Net ({first})"
         ) from None
     return model.eval()
+
+
+def _build(encoder: str, weights: Weights | str | None) -> UNet:
+    if weights is None:
+        return UNet(encoder)
+    w = Weights.resolve(weights)
+    if w.value.encoder != encoder:
+        raise ModelError(f"{w.name} holds a {w.value.encoder} U-Net, not a {encoder} one")
+    return load_model(w.path, w.value.sha256)
+
+
+def unet_compact(*, weights: Weights | str | None = None) -> UNet:
+    """The compact U-Net (the default model).
+
+    Parameters
+    ----------
+    weights
+        A :class:`~.weights.Weights` member or its name (``"DEFAULT"``) to load from ``models/``;
+        ``None`` for random initial weights. Loaded weights come in eval mode.
+
+    Raises
+    ------
+    ModelError
+        The weights file is missing, corrupt or does not fit the network.
+    """
+    return _build("compact", weights)
+
+
+def unet_resnet50(*, weights: Weights | str | None = None) -> UNet:
+    """The paper's U-Net with a ResNet-50 encoder (about 33 M parameters).
+
+    Parameters
+    ----------
+    weights
+        As for :func:`unet_compact`; no ResNet-50 checkpoint is shipped, so a trained one must be
+        registered in :class:`~.weights.Weights` first.
+    """
+    return _build("resnet50", weights)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Workspace
-from .planners import PlanContext, Recipe, register
+from .recipes import PlanContext, Recipe, register
 from .samplers import Ellipse, FreeSpace, PixelWeights, Reserve, Samples, Source, draw_points
 
 _LEVELS = 4096

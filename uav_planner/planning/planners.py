@@ -1,19 +1,19 @@
 """The named planners: recipes over the one RRT* engine, and the :class:`Planner` API.
 
-A recipe is a sampler factory: ``rrt-star`` samples uniformly; ``informed-rrt-star`` uniformly, then
-in the informed ellipse (Gammell et al. 2014). The neural recipes (:mod:`.neural`) register here
-too. A new planner is a new recipe, never a copied loop.
+A recipe (:mod:`.recipes`) is a sampler factory: ``rrt-star`` samples uniformly;
+``informed-rrt-star`` uniformly, then in the informed ellipse (Gammell et al. 2014); the neural
+recipes register in :mod:`.neural`. A new planner is a new recipe, never a copied loop.
 """
 
 from __future__ import annotations
 
 import gc
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 import shapely
@@ -25,78 +25,15 @@ from ..geometry.raster import Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
 from ..mavlink.items import FinalAction, Flavour, MissionItem, route_items
 from ..mission import Mission
+from . import neural  # noqa: F401  (registers the neural recipes)
 from .engine import EngineOptions, Observer, SearchResult, Status, Termination, grow_tree
 from .metrics import PathMetrics, score
-from .samplers import InformedSampler, Sampler, UniformSampler
+from .recipes import RECIPES, HeatmapPredictor, PlanContext, Recipe, register
+from .samplers import InformedSampler, UniformSampler
 from .smoothing import SmoothingOptions, smooth
 
 STEP_CELLS = 10.0
 """Default step in U-Net grid cells (the paper's 10 on 224 × 224 maps: 10 m on a 224 m map)."""
-
-
-@dataclass(frozen=True)
-class PlanContext:
-    """What a recipe may use to build its sampler.
-
-    Attributes
-    ----------
-    ws
-        The workspace.
-    raster
-        The U-Net grid over it.
-    alpha
-        Weight of the learned distribution in neural mixtures.
-    heatmap
-        ``(224, 224)`` probability map from the model, when the recipe needs one.
-    obstacles
-        ``(224, 224)`` obstacle cells of the grid, when the recipe needs a heatmap.
-    """
-
-    ws: Workspace
-    raster: Raster
-    alpha: float = 0.5
-    heatmap: NDArray[np.float32] | None = None
-    obstacles: NDArray[np.bool_] | None = None
-
-
-@dataclass(frozen=True)
-class Recipe:
-    """A named planner: how to sample, and whether a heatmap model is needed.
-
-    Attributes
-    ----------
-    name
-        Registry name, e.g. ``"rrt-star"``.
-    summary
-        One line for ``--help``.
-    make_sampler
-        Builds the sampler for one planning request.
-    needs_model
-        Whether :attr:`PlanContext.heatmap` must be set.
-    """
-
-    name: str
-    summary: str
-    make_sampler: Callable[[PlanContext], Sampler]
-    needs_model: bool = False
-
-
-class HeatmapPredictor(Protocol):
-    """A heatmap model: the U-Net image in, a probability map out."""
-
-    def predict(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
-        """``(3, 224, 224)`` image → ``(224, 224)`` probabilities in ``[0, 1]``."""
-        ...
-
-
-RECIPES: dict[str, Recipe] = {}
-"""Every registered planner by name."""
-
-
-def register(recipe: Recipe) -> Recipe:
-    """Add a recipe to :data:`RECIPES`."""
-    RECIPES[recipe.name] = recipe
-    return recipe
 
 
 register(
@@ -308,7 +245,7 @@ class Planner:
         rng
             Random generator for this run (default: a fresh one from the planner's seed).
         observer
-            Told of the search's progress (e.g. a :class:`~uav_planner.record.RerunRecorder`).
+            Told of the search's progress (e.g. a :class:`~uav_planner.viz.record.RerunRecorder`).
 
         Raises
         ------
@@ -423,7 +360,3 @@ def _mission_of(ws: Workspace) -> Mission:
         clearance_m=ws.clearance_m,
         origin=(ws.frame.lat0, ws.frame.lon0, ws.frame.h0),
     )
-
-
-# The neural recipes register themselves; imported last because they build on this module.
-from . import neural  # noqa: E402, F401

@@ -21,14 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import MissionFileError, PlanningError
-from .geometry.workspace import Workspace
-from .io import load_mission
-from .io.atomic import write_text
-from .mission import Mission
-from .planning.metrics import ompl_smoothness, smoothness_rad
-from .planning.optimal import shortest_path
-from .planning.planners import RECIPES, Planner, PlannerOptions
+from ..errors import MissionFileError, PlanningError
+from ..geometry.workspace import Workspace
+from ..io import load_mission
+from ..io.atomic import write_text
+from ..mission import Mission
+from ..planning.metrics import ompl_smoothness, smoothness_rad
+from ..planning.optimal import shortest_path
+from ..planning.planners import RECIPES, Planner, PlannerOptions
 
 log = logging.getLogger(__name__)
 
@@ -244,7 +244,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
         passes.append((f"@{1000 * config.time_budget_s:g}ms", cap, config.time_budget_s))
     ompl_names: list[str] = []
     if config.ompl:
-        from .bench_ompl import OMPL_PLANNERS, run_ompl
+        from .ompl import OMPL_PLANNERS, run_ompl
 
         ompl_names = list(OMPL_PLANNERS)
     total = len(maps) * (len(names) + len(ompl_names)) * config.runs * len(passes)
@@ -268,7 +268,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
                         seed = 1000 * mi + run
                         recorder = None
                         if config.record_dir is not None and run == 0:
-                            from .record import RerunRecorder
+                            from ..viz.record import RerunRecorder
 
                             path = Path(config.record_dir) / f"{m.name}_{label}.rrd"
                             recorder = RerunRecorder(path, planner.name)
@@ -398,7 +398,7 @@ def tables(rows: list[dict[str, Any]]) -> str:
 
 def write_outputs(result: BenchResult, out_dir: Path) -> None:
     """Write ``runs.csv``, ``tables.md``, one PNG per map, one per category and convergence curves."""
-    from .plot import plot_category, plot_convergence, plot_paths
+    from ..viz.plot import plot_category, plot_convergence, plot_paths
 
     out = Path(out_dir)
     rows = result.rows

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import UavPlannerError
-from .geometry import kernels
-from .geometry.workspace import Workspace
+from ..errors import UavPlannerError
+from ..geometry import kernels
+from ..geometry.workspace import Workspace
 
 OMPL_PLANNERS = ("ompl-RRTstar", "ompl-InformedRRTstar", "ompl-BITstar")
 """Names used in the benchmark's tables."""

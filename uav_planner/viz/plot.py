@@ -15,9 +15,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
 
-from .geometry.workspace import Workspace
-from .io.atomic import write_bytes
-from .planning.planners import PlanResult
+from ..geometry.workspace import Workspace
+from ..io.atomic import write_bytes
+from ..planning.planners import PlanResult
 
 PLANNER_COLOURS = {
     "rrt-star": "tab:blue",
@@ -107,7 +107,7 @@ def draw_tree(ax: Axes, edges: ArrayLike, colour: str = "tab:blue") -> None:
 
 def plot_plan(result: PlanResult, out: str | Path) -> None:
     """One run: the map, the tree, the samples by source, the raw and smoothed paths (800 × 800 px)."""
-    from .planning.samplers import Source
+    from ..planning.samplers import Source
 
     fig, ax = plt.subplots(figsize=(8, 8))
     ws = result.workspace
@@ -147,7 +147,7 @@ def plot_plan(result: PlanResult, out: str | Path) -> None:
 
 
 def _ellipse_ring(ws: Workspace, c_best: float) -> np.ndarray:
-    from .planning.samplers import Ellipse
+    from ..planning.samplers import Ellipse
 
     e = Ellipse.informed(ws.start, ws.goal, c_best)
     t = np.linspace(0.0, 2 * np.pi, 181)
@@ -162,7 +162,7 @@ def plot_comparison(results: Mapping[str, PlanResult], out: str | Path, title: s
     Neural samples are orange and the informed ellipse of the final cost is dashed magenta.
     Expects up to three planners; the fourth panel overlays every final path.
     """
-    from .planning.samplers import Source
+    from ..planning.samplers import Source
 
     fig, axes = plt.subplots(2, 2, figsize=(12, 12))
     flat = list(axes.ravel())

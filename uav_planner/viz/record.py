@@ -24,11 +24,11 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-from .geometry.raster import Raster, obstacle_mask
-from .geometry.workspace import Workspace
-from .planning.engine import Observer, SearchResult
-from .planning.planners import PlanResult
-from .planning.samplers import Ellipse, Source
+from ..geometry.raster import Raster, obstacle_mask
+from ..geometry.workspace import Workspace
+from ..planning.engine import Observer, SearchResult
+from ..planning.planners import PlanResult
+from ..planning.samplers import Ellipse, Source
 
 SOURCE_STYLE: dict[int, tuple[str, tuple[int, int, int]]] = {
     Source.UNIFORM: ("uniform", (150, 150, 150)),

@@ -15,7 +15,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon
 
-from .geometry.workspace import Workspace
+from ..geometry.workspace import Workspace
 
 MAP_SIZE_M = 224.0
 """Side of a generated map, metres (one U-Net cell per metre)."""
@@ -124,7 +124,7 @@ def generate_map(seed: int, density: str, name: str | None = None) -> dict[str, 
 
     Retries with derived seeds until the start and goal are placeable and connected.
     """
-    from .geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+    from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 
     if density not in DENSITIES:
         raise ValueError(f"density must be one of {sorted(DENSITIES)}, not {density!r}")

@@ -1,0 +1,1 @@
+"""Benchmarking: the paper protocol runner, OMPL side by side, and the map generators."""

@@ -1,0 +1,76 @@
+"""A planned route leaves the program here as a ``.plan``, ``.waypoints`` (QGC WPL 110) or
+``.geojson`` file.
+
+Every leg is checked again, exactly, against the fence and the buffered no-fly zones just before it
+is written; a violation raises and leaves no file behind.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import UavPlannerError
+from ..mavlink.items import FinalAction, Flavour
+from .geojson import write_geojson
+from .qgc_plan import write_plan
+from .wpl import write_wpl
+
+if TYPE_CHECKING:
+    from ..planning.planners import PlanResult
+
+OUTPUT_SUFFIXES = (".plan", ".waypoints", ".geojson")
+"""File types :func:`write_mission` writes."""
+
+
+def write_mission(
+    result: PlanResult,
+    path: str | Path,
+    *,
+    fence: bool = True,
+    final_action: FinalAction = FinalAction.LAND,
+    acceptance_radius_m: float = 2.0,
+    flavour: Flavour = Flavour.PX4,
+) -> Path:
+    """Write ``result``'s smoothed route to ``path``, by its suffix.
+
+    Parameters
+    ----------
+    result
+        A successful plan.
+    path
+        ``.plan`` (mission items, geofence, rally points), ``.waypoints`` (QGC WPL 110 mission
+        items) or ``.geojson`` (the route, start, goal and zones).
+    fence
+        Include the geofence in a ``.plan``.
+    final_action, acceptance_radius_m, flavour
+        As for :func:`~uav_planner.mavlink.items.route_items`.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    PlanningError
+        No route, or a leg fails the safety check (nothing is written).
+    UavPlannerError
+        An unsupported suffix.
+    """
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix not in OUTPUT_SUFFIXES:
+        raise UavPlannerError(
+            f"{out}: cannot write {suffix or 'a file without suffix'}; use {', '.join(OUTPUT_SUFFIXES)}"
+        )
+    items = result.mission_items(
+        final_action=final_action, acceptance_radius_m=acceptance_radius_m, flavour=flavour
+    )
+    if suffix == ".plan":
+        write_plan(out, result.mission, items, fence=fence, flavour=flavour)
+    elif suffix == ".geojson":
+        write_geojson(out, result.mission, result.waypoints())
+    else:
+        write_wpl(out, items)
+    return out
