@@ -26,11 +26,12 @@ import numpy as np
 
 from uav_planner.bench.mapgen import generate_map
 from uav_planner.bench.runner import BenchMap, load_maps
-from uav_planner.geometry.workspace import Workspace
 from uav_planner.io.atomic import write_text
 from uav_planner.io.localmap import parse_local_map
 from uav_planner.learning.dataset import UNSEEN_SEED_BASE
-from uav_planner.planning.planners import HeatmapPredictor, Planner, PlannerOptions
+from uav_planner.mission import Mission
+from uav_planner.planning.planners import Planner, PlannerOptions
+from uav_planner.planning.recipes import HeatmapPredictor
 
 BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
 HELDOUT_SEED_BASE = UNSEEN_SEED_BASE + 20_000
@@ -48,7 +49,12 @@ def _runs(planner: Planner, maps: list[BenchMap], runs: int) -> dict[str, float]
     ok, ratio, times, its = [], [], [], []
     for mi, m in enumerate(maps):
         for run in range(runs):
-            r = planner.plan(m.workspace, rng=np.random.default_rng(1000 * mi + run))
+            r = planner.plan(
+                m.workspace,
+                start=m.query.start,
+                goal=m.query.goal,
+                rng=np.random.default_rng(1000 * mi + run),
+            )
             ok.append(r.success)
             times.append(r.planning_time_s)
             its.append(r.search.iterations)
@@ -117,7 +123,10 @@ def main() -> None:
         for mi, m in enumerate(maps):
             for run in range(args.runs):
                 best = planner.plan(
-                    m.workspace, rng=np.random.default_rng(1000 * mi + run)
+                    m.workspace,
+                    start=m.query.start,
+                    goal=m.query.goal,
+                    rng=np.random.default_rng(1000 * mi + run),
                 ).search.best_cost
                 hit = np.flatnonzero(best <= 1.05 * m.optimum_m)
                 its.append(int(hit[0]) + 1 if len(hit) else 10_001)
@@ -148,12 +157,12 @@ def main() -> None:
         write_text(args.out, "\n".join(lines) + "\n")
 
 
-def _heldout_maps(n: int) -> list[Workspace]:
+def _heldout_maps(n: int) -> list[Mission]:
     out = []
     for i in range(n):
         density = ("sparse", "medium", "dense")[i % 3]
         doc = generate_map(HELDOUT_SEED_BASE + i, density)
-        out.append(Workspace.from_mission(parse_local_map(Path(f"{doc['name']}.json"), doc)))
+        out.append(parse_local_map(Path(f"{doc['name']}.json"), doc))
     return out
 
 
@@ -179,8 +188,8 @@ def _steering(
             )
             s = _runs(planner, maps, runs)
             ok = [
-                planner.plan(ws, rng=np.random.default_rng(1000 * i + run)).success
-                for i, ws in enumerate(heldout)
+                planner.plan(mission, rng=np.random.default_rng(1000 * i + run)).success
+                for i, mission in enumerate(heldout)
                 for run in range(5)
             ]
             lines.append(

@@ -13,39 +13,48 @@ import statistics
 import sys
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.io import load_mission
 from uav_planner.planning.engine import EngineOptions, Termination, grow_tree
-from uav_planner.planning.samplers import InformedSampler, UniformSampler
+from uav_planner.planning.samplers import InformedSampler, Sampler, UniformSampler
 
 BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
 
 
 def main() -> None:
-    spaces = [Workspace.from_mission(load_mission(p)) for p in sorted(BENCH.glob("*.json"))]
+    spaces = []
+    for p in sorted(BENCH.glob("*.json")):
+        mission = load_mission(p)
+        ws = Workspace.from_mission(mission)
+        spaces.append((ws, ws.mission_query(mission)))
     opts = EngineOptions(step_m=10.0, rewire_radius_m=10.0)
-    for name, make in (("rrt-star", UniformSampler), ("informed-rrt-star", InformedSampler)):
-        grow_tree(spaces[0], make(spaces[0]), np.random.default_rng(0), opts)
+    makers: dict[str, Callable[[Workspace, Query], Sampler]] = {
+        "rrt-star": lambda ws, q: UniformSampler(ws),
+        "informed-rrt-star": InformedSampler,
+    }
+    for name, make in makers.items():
+        grow_tree(*spaces[0], make(*spaces[0]), np.random.default_rng(0), opts)
         times = []
-        for ws in spaces:
-            sampler = make(ws)
+        for ws, q in spaces:
+            sampler = make(ws, q)
             for seed in range(10):
                 t0 = time.perf_counter()
-                grow_tree(ws, sampler, np.random.default_rng(seed), opts, Termination(1000))
+                grow_tree(ws, q, sampler, np.random.default_rng(seed), opts, Termination(1000))
                 times.append(time.perf_counter() - t0)
         q = statistics.quantiles(times, n=4)
         print(
             f"{name}: 1000 iterations, median {1000 * statistics.median(times):.2f} ms "
             f"(IQR {1000 * q[0]:.2f}–{1000 * q[2]:.2f} ms) over {len(times)} runs"
         )
-    ws = spaces[0]
+    ws, q = spaces[0]
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     tracemalloc.start()
-    r = grow_tree(ws, UniformSampler(ws), np.random.default_rng(0), opts, Termination(10_000))
+    r = grow_tree(ws, q, UniformSampler(ws), np.random.default_rng(0), opts, Termination(10_000))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 from shapely import affinity
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import Point, Polygon
 
 from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from uav_planner.geometry.workspace import Workspace
@@ -209,11 +209,12 @@ def mission_of(layout: Layout) -> tuple[Mission, list[MissionItem]]:
 def check(mission: Mission) -> None:
     """Raise unless the mission is one worth planning: valid, connected, goal out of sight."""
     ws = Workspace.from_mission(mission)
+    q = ws.mission_query(mission)
     parts = list(getattr(ws.free, "geoms", [ws.free]))
-    home_part = next(p for p in parts if p.covers(Point(ws.start)))
-    if not home_part.covers(Point(ws.goal)):
+    home_part = next(p for p in parts if p.covers(Point(q.start)))
+    if not home_part.covers(Point(q.goal)):
         raise AssertionError(f"{mission.name}: start and goal are not connected")
-    if ws.free.covers(LineString([ws.start, ws.goal])):
+    if not ws.path_violations(np.stack([q.start, q.goal])):
         raise AssertionError(f"{mission.name}: the start sees the goal")
     if not 5 <= len(mission.no_fly) <= 20:
         raise AssertionError(f"{mission.name}: {len(mission.no_fly)} no-fly polygons")

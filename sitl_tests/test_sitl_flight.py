@@ -7,7 +7,7 @@ import numpy as np
 from numpy.typing import NDArray
 from sitl_helpers import MakeSim, same_items
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.mavlink import items as mi
 from uav_planner.mavlink.client import connect
 from uav_planner.mavlink.items import FinalAction, Flavour
@@ -18,42 +18,44 @@ MARGIN_M = 1.0
 GLOBAL_POSITION_INT cannot take a streamed point across a boundary."""
 
 
-def free_route(ws: Workspace) -> NDArray[np.float64]:
+def free_route(ws: Workspace, query: Query) -> NDArray[np.float64]:
     """A short route start → via → goal (or start → via → via → goal) whose legs are free with
     ``MARGIN_M`` to spare, found on a 4 m grid; local metres."""
     safe = Workspace.from_local(
-        ws.frame, ws.fence, ws.no_fly, ws.start, ws.goal, ws.clearance_m + MARGIN_M
+        ws.fence, ws.no_fly, clearance_m=ws.clearance_m + MARGIN_M, frame=ws.frame
     )
+    start, goal = query.start, query.goal
     xmin, ymin, xmax, ymax = safe.bounds
     gx, gy = np.meshgrid(np.arange(xmin, xmax, 4.0), np.arange(ymin, ymax, 4.0))
     grid = np.c_[gx.ravel(), gy.ravel()]
     grid = grid[safe.points_free(grid)]
-    a, b = np.broadcast_to(ws.start, grid.shape), np.broadcast_to(ws.goal, grid.shape)
+    a, b = np.broadcast_to(start, grid.shape), np.broadcast_to(goal, grid.shape)
     from_start = safe.segments_free(a, grid)
     to_goal = safe.segments_free(grid, b)
     both = from_start & to_goal
     if both.any():
-        cost = np.hypot(*(grid - ws.start).T) + np.hypot(*(grid - ws.goal).T)
+        cost = np.hypot(*(grid - start).T) + np.hypot(*(grid - goal).T)
         k = int(np.argmin(np.where(both, cost, np.inf)))
-        return np.array([ws.start, grid[k], ws.goal])
+        return np.array([start, grid[k], goal])
     p, q = grid[from_start], grid[to_goal]
     i, j = np.meshgrid(np.arange(len(p)), np.arange(len(q)), indexing="ij")
     ok = safe.segments_free(p[i.ravel()], q[j.ravel()])
     cost = (
-        np.hypot(*(p[i.ravel()] - ws.start).T)
+        np.hypot(*(p[i.ravel()] - start).T)
         + np.hypot(*(p[i.ravel()] - q[j.ravel()]).T)
-        + np.hypot(*(q[j.ravel()] - ws.goal).T)
+        + np.hypot(*(q[j.ravel()] - goal).T)
     )
     k = int(np.argmin(np.where(ok, cost, np.inf)))
     assert ok[k], "no free route with two via points"
-    return np.array([ws.start, p[i.ravel()[k]], q[j.ravel()[k]], ws.goal])
+    return np.array([start, p[i.ravel()[k]], q[j.ravel()[k]], goal])
 
 
 def test_flight_stays_in_free_space(make_sim: MakeSim, sparse_mission: Mission) -> None:
     ws = Workspace.from_mission(sparse_mission)
-    assert not ws.segments_free([ws.start], [ws.goal])[0]  # the straight line is blocked
-    route = free_route(ws)
-    ws.validate_path(route)
+    q = ws.mission_query(sparse_mission)
+    assert not ws.segments_free([q.start], [q.goal])[0]  # the straight line is blocked
+    route = free_route(ws, q)
+    ws.check_route(route)
     waypoints = ws.frame.to_geo(route)
     items = mi.route_items(
         waypoints, sparse_mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.LAND

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.io import load_mission
 from uav_planner.mission import Mission
 
@@ -22,3 +22,8 @@ def dense_mission() -> Mission:
 @pytest.fixture(scope="session")
 def dense_ws(dense_mission: Mission) -> Workspace:
     return Workspace.from_mission(dense_mission)
+
+
+@pytest.fixture(scope="session")
+def dense_query(dense_ws: Workspace, dense_mission: Mission) -> Query:
+    return dense_ws.mission_query(dense_mission)

@@ -14,7 +14,7 @@ import torch
 from uav_planner.cli import main
 from uav_planner.errors import ModelError
 from uav_planner.geometry.raster import unet_image
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.learning.infer import HeatmapModel
 from uav_planner.learning.weights import Weights, load_model, sha256_of, unet_compact
 
@@ -28,9 +28,9 @@ def test_default_weights_are_shipped_and_checked() -> None:
     assert w.path.stat().st_size <= 20 * 2**20
 
 
-def test_shipped_model_predicts_a_heatmap(dense_ws: Workspace) -> None:
+def test_shipped_model_predicts_a_heatmap(dense_ws: Workspace, dense_query: Query) -> None:
     model = HeatmapModel.load()
-    p = model.predict(unet_image(dense_ws))
+    p = model.predict(unet_image(dense_ws, dense_query))
     assert p.shape == (224, 224) and p.dtype == np.float32
     assert p.min() >= 0.0 and p.max() <= 1.0
     with pytest.raises(ModelError, match="shape"):
@@ -96,8 +96,8 @@ def test_pyproject_lists_every_package_and_ships_the_weights() -> None:
     assert "*.pt" in tool["package-data"]["uav_planner._models"]
 
 
-def test_inference_folding_keeps_the_outputs(dense_ws: Workspace) -> None:
-    image = unet_image(dense_ws)
+def test_inference_folding_keeps_the_outputs(dense_ws: Workspace, dense_query: Query) -> None:
+    image = unet_image(dense_ws, dense_query)
     plain = load_model(Weights.DEFAULT.path)
     with torch.inference_mode():
         ref = torch.sigmoid(plain(torch.from_numpy(image)[None]))[0, 0].numpy()

@@ -9,7 +9,7 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.io import load_mission
 from uav_planner.planning.engine import Termination, grow_tree
 from uav_planner.planning.optimal import shortest_path
@@ -21,7 +21,7 @@ BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
 MOVES = [(1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2)]
 
 
-def _grid_length(ws: Workspace, cell: float) -> float:
+def _grid_length(ws: Workspace, q: Query, cell: float) -> float:
     xmin, ymin, xmax, ymax = ws.bounds
     nx, ny = int((xmax - xmin) / cell) + 1, int((ymax - ymin) / cell) + 1
     ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
@@ -40,7 +40,7 @@ def _grid_length(ws: Workspace, cell: float) -> float:
     n = nx * ny
     g = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
     # Join start and goal to their nearest cell centres that they see.
-    extra = np.stack([ws.start, ws.goal])
+    extra = np.stack([q.start, q.goal])
     near = [
         int(
             np.argmin(
@@ -50,23 +50,31 @@ def _grid_length(ws: Workspace, cell: float) -> float:
         for p in extra
     ]
     d = dijkstra(g, directed=False, indices=near[0])[near[1]]
-    return float(d + np.hypot(*(pts[near[0]] - ws.start)) + np.hypot(*(pts[near[1]] - ws.goal)))
+    return float(d + np.hypot(*(pts[near[0]] - q.start)) + np.hypot(*(pts[near[1]] - q.goal)))
 
 
 @pytest.mark.parametrize("name", ["dense_1", "medium_3"])
 def test_optimum_matches_a_fine_grid_search(name: str) -> None:
-    ws = Workspace.from_mission(load_mission(BENCH / f"{name}.json"))
-    opt, path = shortest_path(ws)
+    mission = load_mission(BENCH / f"{name}.json")
+    ws = Workspace.from_mission(mission)
+    q = ws.mission_query(mission)
+    opt, path = shortest_path(ws, q)
     assert ws.path_violations(path) == []
-    grid = _grid_length(ws, 1.0)
+    grid = _grid_length(ws, q, 1.0)
     assert opt * 0.985 <= grid <= opt * 1.04
 
 
 def test_no_planner_beats_the_optimum() -> None:
-    ws = Workspace.from_mission(load_mission(BENCH / "dense_2.json"))
-    opt, _ = shortest_path(ws)
+    mission = load_mission(BENCH / "dense_2.json")
+    ws = Workspace.from_mission(mission)
+    q = ws.mission_query(mission)
+    opt, _ = shortest_path(ws, q)
     r = grow_tree(
-        ws, InformedSampler(ws), np.random.default_rng(0), termination=Termination(iterations=6000)
+        ws,
+        q,
+        InformedSampler(ws, q),
+        np.random.default_rng(0),
+        termination=Termination(iterations=6000),
     )
     assert r.solved and opt <= r.cost
-    assert np.hypot(*(ws.goal - ws.start)) <= opt
+    assert q.straight_m <= opt

@@ -14,7 +14,7 @@ import pytest
 import shapely
 from shapely.geometry import LineString
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.io import load_mission
 from uav_planner.mission import Mission
 from uav_planner.planning.engine import (
@@ -44,12 +44,10 @@ def test_planner_solves_every_benchmark_map(name: str, bench_missions: list[Miss
     for mission in bench_missions:
         result = planner.plan(mission)
         assert result.success, f"{name} failed on {mission.name}"
-        ws = result.workspace
+        ws, q = result.workspace, result.query
         assert ws.path_violations(result.raw_path) == []
         assert ws.path_violations(result.smoothed_path) == []
-        assert np.allclose(result.raw_path[0], ws.start) and np.allclose(
-            result.raw_path[-1], ws.goal
-        )
+        assert np.allclose(result.raw_path[0], q.start) and np.allclose(result.raw_path[-1], q.goal)
         assert result.smoothed.length_m <= result.raw.length_m + 1e-9
 
 
@@ -80,8 +78,8 @@ def test_tree_costs_match_parents_and_edges_are_free(name: str, dense_mission: M
     assert best[-1] == pytest.approx(result.raw.length_m)
 
 
-def test_logs_replay_the_tree(dense_ws: Workspace) -> None:
-    r = grow_tree(dense_ws, UniformSampler(dense_ws), np.random.default_rng(5))
+def test_logs_replay_the_tree(dense_ws: Workspace, dense_query: Query) -> None:
+    r = grow_tree(dense_ws, dense_query, UniformSampler(dense_ws), np.random.default_rng(5))
     added = r.new_node[r.new_node >= 0]
     assert np.array_equal(added, np.arange(1, len(r.tree.nodes)))
     parents = np.full(len(r.tree.nodes), -1)
@@ -94,9 +92,10 @@ def test_logs_replay_the_tree(dense_ws: Workspace) -> None:
     assert np.all(r.tree.iteration[added] == np.flatnonzero(r.new_node >= 0))
 
 
-def test_termination_limits(dense_ws: Workspace) -> None:
+def test_termination_limits(dense_ws: Workspace, dense_query: Query) -> None:
     r = grow_tree(
         dense_ws,
+        dense_query,
         UniformSampler(dense_ws),
         np.random.default_rng(0),
         termination=Termination(iterations=300),
@@ -104,6 +103,7 @@ def test_termination_limits(dense_ws: Workspace) -> None:
     assert r.iterations == 300 and len(r.best_cost) == 300
     first = grow_tree(
         dense_ws,
+        dense_query,
         UniformSampler(dense_ws),
         np.random.default_rng(0),
         termination=Termination(iterations=20_000, first_solution=True),
@@ -113,6 +113,7 @@ def test_termination_limits(dense_ws: Workspace) -> None:
     try:
         timed = grow_tree(
             dense_ws,
+            dense_query,
             UniformSampler(dense_ws),
             np.random.default_rng(0),
             termination=Termination(iterations=10_000_000, time_s=0.05),
@@ -125,9 +126,10 @@ def test_termination_limits(dense_ws: Workspace) -> None:
     assert peak < 50e6, f"peak {peak / 1e6:.0f} MB"
 
 
-def test_auto_radius_and_invalid_options(dense_ws: Workspace) -> None:
+def test_auto_radius_and_invalid_options(dense_ws: Workspace, dense_query: Query) -> None:
     r = grow_tree(
         dense_ws,
+        dense_query,
         UniformSampler(dense_ws),
         np.random.default_rng(0),
         EngineOptions(rewire_radius_m="auto"),
@@ -160,11 +162,14 @@ def test_nearest_lists_the_k_nearest_nodes_in_order() -> None:
         assert np.allclose(np.hypot(*(pos[out[:m]] - [x, y]).T), out_d[:m])
 
 
-def test_steering_from_the_next_nearest_node_wastes_fewer_samples(dense_ws: Workspace) -> None:
+def test_steering_from_the_next_nearest_node_wastes_fewer_samples(
+    dense_ws: Workspace, dense_query: Query
+) -> None:
     failed = {}
     for k in (1, 8):
         r = grow_tree(
             dense_ws,
+            dense_query,
             UniformSampler(dense_ws),
             np.random.default_rng(2),
             EngineOptions(steer_candidates=k),
@@ -223,14 +228,16 @@ class _Marks(Observer):
         self.seen = seen
         self.marks: list[int] = []
 
-    def on_start(self, ws: Workspace) -> None:
+    def on_start(self, ws: Workspace, query: Query) -> None:
         self.marks.append(len(self.seen))
 
     def on_finish(self, result: SearchResult) -> None:
         self.marks.append(len(self.seen))
 
 
-def test_no_garbage_collection_inside_the_timed_search(dense_ws: Workspace) -> None:
+def test_no_garbage_collection_inside_the_timed_search(
+    dense_ws: Workspace, dense_query: Query
+) -> None:
     planner = Planner("rrt-star", iterations=300, seed=0)
     seen: list[str] = []
     marks = _Marks(seen)
@@ -242,7 +249,9 @@ def test_no_garbage_collection_inside_the_timed_search(dense_ws: Workspace) -> N
     gc.set_threshold(1)  # any allocation of a container starts a collection
     gc.callbacks.append(note)
     try:
-        result = planner.plan(dense_ws, observer=marks)
+        result = planner.plan(
+            dense_ws, start=dense_query.start, goal=dense_query.goal, observer=marks
+        )
     finally:
         gc.callbacks.remove(note)
         gc.set_threshold(*threshold)
@@ -252,7 +261,7 @@ def test_no_garbage_collection_inside_the_timed_search(dense_ws: Workspace) -> N
     assert gc.isenabled()
     gc.disable()
     try:
-        planner.plan(dense_ws)
+        planner.plan(dense_ws, start=dense_query.start, goal=dense_query.goal)
         assert not gc.isenabled()  # the caller's choice is kept
     finally:
         gc.enable()

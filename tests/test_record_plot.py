@@ -9,7 +9,7 @@ import matplotlib.image
 import numpy as np
 from rerun.chunk import RrdReader
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.planning.planners import Planner
 from uav_planner.viz.plot import plot_comparison, plot_convergence, plot_plan
 from uav_planner.viz.record import RerunRecorder
@@ -22,10 +22,12 @@ def _rows(path: Path) -> Counter[str]:
     return rows
 
 
-def test_recording_holds_the_run(dense_ws: Workspace, tmp_path: Path) -> None:
+def test_recording_holds_the_run(dense_ws: Workspace, dense_query: Query, tmp_path: Path) -> None:
     out = tmp_path / "run.rrd"
     rec = RerunRecorder(out, "informed-rrt-star")
-    result = Planner("informed-rrt-star", iterations=3000, seed=0).plan(dense_ws, observer=rec)
+    result = Planner("informed-rrt-star", iterations=3000, seed=0).plan(
+        dense_ws, start=dense_query.start, goal=dense_query.goal, observer=rec
+    )
     rec.finish(result)
     rows = _rows(out)
     for entity in (
@@ -49,17 +51,24 @@ def test_recording_holds_the_run(dense_ws: Workspace, tmp_path: Path) -> None:
     assert out.stat().st_size < 2_000_000
 
 
-def test_ten_thousand_iterations_stay_small(dense_ws: Workspace, tmp_path: Path) -> None:
+def test_ten_thousand_iterations_stay_small(
+    dense_ws: Workspace, dense_query: Query, tmp_path: Path
+) -> None:
     out = tmp_path / "long.rrd"
     rec = RerunRecorder(out, "rrt-star")
-    rec.finish(Planner("rrt-star", iterations=10_000, seed=0).plan(dense_ws, observer=rec))
+    planner = Planner("rrt-star", iterations=10_000, seed=0)
+    rec.finish(planner.plan(dense_ws, start=dense_query.start, goal=dense_query.goal, observer=rec))
     assert _rows(out)["/plots/tree_size"] == 10_000
     assert out.stat().st_size < 20_000_000
 
 
-def test_figures_have_the_expected_size(dense_ws: Workspace, tmp_path: Path) -> None:
+def test_figures_have_the_expected_size(
+    dense_ws: Workspace, dense_query: Query, tmp_path: Path
+) -> None:
     results = {
-        n: Planner(n, iterations=2000, seed=0).plan(dense_ws)
+        n: Planner(n, iterations=2000, seed=0).plan(
+            dense_ws, start=dense_query.start, goal=dense_query.goal
+        )
         for n in ("rrt-star", "informed-rrt-star")
     }
     plot_plan(results["rrt-star"], tmp_path / "plan.png")

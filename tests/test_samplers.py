@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
-from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.planning.samplers import (
     Ellipse,
     FreeSpace,
@@ -24,10 +23,9 @@ from uav_planner.planning.samplers import (
 CHI2_999 = {15: 37.70, 24: 51.18}
 
 
-def _open_ws() -> Workspace:
-    return Workspace.from_local(
-        LocalFrame(*LOCAL_MAP_ORIGIN), shapely.box(0, 0, 200, 200), [], (20, 30), (170, 150)
-    )
+def _open_ws() -> tuple[Workspace, Query]:
+    ws = Workspace.from_local(shapely.box(0, 0, 200, 200))
+    return ws, ws.query((20, 30), (170, 150))
 
 
 def _chi2(counts: np.ndarray, expected: np.ndarray) -> float:
@@ -57,15 +55,15 @@ def test_uniform_sampler_is_uniform_over_free_space(dense_ws: Workspace) -> None
 
 
 def test_informed_sampler_fills_the_ellipse_uniformly() -> None:
-    ws = _open_ws()
-    c_min = float(np.hypot(*(ws.goal - ws.start)))
+    ws, q = _open_ws()
+    c_min = float(np.hypot(*(q.goal - q.start)))
     c_best = 1.2 * c_min
-    pts, src = InformedSampler(ws).sample(np.random.default_rng(1), 40_000, c_best)
+    pts, src = InformedSampler(ws, q).sample(np.random.default_rng(1), 40_000, c_best)
     assert np.all(src == Source.INFORMED)
-    d = np.hypot(*(pts - ws.start).T) + np.hypot(*(pts - ws.goal).T)
+    d = np.hypot(*(pts - q.start).T) + np.hypot(*(pts - q.goal).T)
     assert np.all(d <= c_best + 1e-9), "a sample left the informed ellipse"
     # In the ellipse's unit-disc frame, 4 equal-area rings × 4 sectors hold equal counts.
-    q = Ellipse.informed(ws.start, ws.goal, c_best).to_unit(pts)
+    q = Ellipse.informed(q.start, q.goal, c_best).to_unit(pts)
     ring = np.minimum((q[:, 0] ** 2 + q[:, 1] ** 2) * 4, 3.999).astype(int)
     sector = ((np.arctan2(q[:, 1], q[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
     counts = np.bincount(ring * 4 + sector, minlength=16)
@@ -73,15 +71,15 @@ def test_informed_sampler_fills_the_ellipse_uniformly() -> None:
 
 
 def test_informed_sampler_is_uniform_before_a_solution() -> None:
-    ws = _open_ws()
-    pts, src = InformedSampler(ws).sample(np.random.default_rng(2), 1000, math.inf)
+    ws, q = _open_ws()
+    pts, src = InformedSampler(ws, q).sample(np.random.default_rng(2), 1000, math.inf)
     assert np.all(src == Source.UNIFORM)
-    d = np.hypot(*(pts - ws.start).T) + np.hypot(*(pts - ws.goal).T)
-    assert d.max() > 1.5 * float(np.hypot(*(ws.goal - ws.start)))
+    d = np.hypot(*(pts - q.start).T) + np.hypot(*(pts - q.goal).T)
+    assert d.max() > 1.5 * float(np.hypot(*(q.goal - q.start)))
 
 
 def test_mixture_follows_its_weights() -> None:
-    ws = _open_ws()
+    ws, q = _open_ws()
     # One pixel of weight: the learned part puts every point in that 1 m² cell.
     pixels = PixelWeights(np.ones(1), np.array([50 * 224 + 7]), np.array([0.0, 224.0, 1.0, 224.0]))
     pts, src = draw_points(
@@ -91,25 +89,24 @@ def test_mixture_follows_its_weights() -> None:
     assert len(pts) == 20_000 and abs(frac - 0.25) < 4 * math.sqrt(0.75 * 0.25 / 20_000)
     cell = pts[src == Source.NEURAL]
     assert np.all((cell[:, 0] >= 7) & (cell[:, 0] < 8) & (cell[:, 1] <= 174) & (cell[:, 1] > 173))
-    e = Ellipse.informed(ws.start, ws.goal, 250.0)
+    e = Ellipse.informed(q.start, q.goal, 250.0)
     _, src = draw_points(np.random.default_rng(4), FreeSpace.of(ws), 2000, ellipse=e)
     assert np.all(src == Source.INFORMED)
 
 
 def test_ellipse_with_no_free_space_falls_back_to_the_whole_space() -> None:
-    ws = Workspace.from_local(
-        LocalFrame(*LOCAL_MAP_ORIGIN), shapely.box(0, 0, 200, 200), [], (95, 100), (105, 100)
-    )
+    ws = Workspace.from_local(shapely.box(0, 0, 200, 200))
+    q = ws.query((95, 100), (105, 100))
     # An ellipse of 10⁵ m semi-axes around a 200 m map: about 10⁻⁶ of it is free space.
-    pts, src = InformedSampler(ws).sample(np.random.default_rng(5), 200, 2e5)
+    pts, src = InformedSampler(ws, q).sample(np.random.default_rng(5), 200, 2e5)
     assert len(pts) == 200 and ws.points_free(pts).all()
     assert np.mean(src == Source.UNIFORM) > 0.9
 
 
 def test_learned_part_without_free_space_gives_way_to_the_uniform_part() -> None:
-    ws = _open_ws()
-    c_best = 1.05 * float(np.hypot(*(ws.goal - ws.start)))
-    e = Ellipse.informed(ws.start, ws.goal, c_best)
+    ws, q = _open_ws()
+    c_best = 1.05 * float(np.hypot(*(q.goal - q.start)))
+    e = Ellipse.informed(q.start, q.goal, c_best)
     # All the weight on one pixel far outside the ellipse (near the map's north-west corner).
     pixels = PixelWeights(np.ones(1), np.array([30 * 224 + 10]), np.array([0.0, 224.0, 1.0, 224.0]))
     pts, src = draw_points(
@@ -129,7 +126,7 @@ def test_learned_part_without_free_space_gives_way_to_the_uniform_part() -> None
 
 
 def test_reserve_hands_out_the_points_fresh_draws_would() -> None:
-    ws = _open_ws()
+    ws, _q = _open_ws()
     sampler, space = UniformSampler(ws), FreeSpace.of(ws)
     rng = np.random.default_rng(7)
     batches = [sampler.sample(rng, k, math.inf)[0] for k in (32, 32, 5, 300, 32)]

@@ -20,15 +20,19 @@ BENCH = sorted((Path(__file__).resolve().parents[1] / "missions" / "bench").glob
 
 @pytest.mark.parametrize("path", BENCH, ids=[p.stem for p in BENCH])
 def test_smoothing_is_shorter_and_free(path: Path) -> None:
-    ws = Workspace.from_mission(load_mission(path))
-    r = grow_tree(ws, UniformSampler(ws), np.random.default_rng(0), termination=Termination(5000))
+    mission = load_mission(path)
+    ws = Workspace.from_mission(mission)
+    q = ws.mission_query(mission)
+    r = grow_tree(
+        ws, q, UniformSampler(ws), np.random.default_rng(0), termination=Termination(5000)
+    )
     assert r.solved
     raw = r.path
     for radius in (0.0, 3.0, 10.0):
         s = smooth(ws, raw, SmoothingOptions(turn_radius_m=radius, waypoint_spacing_m=15.0))
         assert path_length(s) <= path_length(raw) + 1e-9
         assert ws.path_violations(s) == []
-        assert np.allclose(s[0], ws.start) and np.allclose(s[-1], ws.goal)
+        assert np.allclose(s[0], q.start) and np.allclose(s[-1], q.goal)
         assert np.all(np.hypot(*np.diff(s, axis=0).T) <= 15.0 + 1e-9)
     assert smoothness_rad(smooth(ws, raw)) < smoothness_rad(raw)
 

@@ -8,7 +8,6 @@ import shapely
 from shapely.geometry import LineString, Polygon
 
 from uav_planner.errors import MissionError, PlanningError
-from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from uav_planner.geometry.workspace import Workspace
 
 
@@ -43,16 +42,14 @@ def test_long_segments_cross_many_cells(dense_ws: Workspace) -> None:
     assert np.array_equal(dense_ws.segments_free(a, b), ref)
 
 
-def _square_ws(clearance: float, start: tuple[float, float]) -> Workspace:
+def _square_ws(clearance: float) -> Workspace:
     fence = shapely.box(0, 0, 100, 100)
     zone = Polygon([(40, 40), (60, 40), (60, 60), (40, 60)])
-    return Workspace.from_local(
-        LocalFrame(*LOCAL_MAP_ORIGIN), fence, [zone], start, (90, 90), clearance
-    )
+    return Workspace.from_local(fence, [zone], clearance_m=clearance)
 
 
 def test_clearance_is_kept_along_curves() -> None:
-    ws = _square_ws(5.0, (5.5, 5.5))
+    ws = _square_ws(5.0)
     # A point 5 m from the zone's corner diagonally lies on the true offset curve: not free.
     d = 5.0 / np.sqrt(2)
     assert not ws.points_free([[60 + d * 0.999, 60 + d * 0.999]])[0]
@@ -69,12 +66,13 @@ def test_clearance_is_kept_along_curves() -> None:
     ],
 )
 def test_blocked_start_is_named(start: tuple[float, float], message: str) -> None:
+    ws = _square_ws(5.0)
     with pytest.raises(MissionError, match=message):
-        _square_ws(5.0, start)
+        ws.query(start, (90, 90))
 
 
 def test_validator_rejects_a_path_through_a_zone() -> None:
-    ws = _square_ws(0.0, (10, 10))
-    ws.validate_path([[10, 10], [10, 90], [90, 90]])
+    ws = _square_ws(0.0)
+    ws.check_route([[10, 10], [10, 90], [90, 90]])
     with pytest.raises(PlanningError, match="leg 0 of 1"):
-        ws.validate_path([[10, 10], [90, 90]])
+        ws.check_route([[10, 10], [90, 90]])

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from shapely.geometry import LineString
 
 from . import __version__
 from .errors import UavPlannerError
@@ -42,26 +41,16 @@ def _latlon(text: str) -> LatLon:
 def _cmd_validate(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission, goal=args.goal)
     ws = Workspace.from_mission(mission)
-    fence_area = ws.fence.area
-    direct = LineString([ws.start, ws.goal])
-    summary = {
-        "mission": mission.name,
-        "fence_area_m2": round(fence_area, 1),
-        "no_fly_zones": len(ws.no_fly),
-        "free_fraction": round(ws.free.area / fence_area, 4),
-        "clearance_m": ws.clearance_m,
-        "altitude_m": mission.altitude_m,
-        "straight_line_m": round(float(np.hypot(*(ws.goal - ws.start))), 2),
-        "start_sees_goal": bool(ws.free.covers(direct)),
-    }
+    facts = ws.summary(ws.mission_query(mission))
+    summary = {"mission": mission.name, **facts.to_dict(), "altitude_m": mission.altitude_m}
     if args.json:
         print(json.dumps(summary))
     else:
         print(
-            f"{summary['mission']}: fence {fence_area / 1e6:.3f} km², "
-            f"{summary['no_fly_zones']} no-fly zones, free {100 * summary['free_fraction']:.1f} %, "
-            f"clearance {ws.clearance_m:g} m, start→goal {summary['straight_line_m']:.1f} m "
-            f"({'in sight' if summary['start_sees_goal'] else 'blocked'})"
+            f"{mission.name}: fence {facts.fence_area_m2 / 1e6:.3f} km², "
+            f"{facts.no_fly_zones} no-fly zones, free {100 * facts.free_fraction:.1f} %, "
+            f"clearance {facts.clearance_m:g} m, start→goal {facts.straight_line_m:.1f} m "
+            f"({'in sight' if facts.start_sees_goal else 'blocked'})"
         )
     return 0
 
@@ -114,21 +103,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         from .viz.plot import plot_plan
 
         plot_plan(result, args.plot)
-    summary: dict[str, Any] = {
-        "planner": result.planner,
-        "success": result.success,
-        "path_length_m": round(result.smoothed.length_m, 3) if result.success else None,
-        "raw_path_length_m": round(result.raw.length_m, 3) if result.success else None,
-        "smoothness_rad": round(result.smoothed.smoothness_rad, 4) if result.success else None,
-        "planning_time_s": round(result.planning_time_s, 6),
-        "iterations": result.search.iterations,
-        "waypoints": [
-            [round(float(a), 8), round(float(b), 8), round(float(c), 3)]
-            for a, b, c in result.waypoints()
-        ]
-        if result.success
-        else [],
-    }
+    summary = result.to_dict()
     if not result.success:
         if args.json:
             print(json.dumps(summary))
@@ -209,7 +184,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(
         f"planned {mission.name!r} with {planner.name}: {result.smoothed.length_m:.1f} m "
         f"(raw {result.raw.length_m:.1f} m, straight line "
-        f"{float(np.hypot(*(result.workspace.goal - result.workspace.start))):.1f} m) in "
+        f"{result.query.straight_m:.1f} m) in "
         f"{1000 * result.planning_time_s:.1f} ms, {len(result.smoothed_path)} waypoints"
     )
     print(

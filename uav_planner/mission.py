@@ -62,6 +62,9 @@ class Mission:
         Rally points ``(lat, lon, alt_m above home)``.
     category
         Benchmark category (``"sparse"``, ``"medium"``, ``"dense"``) when known, else ``""``.
+    local_frame
+        Whether the mission came in local metres (a local map): messages then name points in
+        metres rather than latitude/longitude.
     """
 
     name: str
@@ -77,6 +80,7 @@ class Mission:
     home_amsl_m: float = 0.0
     rally: tuple[tuple[float, float, float], ...] = field(default=())
     category: str = ""
+    local_frame: bool = False
 
     @property
     def frame_origin(self) -> tuple[float, float, float]:

@@ -124,8 +124,6 @@ def generate_map(seed: int, density: str, name: str | None = None) -> dict[str, 
 
     Retries with derived seeds until the start and goal are placeable and connected.
     """
-    from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
-
     if density not in DENSITIES:
         raise ValueError(f"density must be one of {sorted(DENSITIES)}, not {density!r}")
     fence = shapely.box(0, 0, MAP_SIZE_M, MAP_SIZE_M)
@@ -137,8 +135,8 @@ def generate_map(seed: int, density: str, name: str | None = None) -> dict[str, 
         if pair is None:
             continue
         start, goal = pair
-        # Placed at a nominal origin, so the same check as any mission applies.
-        Workspace.from_local(LocalFrame(*LOCAL_MAP_ORIGIN), fence, zones, start, goal)
+        # The same checks as any mission: free space left, start and goal in it.
+        Workspace.from_local(fence, zones).query(start, goal)
         return {
             "name": name or f"{density}_{seed}",
             "frame": "local",

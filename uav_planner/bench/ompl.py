@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from ..errors import UavPlannerError
 from ..geometry import kernels
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 
 OMPL_PLANNERS = ("ompl-RRTstar", "ompl-InformedRRTstar", "ompl-BITstar")
 """Names used in the benchmark's tables."""
@@ -56,9 +56,15 @@ def _ompl():  # type: ignore[no-untyped-def]
 
 
 def run_ompl(
-    name: str, ws: Workspace, seed: int, iterations: int, time_budget_s: float | None
+    name: str,
+    ws: Workspace,
+    query: Query,
+    seed: int,
+    iterations: int,
+    time_budget_s: float | None,
 ) -> OmplRun:
-    """Run one OMPL planner (a name of :data:`OMPL_PLANNERS`) from ``ws.start`` to ``ws.goal``."""
+    """Run one OMPL planner (a name of :data:`OMPL_PLANNERS`) from ``query.start`` to
+    ``query.goal`` on ``ws``."""
     ob, og = _ompl()
     g = ws.grid
     space = ob.RealVectorStateSpace(2)
@@ -81,8 +87,8 @@ def run_ompl(
     si.setup()
     pdef = ob.ProblemDefinition(si)
     start, goal = space.allocState(), space.allocState()
-    start[0], start[1] = float(ws.start[0]), float(ws.start[1])
-    goal[0], goal[1] = float(ws.goal[0]), float(ws.goal[1])
+    start[0], start[1] = float(query.start[0]), float(query.start[1])
+    goal[0], goal[1] = float(query.goal[0]), float(query.goal[1])
     pdef.setStartAndGoalStates(start, goal, 1e-6)
     pdef.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
     planner = getattr(og, name.removeprefix("ompl-"))(si)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MissionFileError, PlanningError
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from ..io import load_mission
 from ..io.atomic import write_text
 from ..mission import Mission
@@ -76,6 +76,8 @@ class BenchMap:
         The map as a mission.
     workspace
         Its geometry.
+    query
+        Its start and goal, metres.
     optimum_m
         Exact shortest path length, metres.
     optimal_path
@@ -86,6 +88,7 @@ class BenchMap:
     category: str
     mission: Mission
     workspace: Workspace
+    query: Query
     optimum_m: float
     optimal_path: np.ndarray = field(repr=False)
 
@@ -149,9 +152,10 @@ def load_maps(maps_dir: Path) -> list[BenchMap]:
     for f in files:
         mission = load_mission(f)
         ws = Workspace.from_mission(mission)
-        opt, path = shortest_path(ws)
+        query = ws.mission_query(mission)
+        opt, path = shortest_path(ws, query)
         category = mission.category or f.stem.split("_")[0]
-        out.append(BenchMap(f.stem, category, mission, ws, opt, path))
+        out.append(BenchMap(f.stem, category, mission, ws, query, opt, path))
     return out
 
 
@@ -273,8 +277,9 @@ def run_bench(config: BenchConfig) -> BenchResult:
                             path = Path(config.record_dir) / f"{m.name}_{label}.rrd"
                             recorder = RerunRecorder(path, planner.name)
                         r = planner.plan(
-                            m.mission,
-                            workspace=m.workspace,
+                            m.workspace,
+                            start=m.query.start,
+                            goal=m.query.goal,
                             rng=np.random.default_rng(seed),
                             observer=recorder,
                         )
@@ -311,7 +316,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
                 for name in ompl_names:
                     for run in range(config.runs):
                         seed = 1000 * mi + run
-                        o = run_ompl(name, m.workspace, seed, iterations, budget_s)
+                        o = run_ompl(name, m.workspace, m.query, seed, iterations, budget_s)
                         rows.append(
                             _row(
                                 m,
@@ -411,7 +416,9 @@ def write_outputs(result: BenchResult, out_dir: Path) -> None:
     for m in result.maps:
         named = {p: path for (mn, p), path in result.paths.items() if mn == m.name}
         named["optimum"] = m.optimal_path
-        plot_paths(m.workspace, named, out / f"{m.name}.png", title=f"{m.name} ({m.category})")
+        plot_paths(
+            m.workspace, m.query, named, out / f"{m.name}.png", title=f"{m.name} ({m.category})"
+        )
     for category in dict.fromkeys(m.category for m in result.maps):
         members = [m for m in result.maps if m.category == category]
         plot_category(
@@ -419,6 +426,7 @@ def write_outputs(result: BenchResult, out_dir: Path) -> None:
                 (
                     m.name,
                     m.workspace,
+                    m.query,
                     {p: path for (mn, p), path in result.paths.items() if mn == m.name},
                 )
                 for m in members

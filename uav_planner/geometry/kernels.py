@@ -23,20 +23,27 @@ from numpy.typing import NDArray
 class EdgeGrid(NamedTuple):
     """Boundary edges bucketed on a uniform grid (all lengths in metres).
 
+    Each cell lists the edges whose (slightly widened) bounding box meets it, in a block of a
+    shared pool with room to spare, so that edges can be added and removed cell by cell
+    (:func:`insert_edges`, :func:`remove_edges`) without rebuilding the grid.
+
     Attributes
     ----------
     edges
-        ``(E, 4)`` edges ``x1, y1, x2, y2``.
+        ``(capacity, 4)`` edges ``x1, y1, x2, y2``; rows not listed in any cell are unused.
+    edge_cells
+        ``(capacity, 4)`` each edge's cell range ``ix_lo, iy_lo, ix_hi, iy_hi``.
     origin
         ``(2,)`` lower-left corner of the grid.
     cell
         ``(1,)`` cell side.
     shape
         ``(2,)`` number of cells along x and y.
-    cell_start
-        ``(nx*ny + 1,)`` offsets into :attr:`cell_edges` (CSR layout), cell index ``iy*nx + ix``.
-    cell_edges
-        Edge indices per cell.
+    cell_start, cell_len, cell_cap
+        ``(nx*ny,)`` where each cell's block of :attr:`pool` starts, how many edge indices it
+        holds and how many it has room for; cell index ``iy*nx + ix``.
+    pool
+        Edge indices, cell block by cell block.
     ref
         ``(nx*ny, 2)`` a reference point per cell (its centre) ...
     ref_free
@@ -44,11 +51,14 @@ class EdgeGrid(NamedTuple):
     """
 
     edges: NDArray[np.float64]
+    edge_cells: NDArray[np.int64]
     origin: NDArray[np.float64]
     cell: NDArray[np.float64]
     shape: NDArray[np.int64]
     cell_start: NDArray[np.int64]
-    cell_edges: NDArray[np.int64]
+    cell_len: NDArray[np.int64]
+    cell_cap: NDArray[np.int64]
+    pool: NDArray[np.int64]
     ref: NDArray[np.float64]
     ref_free: NDArray[np.bool_]
 
@@ -86,19 +96,6 @@ def segments_touch(
 
 
 @njit(cache=True)
-def point_in_edges(edges: NDArray[np.float64], x: float, y: float) -> bool:
-    """Even-odd test of a point against all edges (horizontal ray, half-open rule)."""
-    inside = False
-    for k in range(edges.shape[0]):
-        x1, y1, x2, y2 = edges[k, 0], edges[k, 1], edges[k, 2], edges[k, 3]
-        if (y1 > y) != (y2 > y):
-            xi = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
-            if x < xi:
-                inside = not inside
-    return inside
-
-
-@njit(cache=True)
 def _cell_of(g: EdgeGrid, x: float, y: float) -> int:
     """Index of the cell holding (x, y), or -1 outside the grid."""
     fx = (x - g.origin[0]) / g.cell[0]
@@ -125,8 +122,8 @@ def point_free(g: EdgeGrid, x: float, y: float) -> bool:
     rx = g.ref[c, 0]
     ry = g.ref[c, 1]
     inside = g.ref_free[c]
-    for j in range(g.cell_start[c], g.cell_start[c + 1]):
-        k = g.cell_edges[j]
+    for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
+        k = g.pool[j]
         x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
         s1 = _orient(rx, ry, x, y, x1, y1) > 0
         s2 = _orient(rx, ry, x, y, x2, y2) > 0
@@ -182,8 +179,8 @@ def segment_free(g: EdgeGrid, ax: float, ay: float, bx: float, by: float) -> boo
         t_dy = inf
     for _ in range(nx + ny + 2):
         c = iy * nx + ix
-        for j in range(g.cell_start[c], g.cell_start[c + 1]):
-            k = g.cell_edges[j]
+        for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
+            k = g.pool[j]
             if segments_touch(
                 ax, ay, bx, by, g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
             ):
@@ -221,18 +218,30 @@ def segments_free_many(
     return out
 
 
-@njit(cache=True)
-def _ref_status(edges: NDArray[np.float64], ref: NDArray[np.float64]) -> NDArray[np.bool_]:
-    out = np.empty(ref.shape[0], dtype=np.bool_)
-    for i in range(ref.shape[0]):
-        out[i] = point_in_edges(edges, ref[i, 0], ref[i, 1])
-    return out
+def edge_cell_ranges(
+    edges: NDArray[np.float64],
+    origin: NDArray[np.float64],
+    cell: float,
+    shape: NDArray[np.int64],
+) -> NDArray[np.int64]:
+    """``(E, 4)`` cell ranges ``ix_lo, iy_lo, ix_hi, iy_hi`` of edges (bounding box widened a hair)."""
+    e = np.asarray(edges, dtype=np.float64).reshape(-1, 4)
+    pad = 1e-9 * max(float(shape.max()) * cell, 1.0)
+    lo = np.stack([np.minimum(e[:, 0], e[:, 2]), np.minimum(e[:, 1], e[:, 3])], 1) - pad
+    hi = np.stack([np.maximum(e[:, 0], e[:, 2]), np.maximum(e[:, 1], e[:, 3])], 1) + pad
+    lo_c = np.clip(np.floor((lo - origin) / cell), 0, shape - 1).astype(np.int64)
+    hi_c = np.clip(np.floor((hi - origin) / cell), 0, shape - 1).astype(np.int64)
+    return np.ascontiguousarray(np.hstack([lo_c, hi_c]))
 
 
 def build_edge_grid(
     edges: NDArray[np.float64], bounds: tuple[float, float, float, float]
 ) -> EdgeGrid:
-    """Bucket boundary edges on a grid covering ``bounds`` (xmin, ymin, xmax, ymax), metres."""
+    """Bucket boundary edges on a grid covering ``bounds`` (xmin, ymin, xmax, ymax), metres.
+
+    The edges must be the whole boundary of a region inside ``bounds``: each cell's reference
+    status is found by walking the rows from outside the grid, counting boundary crossings.
+    """
     edges = np.ascontiguousarray(edges, dtype=np.float64).reshape(-1, 4)
     xmin, ymin, xmax, ymax = bounds
     side = max(xmax - xmin, ymax - ymin)
@@ -242,32 +251,159 @@ def build_edge_grid(
     ox, oy = xmin - pad, ymin - pad
     nx = max(1, math.ceil((xmax - xmin + 2 * pad) / cell))
     ny = max(1, math.ceil((ymax - ymin + 2 * pad) / cell))
-    lo_x = np.floor((np.minimum(edges[:, 0], edges[:, 2]) - pad - ox) / cell).astype(np.int64)
-    hi_x = np.floor((np.maximum(edges[:, 0], edges[:, 2]) + pad - ox) / cell).astype(np.int64)
-    lo_y = np.floor((np.minimum(edges[:, 1], edges[:, 3]) - pad - oy) / cell).astype(np.int64)
-    hi_y = np.floor((np.maximum(edges[:, 1], edges[:, 3]) + pad - oy) / cell).astype(np.int64)
-    lo_x, hi_x = np.clip(lo_x, 0, nx - 1), np.clip(hi_x, 0, nx - 1)
-    lo_y, hi_y = np.clip(lo_y, 0, ny - 1), np.clip(hi_y, 0, ny - 1)
-    buckets: list[list[int]] = [[] for _ in range(nx * ny)]
-    for k in range(len(edges)):
-        for iy in range(lo_y[k], hi_y[k] + 1):
-            for ix in range(lo_x[k], hi_x[k] + 1):
-                buckets[iy * nx + ix].append(k)
-    counts = np.array([len(b) for b in buckets], dtype=np.int64)
-    cell_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    cell_edges = np.array([k for b in buckets for k in b], dtype=np.int64)
+    origin = np.array([ox, oy])
+    shape = np.array([nx, ny], dtype=np.int64)
+    ranges = edge_cell_ranges(edges, origin, cell, shape)
+    # Every (edge, cell) pair, sorted by cell: a CSR layout, then room to spare in each block.
+    wx = ranges[:, 2] - ranges[:, 0] + 1
+    wy = ranges[:, 3] - ranges[:, 1] + 1
+    per_edge = wx * wy
+    k = np.repeat(np.arange(len(edges)), per_edge)
+    local = np.arange(len(k)) - np.repeat(np.cumsum(per_edge) - per_edge, per_edge)
+    cx = ranges[k, 0] + local % wx[k]
+    cy = ranges[k, 1] + local // wx[k]
+    cells = cy * nx + cx
+    order = np.argsort(cells, kind="stable")
+    counts = np.bincount(cells, minlength=nx * ny).astype(np.int64)
+    cap = counts + np.maximum(4, counts // 2)
+    start = np.concatenate([[0], np.cumsum(cap)[:-1]]).astype(np.int64)
+    pool = np.full(int(cap.sum()) * 2, -1, dtype=np.int64)
+    rank = np.arange(len(k)) - np.repeat(np.cumsum(counts) - counts, counts)
+    pool[start[cells[order]] + rank] = k[order]
     rows, cols = np.divmod(np.arange(nx * ny), nx)
     ref = np.stack([ox + (cols + 0.5) * cell, oy + (rows + 0.5) * cell], axis=1)
-    return EdgeGrid(
+    grid = EdgeGrid(
         edges=edges,
-        origin=np.array([ox, oy]),
+        edge_cells=ranges,
+        origin=origin,
         cell=np.array([cell]),
-        shape=np.array([nx, ny], dtype=np.int64),
-        cell_start=cell_start,
-        cell_edges=cell_edges,
+        shape=shape,
+        cell_start=start,
+        cell_len=counts,
+        cell_cap=cap,
+        pool=pool,
         ref=ref,
-        ref_free=_ref_status(edges, ref),
+        ref_free=np.zeros(nx * ny, dtype=np.bool_),
     )
+    update_ref_status(grid, 0, 0, nx - 1, ny - 1)
+    return grid
+
+
+@njit(cache=True)
+def _crossings(
+    g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float, skip_lo_x: int
+) -> int:
+    """Boundary edges of cell ``c`` that the segment A→B crosses (the rule of :func:`point_free`),
+    leaving out edges whose cell range starts at or left of column ``skip_lo_x``."""
+    n = 0
+    for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
+        k = g.pool[j]
+        if g.edge_cells[k, 0] <= skip_lo_x:
+            continue
+        x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
+        s1 = _orient(ax, ay, bx, by, x1, y1) > 0
+        s2 = _orient(ax, ay, bx, by, x2, y2) > 0
+        if s1 != s2:
+            o1 = _orient(x1, y1, x2, y2, ax, ay)
+            o2 = _orient(x1, y1, x2, y2, bx, by)
+            if (o1 > 0) != (o2 > 0):
+                n += 1
+    return n
+
+
+@njit(cache=True)
+def update_ref_status(g: EdgeGrid, ix0: int, iy0: int, ix1: int, iy1: int) -> None:
+    """Recompute the reference status of cells ``ix0..ix1`` × ``iy0..iy1`` (inclusive).
+
+    Along each row, the status is carried from the cell left of the range (or from a point left
+    of the grid, which is outside) to each reference point in turn, flipped by every boundary
+    edge crossed on the way. The step between two neighbouring centres lies in those two cells,
+    so only their edges are tested (an edge listed in both counts once).
+    """
+    nx = g.shape[0]
+    cs = g.cell[0]
+    for iy in range(iy0, iy1 + 1):
+        y = g.ref[iy * nx, 1]
+        if ix0 > 0:
+            inside = g.ref_free[iy * nx + ix0 - 1]
+            px = g.ref[iy * nx + ix0 - 1, 0]
+        else:
+            inside = False
+            px = g.origin[0] - 0.5 * cs
+        for ix in range(ix0, ix1 + 1):
+            c = iy * nx + ix
+            qx = g.ref[c, 0]
+            n = _crossings(g, c, px, y, qx, y, ix - 1)
+            if ix > 0:
+                n += _crossings(g, c - 1, px, y, qx, y, -1)
+            if n % 2 == 1:
+                inside = not inside
+            g.ref_free[c] = inside
+            px = qx
+
+
+@njit(cache=True)
+def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
+    """List edges ``ids`` (rows of :attr:`EdgeGrid.edges` with their :attr:`~EdgeGrid.edge_cells`
+    set) in their cells; a full cell block moves to the pool's end with twice the room.
+
+    Returns the pool's new used length, or -1 if the pool ran out (nothing is lost: the caller
+    grows the pool and calls again; edges already listed are skipped).
+    """
+    nx = g.shape[0]
+    for k in ids:
+        lo_x, lo_y, hi_x, hi_y = (
+            g.edge_cells[k, 0],
+            g.edge_cells[k, 1],
+            g.edge_cells[k, 2],
+            g.edge_cells[k, 3],
+        )
+        for iy in range(lo_y, hi_y + 1):
+            for ix in range(lo_x, hi_x + 1):
+                c = iy * nx + ix
+                s, n = g.cell_start[c], g.cell_len[c]
+                listed = False
+                for j in range(s, s + n):
+                    if g.pool[j] == k:
+                        listed = True
+                        break
+                if listed:
+                    continue
+                if n == g.cell_cap[c]:
+                    cap = max(4, 2 * n)
+                    if top + cap > g.pool.shape[0]:
+                        return -1
+                    g.pool[top : top + n] = g.pool[s : s + n]
+                    g.cell_start[c] = top
+                    g.cell_cap[c] = cap
+                    s = top
+                    top += cap
+                g.pool[s + n] = k
+                g.cell_len[c] = n + 1
+    return top
+
+
+@njit(cache=True)
+def remove_edges(g: EdgeGrid, ids: NDArray[np.int64]) -> None:
+    """Take edges ``ids`` out of every cell that lists them."""
+    nx = g.shape[0]
+    for k in ids:
+        lo_x, lo_y, hi_x, hi_y = (
+            g.edge_cells[k, 0],
+            g.edge_cells[k, 1],
+            g.edge_cells[k, 2],
+            g.edge_cells[k, 3],
+        )
+        for iy in range(lo_y, hi_y + 1):
+            for ix in range(lo_x, hi_x + 1):
+                c = iy * nx + ix
+                s, n = g.cell_start[c], g.cell_len[c]
+                for j in range(s, s + n):
+                    if g.pool[j] == k:
+                        g.pool[j] = g.pool[s + n - 1]
+                        g.pool[s + n - 1] = -1
+                        g.cell_len[c] = n - 1
+                        break
 
 
 @njit(cache=True)
@@ -277,7 +413,8 @@ def scanline_free(
     """Even-odd status of every cell centre of a ``size × size`` north-up grid, row by row.
 
     Row ``r`` is the line ``y = y1 − (r + ½)·cell``; the crossings of the boundary with it (same
-    half-open rule as :func:`point_in_edges`) are sorted once, so a whole row costs one pass.
+    half-open rule as :func:`point_free`: an edge counts when exactly one end is above the line) are
+    sorted once, so a whole row costs one pass.
     """
     out = np.zeros((size, size), dtype=np.bool_)
     xs = np.empty(edges.shape[0], dtype=np.float64)

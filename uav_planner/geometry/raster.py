@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .kernels import scanline_free
-from .workspace import Workspace
+from .workspace import Query, Workspace
 
 GRID_SIZE = 224
 """Cells per side of the U-Net grid."""
@@ -53,7 +53,7 @@ class Raster:
 
     @classmethod
     def for_workspace(cls, ws: Workspace, size: int = GRID_SIZE) -> Raster:
-        """The grid over the bounding square of ``ws``'s fence."""
+        """The grid over the bounding square of ``ws``'s fence (it does not depend on the zones)."""
         xmin, ymin, xmax, ymax = ws.fence.bounds
         side = max(xmax - xmin, ymax - ymin)
         cx, cy = (xmin + xmax) / 2, (ymin + ymax) / 2
@@ -78,9 +78,19 @@ class Raster:
 
 
 def obstacle_mask(ws: Workspace, raster: Raster) -> NDArray[np.bool_]:
-    """``(size, size)`` True where the cell centre is not in free space (one scan per row)."""
-    free = scanline_free(ws.grid.edges, raster.x0, raster.y1, raster.cell_m, raster.size)
-    return ~free
+    """``(size, size)`` True where the cell centre is not in free space (one scan per row).
+
+    It depends on the environment only, so it is computed once per version of ``ws``'s zones and
+    shared by every query (read-only).
+    """
+
+    def scan() -> NDArray[np.bool_]:
+        free = scanline_free(ws.planning_edges(), raster.x0, raster.y1, raster.cell_m, raster.size)
+        occ = ~free
+        occ.flags.writeable = False
+        return occ
+
+    return ws.cached(f"obstacles {raster}", scan)
 
 
 def _disc(raster: Raster, xy: NDArray[np.float64]) -> tuple[slice, slice, NDArray[np.bool_]]:
@@ -98,16 +108,20 @@ def _disc(raster: Raster, xy: NDArray[np.float64]) -> tuple[slice, slice, NDArra
 
 
 def unet_image(
-    ws: Workspace, raster: Raster | None = None, obstacles: NDArray[np.bool_] | None = None
+    ws: Workspace,
+    query: Query,
+    raster: Raster | None = None,
+    obstacles: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float32]:
-    """The U-Net input for ``ws``: ``(3, size, size)`` float32, encoded as the module describes.
+    """The U-Net input for ``query`` on ``ws``: ``(3, size, size)`` float32, encoded as the module
+    describes.
 
     ``obstacles`` may pass a precomputed :func:`obstacle_mask` to save its cost.
     """
     raster = raster or Raster.for_workspace(ws)
     occ = obstacle_mask(ws, raster) if obstacles is None else obstacles
     img = np.repeat((~occ)[None].astype(np.float32), 3, axis=0)
-    for point, colour in ((ws.start, (1.0, 0.0, 0.0)), (ws.goal, (0.0, 1.0, 0.0))):
+    for point, colour in ((query.start, (1.0, 0.0, 0.0)), (query.goal, (0.0, 1.0, 0.0))):
         rows, cols, mask = _disc(raster, point)
         for ch in range(3):
             img[ch, rows, cols][mask] = colour[ch]

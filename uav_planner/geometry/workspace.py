@@ -1,4 +1,10 @@
-"""The free space of a mission in local metres, with exact vectorised queries for the planners.
+"""The environment of a mission in local metres: fence, no-fly zones and clearance, with exact
+vectorised queries for the planners and one independent route checker.
+
+A :class:`Workspace` holds no start and no goal (as OMPL keeps ``SpaceInformation`` apart from
+``ProblemDefinition``): it is built once and answers any number of :class:`Query` objects, and
+:meth:`Workspace.add_zone` / :meth:`Workspace.remove_zone` update it incrementally (see
+:mod:`.freespace`).
 
 Free space = the fence (union of inclusion polygons and circles) shrunk by the clearance, minus
 every no-fly zone grown by the clearance. Curved offsets are polygons whose chords lie outside the
@@ -8,7 +14,9 @@ true offset curve, so the clearance is kept everywhere, not only at the vertices
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any, TypeAlias, TypeVar
 
 import numpy as np
 import shapely
@@ -17,51 +25,105 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import MissionError, PlanningError
-from ..mission import GeoCircle, Mission
-from .frames import LocalFrame
-from .kernels import EdgeGrid, build_edge_grid, points_free_many, segments_free_many
-
-_QUAD_SEGS = 4
-"""Segments per quarter circle in clearance offsets and circles."""
-
-_CHORD_FACTOR = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
-"""Growing an offset radius by this makes the chords of its polygon clear the true curve."""
+from ..mission import GeoCircle, LatLon, Mission, Ring
+from .frames import LOCAL_MAP_ORIGIN, LocalFrame
+from .freespace import CHORD_FACTOR, ClearedSpace, circle
+from .kernels import EdgeGrid, points_free_many, segments_free_many
 
 PLANNING_MARGIN_M = 0.05
 """Planners keep this much more than the clearance, metres, so that a path that grazes a zone
 still passes the final check after its coordinates are rounded to the 1e-7° of MISSION_ITEM_INT
 (about 1 cm)."""
 
+Zone: TypeAlias = "Polygon | tuple[tuple[float, float], float]"
+"""A no-fly zone in local metres: a shapely polygon, or a circle ``((east, north), radius)``."""
 
-def _circle(center: tuple[float, float], radius: float, *, outside: bool) -> Polygon:
-    """A circle as a polygon: circumscribed when ``outside`` (for exclusions), else inscribed."""
-    r = radius * _CHORD_FACTOR if outside else radius
-    return Point(center).buffer(r, quad_segs=_QUAD_SEGS)
-
-
-def _offset(geom: BaseGeometry, distance: float) -> BaseGeometry:
-    """Grow (``distance`` > 0) or shrink a geometry, keeping chords outside the true offset."""
-    if distance == 0:
-        return geom
-    return geom.buffer(distance * _CHORD_FACTOR, quad_segs=_QUAD_SEGS)
+T = TypeVar("T")
 
 
-def _boundary_edges(geom: BaseGeometry) -> NDArray[np.float64]:
-    """All boundary edges of a (multi)polygon as ``(E, 4)`` rows ``x1, y1, x2, y2``."""
-    rings = []
-    for poly in getattr(geom, "geoms", [geom]):
-        if poly.is_empty:
-            continue
-        rings.append(np.asarray(poly.exterior.coords))
-        rings.extend(np.asarray(r.coords) for r in poly.interiors)
-    if not rings:
-        return np.zeros((0, 4))
-    return np.concatenate([np.hstack([r[:-1], r[1:]]) for r in rings])
+class RouteError(PlanningError):
+    """A route leaves the free space.
+
+    Attributes
+    ----------
+    leg
+        Index of the first leg that leaves it.
+    legs
+        Number of legs.
+    """
+
+    def __init__(self, message: str, leg: int, legs: int) -> None:
+        self.leg = leg
+        self.legs = legs
+        super().__init__(message)
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True)
+class Query:
+    """A start and a goal on a workspace (OMPL's ``ProblemDefinition``), local metres.
+
+    Attributes
+    ----------
+    start, goal
+        ``(2,)`` positions ``(east, north)``, metres.
+    """
+
+    start: NDArray[np.float64]
+    goal: NDArray[np.float64]
+
+    @property
+    def straight_m(self) -> float:
+        """Straight-line distance from start to goal, metres."""
+        return float(np.hypot(*(self.goal - self.start)))
+
+
+@dataclass(frozen=True)
+class WorkspaceSummary:
+    """Facts about a workspace, and about a query on it when one is given.
+
+    Attributes
+    ----------
+    fence_area_m2
+        Area of the fence before clearance, m².
+    no_fly_zones
+        Number of no-fly zones.
+    free_fraction
+        Free area (after clearance) over fence area.
+    clearance_m
+        The clearance, metres.
+    straight_line_m
+        Start to goal, metres (``None`` without a query).
+    start_sees_goal
+        Whether the straight segment from start to goal is free (``None`` without a query).
+    """
+
+    fence_area_m2: float
+    no_fly_zones: int
+    free_fraction: float
+    clearance_m: float
+    straight_line_m: float | None = None
+    start_sees_goal: bool | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The summary as JSON-ready values (areas to 0.1 m², fractions to 1e-4, lengths to cm)."""
+        out: dict[str, Any] = {
+            "fence_area_m2": round(self.fence_area_m2, 1),
+            "no_fly_zones": self.no_fly_zones,
+            "free_fraction": round(self.free_fraction, 4),
+            "clearance_m": self.clearance_m,
+        }
+        if self.straight_line_m is not None:
+            out["straight_line_m"] = round(self.straight_line_m, 2)
+            out["start_sees_goal"] = self.start_sees_goal
+        return out
+
+
 class Workspace:
-    """A mission's geometry in local ENU metres.
+    """The environment: fence, no-fly zones and clearance in local ENU metres.
+
+    Build it with :meth:`from_mission` or :meth:`from_local`, then ask :meth:`query` for a start
+    and goal. Zones are keyed by id: a mission's zones get ``0 … n−1`` in mission order (polygons,
+    then circles), and :meth:`add_zone` hands out the next ids.
 
     Attributes
     ----------
@@ -69,130 +131,250 @@ class Workspace:
         The local frame (origin, WGS84 ⇄ metres).
     fence
         The flyable area before clearance (union of inclusion polygons and circles).
-    no_fly
-        Each exclusion zone as a polygon, before clearance, in mission order (circles last).
-    free
-        The free space: ``fence`` shrunk by the clearance minus ``no_fly`` grown by it. The final
-        safety check (:meth:`validate_path`) uses this.
-    planning_free
-        ``free`` shrunk by :data:`PLANNING_MARGIN_M`: what the planners' queries
-        (:meth:`points_free`, :meth:`segments_free`) and the raster see.
-    start, goal
-        ``(2,)`` start and goal, metres.
     clearance_m
-        The clearance used, metres.
-    grid
-        The edge grid behind the JIT-compiled queries.
+        The clearance kept from every zone and from the fence's edge, metres.
+    geographic
+        Whether the user gave positions in latitude/longitude (errors then name them so).
+    source
+        The mission it was built from, if any.
     """
 
-    frame: LocalFrame
-    fence: BaseGeometry
-    no_fly: list[Polygon]
-    free: BaseGeometry
-    planning_free: BaseGeometry
-    start: NDArray[np.float64]
-    goal: NDArray[np.float64]
-    clearance_m: float
-    grid: EdgeGrid = field(repr=False)
+    def __init__(
+        self,
+        frame: LocalFrame,
+        fence: BaseGeometry,
+        zones: Sequence[Zone],
+        clearance_m: float,
+        *,
+        geographic: bool,
+        source: Mission | None = None,
+        geo_zones: Sequence[Ring | GeoCircle] | None = None,
+    ) -> None:
+        if not clearance_m >= 0:
+            raise MissionError("clearance", f"must be ≥ 0 m, got {clearance_m}")
+        self.frame = frame
+        self.fence = fence
+        self.clearance_m = float(clearance_m)
+        self.geographic = geographic
+        self.source = source
+        shapes = [_zone_polygon(z) for z in zones]
+        self._zones: dict[int, Polygon] = dict(enumerate(shapes))
+        self._geo: dict[int, Ring | GeoCircle] = (
+            dict(enumerate(geo_zones))
+            if geo_zones is not None
+            else {i: self._to_geo_zone(z) for i, z in enumerate(zones)}
+        )
+        self._next_id = len(shapes)
+        self._free = ClearedSpace(fence, self._zones, self.clearance_m, indexed=False)
+        self._plan = ClearedSpace(
+            fence, self._zones, self.clearance_m + PLANNING_MARGIN_M, indexed=True
+        )
+        if self._plan.effective.is_empty or self._plan.area <= 0:
+            raise MissionError(
+                "fence",
+                f"no free space is left inside the fence with clearance {clearance_m:g} m",
+                "lower the clearance or shrink the no-fly zones",
+            )
+        self._cache: dict[str, Any] = {}
+        self.version = 0
+
+    # --- construction -----------------------------------------------------------------------
 
     @classmethod
     def from_mission(cls, mission: Mission) -> Workspace:
-        """Project a mission to local metres and build its free space.
+        """Project a mission's fence and zones to local metres around its origin.
 
         Raises
         ------
         MissionError
-            No area to fly in, or the start or goal is not in free space.
+            No area to fly in, or none left after the clearance.
         """
         frame = LocalFrame(*mission.frame_origin)
         fence_parts: list[BaseGeometry] = [
             Polygon(frame.to_local(np.asarray(ring))) for ring in mission.fence
         ]
-        fence_parts += [_local_circle(frame, c, outside=False) for c in mission.fence_circles]
-        no_fly = [Polygon(frame.to_local(np.asarray(ring))) for ring in mission.no_fly]
-        no_fly += [_local_circle(frame, c, outside=True) for c in mission.no_fly_circles]
-        start = np.array(frame.point_to_local(mission.home))
-        goal = np.array(frame.point_to_local(mission.goal))
+        fence_parts += [
+            circle(frame.point_to_local(c.center), c.radius_m, outside=False)
+            for c in mission.fence_circles
+        ]
+        zones: list[Zone] = [Polygon(frame.to_local(np.asarray(ring))) for ring in mission.no_fly]
+        zones += [(frame.point_to_local(c.center), c.radius_m) for c in mission.no_fly_circles]
         if fence_parts:
             fence = shapely.union_all(fence_parts)
-        elif no_fly:
-            fence = _default_area([start, goal], no_fly)
+        elif zones:
+            ends = [frame.point_to_local(mission.home), frame.point_to_local(mission.goal)]
+            fence = _default_area(ends, [_zone_polygon(z) for z in zones])
         else:
             raise MissionError(
                 "fence",
                 "no geofence and no no-fly zones, so nothing bounds the area",
                 "add an inclusion geofence polygon",
             )
-        return cls.from_local(frame, fence, no_fly, start, goal, mission.clearance_m)
+        return cls(
+            frame,
+            fence,
+            zones,
+            mission.clearance_m,
+            geographic=not mission.local_frame,
+            source=mission,
+            geo_zones=[*mission.no_fly, *mission.no_fly_circles],
+        )
 
     @classmethod
     def from_local(
         cls,
-        frame: LocalFrame,
         fence: BaseGeometry,
-        no_fly: list[Polygon],
-        start: ArrayLike,
-        goal: ArrayLike,
+        zones: Iterable[Zone] = (),
+        *,
         clearance_m: float = 0.0,
+        frame: LocalFrame | None = None,
     ) -> Workspace:
-        """Build a workspace from geometry already in local metres.
+        """Build a workspace from geometry in local metres.
+
+        Parameters
+        ----------
+        fence
+            The flyable area (a shapely polygon or multipolygon), metres.
+        zones
+            No-fly zones: shapely polygons or circles ``((east, north), radius)``, metres.
+        clearance_m
+            Distance kept from every zone and from the fence's edge, metres.
+        frame
+            The local frame the metres are in (default: the nominal origin of local maps).
 
         Raises
         ------
         MissionError
-            As :meth:`from_mission`.
+            No free space is left after the clearance.
         """
-        free = _free_space(fence, no_fly, clearance_m)
-        planning_free = _free_space(fence, no_fly, clearance_m + PLANNING_MARGIN_M)
-        if planning_free.is_empty:
-            raise MissionError(
-                "fence",
-                f"no free space is left inside the fence with clearance {clearance_m:g} m",
-                "lower the clearance or shrink the no-fly zones",
-            )
-        ws = cls(
-            frame=frame,
-            fence=fence,
-            no_fly=no_fly,
-            free=free,
-            planning_free=planning_free,
-            start=np.asarray(start, dtype=np.float64),
-            goal=np.asarray(goal, dtype=np.float64),
-            clearance_m=float(clearance_m),
-            grid=build_edge_grid(_boundary_edges(planning_free), planning_free.bounds),
+        return cls(
+            frame or LocalFrame(*LOCAL_MAP_ORIGIN),
+            fence,
+            list(zones),
+            clearance_m,
+            geographic=False,
         )
-        ws._check_endpoint("start", ws.start)
-        ws._check_endpoint("goal", ws.goal)
-        return ws
 
-    def _check_endpoint(self, name: str, p: NDArray[np.float64]) -> None:
-        if self.points_free(p[None])[0]:
-            return
-        pt = Point(p)
-        for i, zone in enumerate(self.no_fly):
-            if zone.distance(pt) <= self.clearance_m * _CHORD_FACTOR:
-                inside = (
-                    "inside"
-                    if zone.covers(pt)
-                    else f"within the {self.clearance_m:g} m clearance of"
-                )
-                raise MissionError(
-                    name,
-                    f"{name} ({p[0]:.1f}, {p[1]:.1f}) m is {inside} no-fly zone {i}",
-                    f"move the {name} or that zone",
-                )
-        where = "outside the fence" if not self.fence.covers(pt) else "too close to the fence"
-        raise MissionError(
-            name,
-            f"{name} ({p[0]:.1f}, {p[1]:.1f}) m is {where}",
-            f"move the {name} inside the geofence, at least {self.clearance_m:g} m from its edge",
-        )
+    # --- zones ------------------------------------------------------------------------------
+
+    @property
+    def zones(self) -> dict[int, Polygon]:
+        """Each no-fly zone by id, before clearance, metres."""
+        return dict(self._zones)
+
+    @property
+    def no_fly(self) -> list[Polygon]:
+        """The no-fly zones before clearance in id order, metres."""
+        return [self._zones[i] for i in sorted(self._zones)]
+
+    def add_zone(self, zone: Zone) -> int:
+        """Add a no-fly zone (local metres); only the geometry it touches is rebuilt.
+
+        Parameters
+        ----------
+        zone
+            A shapely polygon, or a circle ``((east, north), radius)`` in metres.
+
+        Returns
+        -------
+        int
+            The new zone's id, for :meth:`remove_zone`.
+
+        Raises
+        ------
+        MissionError
+            The zone is not a valid polygon or circle, or it leaves no free space.
+        """
+        shape = _zone_polygon(zone)
+        zid = self._next_id
+        self._next_id += 1
+        self._free.add(zid, shape)
+        self._plan.add(zid, shape)
+        self._zones[zid] = shape
+        self._geo[zid] = self._to_geo_zone(zone)
+        self._changed()
+        if self._plan.area <= 0:
+            self.remove_zone(zid)
+            raise MissionError(f"zone {zid}", "it leaves no free space", "make the zone smaller")
+        return zid
+
+    def remove_zone(self, zone_id: int) -> None:
+        """Remove no-fly zone ``zone_id``; only the geometry it touched is rebuilt.
+
+        Raises
+        ------
+        MissionError
+            No zone has that id.
+        """
+        if zone_id not in self._zones:
+            known = ", ".join(map(str, sorted(self._zones))) or "none"
+            raise MissionError(f"zone {zone_id}", "no such zone", f"known ids: {known}")
+        self._free.remove(zone_id)
+        self._plan.remove(zone_id)
+        del self._zones[zone_id], self._geo[zone_id]
+        self._changed()
+
+    def _changed(self) -> None:
+        self.version += 1
+        self._cache.clear()
+
+    def _to_geo_zone(self, zone: Zone) -> Ring | GeoCircle:
+        if isinstance(zone, Polygon):
+            ll = self.frame.to_geo(np.asarray(zone.exterior.coords)[:-1])
+            return tuple((float(a), float(b)) for a, b in ll)
+        (x, y), r = zone
+        lat, lon = self.frame.to_geo(np.array([[x, y]]))[0]
+        return GeoCircle((float(lat), float(lon)), float(r))
+
+    # --- derived geometry -------------------------------------------------------------------
+
+    def cached(self, key: str, make: Callable[[], T]) -> T:
+        """``make()``, computed once per version of the zones (for derived data such as rasters)."""
+        if key not in self._cache:
+            self._cache[key] = make()
+        value: T = self._cache[key]
+        return value
+
+    @property
+    def free(self) -> BaseGeometry:
+        """The free space (fence shrunk by the clearance minus the zones grown by it)."""
+        return self.cached("free", self._free.shape)
+
+    @property
+    def planning_free(self) -> BaseGeometry:
+        """:attr:`free` shrunk by :data:`PLANNING_MARGIN_M`: what the planners' queries see."""
+        return self.cached("planning_free", self._plan.shape)
+
+    @property
+    def free_area(self) -> float:
+        """Area of :attr:`free`, m²."""
+        return self._free.area
+
+    @property
+    def planning_area(self) -> float:
+        """Area of :attr:`planning_free`, m²."""
+        return self._plan.area
+
+    @property
+    def grid(self) -> EdgeGrid:
+        """The edge grid behind the JIT-compiled queries (boundary of :attr:`planning_free`)."""
+        index = self._plan.index
+        assert index is not None
+        return index.grid
+
+    def planning_edges(self) -> NDArray[np.float64]:
+        """``(E, 4)`` every boundary edge of :attr:`planning_free`, metres."""
+        index = self._plan.index
+        assert index is not None
+        return self.cached("edges", index.live_edges)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
         """``(xmin, ymin, xmax, ymax)`` of the planning free space, metres."""
-        xmin, ymin, xmax, ymax = self.planning_free.bounds
+        xmin, ymin, xmax, ymax = self._plan.effective.bounds
         return float(xmin), float(ymin), float(xmax), float(ymax)
+
+    # --- queries ----------------------------------------------------------------------------
 
     def points_free(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether each of ``(N, 2)`` points (metres) is in the planning free space."""
@@ -209,51 +391,221 @@ class Workspace:
         pb = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
         return segments_free_many(self.grid, pa, pb)
 
-    def path_violations(self, path: ArrayLike) -> list[int]:
-        """Indices of the legs of ``path`` (``(N, 2)`` metres) that leave free space.
-
-        Independent of the JIT-compiled queries: it asks shapely whether the free space covers
-        each leg, so it can catch a bug in them.
-        """
-        p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-        if len(p) == 1:
-            return [] if self.free.covers(Point(p[0])) else [0]
-        legs = [LineString(p[i : i + 2]) for i in range(len(p) - 1)]
-        covered = shapely.covers(self.free, legs)
-        return [i for i, ok in enumerate(covered) if not ok]
-
-    def validate_path(self, path: ArrayLike) -> None:
-        """Raise unless every leg of ``path`` (metres) lies in the free space.
+    def query(self, start: ArrayLike, goal: ArrayLike) -> Query:
+        """A start and goal (local metres) checked against the planning free space.
 
         Raises
         ------
-        PlanningError
-            Naming the first leg that leaves free space; this is a bug and stops all output.
+        MissionError
+            The start or goal is inside a zone, within the clearance of one, outside the fence
+            or too close to its edge; the point is named in the user's terms (latitude/longitude
+            when the mission came in them).
+        """
+        q = Query(
+            np.asarray(start, dtype=np.float64).reshape(2).copy(),
+            np.asarray(goal, dtype=np.float64).reshape(2).copy(),
+        )
+        self.check_point("start", q.start)
+        self.check_point("goal", q.goal)
+        return q
+
+    def mission_query(self, mission: Mission) -> Query:
+        """The query from ``mission``'s home to its goal, projected to this workspace's frame.
+
+        Raises
+        ------
+        MissionError
+            As :meth:`query`.
+        """
+        return self.query(
+            self.frame.point_to_local(mission.home), self.frame.point_to_local(mission.goal)
+        )
+
+    def check_point(self, name: str, p: ArrayLike) -> None:
+        """Raise unless ``p`` (metres) is in the planning free space; ``name`` says what it is.
+
+        Raises
+        ------
+        MissionError
+            Naming the zone it is in or near, or the fence.
+        """
+        xy = np.asarray(p, dtype=np.float64).reshape(2)
+        if self.points_free(xy[None])[0]:
+            return
+        pt = Point(xy)
+        reach = self.clearance_m * CHORD_FACTOR + PLANNING_MARGIN_M
+        box = (xy[0] - reach, xy[1] - reach, xy[0] + reach, xy[1] + reach)
+        for i in sorted(self._plan.zones_near(box)):
+            zone = self._zones[i]
+            if zone.distance(pt) <= reach:
+                inside = (
+                    "inside"
+                    if zone.covers(pt)
+                    else f"within the {self.clearance_m:g} m clearance of"
+                )
+                raise MissionError(
+                    name,
+                    f"{name} {self.describe(xy)} is {inside} no-fly zone {i}",
+                    f"move the {name} or that zone",
+                )
+        where = "outside the fence" if not self.fence.covers(pt) else "too close to the fence"
+        raise MissionError(
+            name,
+            f"{name} {self.describe(xy)} is {where}",
+            f"move the {name} inside the geofence, at least {self.clearance_m:g} m from its edge",
+        )
+
+    def describe(self, p: ArrayLike) -> str:
+        """A point (metres) in the user's terms: ``(lat, lon)`` to 1e-7° or ``(x, y) m``."""
+        xy = np.asarray(p, dtype=np.float64).reshape(2)
+        if self.geographic:
+            lat, lon = self.frame.to_geo(xy[None])[0]
+            return f"({lat:.7f}, {lon:.7f})"
+        return f"({xy[0]:.2f}, {xy[1]:.2f}) m"
+
+    # --- the route checker ------------------------------------------------------------------
+
+    def path_violations(self, path: ArrayLike) -> list[int]:
+        """Indices of the legs of ``path`` (``(N, 2)`` metres) that leave the free space.
+
+        Independent of the JIT-compiled queries: shapely decides whether the effective fence
+        covers each leg and whether the leg enters the interior of any zone component.
+        """
+        p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        if len(p) == 0:
+            return []
+        legs = (
+            [Point(p[0])] if len(p) == 1 else [LineString(p[i : i + 2]) for i in range(len(p) - 1)]
+        )
+        fence = self.cached("fence_prepared", lambda: _prepared(self._free.effective))
+        bad = set(np.flatnonzero(~shapely.covers(fence, legs)).tolist())
+        tree, holes = self.cached("holes", self._hole_tree)
+        if holes:
+            leg_i, hole_i = tree.query(legs, predicate="intersects")
+            if len(leg_i):
+                # Interiors meet: DE-9IM "T********" (touching the boundary is allowed).
+                inside = shapely.relate_pattern(
+                    np.asarray(holes, dtype=object)[hole_i],
+                    np.asarray(legs, dtype=object)[leg_i],
+                    "T********",
+                )
+                bad |= set(leg_i[inside].tolist())
+        return sorted(bad)
+
+    def _hole_tree(self) -> tuple[shapely.STRtree, list[BaseGeometry]]:
+        holes = self._free.inner()
+        return shapely.STRtree(holes), holes
+
+    def check_route(self, path: ArrayLike, *, consequence: str = "nothing was written") -> None:
+        """Raise unless every leg of ``path`` (metres) lies in the free space.
+
+        This is the one route checker: the final validator of a plan, the exports and the upload
+        safety check all call it.
+
+        Raises
+        ------
+        RouteError
+            Naming the first leg that leaves the free space (points in the user's terms) and
+            ending with ``consequence``.
         """
         bad = self.path_violations(path)
-        if bad:
-            p = np.asarray(path).reshape(-1, 2)
-            i = bad[0]
-            raise PlanningError(
-                f"safety check failed: leg {i} of {len(p) - 1} "
-                f"({p[i][0]:.2f}, {p[i][1]:.2f}) → ({p[min(i + 1, len(p) - 1)][0]:.2f}, "
-                f"{p[min(i + 1, len(p) - 1)][1]:.2f}) m leaves the free space; nothing was written"
+        if not bad:
+            return
+        p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        i = bad[0]
+        legs = max(len(p) - 1, 1)
+        a, b = p[i], p[min(i + 1, len(p) - 1)]
+        raise RouteError(
+            f"safety check failed: leg {i} of {legs} {self.describe(a)} → {self.describe(b)} "
+            f"leaves the free space (clearance {self.clearance_m:g} m); {consequence}",
+            i,
+            legs,
+        )
+
+    # --- summaries and missions ------------------------------------------------------------
+
+    def summary(self, query: Query | None = None) -> WorkspaceSummary:
+        """Fence area, zones, free fraction and clearance, and with ``query`` the straight line
+        from start to goal and whether it is free."""
+        area = float(self.fence.area)
+        sees = None
+        if query is not None:
+            sees = not self.path_violations(np.stack([query.start, query.goal]))
+        return WorkspaceSummary(
+            fence_area_m2=area,
+            no_fly_zones=len(self._zones),
+            free_fraction=self.free_area / area if area > 0 else 0.0,
+            clearance_m=self.clearance_m,
+            straight_line_m=query.straight_m if query is not None else None,
+            start_sees_goal=sees,
+        )
+
+    def to_mission(
+        self, query: Query, *, altitude_m: float | None = None, name: str | None = None
+    ) -> Mission:
+        """The mission that flies ``query`` in this environment (WGS84), zones as they are now.
+
+        Built on :attr:`source` when there is one (its altitude, rally points, home altitude and
+        name are kept); zones added since keep their shape, circles as circles.
+        """
+        home, goal = (
+            (float(a), float(b)) for a, b in self.frame.to_geo(np.stack([query.start, query.goal]))
+        )
+        rings = tuple(z for _, z in sorted(self._geo.items()) if not isinstance(z, GeoCircle))
+        circles = tuple(z for _, z in sorted(self._geo.items()) if isinstance(z, GeoCircle))
+        base = self.source
+        if base is None:
+            base = Mission(
+                name="workspace",
+                home=home,
+                goal=goal,
+                clearance_m=self.clearance_m,
+                fence=tuple(self._fence_rings()),
+                origin=(self.frame.lat0, self.frame.lon0, self.frame.h0),
+                local_frame=not self.geographic,
             )
+        return replace(
+            base,
+            name=name or base.name,
+            home=home,
+            goal=goal,
+            altitude_m=base.altitude_m if altitude_m is None else float(altitude_m),
+            no_fly=rings,
+            no_fly_circles=circles,
+        )
+
+    def _fence_rings(self) -> list[Ring]:
+        out: list[Ring] = []
+        for poly in getattr(self.fence, "geoms", [self.fence]):
+            ll = self.frame.to_geo(np.asarray(poly.exterior.coords)[:-1])
+            out.append(tuple((float(a), float(b)) for a, b in ll))
+        return out
 
 
-def _free_space(fence: BaseGeometry, no_fly: list[Polygon], clearance_m: float) -> BaseGeometry:
-    obstacles = _offset(shapely.union_all(no_fly), clearance_m) if no_fly else Polygon()
-    free = shapely.make_valid(_offset(fence, -clearance_m).difference(obstacles))
-    return shapely.union_all(
-        [g for g in getattr(free, "geoms", [free]) if isinstance(g, Polygon) and g.area > 0]
-    )
+def _zone_polygon(zone: Zone) -> Polygon:
+    """A zone as a polygon, metres (circles circumscribed, so the chords clear the circle)."""
+    if isinstance(zone, Polygon):
+        if zone.is_empty or not zone.is_valid or zone.area <= 0:
+            raise MissionError("zone", "not a valid polygon of positive area", "fix its vertices")
+        return zone
+    try:
+        (x, y), r = zone
+        x, y, r = float(x), float(y), float(r)
+    except (TypeError, ValueError):
+        raise MissionError(
+            "zone", f"expected a shapely Polygon or ((east, north), radius), got {zone!r}"
+        ) from None
+    if not (math.isfinite(x) and math.isfinite(y) and r > 0 and math.isfinite(r)):
+        raise MissionError("zone", f"a circle needs a finite centre and radius > 0, got {zone!r}")
+    return circle((x, y), r, outside=True)
 
 
-def _local_circle(frame: LocalFrame, c: GeoCircle, *, outside: bool) -> Polygon:
-    return _circle(frame.point_to_local(c.center), c.radius_m, outside=outside)
+def _prepared(geom: BaseGeometry) -> BaseGeometry:
+    shapely.prepare(geom)
+    return geom
 
 
-def _default_area(points: list[NDArray[np.float64]], zones: list[Polygon]) -> Polygon:
+def _default_area(points: list[LatLon], zones: list[Polygon]) -> Polygon:
     """Without a fence: the bounding box of start, goal and zones with a 25 % (≥ 50 m) margin."""
     xmin, ymin, xmax, ymax = shapely.union_all([*zones, *(Point(p) for p in points)]).bounds
     margin = max(50.0, 0.25 * max(xmax - xmin, ymax - ymin))

@@ -72,7 +72,7 @@ def load_mission(
     if altitude_m is not None:
         mission = replace(mission, altitude_m=checks.non_negative(path, "--altitude", altitude_m))
     try:
-        Workspace.from_mission(mission)
+        Workspace.from_mission(mission).mission_query(mission)
     except MissionError as e:
         raise MissionFileError.wrap(path, e) from None
     return mission

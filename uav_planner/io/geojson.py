@@ -203,7 +203,7 @@ def write_geojson(path: str | Path, mission: Mission, waypoints: ArrayLike) -> N
     if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0 or not np.isfinite(wp).all():
         raise ValueError(f"waypoints must be finite (N, 3) [lat, lon, alt], got shape {wp.shape}")
     ws = Workspace.from_mission(mission)
-    ws.validate_path(ws.frame.to_local(wp[:, :2]))
+    ws.check_route(ws.frame.to_local(wp[:, :2]))
 
     def feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
         return {"type": "Feature", "properties": properties, "geometry": geometry}

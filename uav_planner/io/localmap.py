@@ -60,6 +60,7 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
         no_fly=tuple(geo_ring(f"no_fly[{i}]", z) for i, z in enumerate(no_fly)),
         origin=LOCAL_MAP_ORIGIN,
         category=str(doc.get("category", "")),
+        local_frame=True,
     )
 
 

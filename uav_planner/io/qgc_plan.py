@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MissionError, MissionFileError
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import RouteError, Workspace
 from ..mavlink.items import (
     MAV_CMD_NAV_WAYPOINT,
     MAV_FRAME_GLOBAL,
@@ -247,7 +247,7 @@ def write_plan(
     ws = Workspace.from_mission(mission)
     route = np.array([(it.lat, it.lon) for it in items if has_position(it)]).reshape(-1, 2)
     if len(route) >= 2:
-        ws.validate_path(ws.frame.to_local(route))
+        ws.check_route(ws.frame.to_local(route))
     doc = {
         "fileType": "Plan",
         "version": 1,
@@ -500,25 +500,21 @@ def _check_route(path: Path, geometry: Mission, items: list[tuple[int, MissionIt
     zones = (geometry.fence, geometry.no_fly, geometry.fence_circles, geometry.no_fly_circles)
     if len(positioned) < 2 or not any(zones):
         return
-    first, last = positioned[0], positioned[-1]
     try:
-        ws = Workspace.from_mission(
-            replace(geometry, home=(first[1].lat, first[1].lon), goal=(last[1].lat, last[1].lon))
-        )
+        ws = Workspace.from_mission(geometry)
+        route = ws.frame.to_local(np.array([(it.lat, it.lon) for _, it in positioned]))
+        ws.check_route(route)
     except MissionError as e:
-        index = first[0] if e.where == "start" else last[0]
-        raise MissionFileError(path, f"mission.items[{index}]", e.what, e.hint) from None
-    route = ws.frame.to_local(np.array([(it.lat, it.lon) for _, it in positioned]))
-    bad = ws.path_violations(route)
-    if bad:
-        a, b = positioned[bad[0]][0], positioned[bad[0] + 1][0]
+        raise MissionFileError.wrap(path, e) from None
+    except RouteError as e:
+        a, b = positioned[e.leg][0], positioned[min(e.leg + 1, len(positioned) - 1)][0]
         raise MissionFileError(
             path,
             f"mission.items[{b}]",
             f"the leg from item {a} to item {b} leaves the free space of the file's geofence "
             f"and no-fly zones (clearance {geometry.clearance_m:g} m)",
             "plan the route with uav-planner instead of uploading it as it is",
-        )
+        ) from None
 
 
 # --- writing -------------------------------------------------------------------------------------

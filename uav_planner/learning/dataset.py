@@ -36,7 +36,6 @@ from shapely.geometry import Polygon
 
 from ..bench.mapgen import BENCH_SEED_BASE, DENSITIES, MAP_SIZE_M, pick_start_goal, random_obstacles
 from ..errors import MissionError, UavPlannerError
-from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..geometry.raster import GRID_SIZE, Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
 from ..io.atomic import write_bytes, write_text
@@ -131,19 +130,20 @@ def _label(
 ) -> Sample | None:
     fence = shapely.box(0, 0, MAP_SIZE_M, MAP_SIZE_M)
     try:
-        ws = Workspace.from_local(LocalFrame(*LOCAL_MAP_ORIGIN), fence, zones, start, goal)
+        ws = Workspace.from_local(fence, zones)
+        query = ws.query(start, goal)
     except MissionError:
         return None
     raster = Raster.for_workspace(ws)
     occ = obstacle_mask(ws, raster)
-    cells = np.floor(raster.to_pixel(np.stack([ws.start, ws.goal]))).astype(int)
+    cells = np.floor(raster.to_pixel(np.stack([query.start, query.goal]))).astype(int)
     path = astar(occ, tuple(cells[0]), tuple(cells[1]), clearance_px=clearance_px)
     if path is None:
         return None
     line = np.zeros_like(occ)
     line[path[:, 0], path[:, 1]] = True
     return Sample(
-        image=unet_image(ws, raster, occ),
+        image=unet_image(ws, query, raster, occ),
         label=dilate(line, LABEL_RADIUS_PX),
         path=path,
         obstacles=occ,

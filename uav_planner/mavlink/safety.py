@@ -74,6 +74,9 @@ def check_route(
     outside its exclusion zones, with ``clearance_m`` metres to spare). Nothing to check without
     fence items or positions.
 
+    The fence items become a workspace (local frame at the first position) and the track goes
+    through its route checker, :meth:`~uav_planner.geometry.workspace.Workspace.check_route`.
+
     Raises
     ------
     PlanningError
@@ -83,7 +86,7 @@ def check_route(
     if not len(track) or not fence:
         return
     inside, outside, inside_c, outside_c = fence_zones(fence)
-    mission = Mission(
+    geofence = Mission(
         name="upload",
         home=(float(track[0, 0]), float(track[0, 1])),
         goal=(float(track[-1, 0]), float(track[-1, 1])),
@@ -94,15 +97,7 @@ def check_route(
         no_fly_circles=tuple(outside_c),
     )
     try:
-        ws = Workspace.from_mission(mission)
+        ws = Workspace.from_mission(geofence)
     except MissionError as e:
         raise PlanningError(f"safety check failed: {e}; nothing was uploaded") from None
-    xy = ws.frame.to_local(track)
-    bad = ws.path_violations(xy)
-    if bad:
-        i = bad[0]
-        raise PlanningError(
-            f"safety check failed: leg {i} of {len(xy) - 1} ({track[i][0]:.7f}, {track[i][1]:.7f}) → "
-            f"({track[min(i + 1, len(track) - 1)][0]:.7f}, {track[min(i + 1, len(track) - 1)][1]:.7f}) "
-            "leaves the geofence's free space; nothing was uploaded"
-        )
+    ws.check_route(ws.frame.to_local(track), consequence="nothing was uploaded")

@@ -32,7 +32,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ..geometry.kernels import EdgeGrid, segment_free
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from .samplers import Sampler
 
 _EPS = 1e-9
@@ -205,8 +205,8 @@ class SearchResult:
 class Observer:
     """Receives the engine's progress; every method does nothing unless overridden."""
 
-    def on_start(self, ws: Workspace) -> None:
-        """A search on ``ws`` begins."""
+    def on_start(self, ws: Workspace, query: Query) -> None:
+        """A search for ``query`` on ``ws`` begins."""
 
     def on_iteration(
         self,
@@ -529,18 +529,21 @@ def _trace(
 
 def grow_tree(
     ws: Workspace,
+    query: Query,
     sampler: Sampler,
     rng: np.random.Generator,
     options: EngineOptions | None = None,
     termination: Termination | None = None,
     observer: Observer | None = None,
 ) -> SearchResult:
-    """Run RRT* from ``ws.start`` to ``ws.goal`` drawing points from ``sampler``.
+    """Run RRT* from ``query.start`` to ``query.goal`` drawing points from ``sampler``.
 
     Parameters
     ----------
     ws
-        The workspace: free-space queries, start and goal (metres).
+        The workspace: free-space queries (metres).
+    query
+        Start and goal, metres.
     sampler
         Where to sample; see :mod:`.samplers`.
     rng
@@ -565,11 +568,11 @@ def grow_tree(
     # short time budget costs only what the search uses.
     cap = min(n_iter, _FIRST_CAPACITY) + 1
     n_log = cap - 1
-    start, goal = ws.start.astype(np.float64), ws.goal.astype(np.float64)
+    start, goal = query.start.astype(np.float64), query.goal.astype(np.float64)
     radius = opts.rewire_radius_m
     gamma = 0.0
     if radius == "auto":
-        gamma = 2.0 * math.sqrt(1.5 * ws.free.area / math.pi)
+        gamma = 2.0 * math.sqrt(1.5 * ws.free_area / math.pi)
         radius = opts.step_m
     cs = max(opts.step_m, float(radius))
     xmin, ymin, xmax, ymax = ws.bounds
@@ -608,7 +611,7 @@ def grow_tree(
     rewires: NDArray[np.int64] = np.zeros((4 * cap, 4), dtype=np.int64)
 
     if observer is not None:
-        observer.on_start(ws)
+        observer.on_start(ws, query)
     if not ws.points_free(np.stack([start, goal])).all():
         st.counters[0] = 0
         return _result(

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 
 
 def path_length(path: ArrayLike) -> float:
@@ -72,13 +72,15 @@ class PathMetrics:
     ompl_smoothness: float
 
 
-def score(ws: Workspace, path: ArrayLike, goal_tolerance_m: float = 1e-6) -> PathMetrics:
-    """Score ``path`` (metres) on ``ws``; success uses the shapely-based validator."""
+def score(
+    ws: Workspace, query: Query, path: ArrayLike, goal_tolerance_m: float = 1e-6
+) -> PathMetrics:
+    """Score ``path`` (metres) for ``query`` on ``ws``; success uses the shapely-based validator."""
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     ok = (
         len(p) >= 2
-        and float(np.hypot(*(p[0] - ws.start))) <= goal_tolerance_m
-        and float(np.hypot(*(p[-1] - ws.goal))) <= goal_tolerance_m
+        and float(np.hypot(*(p[0] - query.start))) <= goal_tolerance_m
+        and float(np.hypot(*(p[-1] - query.goal))) <= goal_tolerance_m
         and not ws.path_violations(p)
     )
     return PathMetrics(bool(ok), path_length(p), smoothness_rad(p), ompl_smoothness(p))

@@ -22,7 +22,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ..geometry.raster import Raster, obstacle_mask
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from .recipes import PlanContext, Recipe, register
 from .samplers import Ellipse, FreeSpace, PixelWeights, Reserve, Samples, Source, draw_points
 
@@ -44,6 +44,8 @@ class HeatmapSampler:
     ----------
     ws
         The workspace.
+    query
+        Start and goal (the informed ellipse's foci).
     raster
         The grid P is defined on.
     heatmap
@@ -55,11 +57,12 @@ class HeatmapSampler:
     def __init__(
         self,
         ws: Workspace,
+        query: Query,
         raster: Raster,
         heatmap: NDArray[np.floating],
         obstacles: NDArray[np.bool_] | None = None,
     ) -> None:
-        self.ws = ws
+        self.query = query
         self.space = FreeSpace.of(ws)
         p = np.clip(np.asarray(heatmap, dtype=np.float64), 0.0, None)
         if p.shape != (raster.size, raster.size) or not np.isfinite(p).all():
@@ -68,7 +71,7 @@ class HeatmapSampler:
         # The pixels with weight, ordered by the focal sum |x − start| + |x − goal| of their
         # centres, quantised to _LEVELS levels (a counting sort). All of them are P; the pixels
         # that meet the ellipse of c_best are a prefix of this order.
-        self._f_lo = float(np.hypot(*(ws.goal - ws.start)))
+        self._f_lo = query.straight_m
         side = raster.size * raster.cell_m
         self._f_step = 2.0 * math.sqrt(2.0) * side / (_LEVELS - 1)  # the largest focal sum fits
         # A pixel's centre may lie outside the ellipse while a corner lies inside: the focal sum
@@ -80,8 +83,8 @@ class HeatmapSampler:
             raster.y1,
             raster.cell_m,
             raster.size,
-            ws.start,
-            ws.goal,
+            query.start,
+            query.goal,
             self._f_lo,
             self._f_step,
             _LEVELS,
@@ -131,7 +134,7 @@ class HeatmapSampler:
             alpha=alpha,
             pixels=self.pixels,
             prefix=self._prefix(c_best),
-            ellipse=Ellipse.informed(self.ws.start, self.ws.goal, c_best),
+            ellipse=Ellipse.informed(self.query.start, self.query.goal, c_best),
             learned=Source.NEURAL_INFORMED,
         )
 
@@ -187,7 +190,7 @@ class _HeatmapMixture:
 
     Parameters
     ----------
-    ws, raster, heatmap, obstacles
+    ws, query, raster, heatmap, obstacles
         As for :class:`HeatmapSampler`.
     alpha
         Weight of P (0 when the heatmap has no weight: the model sees nothing).
@@ -196,12 +199,13 @@ class _HeatmapMixture:
     def __init__(
         self,
         ws: Workspace,
+        query: Query,
         raster: Raster,
         heatmap: NDArray[np.floating],
         alpha: float,
         obstacles: NDArray[np.bool_] | None = None,
     ) -> None:
-        self.heat = HeatmapSampler(ws, raster, heatmap, obstacles)
+        self.heat = HeatmapSampler(ws, query, raster, heatmap, obstacles)
         self.alpha = alpha if self.heat.total_mass > 0 else 0.0
 
 
@@ -214,12 +218,13 @@ class NeuralSampler(_HeatmapMixture):
     def __init__(
         self,
         ws: Workspace,
+        query: Query,
         raster: Raster,
         heatmap: NDArray[np.floating],
         alpha: float,
         obstacles: NDArray[np.bool_] | None = None,
     ) -> None:
-        super().__init__(ws, raster, heatmap, alpha, obstacles)
+        super().__init__(ws, query, raster, heatmap, alpha, obstacles)
         self._reserve = Reserve(lambda rng, n: self.heat.mixture(rng, n, math.inf, self.alpha))
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
@@ -249,11 +254,13 @@ def _heatmap(ctx: PlanContext) -> NDArray[np.float32]:
 
 
 def _neural(ctx: PlanContext) -> NeuralSampler:
-    return NeuralSampler(ctx.ws, ctx.raster, _heatmap(ctx), ctx.alpha, ctx.obstacles)
+    return NeuralSampler(ctx.ws, ctx.query, ctx.raster, _heatmap(ctx), ctx.alpha, ctx.obstacles)
 
 
 def _neural_informed(ctx: PlanContext) -> NeuralInformedSampler:
-    return NeuralInformedSampler(ctx.ws, ctx.raster, _heatmap(ctx), ctx.alpha, ctx.obstacles)
+    return NeuralInformedSampler(
+        ctx.ws, ctx.query, ctx.raster, _heatmap(ctx), ctx.alpha, ctx.obstacles
+    )
 
 
 register(Recipe("neural-rrt-star", "Neural RRT*: α·P + (1 − α)·U(free)", _neural, needs_model=True))

@@ -15,7 +15,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry import LineString
 
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 
 
 def _reflex_vertices(ws: Workspace) -> NDArray[np.float64]:
@@ -37,20 +37,21 @@ def _reflex_vertices(ws: Workspace) -> NDArray[np.float64]:
     return np.concatenate(out) if out else np.zeros((0, 2))
 
 
-def shortest_path(ws: Workspace) -> tuple[float, NDArray[np.float64]]:
-    """The exact shortest start → goal path in the closed free space.
+def shortest_path(ws: Workspace, query: Query) -> tuple[float, NDArray[np.float64]]:
+    """The exact shortest start → goal path of ``query`` in the closed free space of ``ws``.
 
     Returns
     -------
     length, path
         Length in metres (``inf`` when the goal is unreachable) and ``(k, 2)`` vertices in metres.
     """
-    nodes = np.vstack([ws.start, ws.goal, _reflex_vertices(ws)])
+    nodes = np.vstack([query.start, query.goal, _reflex_vertices(ws)])
     n = len(nodes)
     i, j = np.triu_indices(n, 1)
     lines = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
-    shapely.prepare(ws.free)
-    visible = shapely.covers(ws.free, lines)
+    free = ws.free
+    shapely.prepare(free)
+    visible = shapely.covers(free, lines)
     adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
     for a, b in zip(i[visible], j[visible], strict=True):
         w = float(np.hypot(*(nodes[a] - nodes[b])))
@@ -77,5 +78,5 @@ def shortest_path(ws: Workspace) -> tuple[float, NDArray[np.float64]]:
     while chain[-1] != 0:
         chain.append(prev[chain[-1]])
     path = nodes[chain[::-1]]
-    assert ws.free.covers(LineString(path)) or len(path) < 2
+    assert free.covers(LineString(path)) or len(path) < 2
     return dist[1], path

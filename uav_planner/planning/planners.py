@@ -13,16 +13,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..errors import PlanningError
-from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..geometry.raster import Raster, obstacle_mask, unet_image
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from ..mavlink.items import FinalAction, Flavour, MissionItem, route_items
 from ..mission import Mission
 from . import neural  # noqa: F401  (registers the neural recipes)
@@ -43,7 +42,7 @@ register(
     Recipe(
         "informed-rrt-star",
         "Informed RRT*: uniform, then uniform in the informed ellipse once a path exists",
-        lambda c: InformedSampler(c.ws),
+        lambda c: InformedSampler(c.ws, c.query),
     )
 )
 
@@ -102,29 +101,33 @@ class PlanResult:
     ----------
     planner
         Recipe name.
-    mission
-        The mission planned.
     workspace
-        Its geometry in local metres.
+        The environment it was planned in (local metres).
+    query
+        Its start and goal, metres.
+    mission
+        The mission the route flies (WGS84): the one planned, or one made from the workspace and
+        the query (:meth:`~uav_planner.geometry.workspace.Workspace.to_mission`).
     search
         The engine's result (tree, logs, costs).
     raw_path, smoothed_path
-        ``(k, 2)`` metres; empty unless solved. The smoothed path passed the safety check.
+        ``(k, 2)`` metres; empty unless solved. The smoothed path passed the route checker.
     raw, smoothed
         Their metrics.
     planning_time_s
         Wall time: model inference + search, seconds (smoothing excluded, as in the paper).
     inference_time_s
         Model inference time within it, seconds (0 for classical planners).
-    heatmap
-        The model's probability map, if one was used.
     raster
         The U-Net grid.
+    heatmap
+        The model's probability map, if one was used.
     """
 
     planner: str
-    mission: Mission
     workspace: Workspace
+    query: Query
+    mission: Mission
     search: SearchResult
     raw_path: NDArray[np.float64]
     smoothed_path: NDArray[np.float64]
@@ -145,6 +148,31 @@ class PlanResult:
         ll = self.workspace.frame.to_geo(self.smoothed_path)
         return np.column_stack([ll, np.full(len(ll), self.mission.altitude_m)])
 
+    def to_dict(self) -> dict[str, Any]:
+        """The result as JSON-ready values (what ``plan --json`` prints).
+
+        Keys: ``planner, success, path_length_m, raw_path_length_m, smoothness_rad,
+        planning_time_s, iterations, waypoints`` (``[[lat °, lon °, alt m], ...]`` to 1e-8° and
+        1 mm); lengths in metres (of the smoothed path; ``raw_`` before smoothing), ``None``
+        without a path.
+        """
+        ok = self.success
+        return {
+            "planner": self.planner,
+            "success": ok,
+            "path_length_m": round(self.smoothed.length_m, 3) if ok else None,
+            "raw_path_length_m": round(self.raw.length_m, 3) if ok else None,
+            "smoothness_rad": round(self.smoothed.smoothness_rad, 4) if ok else None,
+            "planning_time_s": round(self.planning_time_s, 6),
+            "iterations": self.search.iterations,
+            "waypoints": [
+                [round(float(lat), 8), round(float(lon), 8), round(float(alt), 3)]
+                for lat, lon, alt in self.waypoints()
+            ]
+            if ok
+            else [],
+        }
+
     def mission_items(
         self,
         *,
@@ -157,11 +185,11 @@ class PlanResult:
         Raises
         ------
         PlanningError
-            No route was found, or the route fails the safety check.
+            No route was found, or the route fails the route checker.
         """
         if not self.success:
             raise PlanningError(f"{self.planner} found no path, so there are no mission items")
-        self.workspace.validate_path(self.smoothed_path)
+        self.workspace.check_route(self.smoothed_path)
         return route_items(
             self.waypoints()[:, :2],
             self.mission,
@@ -172,7 +200,7 @@ class PlanResult:
 
 
 class Planner:
-    """A named planner, built once and called for many missions (the heatmap model loads once).
+    """A named planner, built once and called for many queries (the heatmap model loads once).
 
     Parameters
     ----------
@@ -228,20 +256,25 @@ class Planner:
 
     def plan(
         self,
-        mission: Mission | Workspace,
+        target: Mission | Workspace,
         *,
-        workspace: Workspace | None = None,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        altitude_m: float | None = None,
         rng: np.random.Generator | None = None,
         observer: Observer | None = None,
     ) -> PlanResult:
-        """Plan a route for ``mission`` (or an already built workspace).
+        """Plan a route: ``plan(workspace, start=..., goal=...)``, or ``plan(mission)`` in one call.
 
         Parameters
         ----------
-        mission
-            The mission, or just its workspace.
-        workspace
-            ``mission``'s workspace if already built (saves rebuilding it for many runs).
+        target
+            A workspace built once for many queries, or a mission (its workspace is built here,
+            inside the timed part, and its home and goal are the query's defaults).
+        start, goal
+            ``(east, north)`` metres in the workspace's frame; required with a workspace.
+        altitude_m
+            Flight altitude above home, metres (default: the mission's, or its source's).
         rng
             Random generator for this run (default: a fresh one from the planner's seed).
         observer
@@ -250,31 +283,43 @@ class Planner:
         Raises
         ------
         MissionError
-            The mission's start or goal is not in free space.
+            The start or goal is not in free space (named in the user's terms).
         PlanningError
-            The smoothed path failed the final safety check (a bug; nothing is output).
+            No start or goal for a workspace, or the smoothed path failed the route checker (a
+            bug; nothing is output).
         """
         # No garbage-collector pause inside the timed part: a full collection of a process
         # holding torch takes tens of ms, a whole budget. It runs after, if it is due.
         with _gc_paused():
             t0 = time.perf_counter()
-            if isinstance(mission, Workspace):
-                ws = mission
+            if isinstance(target, Workspace):
+                if start is None or goal is None:
+                    raise PlanningError("plan(workspace, ...) needs start= and goal= (metres)")
+                ws = target
             else:
-                ws = workspace if workspace is not None else Workspace.from_mission(mission)
-            m = mission if isinstance(mission, Mission) else None
-            raster = Raster.for_workspace(ws)
+                ws = Workspace.from_mission(target)
+                as_given = start is None and goal is None and altitude_m is None
+                home, end = (
+                    ws.frame.point_to_local(target.home),
+                    ws.frame.point_to_local(target.goal),
+                )
+                start = home if start is None else start
+                goal = end if goal is None else goal
+            query = ws.query(start, goal)
+            raster = ws.cached("raster", lambda: Raster.for_workspace(ws))
             heatmap = occ = None
             t_inf = 0.0
             if self.recipe.needs_model and self.model is not None:
                 occ = obstacle_mask(ws, raster)
                 t1 = time.perf_counter()
-                heatmap = self.model.predict(unet_image(ws, raster, occ))
+                heatmap = self.model.predict(unet_image(ws, query, raster, occ))
                 t_inf = time.perf_counter() - t1
             o = self.options
             step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
             radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
-            ctx = PlanContext(ws=ws, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ)
+            ctx = PlanContext(
+                ws=ws, query=query, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ
+            )
             sampler = self.recipe.make_sampler(ctx)
             # What is left of the budget once the map, the model and the sampler are ready.
             budget = (
@@ -295,21 +340,26 @@ class Planner:
             except ValueError as e:
                 raise PlanningError(f"invalid planner options: {e}") from None
             rng = rng if rng is not None else np.random.default_rng(self.seed)
-            search = grow_tree(ws, sampler, rng, engine, term, observer)
+            search = grow_tree(ws, query, sampler, rng, engine, term, observer)
             planning_time = time.perf_counter() - t0
         raw = search.path
         smoothed = smooth(ws, raw, o.smoothing) if search.solved else raw
         if search.solved:
-            ws.validate_path(smoothed)
+            ws.check_route(smoothed)
+        if isinstance(target, Mission) and as_given:
+            mission = target
+        else:
+            mission = ws.to_mission(query, altitude_m=altitude_m)
         return PlanResult(
             planner=self.name,
-            mission=m if m is not None else _mission_of(ws),
             workspace=ws,
+            query=query,
+            mission=mission,
             search=search,
             raw_path=raw,
             smoothed_path=smoothed,
-            raw=score(ws, raw),
-            smoothed=score(ws, smoothed),
+            raw=score(ws, query, raw),
+            smoothed=score(ws, query, smoothed),
             planning_time_s=planning_time,
             inference_time_s=t_inf,
             raster=raster,
@@ -339,24 +389,12 @@ def _compile_once(planner: Planner) -> None:
     time."""
     if planner.name in _COMPILED:
         return
-    frame = LocalFrame(*LOCAL_MAP_ORIGIN)
-    fence = shapely.box(0.0, 0.0, 40.0, 40.0)
-    ws = Workspace.from_local(frame, fence, [shapely.box(15.0, 0.0, 25.0, 30.0)], (5, 5), (35, 5))
-    planner.plan(ws, rng=np.random.default_rng(0))
+    ws = Workspace.from_local(
+        shapely.box(0.0, 0.0, 40.0, 40.0), [shapely.box(15.0, 0.0, 25.0, 30.0)]
+    )
+    planner.plan(ws, start=(5, 5), goal=(35, 5), rng=np.random.default_rng(0))
     _COMPILED.add(planner.name)
 
 
 def _replace(options: PlannerOptions, overrides: dict[str, object]) -> PlannerOptions:
     return replace(options, **overrides) if overrides else options  # type: ignore[arg-type]
-
-
-def _mission_of(ws: Workspace) -> Mission:
-    """A minimal mission for a workspace given directly (home and goal only)."""
-    home, goal = ws.frame.to_geo(np.stack([ws.start, ws.goal]))
-    return Mission(
-        name="workspace",
-        home=(float(home[0]), float(home[1])),
-        goal=(float(goal[0]), float(goal[1])),
-        clearance_m=ws.clearance_m,
-        origin=(ws.frame.lat0, ws.frame.lon0, ws.frame.h0),
-    )

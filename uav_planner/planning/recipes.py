@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry.raster import Raster
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from .samplers import Sampler
 
 
@@ -26,7 +26,9 @@ class PlanContext:
     Attributes
     ----------
     ws
-        The workspace.
+        The workspace (the environment).
+    query
+        Start and goal of this request.
     raster
         The U-Net grid over it.
     alpha
@@ -38,6 +40,7 @@ class PlanContext:
     """
 
     ws: Workspace
+    query: Query
     raster: Raster
     alpha: float = 0.5
     heatmap: NDArray[np.float32] | None = None

@@ -24,7 +24,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ..geometry.kernels import EdgeGrid, point_free
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 
 
 class Source(IntEnum):
@@ -152,7 +152,7 @@ class FreeSpace:
         """The free space of ``ws``."""
         xmin, ymin, xmax, ymax = ws.bounds
         box = np.array([xmin, ymin, xmax - xmin, ymax - ymin])
-        share = max(ws.planning_free.area, 1e-9) / float(box[2] * box[3])
+        share = max(ws.planning_area, 1e-9) / float(box[2] * box[3])
         return cls(ws.grid, box, max(_TRIES, math.ceil(20.0 / share)))
 
 
@@ -403,16 +403,18 @@ class InformedSampler:
     Parameters
     ----------
     ws
-        The workspace (its start and goal are the ellipse's foci).
+        The workspace.
+    query
+        Start and goal: the ellipse's foci.
     """
 
-    def __init__(self, ws: Workspace) -> None:
-        self.ws = ws
+    def __init__(self, ws: Workspace, query: Query) -> None:
+        self.query = query
         self.space = FreeSpace.of(ws)
 
     def sample(self, rng: np.random.Generator, n: int, c_best: float) -> Samples:
         """Draw ``n`` points; uniform in the ellipse of ``c_best`` once it is finite."""
         if not math.isfinite(c_best):
             return draw_points(rng, self.space, n)
-        e = Ellipse.informed(self.ws.start, self.ws.goal, c_best)
+        e = Ellipse.informed(self.query.start, self.query.goal, c_best)
         return draw_points(rng, self.space, n, ellipse=e)

@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
 
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from ..io.atomic import write_bytes
 from ..planning.planners import PlanResult
 
@@ -39,8 +39,9 @@ def _polygons(ax: Axes, geom: object, **style: Any) -> None:
             ax.fill(hx, hy, color="white")
 
 
-def draw_workspace(ax: Axes, ws: Workspace) -> None:
-    """Fence, no-fly zones (raw, and grown by the clearance), start and goal, in metres."""
+def draw_workspace(ax: Axes, ws: Workspace, query: Query | None = None) -> None:
+    """Fence, no-fly zones (raw, and grown by the clearance), and the query's start and goal,
+    in metres."""
     fx, fy = ws.fence.exterior.xy if hasattr(ws.fence, "exterior") else ([], [])
     ax.plot(fx, fy, color="black", lw=1.0)
     for zone in ws.no_fly:
@@ -50,8 +51,9 @@ def draw_workspace(ax: Axes, ws: Workspace) -> None:
             for ring in [poly.exterior, *poly.interiors]:
                 x, y = ring.xy
                 ax.plot(x, y, color="tab:red", lw=0.6, ls="--")
-    ax.plot(*ws.start, "o", color="red", ms=7, zorder=5)
-    ax.plot(*ws.goal, "*", color="green", ms=12, zorder=5)
+    if query is not None:
+        ax.plot(*query.start, "o", color="red", ms=7, zorder=5)
+        ax.plot(*query.goal, "*", color="green", ms=12, zorder=5)
     ax.set_aspect("equal")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
@@ -81,11 +83,15 @@ def save(fig: plt.Figure, out: str | Path, dpi: int = 100) -> None:
 
 
 def plot_paths(
-    ws: Workspace, paths: Mapping[str, ArrayLike], out: str | Path, title: str = ""
+    ws: Workspace,
+    query: Query,
+    paths: Mapping[str, ArrayLike],
+    out: str | Path,
+    title: str = "",
 ) -> None:
     """One map with a path per planner (legend by planner name), as an 800 × 800 px PNG."""
     fig, ax = plt.subplots(figsize=(8, 8))
-    draw_workspace(ax, ws)
+    draw_workspace(ax, ws, query)
     for name, p in paths.items():
         if name == "optimum":
             draw_path(ax, p, name, "black", ls="--", alpha=0.7)
@@ -111,7 +117,7 @@ def plot_plan(result: PlanResult, out: str | Path) -> None:
 
     fig, ax = plt.subplots(figsize=(8, 8))
     ws = result.workspace
-    draw_workspace(ax, ws)
+    draw_workspace(ax, ws, result.query)
     draw_tree(ax, result.search.tree.edges(), "0.55")
     s, src = result.search.samples, result.search.sample_sources
     for source, colour in (
@@ -146,10 +152,10 @@ def plot_plan(result: PlanResult, out: str | Path) -> None:
     save(fig, out)
 
 
-def _ellipse_ring(ws: Workspace, c_best: float) -> np.ndarray:
+def _ellipse_ring(query: Query, c_best: float) -> np.ndarray:
     from ..planning.samplers import Ellipse
 
-    e = Ellipse.informed(ws.start, ws.goal, c_best)
+    e = Ellipse.informed(query.start, query.goal, c_best)
     t = np.linspace(0.0, 2 * np.pi, 181)
     ca, sa = np.cos(e.angle), np.sin(e.angle)
     u, v = e.a * np.cos(t), e.b * np.sin(t)
@@ -167,7 +173,7 @@ def plot_comparison(results: Mapping[str, PlanResult], out: str | Path, title: s
     fig, axes = plt.subplots(2, 2, figsize=(12, 12))
     flat = list(axes.ravel())
     for ax, (name, r) in zip(flat[:3], list(results.items())[:3], strict=False):
-        draw_workspace(ax, r.workspace)
+        draw_workspace(ax, r.workspace, r.query)
         draw_tree(ax, r.search.tree.edges(), "0.6")
         s, src = r.search.samples, r.search.sample_sources
         neural = (src == Source.NEURAL) | (src == Source.NEURAL_INFORMED)
@@ -182,7 +188,7 @@ def plot_comparison(results: Mapping[str, PlanResult], out: str | Path, title: s
                 label="neural samples",
             )
         if r.success and name.endswith("informed-rrt-star"):
-            ring = _ellipse_ring(r.workspace, r.raw.length_m)
+            ring = _ellipse_ring(r.query, r.raw.length_m)
             ax.plot(ring[:, 0], ring[:, 1], "--", color="magenta", lw=1.2, label="informed ellipse")
         draw_path(ax, r.raw_path, "path", PLANNER_COLOURS.get(name))
         ok = (
@@ -193,7 +199,7 @@ def plot_comparison(results: Mapping[str, PlanResult], out: str | Path, title: s
         ax.autoscale_view()
     last = flat[3]
     first = next(iter(results.values()))
-    draw_workspace(last, first.workspace)
+    draw_workspace(last, first.workspace, first.query)
     for name, r in results.items():
         draw_path(last, r.raw_path, name, PLANNER_COLOURS.get(name))
     legend(last)
@@ -241,13 +247,15 @@ def plot_convergence(
 
 
 def plot_category(
-    maps: list[tuple[str, Workspace, Mapping[str, ArrayLike]]], out: str | Path, title: str = ""
+    maps: list[tuple[str, Workspace, Query, Mapping[str, ArrayLike]]],
+    out: str | Path,
+    title: str = "",
 ) -> None:
     """One row of maps of a category, each with every planner's path (for the benchmark)."""
     n = max(len(maps), 1)
     fig, axes = plt.subplots(1, n, figsize=(4 * n, 4.4), squeeze=False)
-    for ax, (name, ws, paths) in zip(axes[0], maps, strict=False):
-        draw_workspace(ax, ws)
+    for ax, (name, ws, query, paths) in zip(axes[0], maps, strict=False):
+        draw_workspace(ax, ws, query)
         for planner, p in paths.items():
             draw_path(ax, p, planner, PLANNER_COLOURS.get(planner))
         ax.set_title(name, fontsize=9)

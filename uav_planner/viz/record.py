@@ -25,7 +25,7 @@ import rerun as rr
 from numpy.typing import NDArray
 
 from ..geometry.raster import Raster, obstacle_mask
-from ..geometry.workspace import Workspace
+from ..geometry.workspace import Query, Workspace
 from ..planning.engine import Observer, SearchResult
 from ..planning.planners import PlanResult
 from ..planning.samplers import Ellipse, Source
@@ -81,10 +81,11 @@ class RerunRecorder(Observer):
         self._nodes: list[NDArray[np.float64]] = []
         self._parents: list[int] = []
 
-    def on_start(self, ws: Workspace) -> None:
-        """Log the static layers of ``ws``: fence, zones, start, goal and the obstacle grid."""
+    def on_start(self, ws: Workspace, query: Query) -> None:
+        """Log the static layers: fence, zones, start, goal and the obstacle grid."""
         self.ws = ws
-        self._nodes, self._parents = [ws.start.copy()], [-1]
+        self.query = query
+        self._nodes, self._parents = [query.start.copy()], [-1]
         rec = self.rec
         rec.log("world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True)
         rec.log(
@@ -99,12 +100,12 @@ class RerunRecorder(Observer):
         )
         rec.log(
             "world/start",
-            rr.Points2D([ws.start], radii=2.0, colors=[(255, 0, 0)], labels=["start"]),
+            rr.Points2D([query.start], radii=2.0, colors=[(255, 0, 0)], labels=["start"]),
             static=True,
         )
         rec.log(
             "world/goal",
-            rr.Points2D([ws.goal], radii=2.0, colors=[(0, 170, 0)], labels=["goal"]),
+            rr.Points2D([query.goal], radii=2.0, colors=[(0, 170, 0)], labels=["goal"]),
             static=True,
         )
         raster = Raster.for_workspace(ws)
@@ -156,7 +157,7 @@ class RerunRecorder(Observer):
         """Log the new best path and its informed ellipse."""
         self.rec.set_time("iteration", sequence=iteration)
         self.rec.log("world/path/best", rr.LineStrips2D([path], radii=0.8, colors=[(255, 200, 0)]))
-        e = Ellipse.informed(self.ws.start, self.ws.goal, cost)
+        e = Ellipse.informed(self.query.start, self.query.goal, cost)
         t = np.linspace(0.0, 2 * math.pi, 97)
         ca, sa = math.cos(e.angle), math.sin(e.angle)
         u, v = e.a * np.cos(t), e.b * np.sin(t)
