@@ -264,7 +264,7 @@ def _ompl_installed() -> bool:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench.runner import BenchConfig, run_bench, tables, write_outputs
+    from .bench.runner import BenchConfig, category_table, run_bench, write_outputs
 
     if args.runs < 1 or args.iterations < 1:
         raise UavPlannerError("--runs and --iterations must be ≥ 1")
@@ -284,7 +284,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     )
     result = run_bench(config)
     write_outputs(result, config.out_dir)
-    print(tables(result.rows).split("## Per category")[1].split("\n", 1)[1].strip())
+    print(category_table(result.rows), end="")
     print(f"wrote {config.out_dir}/runs.csv, tables.md and {len(result.maps)} map figures")
     return 0
 

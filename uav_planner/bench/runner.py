@@ -344,6 +344,49 @@ def _fmt(values: np.ndarray, scale: float = 1.0, digits: int = 1) -> str:
     return f"{v.mean():.{digits}f} ± {v.std():.{digits}f}"
 
 
+def _median(v: np.ndarray, scale: float = 1.0, d: int = 1) -> str:
+    f = v[np.isfinite(v)]
+    return f"{np.median(f) * scale:.{d}f}" if len(f) else "–"
+
+
+def category_table(rows: list[dict[str, Any]]) -> str:
+    """The per-category summary (medians over maps × runs) as a Markdown table.
+
+    Parameters
+    ----------
+    rows
+        Benchmark rows as in ``runs.csv``.
+
+    Returns
+    -------
+    str
+        The header, the separator and one line per category and planner, each ending in a
+        newline: length / optimum, path length (m), time (ms), smoothness (rad), success (%).
+    """
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    out = io.StringIO()
+    out.write(
+        "| category | planner | length / optimum | path length (m) | time (ms) | smoothness (rad) | success |\n"
+    )
+    out.write("|---|---|---|---|---|---|---|\n")
+    for c in dict.fromkeys(r["category"] for r in rows):
+        for p in planners:
+            sel = [r for r in rows if r["category"] == c and r["planner"] == p]
+            if not sel:
+                continue
+            col = {
+                k: np.array([r[k] for r in sel], dtype=float)
+                for k in ("length_ratio", "path_length", "planning_time_s", "smoothness_rad")
+            }
+            ok = np.array([r["success"] for r in sel], dtype=float)
+            out.write(
+                f"| {c} | {p} | {_median(col['length_ratio'], 1, 3)} | "
+                f"{_median(col['path_length'])} | {_median(col['planning_time_s'], 1e3, 2)} | "
+                f"{_median(col['smoothness_rad'], 1, 2)} | {100 * ok.mean():.0f} % |\n"
+            )
+    return out.getvalue()
+
+
 def tables(rows: list[dict[str, Any]]) -> str:
     """The paper's per-map table and the per-category summary, as Markdown."""
     maps = list(dict.fromkeys(r["map"] for r in rows))
@@ -371,28 +414,7 @@ def tables(rows: list[dict[str, Any]]) -> str:
                 f"{100 * col['success'].mean():.0f} % |\n"
             )
     out.write("\n## Per category (medians over maps × runs)\n\n")
-    out.write(
-        "| category | planner | length / optimum | path length (m) | time (ms) | smoothness (rad) | success |\n"
-    )
-    out.write("|---|---|---|---|---|---|---|\n")
-    for c in dict.fromkeys(r["category"] for r in rows):
-        for p in planners:
-            sel = [r for r in rows if r["category"] == c and r["planner"] == p]
-            if not sel:
-                continue
-            ratio = np.array([r["length_ratio"] for r in sel], dtype=float)
-            length = np.array([r["path_length"] for r in sel], dtype=float)
-            t = np.array([r["planning_time_s"] for r in sel], dtype=float)
-            s = np.array([r["smoothness_rad"] for r in sel], dtype=float)
-            ok = np.array([r["success"] for r in sel], dtype=float)
-
-            def med(v: np.ndarray, scale: float = 1.0, d: int = 1) -> str:
-                f = v[np.isfinite(v)]
-                return f"{np.median(f) * scale:.{d}f}" if len(f) else "–"
-
-            out.write(
-                f"| {c} | {p} | {med(ratio, 1, 3)} | {med(length)} | {med(t, 1e3, 2)} | {med(s, 1, 2)} | {100 * ok.mean():.0f} % |\n"
-            )
+    out.write(category_table(rows))
     return out.getvalue()
 
 
