@@ -12,6 +12,7 @@ from uav_planner.io import load_mission
 from uav_planner.mavlink.client import connect
 from uav_planner.mavlink.upload import upload_plan
 from uav_planner.planning.planners import Planner
+from uav_planner.sim.flight import check_flight
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,11 +32,10 @@ def test_planned_flight_stays_in_free_space(make_sim: MakeSim) -> None:
         vehicle.arm()
         vehicle.start_mission()
         flight = vehicle.follow(sent.counts["mission"] - 1, timeout_s=20.0)
-    ws = result.workspace
-    track = ws.frame.to_local(flight.positions[:, :2])
-    assert len(track) > 50
-    assert ws.path_violations(track) == []  # fence kept, every no-fly zone (with clearance) avoided
-    assert flight.reached[-1] == sent.counts["mission"] - 1
+    check = check_flight(flight, result.workspace)
+    assert len(check.track) > 50
+    assert check.ok  # fence kept, every no-fly zone (with clearance) avoided
+    assert check.reached[-1] == sent.counts["mission"] - 1
 
 
 def test_demo_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

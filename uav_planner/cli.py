@@ -192,6 +192,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .mavlink.client import connect
     from .mavlink.upload import upload_plan
     from .planning.planners import Planner
+    from .sim.flight import check_flight
     from .sim.vehicle import SimConfig, SimVehicle
     from .viz.plot import plot_plan
     from .viz.record import RerunRecorder
@@ -209,7 +210,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(
         f"planned {mission.name!r} with {planner.name}: {result.smoothed.length_m:.1f} m "
         f"(raw {result.raw.length_m:.1f} m, straight line "
-        f"{float(np.hypot(*(result.workspace.goal - result.workspace.start))):.1f} m) in "
+        f"{float(np.hypot(*(result.raw_path[-1] - result.raw_path[0]))):.1f} m) in "
         f"{1000 * result.planning_time_s:.1f} ms, {len(result.smoothed_path)} waypoints"
     )
     print(
@@ -239,21 +240,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             flight = vehicle.follow(sent.counts["mission"] - 1, timeout_s=args.flight_timeout)
     finally:
         sim.stop()
-    ws = result.workspace
-    track = ws.frame.to_local(flight.positions[:, :2])
-    bad = ws.path_violations(track)
-    flown = float(np.hypot(*np.diff(track, axis=0).T).sum())
+    check = check_flight(flight, result.workspace)
     print(
-        f"simulated flight: {len(track)} streamed positions over {flown:.0f} m, items reached "
-        f"{list(flight.reached)}; "
+        f"simulated flight: {len(check.track)} streamed positions over {check.flown_m:.0f} m, "
+        f"items reached {list(check.reached)}; "
         + (
             "every leg inside the fence and clear of every no-fly zone"
-            if not bad
-            else f"{len(bad)} legs OUTSIDE free space"
+            if check.ok
+            else f"{len(check.violations)} legs OUTSIDE free space (legs {list(check.violations)})"
         )
     )
-    if bad:
-        raise PlanningError(f"the simulated flight left the free space on {len(bad)} legs")
+    if not check.ok:
+        raise PlanningError(
+            f"the simulated flight left the free space on {len(check.violations)} legs"
+        )
     return 0
 
 
