@@ -7,7 +7,7 @@ import socket
 import pytest
 
 from uav_planner.errors import MavlinkError, MavlinkResult
-from uav_planner.mavlink.wire import open_link
+from uav_planner.mavlink.wire import open_link, parse_link_url
 
 
 def _reusable_socket() -> socket.socket:
@@ -54,3 +54,34 @@ def test_udpin_link_still_talks() -> None:
     finally:
         server.close()
         client.close()
+
+
+@pytest.mark.parametrize(
+    ("url", "device", "baud"),
+    [
+        ("udpin:127.0.0.1:0", "udpin:127.0.0.1:0", 115200),
+        ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14550", 115200),
+        ("tcp:127.0.0.1:5760", "tcp:127.0.0.1:5760", 115200),
+        ("/dev/ttyACM0", "/dev/ttyACM0", 115200),
+        ("/dev/ttyACM0,57600", "/dev/ttyACM0", 57600),
+    ],
+)
+def test_link_urls_split_into_device_and_baud(url: str, device: str, baud: int) -> None:
+    assert parse_link_url(url) == (device, baud)
+
+
+@pytest.mark.parametrize(
+    ("url", "message"),
+    [
+        ("udpout:127.0.0.1", "expected udpout:HOST:PORT"),
+        ("tcp::5760", "expected tcp:HOST:PORT"),
+        ("udpin:127.0.0.1:65536", "port 65536 is outside [0, 65535]"),
+        ("tcp:127.0.0.1:0", "port 0 is outside [1, 65535]"),
+        ("/dev/ttyACM0,0", "bad baud rate '0'"),
+    ],
+)
+def test_malformed_link_urls_are_refused_before_opening(url: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message.replace("[", r"\[")):
+        parse_link_url(url)
+    with pytest.raises(MavlinkError, match="CONNECTION_FAILED"):
+        open_link(url, source_system=1, source_component=1)

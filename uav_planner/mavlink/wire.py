@@ -53,6 +53,48 @@ def signing_key(text: str) -> bytes:
     return hashlib.sha256(text.encode("utf-8")).digest()
 
 
+_NETWORK_SCHEMES = ("udpin", "udpout", "udp", "udpbcast", "tcp", "tcpin")
+_LISTENING_SCHEMES = ("udpin", "udp", "tcpin")  # port 0: the system picks a free one
+
+
+def parse_link_url(url: str) -> tuple[str, int]:
+    """Check a connection string's form and split it into pymavlink's device and baud rate.
+
+    Parameters
+    ----------
+    url
+        ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``udp:``, ``udpbcast:``, ``tcp:`` or
+        ``tcpin:HOST:PORT``, or a serial device with an optional baud rate, ``/dev/ttyACM0,57600``.
+
+    Returns
+    -------
+    tuple of str and int
+        The device string for ``mavutil.mavlink_connection`` and the baud rate (115200 unless
+        given; network links ignore it).
+
+    Raises
+    ------
+    ValueError
+        A network form without ``HOST:PORT``, a port outside 1–65535 (0–65535 where we listen),
+        or a baud rate that is not a positive integer.
+    """
+    scheme, colon, rest = url.partition(":")
+    if colon and scheme in _NETWORK_SCHEMES:
+        host, colon, port_text = rest.rpartition(":")
+        if not (colon and host and port_text.isdecimal()):
+            raise ValueError(f"expected {scheme}:HOST:PORT, got {url!r}")
+        low = 0 if scheme in _LISTENING_SCHEMES else 1
+        if not low <= int(port_text) <= 65535:
+            raise ValueError(f"port {port_text} is outside [{low}, 65535]")
+        return url, 115200
+    device, comma, baud_text = url.partition(",")
+    if not comma:
+        return url, 115200
+    if not (baud_text.isdecimal() and int(baud_text) > 0):
+        raise ValueError(f"bad baud rate {baud_text!r}")
+    return device, int(baud_text)
+
+
 def open_link(url: str, *, source_system: int, source_component: int) -> Any:
     """Open a pymavlink connection (``udpin:``, ``udpout:``, ``tcp:``, ``tcpin:``, serial ``DEV,BAUD``).
 
@@ -61,15 +103,10 @@ def open_link(url: str, *, source_system: int, source_component: int) -> Any:
     MavlinkError
         ``CONNECTION_FAILED`` if the address is malformed or cannot be opened.
     """
-    device, baud = url, 115200
-    if "," in url and not url.startswith(("udp", "tcp")):
-        device, _, baud_text = url.partition(",")
-        try:
-            baud = int(baud_text)
-        except ValueError:
-            raise MavlinkError(
-                MavlinkResult.CONNECTION_FAILED, f"connect({url})", f"bad baud rate {baud_text!r}"
-            ) from None
+    try:
+        device, baud = parse_link_url(url)
+    except ValueError as e:
+        raise MavlinkError(MavlinkResult.CONNECTION_FAILED, f"connect({url})", str(e)) from None
     try:
         link = mavutil.mavlink_connection(
             device,
