@@ -63,14 +63,14 @@ def test_plan_and_bench_take_a_weights_file(
     own.write_bytes(Weights.DEFAULT.path.read_bytes())
     assert main(["plan", mission, "--planner", "neural-rrt-star", "--weights", str(own)]) == 0
     missing = tmp_path / "none.pt"
-    assert main(["plan", mission, "--planner", "neural-rrt-star", "--weights", str(missing)]) == 1
+    assert main(["plan", mission, "--planner", "neural-rrt-star", "--weights", str(missing)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "none.pt: no such weights file" in err[0] and "train" in err[0]
     args = ["bench", "--maps", str(tmp_path / "maps"), "--runs", "1", "--no-ompl"]
     (tmp_path / "maps").mkdir()
     (tmp_path / "maps" / "sparse_1.json").write_text(Path(mission).read_text())
     args += ["--planners", "neural-rrt-star", "--out", str(tmp_path / "b"), "--no-progress"]
-    assert main([*args, "--weights", str(missing)]) == 1
+    assert main([*args, "--weights", str(missing)]) == 2
     assert main([*args, "--weights", str(own)]) == 0
     assert (tmp_path / "b" / "runs.csv").is_file()
 

@@ -70,7 +70,9 @@ class PlanningError(UavPlannerError):
 
 
 class ModelError(UavPlannerError):
-    """A heatmap model file is missing, corrupt or of the wrong shape."""
+    """A heatmap model file is missing, corrupt or of the wrong shape; bad input (exit code 2)."""
+
+    exit_code = 2
 
 
 class MavlinkResult(IntEnum):
