@@ -1,8 +1,9 @@
 """The ``uav-planner`` command line: a thin layer over the Python API.
 
-Every sub-command is a ``_cmd_<name>(args) -> int`` function registered in :func:`build_parser`.
-Errors of this package print one line on stderr and exit non-zero (2 for bad input); they never
-show a traceback.
+Every sub-command is a ``_cmd_<name>(args) -> int`` function and an ``_add_<name>(sub)`` parser
+registered in :func:`build_parser`; the parser range-checks every option. Every failure prints one
+line on stderr, never a traceback, and exits 2 for bad input, 1 for a runtime failure (see
+:func:`main`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 from shapely.geometry import LineString
@@ -36,6 +37,10 @@ def _latlon(text: str) -> LatLon:
         lat, lon = (float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected LAT,LON in degrees, got {text!r}") from None
+    if not -90.0 <= lat <= 90.0:
+        raise argparse.ArgumentTypeError(f"latitude {lat:g} is out of range [-90, 90]")
+    if not -180.0 <= lon <= 180.0:
+        raise argparse.ArgumentTypeError(f"longitude {lon:g} is out of range [-180, 180]")
     return lat, lon
 
 
@@ -70,36 +75,32 @@ def _radius(text: str) -> float | str:
     if text == "auto":
         return text
     try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected metres or 'auto', got {text!r}") from None
+        return _POSITIVE(text)
+    except argparse.ArgumentTypeError as e:
+        raise argparse.ArgumentTypeError(f"{e}, or 'auto'") from None
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .errors import PlanningError
-    from .io.export import OUTPUT_SUFFIXES, write_mission
+    from .io.export import write_mission
     from .planning.planners import Planner, PlannerOptions
     from .planning.smoothing import SmoothingOptions
 
-    if args.out and Path(args.out).suffix.lower() not in OUTPUT_SUFFIXES:
-        raise UavPlannerError(f"--out {args.out}: use a {', '.join(OUTPUT_SUFFIXES)} file")
     mission = load_mission(
         args.mission, goal=args.goal, clearance_m=args.clearance, altitude_m=args.altitude
     )
-    try:
-        options = PlannerOptions(
-            iterations=args.iterations,
-            step_m=args.step,
-            rewire_radius_m=args.rewire_radius,
-            time_budget_s=args.time_budget,
-            stop_at_first=args.first_solution,
-            alpha=args.alpha,
-            smoothing=SmoothingOptions(
-                turn_radius_m=args.turn_radius, waypoint_spacing_m=args.waypoint_spacing
-            ),
-        )
-    except ValueError as e:
-        raise UavPlannerError(f"invalid option: {e}") from None
+    # The parser has range-checked every option, so these cannot refuse them.
+    options = PlannerOptions(
+        iterations=args.iterations,
+        step_m=args.step,
+        rewire_radius_m=args.rewire_radius,
+        time_budget_s=args.time_budget,
+        stop_at_first=args.first_solution,
+        alpha=args.alpha,
+        smoothing=SmoothingOptions(
+            turn_radius_m=args.turn_radius, waypoint_spacing_m=args.waypoint_spacing
+        ),
+    )
     weights = Path(args.weights) if args.weights else None
     planner = Planner(args.planner, options, seed=args.seed, weights=weights)
     recorder = None
@@ -177,8 +178,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     return 0
 
-
-WEIGHTS_HELP = "heatmap weights file from `uav-planner train` (default: the shipped model)"
 
 DEFAULT_MISSION = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
 """The bundled default mission (in a source checkout)."""
@@ -266,10 +265,6 @@ def _ompl_installed() -> bool:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench.runner import BenchConfig, category_table, run_bench, write_outputs
 
-    if args.runs < 1 or args.iterations < 1:
-        raise UavPlannerError("--runs and --iterations must be ≥ 1")
-    if args.time_budget is not None and not args.time_budget > 0:
-        raise UavPlannerError(f"--time-budget must be > 0 s, got {args.time_budget:g}")
     config = BenchConfig(
         maps_dir=Path(args.maps),
         out_dir=Path(args.out),
@@ -454,9 +449,11 @@ def _number(
         try:
             v = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+            expected = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
         if not (low < v if open_low else low <= v) or not (v < high if open_high else v <= high):
-            left, right = "(" if open_low else "[", ")" if open_high else "]"
+            left = "(" if open_low else "["
+            right = ")" if open_high or math.isinf(high) else "]"
             raise argparse.ArgumentTypeError(f"{text} is outside {left}{low:g}, {high:g}{right}")
         return v
 
@@ -467,40 +464,240 @@ _POSITIVE = _number(float, 0.0, open_low=True, open_high=True)
 _NON_NEGATIVE = _number(float, 0.0, open_high=True)
 _LOSS = _number(float, 0.0, high=1.0, open_high=True)
 _FRACTION = _number(float, 0.0, high=1.0)
+_OPEN_FRACTION = _number(float, 0.0, high=1.0, open_low=True, open_high=True)
+_COUNT = _number(int, 1)
+_NATURAL = _number(int, 0)
+
+
+def _file(*suffixes: str) -> Callable[[str], str]:
+    """An argparse type: a file name ending in one of ``suffixes`` (any case)."""
+
+    def parse(text: str) -> str:
+        if Path(text).suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text}: use a {', '.join(suffixes)} file")
+        return text
+
+    return parse
+
+
+def _link_url(text: str) -> str:
+    """An argparse type: a MAVLink connection string (checked, not opened)."""
+    from .mavlink.wire import parse_link_url
+
+    try:
+        parse_link_url(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
+def _key(text: str) -> str:
+    """An argparse type: a MAVLink 2 signing key, 64 hex digits or a passphrase (not empty)."""
+    if not text:
+        raise argparse.ArgumentTypeError("the signing key is empty")
+    return text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr, as the package's own errors are."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Ends each option's help with its default; options without one explain it in words."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if (
+            not action.option_strings
+            or "%(default)" in text
+            or default is None
+            or default is False
+            or default is argparse.SUPPRESS
+        ):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+_Commands = argparse._SubParsersAction  # the type of ``add_subparsers()``
+
+
+def _command(
+    sub: _Commands, name: str, text: str, func: Callable[[argparse.Namespace], int]
+) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        name, help=text, description=text, formatter_class=_DefaultsFormatter
+    )
+    p.set_defaults(func=func)
+    return p
+
+
+_WEIGHTS_HELP = "heatmap weights file from `uav-planner train` (default: the shipped model)"
+
+
+def _add_validate(sub: _Commands) -> None:
+    p = _command(sub, "validate", "check a mission file and summarise it", _cmd_validate)
+    p.add_argument("mission", help="a .plan, .geojson or local-map .json file")
+    p.add_argument("--goal", type=_latlon, help="LAT,LON, degrees (default: the file's goal)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _add_plan(sub: _Commands) -> None:
+    from .io.export import OUTPUT_SUFFIXES
+    from .planning.planners import RECIPES
+
+    p = _command(sub, "plan", "plan a route for a mission and write it", _cmd_plan)
+    p.add_argument("mission", help="a .plan, .geojson or local-map .json file")
+    p.add_argument(
+        "--planner", default="neural-informed-rrt-star", choices=list(RECIPES), help="the planner"
+    )
+    p.add_argument("--iterations", type=_COUNT, default=1000, help="RRT* iterations")
+    p.add_argument("--step", type=_POSITIVE, help="steering step, m (default: 10 grid cells)")
+    p.add_argument(
+        "--rewire-radius", type=_radius, help="rewiring radius, m or 'auto' (default: the step)"
+    )
+    p.add_argument("--seed", type=_NATURAL, default=0, help="random seed")
+    p.add_argument(
+        "--time-budget",
+        type=_POSITIVE,
+        help="wall-clock budget, s, inference included (default: none, --iterations bounds it)",
+    )
+    p.add_argument("--first-solution", action="store_true", help="stop at the first path found")
+    p.add_argument("--alpha", type=_FRACTION, default=0.5, help="weight of the learned heatmap")
+    p.add_argument("--weights", help=_WEIGHTS_HELP)
+    p.add_argument("--goal", type=_latlon, help="LAT,LON, degrees (default: the file's goal)")
+    p.add_argument(
+        "--clearance",
+        type=_NON_NEGATIVE,
+        help="clearance from zones and fence, m (default: the file's)",
+    )
+    p.add_argument(
+        "--altitude", type=_NON_NEGATIVE, help="altitude above home, m (default: the file's)"
+    )
+    p.add_argument(
+        "--turn-radius",
+        type=_NON_NEGATIVE,
+        default=5.0,
+        help="corner radius of the smoothed path, m",
+    )
+    p.add_argument(
+        "--waypoint-spacing",
+        type=_POSITIVE,
+        help="longest leg between waypoints, m (default: no extra waypoints)",
+    )
+    p.add_argument(
+        "--final-action",
+        choices=[a.value for a in FinalAction],
+        default="land",
+        help="what the vehicle does at the goal",
+    )
+    p.add_argument(
+        "--flavour", choices=[f.value for f in Flavour], default="px4", help="autopilot conventions"
+    )
+    p.add_argument("--no-fence", action="store_true", help="leave the geofence out of a .plan")
+    p.add_argument(
+        "--out",
+        type=_file(*OUTPUT_SUFFIXES),
+        help="write the route: .plan, .waypoints or .geojson (default: write nothing)",
+    )
+    p.add_argument(
+        "--record", type=_file(".rrd"), help="write a rerun recording (.rrd) (default: none)"
+    )
+    p.add_argument("--plot", type=_file(".png"), help="write a PNG figure (default: none)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_link_options(p, "--upload", own_output=False)
+
+
+def _add_demo(sub: _Commands) -> None:
+    from .planning.planners import RECIPES
+
+    text = "the main job end to end on the bundled default mission"
+    p = _command(sub, "demo", text, _cmd_demo)
+    p.add_argument("--mission", default=str(DEFAULT_MISSION), help="the mission to fly")
+    p.add_argument(
+        "--planner", default="neural-informed-rrt-star", choices=list(RECIPES), help="the planner"
+    )
+    p.add_argument("--seed", type=_NATURAL, default=0, help="random seed")
+    p.add_argument("--out", default="demo-out", help="output folder")
+    p.add_argument(
+        "--time-scale",
+        type=_POSITIVE,
+        default=40.0,
+        help="simulated seconds per wall-clock second",
+    )
+    p.add_argument(
+        "--flight-timeout", type=_POSITIVE, default=60.0, help="longest simulated flight, s"
+    )
+    p.add_argument("--no-fly", action="store_true", help="stop after the upload")
+
+
+def _add_bench(sub: _Commands) -> None:
+    from .bench.runner import DEFAULT_MAPS
+
+    text = "the paper's benchmark over every planner and map"
+    p = _command(sub, "bench", text, _cmd_bench)
+    p.add_argument("--maps", default=str(DEFAULT_MAPS), help="folder of local-map JSON files")
+    p.add_argument("--runs", type=_COUNT, default=10, help="runs per planner per map")
+    p.add_argument("--planners", help="comma-separated planner names (default: all)")
+    p.add_argument("--iterations", type=_COUNT, default=1000, help="iterations per run")
+    p.add_argument(
+        "--time-budget",
+        type=_POSITIVE,
+        help="also run every planner on this wall-clock budget per run, s (default: no such runs)",
+    )
+    p.add_argument(
+        "--ompl",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="add OMPL's RRTstar, InformedRRTstar, BITstar (default: when the bench extra is installed)",
+    )
+    p.add_argument("--out", default="bench-out", help="output folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--record-dir",
+        help="write a rerun recording of run 0 per planner per map here (default: none)",
+    )
+    p.add_argument("--weights", help=_WEIGHTS_HELP)
 
 
 def _add_link_options(
     p: argparse.ArgumentParser, url_flag: str = "--connection", *, own_output: bool = True
 ) -> None:
+    required = url_flag == "--connection"
     p.add_argument(
         url_flag,
         dest="connection",
-        required=url_flag == "--connection",
+        required=required,
+        type=_link_url,
         metavar="URL",
-        help="pymavlink connection string, e.g. udpout:127.0.0.1:14550, tcp:HOST:PORT, /dev/ttyACM0,57600",
+        help="pymavlink connection string, e.g. udpout:127.0.0.1:14550, tcp:HOST:PORT, "
+        "/dev/ttyACM0,57600" + ("" if required else " (default: no upload)"),
     )
     p.add_argument(
         "--signing-key",
+        type=_key,
         metavar="KEY",
-        help="MAVLink 2 signing key: 64 hex digits or a passphrase (SHA-256, as MAVProxy)",
+        help="MAVLink 2 signing key: 64 hex digits or a passphrase (SHA-256, as MAVProxy) "
+        "(default: unsigned)",
     )
     p.add_argument(
         "--timeout",
         type=_POSITIVE,
         default=10.0,
         metavar="S",
-        help="seconds to wait for the vehicle's heartbeat (default 10)",
+        help="seconds to wait for the vehicle's heartbeat",
     )
     p.add_argument(
         "--step-timeout",
         type=_POSITIVE,
         default=1.5,
         metavar="S",
-        help="seconds each protocol step waits before retrying (default 1.5)",
+        help="seconds each protocol step waits before retrying",
     )
-    p.add_argument(
-        "--retries", type=_number(int, 0), default=5, help="retries per protocol step (default 5)"
-    )
+    p.add_argument("--retries", type=_NATURAL, default=5, help="retries per protocol step")
     p.add_argument(
         "--progress",
         action="store_true",
@@ -510,8 +707,9 @@ def _add_link_options(
         p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _add_mavlink_commands(sub: Any) -> None:
-    p = sub.add_parser("upload", help="upload a mission (and geofence) to a vehicle and verify it")
+def _add_upload(sub: _Commands) -> None:
+    text = "upload a mission (and geofence) to a vehicle and verify it"
+    p = _command(sub, "upload", text, _cmd_upload)
     p.add_argument("file", help="a .plan or .waypoints (QGC WPL 110) file")
     p.add_argument(
         "--fence", action="store_true", help="also upload the .plan's geofence and rally points"
@@ -520,70 +718,66 @@ def _add_mavlink_commands(sub: Any) -> None:
         "--no-verify", action="store_true", help="do not read the items back to compare them"
     )
     _add_link_options(p)
-    p.set_defaults(func=_cmd_upload)
 
-    p = sub.add_parser("download", help="read a vehicle's mission, geofence or rally points")
+
+def _add_download(sub: _Commands) -> None:
+    text = "read a vehicle's mission, geofence or rally points"
+    p = _command(sub, "download", text, _cmd_download)
     p.add_argument("--out", required=True, metavar="FILE", help="the .waypoints file to write")
     p.add_argument(
-        "--type",
-        choices=("mission", "fence", "rally"),
-        default="mission",
-        help="what to read (default mission)",
+        "--type", choices=("mission", "fence", "rally"), default="mission", help="what to read"
     )
     _add_link_options(p)
-    p.set_defaults(func=_cmd_download)
 
-    p = sub.add_parser(
-        "sim", help="run a simulated MAVLink autopilot to test ground stations against"
-    )
+
+def _add_sim(sub: _Commands) -> None:
+    text = "run a simulated MAVLink autopilot to test ground stations against"
+    p = _command(sub, "sim", text, _cmd_sim)
     p.add_argument(
         "--listen",
         default="udpin:127.0.0.1:14550",
+        type=_link_url,
         metavar="URL",
-        help="where the vehicle listens (default udpin:127.0.0.1:14550; tcpin:HOST:PORT for TCP)",
+        help="where the vehicle listens (tcpin:HOST:PORT for TCP)",
     )
     p.add_argument(
         "--flavour",
         choices=("ardupilot", "px4"),
         default="ardupilot",
-        help="autopilot conventions (default ardupilot)",
+        help="autopilot conventions",
     )
     p.add_argument(
-        "--loss",
-        type=_LOSS,
-        default=0.0,
-        metavar="F",
-        help="fraction of packets lost each way (default 0)",
+        "--loss", type=_LOSS, default=0.0, metavar="F", help="fraction of packets lost each way"
     )
     p.add_argument(
         "--duplicate",
         type=_FRACTION,
         default=0.0,
         metavar="F",
-        help="fraction of packets delivered twice (default 0)",
+        help="fraction of packets delivered twice",
     )
     p.add_argument(
         "--delay",
         type=_NON_NEGATIVE,
         default=0.0,
         metavar="S",
-        help="latency added to every packet, seconds (default 0)",
+        help="latency added to every packet, seconds",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the fault injection (default 0)")
+    p.add_argument("--seed", type=_NATURAL, default=0, help="seed of the fault injection")
     p.add_argument(
         "--signing-key",
+        type=_key,
         metavar="KEY",
-        help="require MAVLink 2 signing with this key (64 hex digits or a passphrase)",
+        help="require MAVLink 2 signing with this key (64 hex digits or a passphrase) "
+        "(default: unsigned)",
     )
-    p.add_argument(
-        "--speed", type=_POSITIVE, default=10.0, metavar="M/S", help="flight speed (default 10)"
-    )
+    p.add_argument("--speed", type=_POSITIVE, default=10.0, metavar="M/S", help="flight speed")
     p.add_argument(
         "--time-scale",
         type=_POSITIVE,
         default=1.0,
         metavar="X",
-        help="simulated seconds per wall-clock second (default 1)",
+        help="simulated seconds per wall-clock second",
     )
     p.add_argument(
         "--duration",
@@ -591,10 +785,8 @@ def _add_mavlink_commands(sub: Any) -> None:
         metavar="S",
         help="stop after this many seconds (default: run until interrupted)",
     )
-    p.set_defaults(func=_cmd_sim)
 
 
-# -- end of MAVLink commands -----------------------------------------------------------------
 # --- learning: dataset and train (torch is imported only inside these commands) ---
 
 
@@ -645,153 +837,98 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_learning_commands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("dataset", help="generate A*-labelled training maps for the U-Net")
-    p.add_argument("--maps", type=int, required=True, help="number of random maps")
-    p.add_argument("--pairs-per-map", type=int, default=3, help="start-goal pairs per map")
+def _add_dataset(sub: _Commands) -> None:
+    text = "generate A*-labelled training maps for the U-Net"
+    p = _command(sub, "dataset", text, _cmd_dataset)
+    p.add_argument("--maps", type=_COUNT, required=True, help="number of random maps")
+    p.add_argument("--pairs-per-map", type=_COUNT, default=3, help="start-goal pairs per map")
     p.add_argument("--out", required=True, help="output folder (shards + manifest.json)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes")
-    p.add_argument("--seed", type=int, default=0, help="first map seed (training range)")
-    p.add_argument("--clearance-px", type=float, default=0.0, help="A* clearance, cells")
+    p.add_argument("--workers", type=_COUNT, default=1, help="worker processes")
+    p.add_argument("--seed", type=_NATURAL, default=0, help="first map seed (training range)")
+    p.add_argument("--clearance-px", type=_NON_NEGATIVE, default=0.0, help="A* clearance, cells")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_dataset)
 
-    p = sub.add_parser("train", help="train the heatmap U-Net on a dataset folder")
+
+def _add_train(sub: _Commands) -> None:
+    p = _command(sub, "train", "train the heatmap U-Net on a dataset folder", _cmd_train)
     p.add_argument("--data", required=True, help="dataset folder from `uav-planner dataset`")
     p.add_argument("--out", required=True, help="weights file to write (.pt)")
-    p.add_argument("--encoder", choices=["compact", "resnet50"], default="compact")
-    p.add_argument("--epochs", type=int, default=10)
-    p.add_argument("--lr", type=float, default=2e-3, help="Adam learning rate")
-    p.add_argument("--batch-size", type=int, default=16)
-    p.add_argument("--val-fraction", type=float, default=0.1, help="share of maps for validation")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
-    p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
-    p.add_argument("--bce-weight", type=float, default=0.0, help="add this × BCE to the Dice loss")
+    p.add_argument(
+        "--encoder", choices=("compact", "resnet50"), default="compact", help="U-Net encoder"
+    )
+    p.add_argument("--epochs", type=_COUNT, default=10, help="training epochs")
+    p.add_argument("--lr", type=_POSITIVE, default=2e-3, help="Adam learning rate")
+    p.add_argument("--batch-size", type=_COUNT, default=16, help="samples per batch")
+    p.add_argument(
+        "--val-fraction", type=_OPEN_FRACTION, default=0.1, help="share of maps for validation"
+    )
+    p.add_argument("--seed", type=_NATURAL, default=0, help="random seed")
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu", help="torch device")
+    p.add_argument("--threads", type=_COUNT, default=2, help="torch CPU threads")
+    p.add_argument(
+        "--max-minutes",
+        type=_POSITIVE,
+        help="stop after this wall time, minutes (default: run every epoch)",
+    )
+    p.add_argument(
+        "--bce-weight", type=_NON_NEGATIVE, default=0.0, help="add this × BCE to the Dice loss"
+    )
     p.add_argument(
         "--precision",
+        choices=("fp32", "bf16"),
         default="fp32",
-        help="fp32, or bf16: forward pass under bfloat16 autocast (about 2x faster on AMX CPUs)",
+        help="bf16: forward pass under bfloat16 autocast (about 2x faster on AMX CPUs)",
     )
     p.add_argument("--resume", action="store_true", help="continue from OUT's checkpoint")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_train)
-
-
-# --- end learning ---
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command."""
-    parser = argparse.ArgumentParser(
+    """The argument parser with every sub-command; a bad option is one line on stderr, exit 2."""
+    parser = _Parser(
         prog="uav-planner",
         description="Plan safe UAV routes around no-fly zones and send them to an autopilot.",
+        formatter_class=_DefaultsFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    p = sub.add_parser("validate", help="check a mission file and summarise it")
-    p.add_argument("mission", help="a .plan, .geojson or local-map .json file")
-    p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_cmd_validate)
-
-    from .planning.planners import RECIPES
-
-    p = sub.add_parser("plan", help="plan a route for a mission and write it")
-    p.add_argument("mission", help="a .plan, .geojson or local-map .json file")
-    p.add_argument(
-        "--planner",
-        default="neural-informed-rrt-star",
-        choices=list(RECIPES),
-        help="default: %(default)s",
-    )
-    p.add_argument("--iterations", type=int, default=1000, help="RRT* iterations (default 1000)")
-    p.add_argument("--step", type=float, help="steering step, m (default: 10 grid cells)")
-    p.add_argument(
-        "--rewire-radius", type=_radius, help="rewiring radius, m or 'auto' (default: the step)"
-    )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--time-budget", type=float, help="wall-clock budget, s (inference included)")
-    p.add_argument("--first-solution", action="store_true", help="stop at the first path found")
-    p.add_argument(
-        "--alpha", type=float, default=0.5, help="weight of the learned heatmap (default 0.5)"
-    )
-    p.add_argument("--weights", help=WEIGHTS_HELP)
-    p.add_argument("--goal", type=_latlon, help="LAT,LON overriding the file's goal")
-    p.add_argument(
-        "--clearance", type=float, help="clearance from zones and fence, m (overrides the file)"
-    )
-    p.add_argument("--altitude", type=float, help="altitude above home, m (overrides the file)")
-    p.add_argument(
-        "--turn-radius", type=float, default=5.0, help="corner radius of the smoothed path, m"
-    )
-    p.add_argument("--waypoint-spacing", type=float, help="longest leg between waypoints, m")
-    p.add_argument("--final-action", choices=[a.value for a in FinalAction], default="land")
-    p.add_argument(
-        "--flavour", choices=[f.value for f in Flavour], default="px4", help="autopilot conventions"
-    )
-    p.add_argument("--no-fence", action="store_true", help="leave the geofence out of a .plan")
-    p.add_argument("--out", help="write the route: .plan, .waypoints or .geojson")
-    p.add_argument("--record", help="write a rerun recording (.rrd)")
-    p.add_argument("--plot", help="write a PNG figure")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    _add_link_options(p, "--upload", own_output=False)
-    p.set_defaults(func=_cmd_plan)
-
-    p = sub.add_parser("demo", help="the main job end to end on the bundled default mission")
-    p.add_argument(
-        "--mission", default=str(DEFAULT_MISSION), help="default: the bundled default.plan"
-    )
-    p.add_argument("--planner", default="neural-informed-rrt-star", choices=list(RECIPES))
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--out", default="demo-out", help="output folder (default demo-out)")
-    p.add_argument(
-        "--time-scale", type=float, default=40.0, help="simulated flight speed-up (default 40)"
-    )
-    p.add_argument("--flight-timeout", type=float, default=60.0, help="longest simulated flight, s")
-    p.add_argument("--no-fly", action="store_true", help="stop after the upload")
-    p.set_defaults(func=_cmd_demo)
-
-    from .bench.runner import DEFAULT_MAPS
-
-    p = sub.add_parser("bench", help="the paper's benchmark over every planner and map")
-    p.add_argument("--maps", default=str(DEFAULT_MAPS), help="folder of local-map JSON files")
-    p.add_argument("--runs", type=int, default=10, help="runs per planner per map (default 10)")
-    p.add_argument("--planners", help="comma-separated planner names (default: all)")
-    p.add_argument("--iterations", type=int, default=1000, help="iterations per run (default 1000)")
-    p.add_argument(
-        "--time-budget",
-        type=float,
-        help="also run every planner on this wall-clock budget per run, s",
-    )
-    p.add_argument(
-        "--ompl",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="add OMPL's RRTstar, InformedRRTstar, BITstar (default: when the bench extra is installed)",
-    )
-    p.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--record-dir", help="write a rerun recording of run 0 per planner per map here")
-    p.add_argument("--weights", help=WEIGHTS_HELP)
-    p.set_defaults(func=_cmd_bench)
-    _add_mavlink_commands(sub)
-    _add_learning_commands(sub)
+    for add in (
+        _add_validate,
+        _add_plan,
+        _add_demo,
+        _add_bench,
+        _add_upload,
+        _add_download,
+        _add_sim,
+        _add_dataset,
+        _add_train,
+    ):
+        add(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    """Run the CLI and return its exit code.
+
+    0: done. 1: a runtime failure (no path found, a MAVLink transfer refused or timed out, a
+    simulated flight that left free space). 2: bad input (an option out of range, a mission,
+    weights or dataset file that cannot be used, a file that cannot be read or written).
+    130: interrupted. Every failure is one line on stderr, never a traceback.
+    """
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # --help, --version, or a bad option (already reported)
+        return int(e.code or 0)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
     try:
         return int(args.func(args))
     except UavPlannerError as e:
         print(f"uav-planner {args.command}: error: {e}", file=sys.stderr)
         return e.exit_code
+    except OSError as e:
+        print(f"uav-planner {args.command}: error: {e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"uav-planner {args.command}: interrupted", file=sys.stderr)
         return 130
