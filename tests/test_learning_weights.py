@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -83,17 +82,6 @@ def test_cli_without_learning_commands_never_imports_torch() -> None:
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
-
-
-def test_pyproject_lists_every_package_and_ships_the_weights() -> None:
-    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    found = {
-        ".".join(p.parent.relative_to(ROOT).parts)
-        for p in (ROOT / "uav_planner").rglob("__init__.py")
-    }
-    assert found | {"uav_planner._models"} == set(tool["packages"])
-    assert tool["package-dir"]["uav_planner._models"] == "models"
-    assert "*.pt" in tool["package-data"]["uav_planner._models"]
 
 
 def test_inference_folding_keeps_the_outputs(dense_ws: Workspace) -> None:

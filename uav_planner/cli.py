@@ -26,6 +26,7 @@ from .geometry.workspace import Workspace
 from .io import load_mission
 from .mavlink.items import FinalAction, Flavour
 from .mission import LatLon
+from .shipped import shipped_path
 
 if TYPE_CHECKING:
     from .mavlink.client import Vehicle
@@ -180,8 +181,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 WEIGHTS_HELP = "heatmap weights file from `uav-planner train` (default: the shipped model)"
 
-DEFAULT_MISSION = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
-"""The bundled default mission (in a source checkout)."""
+DEFAULT_MISSION = shipped_path("missions", "default.plan")
+"""The bundled default mission (package data; the checkout's in a source tree)."""
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:

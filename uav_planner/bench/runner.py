@@ -29,6 +29,7 @@ from ..mission import Mission
 from ..planning.metrics import ompl_smoothness, smoothness_rad
 from ..planning.optimal import shortest_path
 from ..planning.planners import RECIPES, Planner, PlannerOptions
+from ..shipped import shipped_path
 
 log = logging.getLogger(__name__)
 
@@ -58,8 +59,8 @@ EXTRA_COLUMNS = [
 ]
 """Further columns of ``runs.csv``."""
 
-DEFAULT_MAPS = Path(__file__).resolve().parents[1] / "missions" / "bench"
-"""The 15 benchmark maps in a source checkout."""
+DEFAULT_MAPS = shipped_path("missions", "bench")
+"""The 15 benchmark maps (package data; the checkout's in a source tree)."""
 
 
 @dataclass(frozen=True)

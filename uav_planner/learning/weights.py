@@ -3,8 +3,9 @@
 A weights file is ``torch.save`` of a dict ``{"format": 1, "encoder": str, "state_dict": {...},
 "meta": {...}}``; it is read with ``torch.load(weights_only=True)`` (no pickled code runs) after
 its sha256 is checked against :class:`Weights`. The shipped files live in the repository's
-``models/`` folder, installed as the package ``uav_planner._models`` (see pyproject.toml), so they
-are found after a regular ``pip install`` as well as an editable one. Nothing is ever downloaded.
+``models/`` folder, installed as the package ``uav_planner._models`` and found by
+:func:`uav_planner.shipped.shipped_path`, after a regular ``pip install`` as well as an editable
+one. Nothing is ever downloaded.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ import hashlib
 import io
 from dataclasses import dataclass
 from enum import Enum
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ import torch
 
 from ..errors import ModelError
 from ..io.atomic import write_bytes
+from ..shipped import shipped_path
 from .unet import ENCODERS, UNet
 
 FORMAT = 1
@@ -96,22 +97,7 @@ class Weights(Enum):
     @property
     def path(self) -> Path:
         """Where the file is (it may be missing)."""
-        return shipped_path(self.value.file)
-
-
-def shipped_path(name: str) -> Path:
-    """Path of file ``name`` of the shipped ``models/`` folder.
-
-    In a source checkout (editable install or the tree on ``sys.path``) that is ``models/`` beside
-    the package; in an installed wheel it is the data package ``uav_planner._models``.
-    """
-    root = Path(__file__).resolve().parents[2]
-    if (root / "pyproject.toml").is_file() and (root / "models").is_dir():
-        return root / "models" / name
-    try:
-        return Path(str(resources.files("uav_planner._models").joinpath(name)))
-    except ModuleNotFoundError:
-        return root / "models" / name
+        return shipped_path("models", self.value.file)
 
 
 def sha256_of(path: Path) -> str:
