@@ -1,5 +1,5 @@
-"""A lossy, duplicating, reordering link: the upload completes and verifies, or fails with a clear
-error, and the vehicle never holds a partial mission. A silent vehicle times out within the bound."""
+"""A lossy, duplicating, reordering link: the upload completes and verifies. A vehicle that falls
+silent times out within the bound, with a clear error, and never holds a partial mission."""
 
 from __future__ import annotations
 
@@ -21,25 +21,16 @@ from uav_planner.sim.faults import Faults
 def test_upload_under_20_percent_loss_and_duplicates(
     make_sim: MakeSim, sparse_mission: Mission, seed: int
 ) -> None:
+    # With 11 tries a step fails only if ~11 round trips are lost (0.36**11 ≈ 1e-5 per step), so
+    # both uploads must complete and verify; the failure paths have their own tests below.
     sim = make_sim(faults=Faults(drop_in=0.2, drop_out=0.2, duplicate=0.1), seed=seed)
     old = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
     new = straight_route(sparse_mission, 27, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.08, retries=5) as vehicle:
-        for _ in range(6):
-            try:
-                vehicle.upload(old)
-                break
-            except MavlinkError:
-                continue
-        try:
-            vehicle.upload(new)
-        except MavlinkError as e:
-            assert e.result in (MavlinkResult.TIMEOUT, MavlinkResult.VERIFY_MISMATCH), e
-            assert "after 6 tries" in str(e) or "differs" in str(e)
-        else:
-            assert same_items(sim.items(0), new)
-    held = sim.items(0)
-    assert same_items(held, new) or same_items(held, old) or held == []
+    with connect(sim.client_url, timeout=3, step_timeout_s=0.08, retries=10) as vehicle:
+        vehicle.upload(old)
+        assert same_items(sim.items(0), old)
+        vehicle.upload(new)
+    assert same_items(sim.items(0), new)
     stats = sim.stats()
     assert stats.dropped_in > 0 and stats.dropped_out > 0 and stats.duplicated > 0
 

@@ -25,9 +25,13 @@ def test_signed_link_works(make_sim: MakeSim, sparse_mission: Mission) -> None:
 
 def test_hex_key_equals_its_bytes(make_sim: MakeSim, sparse_mission: Mission) -> None:
     raw = bytes(range(32))
+    assert signing_key(raw.hex()) == raw  # 64 hex digits are the key itself, not a passphrase
     sim = make_sim(signing_key=raw)
+    items = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
     with connect(sim.client_url, timeout=3, signing_key=raw.hex()) as vehicle:
-        vehicle.upload(straight_route(sparse_mission, 3, Flavour.ARDUPILOT))
+        vehicle.upload(items)
+    assert same_items(sim.items(0), items)
+    assert sim.stats().rejected_signature == 0
 
 
 def test_client_refuses_a_vehicle_with_another_key(make_sim: MakeSim) -> None:

@@ -354,10 +354,18 @@ def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert "no such file" in capsys.readouterr().err
 
 
-def test_the_valid_bases_are_valid(tmp_path: Path) -> None:
-    for name, make in (("ok.plan", _plan), ("ok.geojson", _geojson)):
-        (tmp_path / name).write_text(json.dumps(make()))
-        load_mission(tmp_path / name)
+def test_the_valid_bases_are_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The bad files above are these bases with one thing broken, so the bases must read as the
+    # mission they describe, and validate cleanly.
+    for name, make, clearance_m in (("ok.plan", _plan, 0.0), ("ok.geojson", _geojson, 5.0)):
+        path = tmp_path / name
+        path.write_text(json.dumps(make()))
+        m = load_mission(path)
+        assert m.home == pytest.approx((LAT + 0.5 * D, LON + 0.5 * D), abs=1e-9), name
+        assert m.goal == pytest.approx((LAT + 3.5 * D, LON + 3.5 * D), abs=1e-9), name
+        assert (len(m.fence), len(m.no_fly), m.clearance_m) == (1, 1, clearance_m), name
+        assert main(["validate", str(path)]) == 0
+        assert capsys.readouterr().err == ""
 
 
 def test_goal_override_makes_a_goal_less_plan_usable(tmp_path: Path) -> None:

@@ -15,7 +15,13 @@ from uav_planner.errors import ModelError
 from uav_planner.geometry.raster import unet_image
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.learning.infer import HeatmapModel
-from uav_planner.learning.weights import Weights, load_model, sha256_of, unet_compact
+from uav_planner.learning.weights import (
+    Weights,
+    load_model,
+    sha256_of,
+    unet_compact,
+    unet_resnet50,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +40,20 @@ def test_shipped_model_predicts_a_heatmap(dense_ws: Workspace) -> None:
     assert p.min() >= 0.0 and p.max() <= 1.0
     with pytest.raises(ModelError, match="shape"):
         model.predict(np.zeros((224, 224), dtype=np.float32))
-    assert isinstance(unet_compact(weights="DEFAULT"), torch.nn.Module)
+
+
+def test_builders_load_the_registered_weights() -> None:
+    built = unet_compact(weights="DEFAULT")
+    assert not built.training
+    shipped = load_model(Weights.DEFAULT.path).state_dict()
+    state = built.state_dict()
+    assert state.keys() == shipped.keys()
+    assert all(torch.equal(state[k], shipped[k]) for k in state)
+    fresh = unet_compact().state_dict()
+    assert fresh.keys() == state.keys()
+    assert not all(torch.equal(fresh[k], state[k]) for k in state)
+    with pytest.raises(ModelError, match="holds a compact U-Net, not a resnet50 one"):
+        unet_resnet50(weights=Weights.DEFAULT)
 
 
 def test_missing_or_corrupt_weights_are_model_errors(tmp_path: Path) -> None:

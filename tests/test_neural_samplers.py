@@ -100,10 +100,22 @@ def test_zero_heatmap_falls_back_to_uniform(dense_ws: Workspace) -> None:
 
 
 def test_constant_model_plans_like_rrt_star() -> None:
+    # A flat heatmap carries no information: the neural recipes must then find paths as long as
+    # their classical counterparts' (medians over 8 seeds within 3 %; the seeds' spread is ~4 %).
     ws = Workspace.from_mission(load_mission(BENCH / "dense_2.json"))
     model = ConstantModel()
-    for name in ("neural-rrt-star", "neural-informed-rrt-star"):
-        for seed in range(3):
+    for name, classical in (
+        ("neural-rrt-star", "rrt-star"),
+        ("neural-informed-rrt-star", "informed-rrt-star"),
+    ):
+        lengths: dict[str, list[float]] = {name: [], classical: []}
+        for seed in range(8):
             r = Planner(name, model=model, iterations=2000, seed=seed).plan(ws)
             assert r.success and r.inference_time_s > 0
             assert ws.path_violations(r.smoothed_path) == []
+            lengths[name].append(r.raw.length_m)
+            c = Planner(classical, iterations=2000, seed=seed).plan(ws)
+            assert c.success
+            lengths[classical].append(c.raw.length_m)
+        ratio = np.median(lengths[name]) / np.median(lengths[classical])
+        assert abs(ratio - 1.0) < 0.03, (name, lengths)
