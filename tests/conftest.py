@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
@@ -12,6 +13,11 @@ from uav_planner.mission import Mission
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "missions" / "bench"
+
+# Property tests are reproducible (a fixed derandomised search, no example database) and bounded:
+# no per-example deadline on a shared machine, few enough examples to take seconds per test.
+settings.register_profile("uav", derandomize=True, database=None, deadline=None, max_examples=50)
+settings.load_profile("uav")
 
 
 @pytest.fixture(scope="session")

@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_planner.errors import MissionFileError, PlanningError
 from uav_planner.geometry.workspace import Workspace
@@ -329,3 +331,50 @@ def test_overrides_replace_file_values(tmp_path: Path) -> None:
     write_plan(out, replace(mission), route_items(_route(mission), mission))
     m = load_mission(out, clearance_m=1.5, altitude_m=60.0, goal=(53.5445, 9.9392))
     assert (m.clearance_m, m.altitude_m, m.goal) == (1.5, 60.0, (53.5445, 9.9392))
+
+
+@st.composite
+def sites(draw: st.DrawFn) -> Mission:
+    """A rectangular fence of 10 × 6 units (a unit 0.0002-0.002°) anywhere in ±50° latitude, 1-2
+    rectangular no-fly zones and a circle in its upper part, start and goal in its lower corners
+    (the straight leg between them is free), 0-2 rally points on that leg."""
+    lat0 = draw(st.floats(-50.0, 50.0))
+    lon0 = draw(st.floats(-179.0, 178.9))
+    d = draw(st.floats(2e-4, 2e-3))
+
+    def at(x: float, y: float) -> tuple[float, float]:
+        return (lat0 + y * d, lon0 + x * d)
+
+    def rect(x0: float, y0: float, w: float, h: float) -> Ring:
+        return (at(x0, y0), at(x0 + w, y0), at(x0 + w, y0 + h), at(x0, y0 + h))
+
+    unit = st.floats(0.0, 1.0)
+    zones = tuple(
+        rect(2 + 2.5 * draw(unit), 2.5 + draw(unit), 0.3 + draw(unit), 0.3 + draw(unit))
+        for _ in range(draw(st.integers(1, 2)))
+    )
+    rally = tuple((*at(1 + 8 * draw(unit), 0.5), draw(st.floats(10.0, 80.0))) for _ in range(2))
+    return Mission(
+        name=draw(st.text("abcdefghijklmnopqrstuvwxyz0123456789_-", min_size=1, max_size=12)),
+        home=at(0.5, 0.5),
+        goal=at(9.5, 0.5),
+        altitude_m=draw(st.floats(5.0, 120.0)),
+        clearance_m=draw(st.floats(0.0, 5.0)),
+        fence=(rect(0, 0, 10, 6),),
+        no_fly=zones,
+        no_fly_circles=(GeoCircle(at(8.5, 4.5), draw(st.floats(1.0, 0.4 * d * 111e3))),),
+        rally=rally[: draw(st.integers(0, 2))],
+    )
+
+
+@settings(max_examples=30)
+@given(mission=sites())
+def test_plan_and_geojson_read_back_what_was_written(
+    tmp_path_factory: pytest.TempPathFactory, mission: Mission
+) -> None:
+    out = tmp_path_factory.mktemp("rt")
+    route = np.array([mission.home, mission.goal])
+    write_plan(out / "m.plan", mission, route_items(route, mission))
+    _same_mission(mission, load_mission(out / "m.plan"))
+    write_geojson(out / "m.geojson", mission, np.c_[route, [mission.altitude_m] * 2])
+    _same_mission(mission, load_mission(out / "m.geojson"))

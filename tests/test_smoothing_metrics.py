@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
-from uav_planner.planning.engine import Termination, grow_tree
+from uav_planner.planning.engine import Termination, Tree, grow_tree
 from uav_planner.planning.metrics import ompl_smoothness, path_length, smoothness_rad
 from uav_planner.planning.samplers import UniformSampler
 from uav_planner.planning.smoothing import SmoothingOptions, densify, smooth
@@ -47,3 +49,31 @@ def test_densify_keeps_vertices() -> None:
     d = densify([[0, 0], [10, 0], [10, 3]], 4.0)
     assert np.allclose(d[[0, 3, 4]], [[0, 0], [10, 0], [10, 3]])
     assert path_length(d) == pytest.approx(13.0)
+
+
+@pytest.fixture(scope="module")
+def dense_tree(dense_ws: Workspace) -> Tree:
+    """An RRT* tree on dense_1: every root-to-node chain in it is a free path."""
+    r = grow_tree(
+        dense_ws, UniformSampler(dense_ws), np.random.default_rng(1), termination=Termination(800)
+    )
+    return r.tree
+
+
+@settings(max_examples=100)
+@given(
+    node=st.integers(1, 10**6),
+    radius=st.floats(0.0, 20.0),
+    spacing=st.none() | st.floats(1.0, 50.0),
+)
+def test_smoothing_never_lengthens_a_free_path(
+    dense_ws: Workspace, dense_tree: Tree, node: int, radius: float, spacing: float | None
+) -> None:
+    chain = [node % len(dense_tree.nodes)]
+    while dense_tree.parents[chain[-1]] >= 0:
+        chain.append(int(dense_tree.parents[chain[-1]]))
+    raw = dense_tree.nodes[chain[::-1]]
+    s = smooth(dense_ws, raw, SmoothingOptions(turn_radius_m=radius, waypoint_spacing_m=spacing))
+    assert path_length(s) <= path_length(raw) + 1e-9
+    assert np.array_equal(s[0], raw[0]) and np.allclose(s[-1], raw[-1])
+    assert dense_ws.path_violations(s) == []

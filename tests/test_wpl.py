@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pymavlink import mavwp
 
 from uav_planner.errors import MissionFileError
@@ -117,3 +119,49 @@ def test_bad_files_name_the_line(tmp_path: Path, text: str, match: str) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(MissionFileError, match="no such file"):
         read_wpl(tmp_path / "none.waypoints")
+
+
+def _param() -> st.SearchStrategy[float]:
+    return st.floats(-1e5, 1e5) | st.just(math.nan)
+
+
+items = st.builds(
+    MissionItem,
+    command=st.integers(0, 65535),
+    frame=st.sampled_from([0, 2, 3, 5, 6, 10, 11]),
+    x=st.integers(-900_000_000, 900_000_000),
+    y=st.integers(-1_800_000_000, 1_800_000_000),
+    z=st.floats(-1e3, 1e4),
+    param1=_param(),
+    param2=_param(),
+    param3=_param(),
+    param4=_param(),
+    autocontinue=st.booleans(),
+)
+
+
+@settings(max_examples=100)
+@given(route=st.lists(items, min_size=1, max_size=20))
+def test_any_items_read_back_as_written(
+    tmp_path_factory: pytest.TempPathFactory, route: list[MissionItem]
+) -> None:
+    path = tmp_path_factory.mktemp("wpl") / "r.waypoints"
+    write_wpl(path, route)
+    back = read_wpl(path, mission_type=mi.MISSION_TYPE_MISSION)
+    assert len(back) == len(route)
+    for a, b in zip(route, back, strict=True):
+        assert (a.command, a.frame, a.x, a.y, a.autocontinue, a.mission_type) == (
+            b.command,
+            b.frame,
+            b.x,
+            b.y,
+            b.autocontinue,
+            b.mission_type,
+        )
+        assert b.z == pytest.approx(a.z, abs=5e-7)
+        for p, q in zip(
+            (a.param1, a.param2, a.param3, a.param4),
+            (b.param1, b.param2, b.param3, b.param4),
+            strict=True,
+        ):
+            assert (math.isnan(p) and math.isnan(q)) or q == pytest.approx(p, abs=5e-9)
