@@ -63,7 +63,7 @@ def test_labelled_path_is_free_and_optimal(seed: int, density: str) -> None:
         diag = p[1:][steps.sum(1) == 2], p[:-1][steps.sum(1) == 2]
         assert not s.obstacles[diag[1][:, 0], diag[0][:, 1]].any(), "cuts an obstacle corner"
         assert not s.obstacles[diag[0][:, 0], diag[1][:, 1]].any(), "cuts an obstacle corner"
-        start, goal = (tuple(int(v) for v in p[0]), tuple(int(v) for v in p[-1]))
+        start, goal = (int(p[0, 0]), int(p[0, 1])), (int(p[-1, 0]), int(p[-1, 1]))
         assert s.image[0, start[0], start[1]] == 1 and s.image[1, start[0], start[1]] == 0
         assert s.image[1, goal[0], goal[1]] == 1 and s.image[0, goal[0], goal[1]] == 0
         assert path_length(p) == pytest.approx(_dijkstra(s.obstacles, start, goal), abs=1e-6)
@@ -111,7 +111,7 @@ def test_centred_ties_hug_the_straight_line_and_keep_the_length() -> None:
 
 def test_centred_labels_turn_with_the_map() -> None:
     """A map turned by 90° gets (nearly) the turned label; the heap's own order does not."""
-    agree = {True: [], False: []}
+    agree: dict[bool, list[float]] = {True: [], False: []}
     for seed in range(40):
         for s in map_samples(seed, list(DENSITIES)[seed % 3], pairs=2):
             occ, h = s.obstacles, s.obstacles.shape[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -9,11 +10,12 @@ import torch
 
 from uav_planner.learning.dataset import generate
 from uav_planner.learning.train import TrainConfig, dice_loss, hard_scores, train
+from uav_planner.learning.unet import UNet
 from uav_planner.learning.weights import unet_compact, unet_resnet50
 
 
 @pytest.mark.parametrize(("build", "batch"), [(unet_compact, 2), (unet_resnet50, 1)])
-def test_encoders_build_and_run(build, batch: int) -> None:  # type: ignore[no-untyped-def]
+def test_encoders_build_and_run(build: Callable[..., UNet], batch: int) -> None:
     torch.manual_seed(0)
     net = build(weights=None).eval()
     with torch.inference_mode():

@@ -32,11 +32,9 @@ def _grid_length(ws: Workspace, cell: float) -> float:
         ok = (jx >= 0) & (jx < nx) & (jy >= 0) & (jy < ny)
         a, b = (ix * ny + iy)[ok], (jx * ny + jy)[ok]
         free = ws.segments_free(pts[a], pts[b])
-        (
-            rows.append(a[free]),
-            cols.append(b[free]),
-            w.append(np.full(free.sum(), cell * np.hypot(dx, dy))),
-        )
+        rows.append(a[free])
+        cols.append(b[free])
+        w.append(np.full(free.sum(), cell * np.hypot(dx, dy)))
     n = nx * ny
     g = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
     # Join start and goal to their nearest cell centres that they see.
