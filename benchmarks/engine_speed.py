@@ -46,10 +46,10 @@ def main() -> None:
                 t0 = time.perf_counter()
                 grow_tree(ws, q, sampler, np.random.default_rng(seed), opts, Termination(1000))
                 times.append(time.perf_counter() - t0)
-        q = statistics.quantiles(times, n=4)
+        quart = statistics.quantiles(times, n=4)
         print(
             f"{name}: 1000 iterations, median {1000 * statistics.median(times):.2f} ms "
-            f"(IQR {1000 * q[0]:.2f}–{1000 * q[2]:.2f} ms) over {len(times)} runs"
+            f"(IQR {1000 * quart[0]:.2f}–{1000 * quart[2]:.2f} ms) over {len(times)} runs"
         )
     ws, q = spaces[0]
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

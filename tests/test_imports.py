@@ -107,4 +107,4 @@ def test_lazy_submodules() -> None:
     assert up.record.RerunRecorder.__name__ == "RerunRecorder"
     assert callable(up.plot.plot_plan)
     with pytest.raises(AttributeError):
-        _ = up.nothing_here  # type: ignore[attr-defined]
+        _ = up.nothing_here

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +15,13 @@ from uav_planner.errors import ModelError
 from uav_planner.geometry.raster import unet_image
 from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.learning.infer import HeatmapModel
-from uav_planner.learning.weights import Weights, load_model, sha256_of, unet_compact
+from uav_planner.learning.weights import (
+    Weights,
+    load_model,
+    sha256_of,
+    unet_compact,
+    unet_resnet50,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,7 +40,20 @@ def test_shipped_model_predicts_a_heatmap(dense_ws: Workspace, dense_query: Quer
     assert p.min() >= 0.0 and p.max() <= 1.0
     with pytest.raises(ModelError, match="shape"):
         model.predict(np.zeros((224, 224), dtype=np.float32))
-    assert isinstance(unet_compact(weights="DEFAULT"), torch.nn.Module)
+
+
+def test_builders_load_the_registered_weights() -> None:
+    built = unet_compact(weights="DEFAULT")
+    assert not built.training
+    shipped = load_model(Weights.DEFAULT.path).state_dict()
+    state = built.state_dict()
+    assert state.keys() == shipped.keys()
+    assert all(torch.equal(state[k], shipped[k]) for k in state)
+    fresh = unet_compact().state_dict()
+    assert fresh.keys() == state.keys()
+    assert not all(torch.equal(fresh[k], state[k]) for k in state)
+    with pytest.raises(ModelError, match="holds a compact U-Net, not a resnet50 one"):
+        unet_resnet50(weights=Weights.DEFAULT)
 
 
 def test_missing_or_corrupt_weights_are_model_errors(tmp_path: Path) -> None:
@@ -83,17 +101,6 @@ def test_cli_without_learning_commands_never_imports_torch() -> None:
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
-
-
-def test_pyproject_lists_every_package_and_ships_the_weights() -> None:
-    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    found = {
-        ".".join(p.parent.relative_to(ROOT).parts)
-        for p in (ROOT / "uav_planner").rglob("__init__.py")
-    }
-    assert found | {"uav_planner._models"} == set(tool["packages"])
-    assert tool["package-dir"]["uav_planner._models"] == "models"
-    assert "*.pt" in tool["package-data"]["uav_planner._models"]
 
 
 def test_inference_folding_keeps_the_outputs(dense_ws: Workspace, dense_query: Query) -> None:

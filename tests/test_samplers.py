@@ -63,9 +63,9 @@ def test_informed_sampler_fills_the_ellipse_uniformly() -> None:
     d = np.hypot(*(pts - q.start).T) + np.hypot(*(pts - q.goal).T)
     assert np.all(d <= c_best + 1e-9), "a sample left the informed ellipse"
     # In the ellipse's unit-disc frame, 4 equal-area rings × 4 sectors hold equal counts.
-    q = Ellipse.informed(q.start, q.goal, c_best).to_unit(pts)
-    ring = np.minimum((q[:, 0] ** 2 + q[:, 1] ** 2) * 4, 3.999).astype(int)
-    sector = ((np.arctan2(q[:, 1], q[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
+    u = Ellipse.informed(q.start, q.goal, c_best).to_unit(pts)
+    ring = np.minimum((u[:, 0] ** 2 + u[:, 1] ** 2) * 4, 3.999).astype(int)
+    sector = ((np.arctan2(u[:, 1], u[:, 0]) + math.pi) / (math.pi / 2)).astype(int) % 4
     counts = np.bincount(ring * 4 + sector, minlength=16)
     assert _chi2(counts, np.full(16, len(pts) / 16)) < CHI2_999[15]
 

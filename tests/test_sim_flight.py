@@ -48,7 +48,7 @@ def test_a_track_inside_the_free_space_passes(square_ws: Workspace) -> None:
 
 
 def test_a_track_through_a_zone_fails_naming_the_leg(square_ws: Workspace) -> None:
-    track = [[5, 5], [20, 20], [80, 80], [90, 90], [95, 60]]
+    track = [[5.0, 5.0], [20.0, 20.0], [80.0, 80.0], [90.0, 90.0], [95.0, 60.0]]
     check = check_flight(_flight(square_ws, track), square_ws)
     assert not check.ok
     assert check.violations == (1,)  # (20, 20) → (80, 80) crosses the zone

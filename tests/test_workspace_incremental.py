@@ -108,7 +108,7 @@ def test_many_queries_on_one_workspace_plan_as_their_missions(dense_mission: Mis
     ws = Workspace.from_mission(dense_mission)
     planner = Planner("informed-rrt-star", iterations=1500, seed=0)
     rng = np.random.default_rng(4)
-    free = []
+    free: list[np.ndarray] = []
     while len(free) < 8:
         p = rng.uniform(5, 219, 2)
         if ws.points_free(p[None])[0]:

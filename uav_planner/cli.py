@@ -24,6 +24,7 @@ from .geometry.workspace import Workspace
 from .io import load_mission
 from .mavlink.items import FinalAction, Flavour
 from .mission import LatLon
+from .shipped import shipped_path
 
 if TYPE_CHECKING:
     from .mavlink.client import Vehicle
@@ -152,8 +153,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-DEFAULT_MISSION = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
-"""The bundled default mission (in a source checkout)."""
+DEFAULT_MISSION = shipped_path("missions", "default.plan")
+"""The bundled default mission (package data; the checkout's in a source tree)."""
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
