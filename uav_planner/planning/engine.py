@@ -334,14 +334,43 @@ def _unlink(first_child: NDArray[np.int64], next_sib: NDArray[np.int64], p: int,
     next_sib[c] = -1
 
 
+class _Params(NamedTuple):
+    """The search's constants, as the kernel reads them (lengths in metres).
+
+    Attributes
+    ----------
+    cell
+        Side of the node-bucketing grid's cells.
+    step
+        Steering step.
+    radius
+        Rewiring radius (the cap of the shrinking radius when ``gamma`` > 0).
+    gamma
+        Karaman–Frazzoli's γ for the ``"auto"`` radius; 0 for a fixed radius.
+    goal_tolerance
+        Distance from which a node connects to the goal.
+    refresh
+        Relative fall of the best cost that cuts a batch short.
+    steer_candidates
+        Nodes tried to steer from.
+    """
+
+    cell: float
+    step: float
+    radius: float
+    gamma: float
+    goal_tolerance: float
+    refresh: float
+    steer_candidates: int
+
+
 class _State(NamedTuple):
     """The growing tree and the run's logs, as arrays the kernel updates in place.
 
     ``counters`` = [nodes, goal nodes, rewires, best goal node]; ``c_best`` = [best cost];
     ``grid_origin``/``grid_shape`` and ``head``/``nxt`` bucket the nodes on a grid of cells
-    ``params[0]`` metres wide (linked lists per cell); ``params`` = [cell, step, radius, gamma,
-    goal tolerance, refresh fraction, steer candidates]; the children of each node are a linked
-    list (``first_child``/``next_sib``).
+    :attr:`_Params.cell` metres wide (linked lists per cell); the children of each node are a
+    linked list (``first_child``/``next_sib``).
     """
 
     pos: NDArray[np.float64]
@@ -360,7 +389,7 @@ class _State(NamedTuple):
     c_best: NDArray[np.float64]
     new_node: NDArray[np.int64]
     best_log: NDArray[np.float64]
-    params: NDArray[np.float64]
+    params: _Params
 
 
 @njit(cache=True)
@@ -376,22 +405,23 @@ def _grow(
     first_child, next_sib, head, nxt = st.first_child, st.next_sib, st.head, st.nxt
     org, shp, goal, goal_nodes = st.grid_origin, st.grid_shape, st.goal, st.goal_nodes
     counters, c_best, new_node_log, best_log = st.counters, st.c_best, st.new_node, st.best_log
+    prm = st.params
     cs, step, radius, gamma, goal_tol = (
-        st.params[0],
-        st.params[1],
-        st.params[2],
-        st.params[3],
-        st.params[4],
+        prm.cell,
+        prm.step,
+        prm.radius,
+        prm.gamma,
+        prm.goal_tolerance,
     )
-    refresh = st.params[5]
+    refresh = prm.refresh
     c_seen = c_best[0]  # the best cost the sampler drew this batch for
     cap = pos.shape[0]
     nb = np.empty(cap, dtype=np.int64)
     nb_cost = np.empty(cap, dtype=np.float64)
     nb_feas = np.empty(cap, dtype=np.int8)  # -1 unknown, 0 blocked, 1 free
     stack = np.empty(cap, dtype=np.int64)
-    cand = np.empty(int(st.params[6]), dtype=np.int64)
-    cand_d = np.empty(int(st.params[6]), dtype=np.float64)
+    cand = np.empty(prm.steer_candidates, dtype=np.int64)
+    cand_d = np.empty(prm.steer_candidates, dtype=np.float64)
     for s in range(samples.shape[0]):
         it = it0 + s
         new_node_log[it] = -1
@@ -594,16 +624,14 @@ def grow_tree(
         c_best=np.array([np.inf]),
         new_node=np.full(n_log, -1, dtype=np.int64),
         best_log=np.full(n_log, np.inf),
-        params=np.array(
-            [
-                cs,
-                opts.step_m,
-                float(radius),
-                gamma,
-                opts.goal_tolerance_m or opts.step_m,
-                opts.refresh_fraction,
-                opts.steer_candidates,
-            ]
+        params=_Params(
+            cell=float(cs),
+            step=float(opts.step_m),
+            radius=float(radius),
+            gamma=float(gamma),
+            goal_tolerance=float(opts.goal_tolerance_m or opts.step_m),
+            refresh=float(opts.refresh_fraction),
+            steer_candidates=int(opts.steer_candidates),
         ),
     )
     samples: NDArray[np.float64] = np.zeros((n_log, 2))
