@@ -24,17 +24,12 @@ from shapely.geometry import LineString, Point, Polygon
 from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import write_plan
-from uav_planner.mavlink.items import (
-    MAV_CMD_NAV_WAYPOINT,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    MissionItem,
-    deg_e7,
-)
-from uav_planner.mission import GeoCircle, Mission
+from uav_planner.items import DEFAULT_ACCEPTANCE_RADIUS_M
+from uav_planner.mission import DEFAULT_ALTITUDE_M, GeoCircle, Mission, MissionItem, deg_e7
+from uav_planner.vocabulary import Command, Frame
 
 HERE = Path(__file__).resolve().parent
 CLEARANCE_M = 5.0
-ALTITUDE_M = 30.0
 
 XY = tuple[float, float]
 """A local point ``(x east, y north)``, metres."""
@@ -184,22 +179,22 @@ def mission_of(layout: Layout) -> tuple[Mission, list[MissionItem]]:
         name=layout.name,
         home=layout.home_latlon,
         goal=goal,
-        altitude_m=ALTITUDE_M,
+        altitude_m=DEFAULT_ALTITUDE_M,
         clearance_m=CLEARANCE_M,
         fence=(outline(layout.fence),),
         no_fly=tuple(outline(z) for z in layout.zones),
         no_fly_circles=tuple(GeoCircle(geo([c])[0], r) for c, r in layout.circles),
         home_amsl_m=layout.home_amsl_m,
-        rally=tuple((*p, ALTITUDE_M) for p in geo(layout.rally)),
+        rally=tuple((*p, DEFAULT_ALTITUDE_M) for p in geo(layout.rally)),
     )
     items = [
         MissionItem(
-            MAV_CMD_NAV_WAYPOINT,
-            MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            Command.NAV_WAYPOINT,
+            Frame.GLOBAL_RELATIVE_ALT_INT,
             deg_e7(goal[0]),
             deg_e7(goal[1]),
-            ALTITUDE_M,
-            param2=2.0,
+            DEFAULT_ALTITUDE_M,
+            param2=DEFAULT_ACCEPTANCE_RADIUS_M,
             param4=math.nan,
         )
     ]

@@ -23,7 +23,7 @@ from sitl_helpers import ROOT, same_items, straight_route
 from uav_planner.errors import MavlinkError
 from uav_planner.io import load_mission
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import Flavour
+from uav_planner.mission import Flavour
 from uav_planner.sim.faults import Faults
 from uav_planner.sim.vehicle import SimConfig, SimVehicle
 

@@ -7,10 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_planner.mavlink import items as mi
-from uav_planner.mavlink.items import Flavour, MissionItem
+from uav_planner.items import route_items
 from uav_planner.mavlink.wire import item_differences
-from uav_planner.mission import Mission
+from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.sim.vehicle import SimVehicle
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,4 +28,4 @@ def straight_route(mission: Mission, n_waypoints: int, flavour: Flavour) -> list
     protocol tests, where the path does not matter)."""
     lat = np.linspace(mission.home[0], mission.goal[0], n_waypoints + 1)
     lon = np.linspace(mission.home[1], mission.goal[1], n_waypoints + 1)
-    return mi.route_items(np.c_[lat, lon], mission, flavour=flavour)
+    return route_items(np.c_[lat, lon], mission, flavour=flavour)

@@ -14,11 +14,11 @@ from sitl_helpers import ROOT, MakeSim, same_items, straight_route
 from uav_planner.cli import main
 from uav_planner.io.export import write_mission
 from uav_planner.io.wpl import read_wpl, write_wpl
-from uav_planner.mavlink import items as mi
-from uav_planner.mavlink.items import Flavour
+from uav_planner.items import fence_items, rally_items
 from uav_planner.mavlink.wire import signing_key
-from uav_planner.mission import Mission
+from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.planning.planners import Planner
+from uav_planner.vocabulary import MissionType
 
 
 def test_upload_and_download_waypoints(
@@ -47,7 +47,7 @@ def test_upload_a_fence_file_with_signing(
     make_sim: MakeSim, sparse_mission: Mission, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     sim = make_sim(signing_key=signing_key("secret"))
-    fence = mi.fence_items(sparse_mission)
+    fence = fence_items(sparse_mission)
     src = tmp_path / "fence.waypoints"
     write_wpl(src, fence)
     argv = ["upload", str(src), "--connection", sim.client_url, "--signing-key"]
@@ -56,7 +56,7 @@ def test_upload_a_fence_file_with_signing(
         f"uploaded {len(fence)} fence items to system 1 (ardupilot), verified"
         in capsys.readouterr().out
     )
-    assert same_items(sim.items(mi.MISSION_TYPE_FENCE), fence)
+    assert same_items(sim.items(MissionType.FENCE), fence)
     assert main([*argv, "wrong", "--timeout", "1"]) == 1
     err = capsys.readouterr().err.strip()
     assert (
@@ -114,7 +114,7 @@ def test_no_vehicle_exits_1_with_timeout(
     import socket
 
     src = tmp_path / "r.waypoints"
-    write_wpl(src, [mi.MissionItem(16, 6, 473977420, 85455940, 30.0)])
+    write_wpl(src, [MissionItem(16, 6, 473977420, 85455940, 30.0)])
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as quiet:
         quiet.bind(("127.0.0.1", 0))
         url = f"udpout:127.0.0.1:{quiet.getsockname()[1]}"
@@ -173,8 +173,8 @@ def test_upload_plan_file_checks_its_route(
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     assert [u["type"] for u in report["uploads"]] == ["mission", "fence", "rally"]
-    assert same_items(sim.items(1), mi.fence_items(mission))
-    assert same_items(sim.items(2), mi.rally_items(mission))
+    assert same_items(sim.items(MissionType.FENCE), fence_items(mission))
+    assert same_items(sim.items(MissionType.RALLY), rally_items(mission))
     # Now the same file with the route cut straight from home to the goal, through a zone.
     doc = json.loads(src.read_text())
     items = doc["mission"]["items"]

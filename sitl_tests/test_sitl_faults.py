@@ -12,8 +12,7 @@ from sitl_helpers import MakeSim, same_items, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import Flavour
-from uav_planner.mission import Mission
+from uav_planner.mission import Flavour, Mission
 from uav_planner.sim.faults import Faults
 
 

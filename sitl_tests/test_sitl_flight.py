@@ -8,10 +8,9 @@ from numpy.typing import NDArray
 from sitl_helpers import MakeSim, same_items
 
 from uav_planner.geometry.workspace import Workspace
-from uav_planner.mavlink import items as mi
+from uav_planner.items import fence_items, route_items
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import FinalAction, Flavour
-from uav_planner.mission import Mission
+from uav_planner.mission import FinalAction, Flavour, Mission
 
 MARGIN_M = 1.0
 """Extra clearance of the hand-made route, so that rounding positions to 1e-7° (about 1 cm) in
@@ -55,14 +54,14 @@ def test_flight_stays_in_free_space(make_sim: MakeSim, sparse_mission: Mission) 
     route = free_route(ws)
     ws.validate_path(route)
     waypoints = ws.frame.to_geo(route)
-    items = mi.route_items(
+    items = route_items(
         waypoints, sparse_mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.LAND
     )
     home = (*sparse_mission.home, sparse_mission.home_amsl_m)
     sim = make_sim(home=home, speed_m_s=12.0, climb_m_s=6.0, time_scale=40.0, position_rate_hz=50.0)
     with connect(sim.client_url, timeout=3) as vehicle:
         vehicle.upload(items)
-        vehicle.upload(mi.fence_items(sparse_mission))
+        vehicle.upload(fence_items(sparse_mission))
         vehicle.arm()
         vehicle.start_mission()
         flight = vehicle.follow(len(items) - 1, timeout_s=8.0)
@@ -84,7 +83,7 @@ def test_the_check_catches_a_route_through_a_zone(
 ) -> None:
     """The same check on a flight of the blocked straight line finds the violation."""
     ws = Workspace.from_mission(sparse_mission)
-    items = mi.route_items(
+    items = route_items(
         [sparse_mission.home, sparse_mission.goal], sparse_mission, flavour=Flavour.PX4
     )
     home = (*sparse_mission.home, sparse_mission.home_amsl_m)

@@ -10,11 +10,10 @@ import pytest
 from sitl_helpers import MakeSim, same_items, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
-from uav_planner.mavlink import items as mi
+from uav_planner.items import fence_items
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import Flavour, MissionItem
 from uav_planner.mavlink.wire import mavlink, open_link
-from uav_planner.mission import Mission
+from uav_planner.mission import Flavour, Mission, MissionItem
 
 NACKS = [r for r in MavlinkResult if 0 < r < MavlinkResult.TIMEOUT]
 
@@ -52,7 +51,7 @@ def test_real_refusals_and_the_old_mission_stays(
 ) -> None:
     sim = make_sim(capacity=(12, 8, 2))
     items = straight_route(sparse_mission, 5, Flavour.ARDUPILOT)
-    fence = mi.fence_items(sparse_mission)
+    fence = fence_items(sparse_mission)
     cases: list[tuple[list[MissionItem], MavlinkResult, str]] = [
         (
             straight_route(sparse_mission, 11, Flavour.ARDUPILOT),

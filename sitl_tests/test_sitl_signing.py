@@ -7,9 +7,8 @@ from sitl_helpers import MakeSim, same_items, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import Flavour
 from uav_planner.mavlink.wire import signing_key
-from uav_planner.mission import Mission
+from uav_planner.mission import Flavour, Mission
 
 KEY = "correct horse battery staple"
 

@@ -9,11 +9,11 @@ import pytest
 from sitl_helpers import MakeSim, same_items, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
-from uav_planner.mavlink import items as mi
+from uav_planner.items import fence_items, rally_items
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.items import Flavour
-from uav_planner.mavlink.wire import mavlink, open_link
-from uav_planner.mission import Mission
+from uav_planner.mavlink.wire import open_link
+from uav_planner.mission import Flavour, Mission
+from uav_planner.vocabulary import Command, MissionType
 
 
 @pytest.mark.parametrize("flavour", [Flavour.ARDUPILOT, Flavour.PX4])
@@ -41,14 +41,14 @@ def test_fence_and_rally_points(make_sim: MakeSim, sparse_mission: Mission) -> N
             (sparse_mission.goal[0], sparse_mission.goal[1], 25.0),
         ),
     )
-    fence, rally = mi.fence_items(mission), mi.rally_items(mission)
+    fence, rally = fence_items(mission), rally_items(mission)
     assert len(fence) > 10 and len(rally) == 2
     with connect(sim.client_url, timeout=3) as vehicle:
         vehicle.upload(fence)
         vehicle.upload(rally)
-        assert same_items(sim.items(mi.MISSION_TYPE_FENCE), fence)
-        assert same_items(sim.items(mi.MISSION_TYPE_RALLY), rally)
-        assert sim.items(mi.MISSION_TYPE_MISSION) == []
+        assert same_items(sim.items(MissionType.FENCE), fence)
+        assert same_items(sim.items(MissionType.RALLY), rally)
+        assert sim.items(MissionType.MISSION) == []
 
 
 def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission: Mission) -> None:
@@ -58,9 +58,9 @@ def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission:
         vehicle.upload(items)
         vehicle.clear(0)
         assert sim.items(0) == [] and vehicle.download(0) == []
-        vehicle.upload(mi.fence_items(sparse_mission))
-        vehicle.upload([], mi.MISSION_TYPE_FENCE)  # clears with MISSION_CLEAR_ALL, then verifies
-        assert sim.items(mi.MISSION_TYPE_FENCE) == []
+        vehicle.upload(fence_items(sparse_mission))
+        vehicle.upload([], MissionType.FENCE)  # clears with MISSION_CLEAR_ALL, then verifies
+        assert sim.items(MissionType.FENCE) == []
 
 
 def test_deprecated_mission_request_is_answered(make_sim: MakeSim, sparse_mission: Mission) -> None:
@@ -120,5 +120,5 @@ def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) 
         assert e.value.result is MavlinkResult.MAV_MISSION_DENIED
         assert "MAV_RESULT_DENIED" in str(e.value)
         assert not sim.armed
-        vehicle.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+        vehicle.command(Command.COMPONENT_ARM_DISARM, 1.0)
         assert sim.armed

@@ -22,19 +22,9 @@ from uav_planner.io import (
     write_plan,
 )
 from uav_planner.io.qgc_plan import has_position
-from uav_planner.mavlink.items import (
-    MAV_CMD_NAV_RETURN_TO_LAUNCH,
-    MAV_FRAME_MISSION,
-    MISSION_TYPE_FENCE,
-    MISSION_TYPE_RALLY,
-    FinalAction,
-    Flavour,
-    MissionItem,
-    fence_items,
-    rally_items,
-    route_items,
-)
-from uav_planner.mission import GeoCircle, Mission, Ring
+from uav_planner.items import fence_items, rally_items, route_items
+from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission, MissionItem, Ring
+from uav_planner.vocabulary import Command, Frame, MissionType
 
 TOL_DEG = 1e-7
 
@@ -147,8 +137,8 @@ def test_plan_round_trip_keeps_mission_and_items(tmp_path: Path) -> None:
             assert (math.isnan(pa) and math.isnan(pb)) or pa == pytest.approx(pb)
     assert fence == fence_items(mission)
     assert rally == rally_items(mission)
-    assert {it.mission_type for it in fence} == {MISSION_TYPE_FENCE}
-    assert {it.mission_type for it in rally} == {MISSION_TYPE_RALLY}
+    assert {it.mission_type for it in fence} == {MissionType.FENCE}
+    assert {it.mission_type for it in rally} == {MissionType.RALLY}
 
 
 def test_plan_file_has_what_qgc_and_mavsdk_require(tmp_path: Path) -> None:
@@ -172,7 +162,7 @@ def test_plan_file_has_what_qgc_and_mavsdk_require(tmp_path: Path) -> None:
     assert takeoff["frame"] == 3 and takeoff["params"][3] is None  # NaN yaw → null
     assert (takeoff["AltitudeMode"], takeoff["Altitude"]) == (1, mission.altitude_m)
     assert "AMSLAltAboveTerrain" in takeoff
-    assert (rtl["command"], rtl["frame"]) == (MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_MISSION)
+    assert (rtl["command"], rtl["frame"]) == (Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION)
     fence = doc["geoFence"]
     assert fence["version"] == 2
     assert [p["inclusion"] for p in fence["polygons"]] == [True, False, False]

@@ -7,10 +7,9 @@ from dataclasses import replace
 import pytest
 
 from uav_planner.errors import MissionError, PlanningError
-from uav_planner.mavlink import items as mi
-from uav_planner.mavlink.items import FinalAction, Flavour
+from uav_planner.items import fence_items, route_items
 from uav_planner.mavlink.safety import check_route, fence_zones, route_track
-from uav_planner.mission import GeoCircle, Mission
+from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission
 
 FENCE = ((47.3970, 8.5440), (47.3970, 8.5480), (47.3990, 8.5480), (47.3990, 8.5440))
 ZONE = ((47.3976, 8.5455), (47.3976, 8.5465), (47.3984, 8.5465), (47.3984, 8.5455))
@@ -30,40 +29,40 @@ def mission() -> Mission:
 
 
 def test_fence_zones_round_trip(mission: Mission) -> None:
-    inside, outside, inside_c, outside_c = fence_zones(mi.fence_items(mission))
+    inside, outside, inside_c, outside_c = fence_zones(fence_items(mission))
     assert inside == [FENCE] and outside == [ZONE] and inside_c == []
     assert outside_c == [GeoCircle((47.3973, 8.547), 10.0)]
 
 
 def test_bad_vertex_run_is_named(mission: Mission) -> None:
-    items = mi.fence_items(mission)
+    items = fence_items(mission)
     with pytest.raises(MissionError, match="fence item 0"):
         fence_zones(items[:3])
 
 
 def test_route_around_the_zone_passes(mission: Mission) -> None:
     wp = [mission.home, (47.3987, 8.5450), (47.3987, 8.5470), mission.goal]
-    items = mi.route_items(wp, mission, flavour=Flavour.ARDUPILOT)
+    items = route_items(wp, mission, flavour=Flavour.ARDUPILOT)
     assert len(route_track(items)) == 1 + 1 + 3 + 1  # home, takeoff, waypoints, land
-    check_route(items, mi.fence_items(mission))
+    check_route(items, fence_items(mission))
 
 
 def test_return_to_launch_is_a_leg_too(mission: Mission) -> None:
     """RTL flies straight home from the goal, here through the zone."""
     wp = [mission.home, (47.3987, 8.5450), (47.3987, 8.5470), mission.goal]
-    items = mi.route_items(wp, mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.RTL)
+    items = route_items(wp, mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.RTL)
     with pytest.raises(PlanningError, match="leg 4 of 5"):
-        check_route(items, mi.fence_items(mission))
+        check_route(items, fence_items(mission))
 
 
 def test_route_through_the_zone_is_stopped(mission: Mission) -> None:
-    items = mi.route_items([mission.home, mission.goal], mission)
+    items = route_items([mission.home, mission.goal], mission)
     with pytest.raises(PlanningError, match=r"leg 0 of 2 .* nothing was uploaded"):
-        check_route(items, mi.fence_items(mission))
+        check_route(items, fence_items(mission))
     check_route(items, [])  # nothing to check against
 
 
 def test_route_leaving_the_fence_is_stopped(mission: Mission) -> None:
-    items = mi.route_items([mission.home, (47.3995, 8.5445)], replace(mission, no_fly=()))
+    items = route_items([mission.home, (47.3995, 8.5445)], replace(mission, no_fly=()))
     with pytest.raises(PlanningError, match="safety check failed"):
-        check_route(items, mi.fence_items(mission))
+        check_route(items, fence_items(mission))

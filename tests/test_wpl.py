@@ -11,9 +11,9 @@ from pymavlink import mavwp
 
 from uav_planner.errors import MissionFileError
 from uav_planner.io.wpl import read_wpl, wpl_text, write_wpl
-from uav_planner.mavlink import items as mi
-from uav_planner.mavlink.items import Flavour, MissionItem
-from uav_planner.mission import Mission
+from uav_planner.items import fence_items, route_items
+from uav_planner.mission import Flavour, Mission, MissionItem
+from uav_planner.vocabulary import Command, MissionType
 
 
 @pytest.fixture
@@ -23,7 +23,7 @@ def route(tmp_path: Path) -> list[MissionItem]:
     mission = Mission(
         name="m", home=tuple(wp[0]), goal=tuple(wp[-1]), altitude_m=31.7, home_amsl_m=488.25
     )
-    return mi.route_items(wp, mission, flavour=Flavour.ARDUPILOT)
+    return route_items(wp, mission, flavour=Flavour.ARDUPILOT)
 
 
 def test_round_trip_is_exact(tmp_path: Path, route: list[MissionItem]) -> None:
@@ -64,11 +64,11 @@ def test_fence_file_is_a_fence_for_pymavlink(tmp_path: Path) -> None:
     ring = ((47.3970, 8.5440), (47.3970, 8.5470), (47.3990, 8.5470))
     m = Mission(name="f", home=(47.398, 8.546), goal=(47.398, 8.546), fence=(ring,))
     path = tmp_path / "f.waypoints"
-    write_wpl(path, mi.fence_items(m))
-    assert [it.mission_type for it in read_wpl(path)] == [mi.MISSION_TYPE_FENCE] * 3
+    write_wpl(path, fence_items(m))
+    assert [it.mission_type for it in read_wpl(path)] == [MissionType.FENCE] * 3
     loader = mavwp.MissionItemProtocol_Fence()
     assert loader.load(str(path)) == 3
-    assert loader.item(0).command == mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+    assert loader.item(0).command == Command.NAV_FENCE_POLYGON_VERTEX_INCLUSION
 
 
 def test_text_layout() -> None:

@@ -24,16 +24,19 @@ from .errors import (
 from .geometry.workspace import Workspace
 from .io import load_mission
 from .io.export import write_mission
+from .items import fence_items, rally_items, route_items
 from .mavlink.client import Vehicle, connect
-from .mavlink.items import FinalAction, Flavour, MissionItem, fence_items, rally_items, route_items
-from .mission import GeoCircle, Mission
+from .mission import FinalAction, Flavour, GeoCircle, Mission, MissionItem
 from .planning.planners import RECIPES, Planner, PlannerOptions, PlanResult
 from .planning.smoothing import SmoothingOptions
+from .vocabulary import Command, Frame, MissionType
 
 __all__ = [
     "RECIPES",
+    "Command",
     "FinalAction",
     "Flavour",
+    "Frame",
     "GeoCircle",
     "MavlinkError",
     "MavlinkResult",
@@ -41,6 +44,7 @@ __all__ = [
     "MissionError",
     "MissionFileError",
     "MissionItem",
+    "MissionType",
     "ModelError",
     "PlanResult",
     "Planner",

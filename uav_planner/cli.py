@@ -24,8 +24,8 @@ from . import __version__
 from .errors import UavPlannerError
 from .geometry.workspace import Workspace
 from .io import load_mission
-from .mavlink.items import FinalAction, Flavour
-from .mission import LatLon
+from .mission import FinalAction, Flavour, LatLon
+from .vocabulary import MissionType, mission_type_name
 
 if TYPE_CHECKING:
     from .mavlink.client import Vehicle
@@ -331,13 +331,13 @@ def _upload_sets(args: argparse.Namespace) -> list[tuple[int, list[Any]]]:
         from .io.qgc_plan import read_plan_items
 
         mission_items, fence, rally = read_plan_items(path)
-        sets = [(0, list(mission_items))]
+        sets: list[tuple[int, list[Any]]] = [(MissionType.MISSION, list(mission_items))]
         if args.fence:
-            sets += [(1, list(fence)), (2, list(rally))]
+            sets += [(MissionType.FENCE, list(fence)), (MissionType.RALLY, list(rally))]
         return sets
     if suffix in (".waypoints", ".txt"):
         items = read_wpl(path)
-        return [(items[0].mission_type if items else 0, items)]
+        return [(items[0].mission_type if items else MissionType.MISSION, items)]
     raise MissionFileError(path, "", "expected a .plan or .waypoints (QGC WPL 110) file")
 
 
@@ -345,18 +345,17 @@ def _cmd_upload(args: argparse.Namespace) -> int:
     import time
 
     from .mavlink.safety import check_route
-    from .mavlink.wire import MISSION_TYPE_NAMES
 
     sets = _upload_sets(args)
     by_type = dict(sets)
     # Every leg that leaves for the vehicle is checked against the geofence that goes with it.
-    check_route(by_type.get(0, []), by_type.get(1, []))
+    check_route(by_type.get(MissionType.MISSION, []), by_type.get(MissionType.FENCE, []))
     started = time.monotonic()
     report: dict[str, Any] = {"connection": args.connection, "uploads": []}
     with _connect(args) as vehicle:
         report["system"], report["flavour"] = vehicle.target[0], vehicle.flavour.value
         for mission_type, items in sets:
-            name = MISSION_TYPE_NAMES[mission_type]
+            name = mission_type_name(mission_type)
             with _progress_bar(args, f"upload {name}") as bar:
                 vehicle.upload(
                     items,
@@ -384,7 +383,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() not in (".waypoints", ".txt"):
         raise MissionFileError(out, "", "downloads are written as .waypoints (QGC WPL 110) files")
-    mission_type = {"mission": 0, "fence": 1, "rally": 2}[args.type]
+    mission_type = MissionType[args.type.upper()]
     with (
         _connect(args) as vehicle,
         _progress_bar(args, f"download {args.type}") as bar,
@@ -410,7 +409,6 @@ def _cmd_download(args: argparse.Namespace) -> int:
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
-    from .mavlink.items import Flavour
     from .mavlink.wire import signing_key
     from .sim.faults import Faults
     from .sim.vehicle import SimConfig, SimVehicle

@@ -1,17 +1,25 @@
-"""Mission value types (WGS84). No I/O here: readers live in :mod:`uav_planner.io`.
+"""Mission value types (WGS84) and the mission items a route becomes. No I/O here: readers live
+in :mod:`uav_planner.io`, the MAVLink client in :mod:`uav_planner.mavlink`.
 
-Coordinates are ``(lat, lon)`` pairs in degrees (WGS84); heights are metres.
+Coordinates are ``(lat, lon)`` pairs in degrees (WGS84); heights are metres. Item positions are
+integer degrees·1e7 (``x`` = latitude, ``y`` = longitude), as MISSION_ITEM_INT carries them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
+
+from .vocabulary import POSITION_COMMANDS, MissionType
 
 LatLon = tuple[float, float]
 """A ``(latitude, longitude)`` pair in degrees."""
 
 Ring = tuple[LatLon, ...]
 """A polygon ring of ``(lat, lon)`` vertices, not closed (first vertex not repeated)."""
+
+DEFAULT_ALTITUDE_M = 30.0
+"""Flight altitude above home when a mission or file gives none, metres."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +75,7 @@ class Mission:
     name: str
     home: LatLon
     goal: LatLon
-    altitude_m: float = 30.0
+    altitude_m: float = DEFAULT_ALTITUDE_M
     clearance_m: float = 0.0
     fence: tuple[Ring, ...] = ()
     no_fly: tuple[Ring, ...] = ()
@@ -84,3 +92,77 @@ class Mission:
         if self.origin is not None:
             return self.origin
         return (self.home[0], self.home[1], 0.0)
+
+
+class Flavour(Enum):
+    """Autopilot conventions: ArduPilot reserves mission item 0 for home; PX4 does not."""
+
+    PX4 = "px4"
+    ARDUPILOT = "ardupilot"
+
+
+class FinalAction(Enum):
+    """What the vehicle does at the end of the route."""
+
+    LAND = "land"
+    RTL = "rtl"
+    LOITER = "loiter"
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One mission item, as carried by MISSION_ITEM_INT.
+
+    The ids are ints: a :class:`~uav_planner.vocabulary.Command`,
+    :class:`~uav_planner.vocabulary.Frame` or :class:`~uav_planner.vocabulary.MissionType` member
+    where this package made the item, any value where a vehicle or a file gave it.
+
+    Attributes
+    ----------
+    command
+        MAV_CMD id.
+    frame
+        MAV_FRAME id.
+    x, y
+        Latitude and longitude in degrees·1e7 (positions), else as the command defines.
+    z
+        Altitude in metres in ``frame`` (relative to home for ``GLOBAL_RELATIVE_ALT_INT``).
+    param1, param2, param3, param4
+        Command parameters (NaN where unused).
+    autocontinue
+        Whether the vehicle goes on to the next item by itself.
+    mission_type
+        MAV_MISSION_TYPE: mission, fence or rally.
+    """
+
+    command: int
+    frame: int
+    x: int = 0
+    y: int = 0
+    z: float = 0.0
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    autocontinue: bool = True
+    mission_type: int = MissionType.MISSION
+
+    @property
+    def lat(self) -> float:
+        """Latitude, degrees."""
+        return self.x / 1e7
+
+    @property
+    def lon(self) -> float:
+        """Longitude, degrees."""
+        return self.y / 1e7
+
+    @property
+    def has_position(self) -> bool:
+        """Whether x/y are a position to fly to."""
+        return self.command in POSITION_COMMANDS and not (self.x == 0 and self.y == 0)
+
+
+def deg_e7(value: float) -> int:
+    """Degrees to the int32 degrees·1e7 of MISSION_ITEM_INT (rounded to nearest)."""
+    return round(value * 1e7)

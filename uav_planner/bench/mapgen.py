@@ -16,6 +16,7 @@ from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon
 
 from ..geometry.workspace import Workspace
+from ..mission import DEFAULT_ALTITUDE_M
 
 MAP_SIZE_M = 224.0
 """Side of a generated map, metres (one U-Net cell per metre)."""
@@ -148,7 +149,7 @@ def generate_map(seed: int, density: str, name: str | None = None) -> dict[str, 
             "no_fly": [_coords(z) for z in zones],
             "start": [round(float(v), 3) for v in start],
             "goal": [round(float(v), 3) for v in goal],
-            "altitude_m": 30.0,
+            "altitude_m": DEFAULT_ALTITUDE_M,
             "clearance_m": 0.0,
         }
     raise RuntimeError(f"no valid map for seed {seed} ({density}) after 100 attempts")

@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import UavPlannerError
-from ..mavlink.items import FinalAction, Flavour
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M
+from ..mission import FinalAction, Flavour
 from .geojson import write_geojson
 from .qgc_plan import write_plan
 from .wpl import write_wpl
@@ -29,7 +30,7 @@ def write_mission(
     *,
     fence: bool = True,
     final_action: FinalAction = FinalAction.LAND,
-    acceptance_radius_m: float = 2.0,
+    acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
     flavour: Flavour = Flavour.PX4,
 ) -> Path:
     """Write ``result``'s smoothed route to ``path``, by its suffix.
@@ -44,7 +45,7 @@ def write_mission(
     fence
         Include the geofence in a ``.plan``.
     final_action, acceptance_radius_m, flavour
-        As for :func:`~uav_planner.mavlink.items.route_items`.
+        As for :func:`~uav_planner.items.route_items`.
 
     Returns
     -------

@@ -30,14 +30,11 @@ from shapely.geometry import Polygon
 
 from ..errors import MissionFileError
 from ..geometry.workspace import Workspace
-from ..mission import GeoCircle, LatLon, Mission, Ring
+from ..mission import DEFAULT_ALTITUDE_M, GeoCircle, LatLon, Mission, Ring
 from . import checks
 from .atomic import write_text
 
 log = logging.getLogger(__name__)
-
-DEFAULT_ALTITUDE_M = 30.0
-"""Flight altitude above home when the collection gives none, metres."""
 
 _ROLES = ("fence", "no-fly", "start", "goal", "rally")
 

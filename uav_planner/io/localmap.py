@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import MissionError, MissionFileError
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
-from ..mission import Mission
+from ..mission import DEFAULT_ALTITUDE_M, Mission
 from . import checks
 from .atomic import write_text
 
@@ -54,7 +54,9 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
         name=str(doc.get("name", path.stem)),
         home=(float(home_ll[0]), float(home_ll[1])),
         goal=(float(goal_ll[0]), float(goal_ll[1])),
-        altitude_m=checks.non_negative(path, "altitude_m", doc.get("altitude_m", 30.0)),
+        altitude_m=checks.non_negative(
+            path, "altitude_m", doc.get("altitude_m", DEFAULT_ALTITUDE_M)
+        ),
         clearance_m=checks.non_negative(path, "clearance_m", doc.get("clearance_m", 0.0)),
         fence=(geo_ring("fence", doc["fence"]),),
         no_fly=tuple(geo_ring(f"no_fly[{i}]", z) for i, z in enumerate(no_fly)),

@@ -31,21 +31,18 @@ import numpy as np
 
 from ..errors import MissionError, MissionFileError
 from ..geometry.workspace import Workspace
-from ..mavlink.items import (
-    MAV_CMD_NAV_WAYPOINT,
-    MAV_FRAME_GLOBAL,
-    MAV_FRAME_GLOBAL_INT,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    MAV_FRAME_MISSION,
-    MISSION_TYPE_MISSION,
+from ..items import fence_items, home_item, rally_items
+from ..mission import (
+    DEFAULT_ALTITUDE_M,
     Flavour,
+    GeoCircle,
+    LatLon,
+    Mission,
     MissionItem,
+    Ring,
     deg_e7,
-    fence_items,
-    rally_items,
 )
-from ..mission import GeoCircle, LatLon, Mission, Ring
+from ..vocabulary import Command, Frame, MissionType
 from . import checks
 from .atomic import write_text
 
@@ -54,26 +51,20 @@ log = logging.getLogger(__name__)
 EXTENSION_KEY = "uavPlanner"
 """Top-level key of the uav-planner additions in a ``.plan`` file."""
 
-DEFAULT_ALTITUDE_M = 30.0
-"""Flight altitude above home when a file gives none, metres."""
-
-MAV_FRAME_GLOBAL_TERRAIN_ALT = 10
-MAV_FRAME_GLOBAL_TERRAIN_ALT_INT = 11
-
-_FILE_FRAME = {
-    MAV_FRAME_GLOBAL_INT: MAV_FRAME_GLOBAL,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: MAV_FRAME_GLOBAL_TERRAIN_ALT,
+_FILE_FRAME: dict[int, int] = {
+    Frame.GLOBAL_INT: Frame.GLOBAL,
+    Frame.GLOBAL_RELATIVE_ALT_INT: Frame.GLOBAL_RELATIVE_ALT,
+    Frame.GLOBAL_TERRAIN_ALT_INT: Frame.GLOBAL_TERRAIN_ALT,
 }
 """MISSION_ITEM_INT frame → the frame QGroundControl writes in a ``.plan``."""
 
-_ITEM_FRAME = {v: k for k, v in _FILE_FRAME.items()}
+_ITEM_FRAME: dict[int, int] = {v: k for k, v in _FILE_FRAME.items()}
 """``.plan`` frame → the MISSION_ITEM_INT frame it is uploaded with."""
 
-_ALTITUDE_MODE = {
-    MAV_FRAME_GLOBAL: 2,  # Absolute
-    MAV_FRAME_GLOBAL_RELATIVE_ALT: 1,  # Relative
-    MAV_FRAME_GLOBAL_TERRAIN_ALT: 4,  # TerrainFrame
+_ALTITUDE_MODE: dict[int, int] = {
+    Frame.GLOBAL: 2,  # Absolute
+    Frame.GLOBAL_RELATIVE_ALT: 1,  # Relative
+    Frame.GLOBAL_TERRAIN_ALT: 4,  # TerrainFrame
 }
 """``.plan`` frame → QGroundControl's ``AltitudeMode`` for items with a position."""
 
@@ -185,14 +176,7 @@ def read_plan_items(
     _check_route(path, geometry, items)
     mission_items = [it for _, it in items]
     if flavour is Flavour.ARDUPILOT:
-        home = MissionItem(
-            MAV_CMD_NAV_WAYPOINT,
-            MAV_FRAME_GLOBAL_INT,
-            deg_e7(geometry.home[0]),
-            deg_e7(geometry.home[1]),
-            geometry.home_amsl_m,
-        )
-        mission_items.insert(0, home)
+        mission_items.insert(0, home_item(geometry))
     return mission_items, fence_items(geometry), rally_items(geometry)
 
 
@@ -217,12 +201,12 @@ def write_plan(
     mission
         Gives home, the geofence, no-fly zones, rally points and the ``uavPlanner`` values.
     items
-        Mission items (mission_type 0), e.g. from :func:`~uav_planner.mavlink.items.route_items`.
+        Mission items (mission_type 0), e.g. from :func:`~uav_planner.items.route_items`.
     fence
         Write the geofence and no-fly zones (else an empty ``geoFence`` section).
     flavour
         ``mission.firmwareType`` (PX4 12, ArduPilot 3). With ArduPilot, ``items[0]`` must be the
-        home item that :func:`~uav_planner.mavlink.items.route_items` puts first; it is left out,
+        home item that :func:`~uav_planner.items.route_items` puts first; it is left out,
         as ``plannedHomePosition`` holds home.
 
     Raises
@@ -234,13 +218,13 @@ def write_plan(
     ValueError
         ``items`` holds a non-mission item, or an ArduPilot list does not start with home.
     """
-    if any(it.mission_type != MISSION_TYPE_MISSION for it in items):
+    if any(it.mission_type != MissionType.MISSION for it in items):
         raise ValueError("write_plan takes mission items only (mission_type 0)")
     if flavour is Flavour.ARDUPILOT:
         if (
             not items
-            or items[0].frame != MAV_FRAME_GLOBAL_INT
-            or items[0].command != MAV_CMD_NAV_WAYPOINT
+            or items[0].frame != Frame.GLOBAL_INT
+            or items[0].command != Command.NAV_WAYPOINT
         ):
             raise ValueError("an ArduPilot item list starts with the home item (GLOBAL_INT)")
         items = items[1:]
@@ -405,7 +389,7 @@ def _simple(path: Path, where: str, raw: dict[str, Any]) -> MissionItem:
             lat, lon = checks.latlon(path, f"{where}.params", p[4], p[5])
             x, y = deg_e7(lat), deg_e7(lon)
         frame = _ITEM_FRAME.get(frame, frame)
-    elif frame == MAV_FRAME_MISSION:
+    elif frame == Frame.MISSION:
         # x/y are plain integers here, as MAVSDK reads them.
         x = 0 if math.isnan(p[4]) else int(p[4])
         y = 0 if math.isnan(p[5]) else int(p[5])
@@ -422,9 +406,9 @@ def _simple(path: Path, where: str, raw: dict[str, Any]) -> MissionItem:
 def _altitude(positioned: list[tuple[int, MissionItem]], home_amsl: float) -> float:
     """The altitude above home of the last item with a position above home, else the default."""
     for _, it in reversed(positioned):
-        if it.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT:
+        if it.frame == Frame.GLOBAL_RELATIVE_ALT_INT:
             alt = it.z
-        elif it.frame == MAV_FRAME_GLOBAL_INT:
+        elif it.frame == Frame.GLOBAL_INT:
             alt = it.z - home_amsl
         else:
             continue

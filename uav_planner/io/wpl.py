@@ -14,21 +14,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import MissionFileError
-from ..mavlink.items import (
-    MAV_CMD_NAV_RALLY_POINT,
-    MISSION_TYPE_FENCE,
-    MISSION_TYPE_MISSION,
-    MISSION_TYPE_RALLY,
-    MissionItem,
-    position_scale,
-)
+from ..mission import MissionItem
+from ..vocabulary import FENCE_COMMANDS, Command, MissionType, position_scale
 from .atomic import write_text
 from .checks import read_text
 
 HEADER = "QGC WPL 110"
 _ACCEPTED_HEADERS = ("QGC WPL 110", "QGC WPL 100", "QGC WPL PB 110")
 _INT32 = 2**31
-_FENCE_COMMANDS = range(5000, 5005)
 
 
 def _num(value: float, decimals: int) -> str:
@@ -73,12 +66,12 @@ def write_wpl(path: str | Path, items: Sequence[MissionItem]) -> None:
 
 
 def _infer_type(path: Path, commands: list[int]) -> int:
-    fence = [c in _FENCE_COMMANDS for c in commands]
-    rally = [c == MAV_CMD_NAV_RALLY_POINT for c in commands]
+    fence = [c in FENCE_COMMANDS for c in commands]
+    rally = [c == Command.NAV_RALLY_POINT for c in commands]
     if commands and all(fence):
-        return MISSION_TYPE_FENCE
+        return MissionType.FENCE
     if commands and all(rally):
-        return MISSION_TYPE_RALLY
+        return MissionType.RALLY
     if any(fence) or any(rally):
         raise MissionFileError(
             path,
@@ -86,7 +79,7 @@ def _infer_type(path: Path, commands: list[int]) -> int:
             "mixes fence or rally items with mission items",
             "keep the mission, the fence and the rally points in separate files",
         )
-    return MISSION_TYPE_MISSION
+    return MissionType.MISSION
 
 
 def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionItem]:
@@ -97,8 +90,8 @@ def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionI
     path
         The file.
     mission_type
-        0 mission, 1 fence, 2 rally; default: fence if every command is a fence item, rally if
-        every command is a rally point, else mission.
+        A :class:`~uav_planner.vocabulary.MissionType`; default: fence if every command is a
+        fence item, rally if every command is a rally point, else mission.
 
     Returns
     -------

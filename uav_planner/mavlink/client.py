@@ -23,9 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MavlinkError, MavlinkResult
-from .items import MISSION_TYPE_MISSION, Flavour, MissionItem
+from ..mission import Flavour, MissionItem
+from ..vocabulary import Command, MissionType, mission_type_name
 from .wire import (
-    MISSION_TYPE_NAMES,
+    GCS_COMPONENT_ID,
+    GCS_SYSTEM_ID,
     Progress,
     compare_items,
     enable_signing,
@@ -40,10 +42,6 @@ from .wire import (
 )
 
 log = logging.getLogger(__name__)
-
-GCS_SYSTEM_ID = 255
-"""Our MAVLink system id (the usual ground-station id)."""
-GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
 
 _MAV_RESULT_NAMES = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
 
@@ -213,7 +211,8 @@ class Vehicle:
             The items, numbered by their position. An empty list clears that mission type with
             MISSION_CLEAR_ALL (never a zero-count upload).
         mission_type
-            0 mission, 1 fence, 2 rally; default: the items' own ``mission_type`` (mission if empty).
+            A :class:`~uav_planner.vocabulary.MissionType`; default: the items' own
+            ``mission_type`` (mission if empty).
         verify
             Download the items again and compare them one by one (integers exactly, floats to
             float32 precision, NaN equal to NaN).
@@ -228,8 +227,11 @@ class Vehicle:
             the replies were refused for their signature), or the read-back differs
             (``VERIFY_MISMATCH``). The vehicle keeps its previous mission after a refusal.
         """
-        mt = items[0].mission_type if mission_type is None and items else (mission_type or 0)
-        call = f"upload({MISSION_TYPE_NAMES.get(mt, mt)})"
+        if mission_type is not None:
+            mt = mission_type
+        else:
+            mt = items[0].mission_type if items else MissionType.MISSION
+        call = f"upload({mission_type_name(mt)})"
         for seq, item in enumerate(items):
             if item.mission_type != mt:
                 raise MavlinkError(
@@ -310,14 +312,14 @@ class Vehicle:
         return f"item {highest} ({_command_name(items[highest].command)}) refused with {name}"
 
     def download(
-        self, mission_type: int = MISSION_TYPE_MISSION, *, progress: Progress | None = None
+        self, mission_type: int = MissionType.MISSION, *, progress: Progress | None = None
     ) -> list[MissionItem]:
         """Read the vehicle's mission, geofence or rally points.
 
         Parameters
         ----------
         mission_type
-            0 mission, 1 fence, 2 rally.
+            A :class:`~uav_planner.vocabulary.MissionType` (mission, fence or rally).
         progress
             Called with ``(items received, items in all)``.
 
@@ -333,7 +335,7 @@ class Vehicle:
             refused (``result`` names why).
         """
         mt = mission_type
-        call = f"download({MISSION_TYPE_NAMES.get(mt, mt)})"
+        call = f"download({mission_type_name(mt)})"
         link = self._link
 
         def ask(
@@ -394,9 +396,9 @@ class Vehicle:
         log.info("%s: %d items", call, n)
         return items
 
-    def clear(self, mission_type: int = MISSION_TYPE_MISSION) -> None:
-        """Clear the vehicle's mission, geofence, rally points (0, 1, 2) or all of them (255)
-        with MISSION_CLEAR_ALL.
+    def clear(self, mission_type: int = MissionType.MISSION) -> None:
+        """Clear the vehicle's mission, geofence, rally points or all of them
+        (:class:`~uav_planner.vocabulary.MissionType`) with MISSION_CLEAR_ALL.
 
         Raises
         ------
@@ -404,7 +406,7 @@ class Vehicle:
             No ACK through every retry, or a refusal naming its result.
         """
         mt = mission_type
-        call = f"clear({MISSION_TYPE_NAMES.get(mt, mt)})"
+        call = f"clear({mission_type_name(mt)})"
         for _ in range(self.retries + 1):
             self._link.mav.mission_clear_all_send(*self.target, mt)
             msg = self._wait(("MISSION_ACK",), lambda m: m.mission_type == mt, self.step_timeout_s)
@@ -446,16 +448,16 @@ class Vehicle:
 
     def arm(self) -> None:
         """Arm the vehicle (MAV_CMD_COMPONENT_ARM_DISARM). Raises as :meth:`command`."""
-        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+        self.command(Command.COMPONENT_ARM_DISARM, 1.0)
 
     def start_mission(self) -> None:
         """Start the mission from its current item (MAV_CMD_MISSION_START). Raises as :meth:`command`."""
-        self.command(mavlink.MAV_CMD_MISSION_START, 0.0, 0.0)
+        self.command(Command.MISSION_START, 0.0, 0.0)
 
     def set_current(self, seq: int) -> None:
         """Make ``seq`` the current mission item (MAV_CMD_DO_SET_MISSION_CURRENT).
         Raises as :meth:`command`."""
-        self.command(mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, float(seq))
+        self.command(Command.DO_SET_MISSION_CURRENT, float(seq))
 
     def follow(self, last_seq: int, timeout_s: float) -> Flight:
         """Record the streamed positions until MISSION_ITEM_REACHED for ``last_seq``.

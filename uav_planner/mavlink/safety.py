@@ -10,9 +10,8 @@ from numpy.typing import NDArray
 
 from ..errors import MissionError, PlanningError
 from ..geometry.workspace import Workspace
-from ..mission import GeoCircle, Mission, Ring
-from . import items as mi
-from .items import MissionItem
+from ..mission import GeoCircle, Mission, MissionItem, Ring
+from ..vocabulary import Command
 
 
 def fence_zones(
@@ -26,12 +25,12 @@ def fence_zones(
         A polygon's vertices do not come in a run of ``param1`` items of one command.
     """
     rings: dict[int, list[Ring]] = {
-        mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION: [],
-        mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION: [],
+        Command.NAV_FENCE_POLYGON_VERTEX_INCLUSION: [],
+        Command.NAV_FENCE_POLYGON_VERTEX_EXCLUSION: [],
     }
     circles: dict[int, list[GeoCircle]] = {
-        mi.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION: [],
-        mi.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: [],
+        Command.NAV_FENCE_CIRCLE_INCLUSION: [],
+        Command.NAV_FENCE_CIRCLE_EXCLUSION: [],
     }
     k = 0
     while k < len(fence):
@@ -51,10 +50,10 @@ def fence_zones(
             circles[item.command].append(GeoCircle((item.lat, item.lon), item.param1))
         k += 1
     return (
-        rings[mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION],
-        rings[mi.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION],
-        circles[mi.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION],
-        circles[mi.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION],
+        rings[Command.NAV_FENCE_POLYGON_VERTEX_INCLUSION],
+        rings[Command.NAV_FENCE_POLYGON_VERTEX_EXCLUSION],
+        circles[Command.NAV_FENCE_CIRCLE_INCLUSION],
+        circles[Command.NAV_FENCE_CIRCLE_EXCLUSION],
     )
 
 
@@ -62,7 +61,7 @@ def route_track(items: Sequence[MissionItem]) -> NDArray[np.float64]:
     """The horizontal track ``(N, 2)`` (lat, lon degrees) the items fly: each positioned NAV item
     in order, and back to the first point for RETURN_TO_LAUNCH."""
     track = [(it.lat, it.lon) for it in items if it.has_position]
-    if track and any(it.command == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH for it in items):
+    if track and any(it.command == Command.NAV_RETURN_TO_LAUNCH for it in items):
         track.append(track[0])
     return np.array(track, dtype=np.float64).reshape(-1, 2)
 

@@ -6,17 +6,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, fence_items, rally_items
+from ..mission import FinalAction
+from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
-from .items import (
-    MISSION_TYPE_FENCE,
-    MISSION_TYPE_MISSION,
-    MISSION_TYPE_RALLY,
-    FinalAction,
-    fence_items,
-    rally_items,
-)
 from .safety import check_route
-from .wire import MISSION_TYPE_NAMES
 
 if TYPE_CHECKING:
     from ..planning.planners import PlanResult
@@ -51,7 +45,7 @@ def upload_plan(
     fence: bool = True,
     verify: bool = True,
     final_action: FinalAction = FinalAction.LAND,
-    acceptance_radius_m: float = 2.0,
+    acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
     progress: Callable[[int, int], None] | None = None,
 ) -> UploadReport:
     """Upload ``result``'s route (in the vehicle's own conventions), then its geofence and rally
@@ -72,11 +66,11 @@ def upload_plan(
     geofence = fence_items(result.mission)
     # As the items will fly: rounded to 1e-7°, against the zones grown by the clearance.
     check_route(items, geofence, clearance_m=result.mission.clearance_m)
-    sets = [(MISSION_TYPE_MISSION, items)]
+    sets = [(MissionType.MISSION, items)]
     if fence:
-        sets += [(MISSION_TYPE_FENCE, geofence), (MISSION_TYPE_RALLY, rally_items(result.mission))]
+        sets += [(MissionType.FENCE, geofence), (MissionType.RALLY, rally_items(result.mission))]
     counts = {}
     for mission_type, batch in sets:
         vehicle.upload(batch, mission_type, verify=verify, progress=progress)
-        counts[MISSION_TYPE_NAMES[mission_type]] = len(batch)
+        counts[mission_type_name(mission_type)] = len(batch)
     return UploadReport(vehicle.target[0], vehicle.flavour.value, counts, verify)

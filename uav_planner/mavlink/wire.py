@@ -17,12 +17,15 @@ from typing import Any
 from pymavlink import mavutil
 
 from ..errors import MavlinkError, MavlinkResult
-from .items import MissionItem, position_scale
+from ..mission import MissionItem
+from ..vocabulary import position_scale
 
 mavlink = mavutil.mavlink
 
-MISSION_TYPE_NAMES: dict[int, str] = {0: "mission", 1: "fence", 2: "rally", 255: "all"}
-"""mission_type → the name used in errors and the CLI."""
+GCS_SYSTEM_ID = 255
+"""The ground station's MAVLink system id (the usual one)."""
+GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
+"""The ground station's MAVLink component id."""
 
 _HEX_KEY = re.compile(r"[0-9a-fA-F]{64}")
 
@@ -194,8 +197,8 @@ def _same_float(a: float, b: float) -> bool:
 def item_differences(sent: MissionItem, got: MissionItem) -> list[str]:
     """The fields in which ``got`` differs from ``sent``: integers exactly, floats to float32
     precision (NaN equals NaN). Empty if they match."""
-    diffs = [
-        f"{name} {getattr(sent, name)!r} != {getattr(got, name)!r}"
+    diffs = [  # ids as numbers, whether they came as enum members or as ints
+        f"{name} {getattr(sent, name)} != {getattr(got, name)}"
         for name in ("command", "frame", "x", "y", "autocontinue", "mission_type")
         if getattr(sent, name) != getattr(got, name)
     ]

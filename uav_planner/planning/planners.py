@@ -23,8 +23,8 @@ from ..errors import PlanningError
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..geometry.raster import Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
-from ..mavlink.items import FinalAction, Flavour, MissionItem, route_items
-from ..mission import Mission
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, route_items
+from ..mission import FinalAction, Flavour, Mission, MissionItem
 from . import neural  # noqa: F401  (registers the neural recipes)
 from .engine import EngineOptions, Observer, SearchResult, Status, Termination, grow_tree
 from .metrics import PathMetrics, score
@@ -149,10 +149,10 @@ class PlanResult:
         self,
         *,
         final_action: FinalAction = FinalAction.LAND,
-        acceptance_radius_m: float = 2.0,
+        acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
         flavour: Flavour = Flavour.PX4,
     ) -> list[MissionItem]:
-        """The route as mission items (see :func:`~uav_planner.mavlink.items.route_items`).
+        """The route as mission items (see :func:`~uav_planner.items.route_items`).
 
         Raises
         ------

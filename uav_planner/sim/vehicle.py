@@ -19,27 +19,37 @@ from typing import Any
 import numpy as np
 
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
-from ..mavlink import items as mi
-from ..mavlink.items import Flavour, MissionItem
 from ..mavlink.wire import (
+    GCS_COMPONENT_ID,
+    GCS_SYSTEM_ID,
     enable_signing,
     item_from_msg,
     mavlink,
     open_link,
     send_item,
 )
+from ..mission import Flavour, MissionItem, deg_e7
+from ..vocabulary import (
+    CIRCLE_FENCE_COMMANDS,
+    FENCE_COMMANDS,
+    GLOBAL_FRAMES,
+    POLYGON_FENCE_COMMANDS,
+    POSITION_COMMANDS,
+    Command,
+    Frame,
+    MissionType,
+)
 from .faults import Faults, FaultyQueue
 
 log = logging.getLogger(__name__)
 
-_MISSION_FRAMES = frozenset({0, 2, 3, 5, 6, 10, 11})
-_FENCE_FRAMES = frozenset({0, 3, 5, 6})
-_GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
-_AMSL_FRAMES = frozenset({0, 5})
-_FENCE_COMMANDS = frozenset(range(5000, 5005))
-_POLYGON_COMMANDS = frozenset({5001, 5002})
-_CIRCLE_COMMANDS = frozenset({5003, 5004})
-_RALLY_COMMANDS = frozenset({mi.MAV_CMD_NAV_RALLY_POINT})
+_MISSION_FRAMES = GLOBAL_FRAMES | {Frame.MISSION}
+_FENCE_FRAMES = frozenset(
+    {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_INT, Frame.GLOBAL_RELATIVE_ALT_INT}
+)
+"""Fence and rally items: global frames without terrain altitude."""
+_AMSL_FRAMES = frozenset({Frame.GLOBAL, Frame.GLOBAL_INT})
+_RALLY_COMMANDS = frozenset({Command.NAV_RALLY_POINT})
 _ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
 _REREQUEST_GAP_S = 0.03
 """Wall seconds after a request within which a copy of the previous item is taken for a duplicate."""
@@ -205,10 +215,14 @@ class SimVehicle:
         self._out: FaultyQueue[bytes] = FaultyQueue(cfg.faults, cfg.faults.drop_out, rng)
         self._link.mav.file = _Outbox(self)
         self._frame = LocalFrame(cfg.home[0], cfg.home[1], cfg.home[2])
-        self._stored: dict[int, list[MissionItem]] = {0: [], 1: [], 2: []}
+        self._stored: dict[int, list[MissionItem]] = {
+            MissionType.MISSION: [],
+            MissionType.FENCE: [],
+            MissionType.RALLY: [],
+        }
         self._upload: _Upload | None = None
         self._last_done: tuple[int, int] | None = None
-        self._gcs = (255, 0)
+        self._gcs = (GCS_SYSTEM_ID, GCS_COMPONENT_ID)
         self._received = 0
         self._rejected = 0
         self._uploads = 0
@@ -281,9 +295,13 @@ class SimVehicle:
 
     # -- state seen from tests -------------------------------------------------------------
 
-    def items(self, mission_type: int = mi.MISSION_TYPE_MISSION) -> list[MissionItem]:
+    def items(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
         """The items the vehicle holds for ``mission_type``."""
         return list(self._stored[mission_type])
+
+    @property
+    def _mission(self) -> list[MissionItem]:
+        return self._stored[MissionType.MISSION]
 
     def stats(self) -> SimStats:
         """Link counters so far."""
@@ -448,7 +466,7 @@ class SimVehicle:
         self._upload = None
         self._last_done = (mt, up.count)
         self._uploads += 1
-        if mt == mi.MISSION_TYPE_MISSION:
+        if mt == MissionType.MISSION:
             self._flying = False
             self._current = self._first_seq()
         self._ack(_ACCEPTED, mt)
@@ -456,32 +474,32 @@ class SimVehicle:
 
     def _check(self, item: MissionItem, mt: int) -> int:
         """The MAV_MISSION_RESULT a real autopilot would give ``item`` of mission type ``mt``."""
-        if mt == mi.MISSION_TYPE_MISSION:
-            frames, ok = _MISSION_FRAMES, item.command not in _FENCE_COMMANDS | _RALLY_COMMANDS
-        elif mt == mi.MISSION_TYPE_FENCE:
-            frames, ok = _FENCE_FRAMES, item.command in _FENCE_COMMANDS
+        if mt == MissionType.MISSION:
+            frames, ok = _MISSION_FRAMES, item.command not in FENCE_COMMANDS | _RALLY_COMMANDS
+        elif mt == MissionType.FENCE:
+            frames, ok = _FENCE_FRAMES, item.command in FENCE_COMMANDS
         else:
             frames, ok = _FENCE_FRAMES, item.command in _RALLY_COMMANDS
         if not ok or item.command not in mavlink.enums["MAV_CMD"]:
             return mavlink.MAV_MISSION_UNSUPPORTED
         if item.frame not in frames:
             return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-        positional = item.command in mi.POSITION_COMMANDS or mt != mi.MISSION_TYPE_MISSION
-        if positional and item.frame in _GLOBAL_FRAMES:
+        positional = item.command in POSITION_COMMANDS or mt != MissionType.MISSION
+        if positional and item.frame in GLOBAL_FRAMES:
             if abs(item.x) > 900_000_000:
                 return mavlink.MAV_MISSION_INVALID_PARAM5_X
             if abs(item.y) > 1_800_000_000:
                 return mavlink.MAV_MISSION_INVALID_PARAM6_Y
         if positional and not math.isfinite(item.z):
             return mavlink.MAV_MISSION_INVALID_PARAM7
-        if item.command == mi.MAV_CMD_NAV_WAYPOINT:
+        if item.command == Command.NAV_WAYPOINT:
             if not item.param1 >= 0:
                 return mavlink.MAV_MISSION_INVALID_PARAM1
             if item.param2 < 0:
                 return mavlink.MAV_MISSION_INVALID_PARAM2
-        if item.command in _POLYGON_COMMANDS and not item.param1 >= 3:
+        if item.command in POLYGON_FENCE_COMMANDS and not item.param1 >= 3:
             return mavlink.MAV_MISSION_INVALID_PARAM1
-        if item.command in _CIRCLE_COMMANDS and not item.param1 > 0:
+        if item.command in CIRCLE_FENCE_COMMANDS and not item.param1 > 0:
             return mavlink.MAV_MISSION_INVALID_PARAM1
         return _ACCEPTED
 
@@ -508,12 +526,12 @@ class SimVehicle:
         if not 0 <= seq < len(stored):
             self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
-        current = int(mt == mi.MISSION_TYPE_MISSION and seq == self._current)
+        current = int(mt == MissionType.MISSION and seq == self._current)
         send_item(self._link, stored[seq], seq, self._gcs, current=current, as_float=float_item)
 
     def _on_mission_clear_all(self, msg: Any, now: float) -> None:
         mt = int(msg.mission_type)
-        if mt == mavlink.MAV_MISSION_TYPE_ALL:
+        if mt == MissionType.ALL:
             for t in self._stored:
                 self._clear(t)
         elif mt in self._stored:
@@ -526,7 +544,7 @@ class SimVehicle:
     def _clear(self, mt: int) -> None:
         self._stored[mt] = []
         self._last_done = None
-        if mt == mi.MISSION_TYPE_MISSION:
+        if mt == MissionType.MISSION:
             self._flying = False
             self._current = 0
             self._send_current()
@@ -536,7 +554,7 @@ class SimVehicle:
         self._send_current()
 
     def _set_current(self, seq: int) -> bool:
-        if not 0 <= seq < len(self._stored[0]):
+        if not 0 <= seq < len(self._mission):
             return False
         self._current = seq
         if self._flying:
@@ -546,22 +564,22 @@ class SimVehicle:
     def _on_command_long(self, msg: Any, now: float) -> None:
         cmd = int(msg.command)
         result = mavlink.MAV_RESULT_ACCEPTED
-        if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+        if cmd == Command.COMPONENT_ARM_DISARM:
             if msg.param1 == 1:
                 self.armed = True
             elif self._flying and self._pos[2] > 0.1:
                 result = mavlink.MAV_RESULT_DENIED
             else:
                 self.armed = self._flying = False
-        elif cmd == mavlink.MAV_CMD_MISSION_START:
-            if not self.armed or not self._stored[0]:
+        elif cmd == Command.MISSION_START:
+            if not self.armed or not self._mission:
                 result = mavlink.MAV_RESULT_DENIED
             elif not self._flying:
                 self._current = max(self._current, self._first_seq())
                 self._plan_legs()
                 self._flying = True
                 self._next_position = 0.0  # stream at the flight rate from now on
-        elif cmd == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+        elif cmd == Command.DO_SET_MISSION_CURRENT:
             if not self._set_current(int(msg.param1)):
                 result = mavlink.MAV_RESULT_DENIED
         else:
@@ -572,7 +590,7 @@ class SimVehicle:
     # -- flight ----------------------------------------------------------------------------
 
     def _first_seq(self) -> int:
-        return 1 if self.config.flavour is Flavour.ARDUPILOT and self._stored[0] else 0
+        return 1 if self.config.flavour is Flavour.ARDUPILOT and self._mission else 0
 
     def _target(self, item: MissionItem, here: np.ndarray) -> np.ndarray:
         z = item.z - self.config.home[2] if item.frame in _AMSL_FRAMES else item.z
@@ -585,23 +603,23 @@ class SimVehicle:
         self._complete = False
         legs: list[_Leg] = []
         here = self._pos.copy()
-        for seq in range(self._current, len(self._stored[0])):
-            item = self._stored[0][seq]
+        for seq in range(self._current, len(self._mission)):
+            item = self._mission[seq]
             cmd = item.command
-            if cmd == mi.MAV_CMD_NAV_TAKEOFF:
+            if cmd == Command.NAV_TAKEOFF:
                 target = np.array([here[0], here[1], self._target(item, here)[2]])
-            elif cmd in (mi.MAV_CMD_NAV_WAYPOINT, mi.MAV_CMD_NAV_LOITER_UNLIM):
+            elif cmd in (Command.NAV_WAYPOINT, Command.NAV_LOITER_UNLIM):
                 target = self._target(item, here)
-            elif cmd == mi.MAV_CMD_NAV_LAND:
+            elif cmd == Command.NAV_LAND:
                 t = self._target(item, here)
                 target = np.array([t[0], t[1], here[2]])
-            elif cmd == mi.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            elif cmd == Command.NAV_RETURN_TO_LAUNCH:
                 target = np.array([0.0, 0.0, here[2]])
             else:
                 legs.append(_Leg(seq, None))
                 continue
-            land = cmd in (mi.MAV_CMD_NAV_LAND, mi.MAV_CMD_NAV_RETURN_TO_LAUNCH)
-            hold = land or cmd == mi.MAV_CMD_NAV_LOITER_UNLIM
+            land = cmd in (Command.NAV_LAND, Command.NAV_RETURN_TO_LAUNCH)
+            hold = land or cmd == Command.NAV_LOITER_UNLIM
             legs.append(_Leg(seq, target, then_land=land, hold=hold))
             here = target
             if hold:
@@ -653,8 +671,8 @@ class SimVehicle:
         amsl = self.config.home[2] + rel
         self._link.mav.global_position_int_send(
             int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF,
-            mi.deg_e7(lat),
-            mi.deg_e7(lon),
+            deg_e7(lat),
+            deg_e7(lon),
             round(amsl * 1000),
             round(rel * 1000),
             0,
@@ -664,7 +682,7 @@ class SimVehicle:
         )
 
     def _send_current(self) -> None:
-        n = len(self._stored[0])
+        n = len(self._mission)
         if n == 0:
             state = mavlink.MISSION_STATE_NO_MISSION
         elif self._flying:

@@ -1,0 +1,147 @@
+"""The mission items of a :class:`~uav_planner.mission.Mission`: its route (shaped per autopilot
+flavour), its geofence and its rally points.
+
+Positions are integer degrees·1e7 (``x`` = latitude, ``y`` = longitude); ``z`` is metres in the
+item's frame. Sequence numbers are the items' positions in their list.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .mission import FinalAction, Flavour, Mission, MissionItem, deg_e7
+from .vocabulary import Command, Frame, MissionType
+
+DEFAULT_ACCEPTANCE_RADIUS_M = 2.0
+"""Waypoint acceptance radius (param2 of NAV_WAYPOINT) when none is given, metres."""
+
+
+def home_item(mission: Mission) -> MissionItem:
+    """ArduPilot's mission item 0: home, as a NAV_WAYPOINT in frame ``GLOBAL_INT`` with the AMSL
+    altitude (metres), as its firmware and MAVSDK's ``.plan`` importer expect."""
+    lat, lon = mission.home
+    return MissionItem(
+        Command.NAV_WAYPOINT, Frame.GLOBAL_INT, deg_e7(lat), deg_e7(lon), mission.home_amsl_m
+    )
+
+
+def route_items(
+    waypoints: ArrayLike,
+    mission: Mission,
+    *,
+    final_action: FinalAction = FinalAction.LAND,
+    acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
+    flavour: Flavour = Flavour.PX4,
+) -> list[MissionItem]:
+    """Mission items that fly ``waypoints`` at the mission altitude.
+
+    Parameters
+    ----------
+    waypoints
+        ``(N, 2)`` ``(lat, lon)`` degrees from start to goal, both included.
+    mission
+        Gives home and the altitude above home.
+    final_action
+        LAND at the goal, RTL, or LOITER at the goal.
+    acceptance_radius_m
+        Waypoint acceptance radius (param2 of NAV_WAYPOINT), metres.
+    flavour
+        With ArduPilot, item 0 is home (frame GLOBAL, AMSL altitude) as its firmware expects.
+
+    Returns
+    -------
+    list of MissionItem
+        [home (ArduPilot)], TAKEOFF at home, one WAYPOINT per waypoint after the start, final action.
+    """
+    wp = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+    alt = float(mission.altitude_m)
+    rel = Frame.GLOBAL_RELATIVE_ALT_INT
+    home_lat, home_lon = deg_e7(mission.home[0]), deg_e7(mission.home[1])
+    items: list[MissionItem] = []
+    if flavour is Flavour.ARDUPILOT:
+        items.append(home_item(mission))
+    items.append(MissionItem(Command.NAV_TAKEOFF, rel, home_lat, home_lon, alt, param4=math.nan))
+    for lat, lon in wp[1:]:
+        items.append(
+            MissionItem(
+                Command.NAV_WAYPOINT,
+                rel,
+                deg_e7(lat),
+                deg_e7(lon),
+                alt,
+                param1=0.0,
+                param2=acceptance_radius_m,
+                param3=0.0,
+                param4=math.nan,
+            )
+        )
+    goal_lat, goal_lon = deg_e7(wp[-1, 0]), deg_e7(wp[-1, 1])
+    if final_action is FinalAction.LAND:
+        items.append(MissionItem(Command.NAV_LAND, rel, goal_lat, goal_lon, 0.0, param4=math.nan))
+    elif final_action is FinalAction.RTL:
+        items.append(MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION))
+    else:
+        items.append(
+            MissionItem(Command.NAV_LOITER_UNLIM, rel, goal_lat, goal_lon, alt, param4=math.nan)
+        )
+    return items
+
+
+def fence_items(mission: Mission) -> list[MissionItem]:
+    """The geofence as FENCE items: one vertex item per polygon vertex (param1 = vertex count),
+    one item per circle (param1 = radius, metres)."""
+    items: list[MissionItem] = []
+
+    def polygon(ring: tuple[tuple[float, float], ...], command: Command) -> None:
+        for lat, lon in ring:
+            items.append(
+                MissionItem(
+                    command,
+                    Frame.GLOBAL,
+                    deg_e7(lat),
+                    deg_e7(lon),
+                    0.0,
+                    param1=float(len(ring)),
+                    mission_type=MissionType.FENCE,
+                )
+            )
+
+    for ring in mission.fence:
+        polygon(ring, Command.NAV_FENCE_POLYGON_VERTEX_INCLUSION)
+    for ring in mission.no_fly:
+        polygon(ring, Command.NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+    for circles, command in (
+        (mission.fence_circles, Command.NAV_FENCE_CIRCLE_INCLUSION),
+        (mission.no_fly_circles, Command.NAV_FENCE_CIRCLE_EXCLUSION),
+    ):
+        for c in circles:
+            items.append(
+                MissionItem(
+                    command,
+                    Frame.GLOBAL,
+                    deg_e7(c.center[0]),
+                    deg_e7(c.center[1]),
+                    0.0,
+                    param1=c.radius_m,
+                    mission_type=MissionType.FENCE,
+                )
+            )
+    return items
+
+
+def rally_items(mission: Mission) -> list[MissionItem]:
+    """Rally points as RALLY_POINT items (altitude relative to home, metres)."""
+    return [
+        MissionItem(
+            Command.NAV_RALLY_POINT,
+            Frame.GLOBAL_RELATIVE_ALT_INT,
+            deg_e7(lat),
+            deg_e7(lon),
+            alt,
+            mission_type=MissionType.RALLY,
+        )
+        for lat, lon, alt in mission.rally
+    ]
