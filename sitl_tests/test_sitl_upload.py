@@ -8,10 +8,10 @@ from dataclasses import replace
 import pytest
 from sitl_helpers import MakeSim, same_items, straight_route
 
-from uav_planner.errors import MavlinkError, MavlinkResult
+from uav_planner.errors import ActionError, ActionResult
 from uav_planner.items import fence_items, rally_items
 from uav_planner.mavlink.client import connect
-from uav_planner.mavlink.wire import open_link
+from uav_planner.mavlink.wire import mavlink, open_link
 from uav_planner.mission import Flavour, Mission
 from uav_planner.vocabulary import Command, MissionType
 
@@ -106,19 +106,28 @@ def test_mission_current_and_set_current(make_sim: MakeSim, sparse_mission: Miss
             msg = vehicle.link.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
             seq = None if msg is None else msg.seq
         assert seq == 4 and msg.total == 9
-        with pytest.raises(MavlinkError) as e:
+        with pytest.raises(ActionError) as e:
             vehicle.set_current(99)
-        assert "DENIED" in str(e.value)
+        assert e.value.result is ActionResult.MAV_RESULT_DENIED
+        assert str(e.value).startswith("set_current(99) failed: MAV_RESULT_DENIED")
 
 
 def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim()
     with connect(sim.client_url, timeout=3) as vehicle:
         vehicle.upload(straight_route(sparse_mission, 3, vehicle.flavour))
-        with pytest.raises(MavlinkError) as e:
+        with pytest.raises(ActionError) as e:
             vehicle.start_mission()
-        assert e.value.result is MavlinkResult.MAV_MISSION_DENIED
-        assert "MAV_RESULT_DENIED" in str(e.value)
+        assert e.value.result is ActionResult.MAV_RESULT_DENIED
+        assert str(e.value) == "start_mission() failed: MAV_RESULT_DENIED: MISSION_START refused"
         assert not sim.armed
         vehicle.command(Command.COMPONENT_ARM_DISARM, 1.0)
         assert sim.armed
+
+
+def test_unsupported_command_is_an_action_error(make_sim: MakeSim) -> None:
+    sim = make_sim()
+    with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(ActionError) as e:
+        vehicle.command(mavlink.MAV_CMD_DO_SET_HOME, 1.0)
+    assert e.value.result is ActionResult.MAV_RESULT_UNSUPPORTED
+    assert e.value.call == "command(DO_SET_HOME)" and "DO_SET_HOME refused" in str(e.value)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from uav_planner.errors import ActionError, ActionResult
 from uav_planner.items import fence_items, home_item, rally_items, route_items
 from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission
 from uav_planner.vocabulary import (
@@ -85,3 +86,11 @@ def test_enums_are_pymavlink_values() -> None:
 def test_mission_type_names() -> None:
     assert [mission_type_name(t) for t in MissionType] == ["mission", "fence", "rally", "all"]
     assert mission_type_name(7) == "7"
+
+
+def test_action_error_names_call_and_result() -> None:
+    e = ActionError(ActionResult.MAV_RESULT_DENIED, "arm()", "COMPONENT_ARM_DISARM refused")
+    assert e.result is ActionResult.MAV_RESULT_DENIED and e.call == "arm()"
+    assert str(e) == "arm() failed: MAV_RESULT_DENIED: COMPONENT_ARM_DISARM refused"
+    for result in ActionResult:
+        assert getattr(mavlink, result.name) == result

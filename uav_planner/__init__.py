@@ -13,6 +13,8 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 from .errors import (
+    ActionError,
+    ActionResult,
     MavlinkError,
     MavlinkResult,
     MissionError,
@@ -33,6 +35,8 @@ from .vocabulary import Command, Frame, MissionType
 
 __all__ = [
     "RECIPES",
+    "ActionError",
+    "ActionResult",
     "Command",
     "FinalAction",
     "Flavour",

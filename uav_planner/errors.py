@@ -8,6 +8,8 @@ from __future__ import annotations
 from enum import IntEnum
 from pathlib import Path
 
+from pymavlink.dialects.v20 import common as mavlink
+
 
 class UavPlannerError(Exception):
     """Base class of every error this package raises on purpose."""
@@ -113,6 +115,43 @@ class MavlinkError(UavPlannerError):
     """
 
     def __init__(self, result: MavlinkResult, call: str, detail: str = "") -> None:
+        self.result = result
+        self.call = call
+        self.detail = detail
+        text = f"{call} failed: {result.name}"
+        super().__init__(f"{text}: {detail}" if detail else text)
+
+
+class ActionResult(IntEnum):
+    """How a vehicle answered a command (COMMAND_ACK.result): the MAV_RESULT values."""
+
+    MAV_RESULT_ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+    MAV_RESULT_TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+    MAV_RESULT_DENIED = mavlink.MAV_RESULT_DENIED
+    MAV_RESULT_UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
+    MAV_RESULT_FAILED = mavlink.MAV_RESULT_FAILED
+    MAV_RESULT_IN_PROGRESS = mavlink.MAV_RESULT_IN_PROGRESS
+    MAV_RESULT_COMMAND_LONG_ONLY = mavlink.MAV_RESULT_COMMAND_LONG_ONLY
+    MAV_RESULT_COMMAND_INT_ONLY = mavlink.MAV_RESULT_COMMAND_INT_ONLY
+
+
+class ActionError(UavPlannerError):
+    """A vehicle refused a command (arm, mission start, set current item …).
+
+    A command that gets no answer at all is a :class:`MavlinkError` (``TIMEOUT`` or ``SIGNING``),
+    as every unanswered wait on a link is.
+
+    Parameters
+    ----------
+    result
+        The vehicle's answer.
+    call
+        The operation that failed, e.g. ``"arm()"``.
+    detail
+        What happened, e.g. which command was refused.
+    """
+
+    def __init__(self, result: ActionResult, call: str, detail: str = "") -> None:
         self.result = result
         self.call = call
         self.detail = detail

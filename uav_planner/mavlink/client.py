@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import MavlinkError, MavlinkResult
+from ..errors import ActionError, ActionResult, MavlinkError, MavlinkResult
 from ..mission import Flavour, MissionItem
 from ..vocabulary import Command, MissionType, mission_type_name
 from .wire import (
@@ -43,12 +43,19 @@ from .wire import (
 
 log = logging.getLogger(__name__)
 
-_MAV_RESULT_NAMES = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
-
 
 def _command_name(command: int) -> str:
     entry = mavlink.enums["MAV_CMD"].get(command)
     return entry.name.removeprefix("MAV_CMD_") if entry is not None else f"command {command}"
+
+
+def _action_result(value: int, command: int) -> tuple[ActionResult, str]:
+    """The :class:`ActionResult` of a COMMAND_ACK result and the detail naming the command
+    (unknown values: ``MAV_RESULT_FAILED``, with the number in the detail)."""
+    name = _command_name(command)
+    if value in ActionResult._value2member_map_:
+        return ActionResult(value), f"{name} refused"
+    return ActionResult.MAV_RESULT_FAILED, f"{name} answered MAV_RESULT {value}"
 
 
 def _key(key: str | bytes | None) -> bytes | None:
@@ -424,40 +431,47 @@ class Vehicle:
     def command(self, command: int, *params: float) -> None:
         """Send COMMAND_LONG ``command`` (up to 7 parameters) and wait for an accepting COMMAND_ACK.
 
+        Parameters
+        ----------
+        command
+            A MAV_CMD id (:class:`~uav_planner.vocabulary.Command` or any other).
+        params
+            param1 … param7 (missing ones are 0).
+
         Raises
         ------
+        ActionError
+            The vehicle refused; ``result`` is its MAV_RESULT.
         MavlinkError
-            ``MAV_MISSION_DENIED`` naming the MAV_RESULT if refused; ``TIMEOUT`` without an ACK.
+            ``TIMEOUT`` (or ``SIGNING``) without an ACK through every retry.
         """
-        name = _command_name(command)
-        call = f"command({name})"
+        self._command(f"command({_command_name(command)})", command, *params)
+
+    def _command(self, call: str, command: int, *params: float) -> None:
         p = [*params, *([0.0] * (7 - len(params)))]
         for confirmation in range(self.retries + 1):
             self._link.mav.command_long_send(*self.target, command, confirmation, *p)
             msg = self._wait(("COMMAND_ACK",), lambda m: m.command == command, self.step_timeout_s)
             if msg is None:
                 continue
-            if msg.result != mavlink.MAV_RESULT_ACCEPTED:
-                raise MavlinkError(
-                    MavlinkResult.MAV_MISSION_DENIED,
-                    call,
-                    f"the vehicle answered {_MAV_RESULT_NAMES.get(msg.result, msg.result)}",
-                )
+            if msg.result != ActionResult.MAV_RESULT_ACCEPTED:
+                result, detail = _action_result(int(msg.result), command)
+                raise ActionError(result, call, detail)
             return
         raise self._timeout(call, "COMMAND_ACK")
 
     def arm(self) -> None:
         """Arm the vehicle (MAV_CMD_COMPONENT_ARM_DISARM). Raises as :meth:`command`."""
-        self.command(Command.COMPONENT_ARM_DISARM, 1.0)
+        self._command("arm()", Command.COMPONENT_ARM_DISARM, 1.0)
 
     def start_mission(self) -> None:
         """Start the mission from its current item (MAV_CMD_MISSION_START). Raises as :meth:`command`."""
-        self.command(Command.MISSION_START, 0.0, 0.0)
+        self._command("start_mission()", Command.MISSION_START, 0.0, 0.0)
 
     def set_current(self, seq: int) -> None:
         """Make ``seq`` the current mission item (MAV_CMD_DO_SET_MISSION_CURRENT).
         Raises as :meth:`command`."""
-        self.command(Command.DO_SET_MISSION_CURRENT, float(seq))
+        self._command(f"set_current({seq})", Command.DO_SET_MISSION_CURRENT, float(seq))
 
     def follow(self, last_seq: int, timeout_s: float) -> Flight:
         """Record the streamed positions until MISSION_ITEM_REACHED for ``last_seq``.
