@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import importlib
 from importlib.metadata import PackageNotFoundError, version
-from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 try:
     __version__ = version("uav-planner")
@@ -27,11 +27,13 @@ from .geometry.workspace import Workspace
 from .io import load_mission
 from .io.export import write_mission
 from .items import fence_items, rally_items, route_items
-from .mavlink.client import Vehicle, connect
 from .mission import FinalAction, Flavour, GeoCircle, Mission, MissionItem
 from .planning.planners import RECIPES, Planner, PlannerOptions, PlanResult
 from .planning.smoothing import SmoothingOptions
 from .vocabulary import Command, Frame, MissionType
+
+if TYPE_CHECKING:
+    from .mavlink.client import Vehicle, connect
 
 __all__ = [
     "RECIPES",
@@ -71,10 +73,17 @@ _LAZY_MODULES = {"record": ".viz.record", "plot": ".viz.plot"}
 """Submodules reachable as attributes (``up.record.RerunRecorder``) but imported only when first
 used: they pull in rerun and matplotlib, which planning alone does not need."""
 
+_LAZY_NAMES = {"Vehicle": ".mavlink.client", "connect": ".mavlink.client"}
+"""Names imported from their module when first used: the MAVLink client pulls in pymavlink's
+``mavutil``, which planning and file I/O do not need."""
 
-def __getattr__(name: str) -> ModuleType:
+
+def __getattr__(name: str) -> Any:
     if name in _LAZY_MODULES:
-        module = importlib.import_module(_LAZY_MODULES[name], __name__)
-        globals()[name] = module
-        return module
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        value: Any = importlib.import_module(_LAZY_MODULES[name], __name__)
+    elif name in _LAZY_NAMES:
+        value = getattr(importlib.import_module(_LAZY_NAMES[name], __name__), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
