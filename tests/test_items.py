@@ -10,6 +10,7 @@ from uav_planner.items import fence_items, home_item, rally_items, route_items
 from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission
 from uav_planner.vocabulary import (
     FENCE_COMMANDS,
+    Autopilot,
     Command,
     Frame,
     MissionType,
@@ -77,10 +78,17 @@ def test_enums_are_pymavlink_values() -> None:
         (Frame, "MAV_FRAME_"),
         (Command, "MAV_CMD_"),
         (MissionType, "MAV_MISSION_TYPE_"),
+        (Autopilot, "MAV_AUTOPILOT_"),
     ):
         for member in enum:
             assert getattr(mavlink, prefix + member.name) == member
     assert set(range(5000, 5005)) == FENCE_COMMANDS
+
+
+def test_flavour_autopilot() -> None:
+    for flavour in Flavour:
+        assert Flavour.of_autopilot(flavour.autopilot) is flavour
+    assert Flavour.of_autopilot(Autopilot.GENERIC) is Flavour.PX4
 
 
 def test_mission_type_names() -> None:

@@ -30,7 +30,7 @@ from .items import fence_items, rally_items, route_items
 from .mission import FinalAction, Flavour, GeoCircle, Mission, MissionItem
 from .planning.planners import RECIPES, Planner, PlannerOptions, PlanResult
 from .planning.smoothing import SmoothingOptions
-from .vocabulary import Command, Frame, MissionType
+from .vocabulary import Autopilot, Command, Frame, MissionType
 
 if TYPE_CHECKING:
     from .mavlink.client import Vehicle, connect
@@ -39,6 +39,7 @@ __all__ = [
     "RECIPES",
     "ActionError",
     "ActionResult",
+    "Autopilot",
     "Command",
     "FinalAction",
     "Flavour",

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
-from .vocabulary import POSITION_COMMANDS, MissionType
+from .vocabulary import POSITION_COMMANDS, Autopilot, MissionType
 
 LatLon = tuple[float, float]
 """A ``(latitude, longitude)`` pair in degrees."""
@@ -99,6 +99,16 @@ class Flavour(Enum):
 
     PX4 = "px4"
     ARDUPILOT = "ardupilot"
+
+    @property
+    def autopilot(self) -> Autopilot:
+        """The MAV_AUTOPILOT a vehicle of this flavour sends in its heartbeat."""
+        return Autopilot.ARDUPILOTMEGA if self is Flavour.ARDUPILOT else Autopilot.PX4
+
+    @classmethod
+    def of_autopilot(cls, autopilot: int) -> Flavour:
+        """The flavour of a heartbeat's MAV_AUTOPILOT: ArduPilot, else PX4's conventions."""
+        return cls.ARDUPILOT if autopilot == Autopilot.ARDUPILOTMEGA else cls.PX4
 
 
 class FinalAction(Enum):

@@ -1,4 +1,5 @@
-"""The MAVLink vocabulary of mission items: mission types, frames and commands as ``IntEnum``s.
+"""The MAVLink vocabulary of mission items: mission types, frames, commands and autopilots as
+``IntEnum``s.
 
 The values are pymavlink's own constants, taken from the generated MAVLink 2 ``common`` dialect
 module. That module is imported directly, never through ``pymavlink.mavutil``, so this module (and
@@ -64,6 +65,16 @@ class Command(IntEnum):
     NAV_FENCE_CIRCLE_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION
     NAV_FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
     NAV_RALLY_POINT = mavlink.MAV_CMD_NAV_RALLY_POINT
+
+
+class Autopilot(IntEnum):
+    """MAV_AUTOPILOT: the firmware a heartbeat names (also a ``.plan``'s ``firmwareType``)."""
+
+    GENERIC = mavlink.MAV_AUTOPILOT_GENERIC
+    ARDUPILOTMEGA = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    INVALID = mavlink.MAV_AUTOPILOT_INVALID
+    """Not an autopilot: a ground station's heartbeat."""
+    PX4 = mavlink.MAV_AUTOPILOT_PX4
 
 
 GLOBAL_FRAMES = frozenset(

@@ -68,9 +68,6 @@ _ALTITUDE_MODE: dict[int, int] = {
 }
 """``.plan`` frame → QGroundControl's ``AltitudeMode`` for items with a position."""
 
-_FIRMWARE_TYPE = {Flavour.PX4: 12, Flavour.ARDUPILOT: 3}
-"""MAV_AUTOPILOT of each flavour (``mission.firmwareType``)."""
-
 _MAV_TYPE_QUADROTOR = 2
 _NAV_COMMANDS = range(16, 100)
 """MAV_CMD_NAV_* ids (WAYPOINT 16 … PAYLOAD_PLACE 94); DO_* and CONDITION_* start above 100."""
@@ -238,7 +235,7 @@ def write_plan(
         "groundStation": "uav-planner",
         "mission": {
             "version": 2,
-            "firmwareType": _FIRMWARE_TYPE[flavour],
+            "firmwareType": flavour.autopilot,
             "vehicleType": _MAV_TYPE_QUADROTOR,
             "globalPlanAltitudeMode": 1,
             "cruiseSpeed": 15,

@@ -113,11 +113,7 @@ class Vehicle:
         self.url = url
         self.target: tuple[int, int] = (heartbeat.get_srcSystem(), heartbeat.get_srcComponent())
         self.autopilot = int(heartbeat.autopilot)
-        self.flavour = (
-            Flavour.ARDUPILOT
-            if self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-            else Flavour.PX4
-        )
+        self.flavour = Flavour.of_autopilot(self.autopilot)
         self.step_timeout_s = step_timeout_s
         self.retries = retries
         self._signed = signed

@@ -375,13 +375,10 @@ class SimVehicle:
             mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
         if self._flying:
             mode |= mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-        autopilot = (
-            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-            if self.config.flavour is Flavour.ARDUPILOT
-            else mavlink.MAV_AUTOPILOT_PX4
-        )
         state = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
-        self._link.mav.heartbeat_send(mavlink.MAV_TYPE_QUADROTOR, autopilot, mode, 0, state)
+        self._link.mav.heartbeat_send(
+            mavlink.MAV_TYPE_QUADROTOR, self.config.flavour.autopilot, mode, 0, state
+        )
 
     # -- messages --------------------------------------------------------------------------
 
