@@ -88,7 +88,7 @@ def test_enums_are_pymavlink_values() -> None:
 def test_flavour_autopilot() -> None:
     for flavour in Flavour:
         assert Flavour.of_autopilot(flavour.autopilot) is flavour
-    assert Flavour.of_autopilot(Autopilot.GENERIC) is Flavour.PX4
+    assert Flavour.of_autopilot(mavlink.MAV_AUTOPILOT_GENERIC) is Flavour.PX4
 
 
 def test_mission_type_names() -> None:

@@ -70,7 +70,6 @@ class Command(IntEnum):
 class Autopilot(IntEnum):
     """MAV_AUTOPILOT: the firmware a heartbeat names (also a ``.plan``'s ``firmwareType``)."""
 
-    GENERIC = mavlink.MAV_AUTOPILOT_GENERIC
     ARDUPILOTMEGA = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
     INVALID = mavlink.MAV_AUTOPILOT_INVALID
     """Not an autopilot: a ground station's heartbeat."""

@@ -1,4 +1,6 @@
-"""MAVLink mission items, the mission-protocol client, and the link helpers both sides share.
+"""The MAVLink mission-protocol client, the upload of a plan with its last safety check, and the
+link helpers the client and the simulated vehicle share. The items themselves are domain types
+(:mod:`uav_planner.mission`, :mod:`uav_planner.items`, :mod:`uav_planner.vocabulary`).
 
 ``mission_type`` is a MAVLink 2 extension field, so MAVLink 2 is selected here, once, before any
 module of this package imports pymavlink's ``mavutil`` (which reads ``MAVLINK20`` on import).

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from ..errors import ActionError, ActionResult, MavlinkError, MavlinkResult
 from ..mission import Flavour, MissionItem
-from ..vocabulary import Command, MissionType, mission_type_name
+from ..vocabulary import Autopilot, Command, MissionType, mission_type_name
 from .wire import (
     GCS_COMPONENT_ID,
     GCS_SYSTEM_ID,
@@ -149,7 +149,7 @@ class Vehicle:
         now = time.monotonic()
         if now >= self._next_heartbeat:
             self._link.mav.heartbeat_send(
-                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
+                mavlink.MAV_TYPE_GCS, Autopilot.INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
             )
             self._next_heartbeat = now + 1.0
 
@@ -561,7 +561,7 @@ def connect(
             if time.monotonic() >= next_beat:
                 link.mav.heartbeat_send(
                     mavlink.MAV_TYPE_GCS,
-                    mavlink.MAV_AUTOPILOT_INVALID,
+                    Autopilot.INVALID,
                     0,
                     0,
                     mavlink.MAV_STATE_ACTIVE,
@@ -573,7 +573,7 @@ def connect(
             if msg.get_type() == "BAD_DATA":
                 bad += "signature" in str(getattr(msg, "reason", ""))
                 continue
-            if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+            if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == Autopilot.INVALID:
                 continue
             log.info(
                 "connected to system %d (autopilot %d) on %s",

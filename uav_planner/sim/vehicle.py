@@ -299,10 +299,6 @@ class SimVehicle:
         """The items the vehicle holds for ``mission_type``."""
         return list(self._stored[mission_type])
 
-    @property
-    def _mission(self) -> list[MissionItem]:
-        return self._stored[MissionType.MISSION]
-
     def stats(self) -> SimStats:
         """Link counters so far."""
         return SimStats(
@@ -585,6 +581,11 @@ class SimVehicle:
         self._send_current()
 
     # -- flight ----------------------------------------------------------------------------
+
+    @property
+    def _mission(self) -> list[MissionItem]:
+        """The stored mission items (what the vehicle flies)."""
+        return self._stored[MissionType.MISSION]
 
     def _first_seq(self) -> int:
         return 1 if self.config.flavour is Flavour.ARDUPILOT and self._mission else 0
