@@ -101,6 +101,12 @@ class MavlinkResult(IntEnum):
     PROTOCOL = 1004
 
 
+def _failed(call: str, result: IntEnum, detail: str) -> str:
+    """The one line of a failed vehicle operation: ``"{call} failed: {RESULT}[: {detail}]"``."""
+    text = f"{call} failed: {result.name}"
+    return f"{text}: {detail}" if detail else text
+
+
 class MavlinkError(UavPlannerError):
     """A MAVLink operation failed.
 
@@ -118,8 +124,7 @@ class MavlinkError(UavPlannerError):
         self.result = result
         self.call = call
         self.detail = detail
-        text = f"{call} failed: {result.name}"
-        super().__init__(f"{text}: {detail}" if detail else text)
+        super().__init__(_failed(call, result, detail))
 
 
 class ActionResult(IntEnum):
@@ -155,5 +160,4 @@ class ActionError(UavPlannerError):
         self.result = result
         self.call = call
         self.detail = detail
-        text = f"{call} failed: {result.name}"
-        super().__init__(f"{text}: {detail}" if detail else text)
+        super().__init__(_failed(call, result, detail))
