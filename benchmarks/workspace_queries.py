@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import Workspace, Zone
 from uav_planner.io import load_mission
 from uav_planner.planning.planners import Planner
 
@@ -74,11 +74,11 @@ def queries(n: int) -> None:
     )
 
 
-def _time_add(ws: Workspace, zone: object, repeats: int) -> tuple[list[float], list[float]]:
+def _time_add(ws: Workspace, zone: Zone, repeats: int) -> tuple[list[float], list[float]]:
     add, rebuild = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        zid = ws.add_zone(zone)  # type: ignore[arg-type]
+        zid = ws.add_zone(zone)
         add.append(time.perf_counter() - t0)
         zones = ws.no_fly
         ws.remove_zone(zid)

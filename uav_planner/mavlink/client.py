@@ -22,10 +22,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import MavlinkError, MavlinkResult
-from .items import MISSION_TYPE_MISSION, Flavour, MissionItem
+from ..errors import ActionError, ActionResult, MavlinkError, MavlinkResult
+from ..mission import Flavour, MissionItem
+from ..vocabulary import Autopilot, Command, MissionType, mission_type_name
 from .wire import (
-    MISSION_TYPE_NAMES,
+    GCS_COMPONENT_ID,
+    GCS_SYSTEM_ID,
     Progress,
     compare_items,
     enable_signing,
@@ -41,16 +43,19 @@ from .wire import (
 
 log = logging.getLogger(__name__)
 
-GCS_SYSTEM_ID = 255
-"""Our MAVLink system id (the usual ground-station id)."""
-GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
-
-_MAV_RESULT_NAMES = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
-
 
 def _command_name(command: int) -> str:
     entry = mavlink.enums["MAV_CMD"].get(command)
     return entry.name.removeprefix("MAV_CMD_") if entry is not None else f"command {command}"
+
+
+def _action_result(value: int, command: int) -> tuple[ActionResult, str]:
+    """The :class:`ActionResult` of a COMMAND_ACK result and the detail naming the command
+    (unknown values: ``MAV_RESULT_FAILED``, with the number in the detail)."""
+    name = _command_name(command)
+    if value in ActionResult._value2member_map_:
+        return ActionResult(value), f"{name} refused"
+    return ActionResult.MAV_RESULT_FAILED, f"{name} answered MAV_RESULT {value}"
 
 
 def _key(key: str | bytes | None) -> bytes | None:
@@ -108,11 +113,7 @@ class Vehicle:
         self.url = url
         self.target: tuple[int, int] = (heartbeat.get_srcSystem(), heartbeat.get_srcComponent())
         self.autopilot = int(heartbeat.autopilot)
-        self.flavour = (
-            Flavour.ARDUPILOT
-            if self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-            else Flavour.PX4
-        )
+        self.flavour = Flavour.of_autopilot(self.autopilot)
         self.step_timeout_s = step_timeout_s
         self.retries = retries
         self._signed = signed
@@ -148,7 +149,7 @@ class Vehicle:
         now = time.monotonic()
         if now >= self._next_heartbeat:
             self._link.mav.heartbeat_send(
-                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
+                mavlink.MAV_TYPE_GCS, Autopilot.INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
             )
             self._next_heartbeat = now + 1.0
 
@@ -213,7 +214,8 @@ class Vehicle:
             The items, numbered by their position. An empty list clears that mission type with
             MISSION_CLEAR_ALL (never a zero-count upload).
         mission_type
-            0 mission, 1 fence, 2 rally; default: the items' own ``mission_type`` (mission if empty).
+            A :class:`~uav_planner.vocabulary.MissionType`; default: the items' own
+            ``mission_type`` (mission if empty).
         verify
             Download the items again and compare them one by one (integers exactly, floats to
             float32 precision, NaN equal to NaN).
@@ -228,8 +230,11 @@ class Vehicle:
             the replies were refused for their signature), or the read-back differs
             (``VERIFY_MISMATCH``). The vehicle keeps its previous mission after a refusal.
         """
-        mt = items[0].mission_type if mission_type is None and items else (mission_type or 0)
-        call = f"upload({MISSION_TYPE_NAMES.get(mt, mt)})"
+        if mission_type is not None:
+            mt = mission_type
+        else:
+            mt = items[0].mission_type if items else MissionType.MISSION
+        call = f"upload({mission_type_name(mt)})"
         for seq, item in enumerate(items):
             if item.mission_type != mt:
                 raise MavlinkError(
@@ -310,14 +315,14 @@ class Vehicle:
         return f"item {highest} ({_command_name(items[highest].command)}) refused with {name}"
 
     def download(
-        self, mission_type: int = MISSION_TYPE_MISSION, *, progress: Progress | None = None
+        self, mission_type: int = MissionType.MISSION, *, progress: Progress | None = None
     ) -> list[MissionItem]:
         """Read the vehicle's mission, geofence or rally points.
 
         Parameters
         ----------
         mission_type
-            0 mission, 1 fence, 2 rally.
+            A :class:`~uav_planner.vocabulary.MissionType` (mission, fence or rally).
         progress
             Called with ``(items received, items in all)``.
 
@@ -333,7 +338,7 @@ class Vehicle:
             refused (``result`` names why).
         """
         mt = mission_type
-        call = f"download({MISSION_TYPE_NAMES.get(mt, mt)})"
+        call = f"download({mission_type_name(mt)})"
         link = self._link
 
         def ask(
@@ -394,9 +399,9 @@ class Vehicle:
         log.info("%s: %d items", call, n)
         return items
 
-    def clear(self, mission_type: int = MISSION_TYPE_MISSION) -> None:
-        """Clear the vehicle's mission, geofence, rally points (0, 1, 2) or all of them (255)
-        with MISSION_CLEAR_ALL.
+    def clear(self, mission_type: int = MissionType.MISSION) -> None:
+        """Clear the vehicle's mission, geofence, rally points or all of them
+        (:class:`~uav_planner.vocabulary.MissionType`) with MISSION_CLEAR_ALL.
 
         Raises
         ------
@@ -404,7 +409,7 @@ class Vehicle:
             No ACK through every retry, or a refusal naming its result.
         """
         mt = mission_type
-        call = f"clear({MISSION_TYPE_NAMES.get(mt, mt)})"
+        call = f"clear({mission_type_name(mt)})"
         for _ in range(self.retries + 1):
             self._link.mav.mission_clear_all_send(*self.target, mt)
             msg = self._wait(("MISSION_ACK",), lambda m: m.mission_type == mt, self.step_timeout_s)
@@ -422,40 +427,47 @@ class Vehicle:
     def command(self, command: int, *params: float) -> None:
         """Send COMMAND_LONG ``command`` (up to 7 parameters) and wait for an accepting COMMAND_ACK.
 
+        Parameters
+        ----------
+        command
+            A MAV_CMD id (:class:`~uav_planner.vocabulary.Command` or any other).
+        params
+            param1 … param7 (missing ones are 0).
+
         Raises
         ------
+        ActionError
+            The vehicle refused; ``result`` is its MAV_RESULT.
         MavlinkError
-            ``MAV_MISSION_DENIED`` naming the MAV_RESULT if refused; ``TIMEOUT`` without an ACK.
+            ``TIMEOUT`` (or ``SIGNING``) without an ACK through every retry.
         """
-        name = _command_name(command)
-        call = f"command({name})"
+        self._command(f"command({_command_name(command)})", command, *params)
+
+    def _command(self, call: str, command: int, *params: float) -> None:
         p = [*params, *([0.0] * (7 - len(params)))]
         for confirmation in range(self.retries + 1):
             self._link.mav.command_long_send(*self.target, command, confirmation, *p)
             msg = self._wait(("COMMAND_ACK",), lambda m: m.command == command, self.step_timeout_s)
             if msg is None:
                 continue
-            if msg.result != mavlink.MAV_RESULT_ACCEPTED:
-                raise MavlinkError(
-                    MavlinkResult.MAV_MISSION_DENIED,
-                    call,
-                    f"the vehicle answered {_MAV_RESULT_NAMES.get(msg.result, msg.result)}",
-                )
+            if msg.result != ActionResult.MAV_RESULT_ACCEPTED:
+                result, detail = _action_result(int(msg.result), command)
+                raise ActionError(result, call, detail)
             return
         raise self._timeout(call, "COMMAND_ACK")
 
     def arm(self) -> None:
         """Arm the vehicle (MAV_CMD_COMPONENT_ARM_DISARM). Raises as :meth:`command`."""
-        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+        self._command("arm()", Command.COMPONENT_ARM_DISARM, 1.0)
 
     def start_mission(self) -> None:
         """Start the mission from its current item (MAV_CMD_MISSION_START). Raises as :meth:`command`."""
-        self.command(mavlink.MAV_CMD_MISSION_START, 0.0, 0.0)
+        self._command("start_mission()", Command.MISSION_START, 0.0, 0.0)
 
     def set_current(self, seq: int) -> None:
         """Make ``seq`` the current mission item (MAV_CMD_DO_SET_MISSION_CURRENT).
         Raises as :meth:`command`."""
-        self.command(mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, float(seq))
+        self._command(f"set_current({seq})", Command.DO_SET_MISSION_CURRENT, float(seq))
 
     def follow(self, last_seq: int, timeout_s: float) -> Flight:
         """Record the streamed positions until MISSION_ITEM_REACHED for ``last_seq``.
@@ -549,7 +561,7 @@ def connect(
             if time.monotonic() >= next_beat:
                 link.mav.heartbeat_send(
                     mavlink.MAV_TYPE_GCS,
-                    mavlink.MAV_AUTOPILOT_INVALID,
+                    Autopilot.INVALID,
                     0,
                     0,
                     mavlink.MAV_STATE_ACTIVE,
@@ -561,7 +573,7 @@ def connect(
             if msg.get_type() == "BAD_DATA":
                 bad += "signature" in str(getattr(msg, "reason", ""))
                 continue
-            if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+            if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == Autopilot.INVALID:
                 continue
             log.info(
                 "connected to system %d (autopilot %d) on %s",

@@ -678,9 +678,10 @@ def grow_tree(
             n, n_rw = int(st.counters[0]), int(st.counters[2])
             if n >= len(st.pos):
                 size = min(n_iter + 1, 2 * len(st.pos))
-                st = st._replace(
-                    **{f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL}
-                )
+                grown: dict[str, Any] = {
+                    f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL
+                }
+                st = st._replace(**grown)
             if n_rw + n > len(rewires):
                 rewires = _grown(rewires, max(2 * len(rewires), n_rw + n + 1), 0)
             rest = (pts[used:], src[used:]) if used < len(pts) else None
