@@ -76,3 +76,21 @@ def test_validator_rejects_a_path_through_a_zone() -> None:
     ws.check_route([[10, 10], [10, 90], [90, 90]])
     with pytest.raises(PlanningError, match="leg 0 of 1"):
         ws.check_route([[10, 10], [90, 90]])
+
+
+def test_long_edges_are_listed_only_in_the_cells_they_cross() -> None:
+    """A sliver across the map: each long edge meets O(n) of the n × n cells, not O(n²)."""
+    fence = shapely.box(0, 0, 1000, 1000)
+    sliver = Polygon([(20, 30), (980, 960), (975, 985)])
+    ws = Workspace.from_local(fence, [sliver])
+    g = ws.grid
+    n = int(g.shape.max())
+    # 4 fence edges along the border + 3 sliver edges, each crossing at most ~2n cells.
+    assert int(g.cell_len.sum()) <= 7 * 3 * n
+    rng = np.random.default_rng(11)
+    a = rng.uniform(-5, 1005, (5000, 2))
+    b = a + rng.normal(0, 200, (5000, 2))
+    ref = shapely.covers(ws.planning_free, [LineString([p, q]) for p, q in zip(a, b, strict=True)])
+    assert np.array_equal(ws.segments_free(a, b), ref)
+    p = rng.uniform(-5, 1005, (20_000, 2))
+    assert np.array_equal(ws.points_free(p), shapely.covers(ws.planning_free, shapely.points(p)))

@@ -226,12 +226,75 @@ def edge_cell_ranges(
 ) -> NDArray[np.int64]:
     """``(E, 4)`` cell ranges ``ix_lo, iy_lo, ix_hi, iy_hi`` of edges (bounding box widened a hair)."""
     e = np.asarray(edges, dtype=np.float64).reshape(-1, 4)
-    pad = 1e-9 * max(float(shape.max()) * cell, 1.0)
+    pad = _pad(cell, shape)
     lo = np.stack([np.minimum(e[:, 0], e[:, 2]), np.minimum(e[:, 1], e[:, 3])], 1) - pad
     hi = np.stack([np.maximum(e[:, 0], e[:, 2]), np.maximum(e[:, 1], e[:, 3])], 1) + pad
     lo_c = np.clip(np.floor((lo - origin) / cell), 0, shape - 1).astype(np.int64)
     hi_c = np.clip(np.floor((hi - origin) / cell), 0, shape - 1).astype(np.int64)
     return np.ascontiguousarray(np.hstack([lo_c, hi_c]))
+
+
+def _pad(cell: float, shape: NDArray[np.int64]) -> float:
+    """How far, metres, an edge is widened when it is listed in cells (a hair of the grid's side)."""
+    return 1e-9 * max(float(shape.max()) * cell, 1.0)
+
+
+@njit(cache=True)
+def _row_columns(g: EdgeGrid, k: int, iy: int) -> tuple[int, int]:
+    """The columns of row ``iy`` that edge ``k`` meets, widened by the pad (empty: lo > hi).
+
+    The edge is clipped to the row's band of y (widened by the pad); the columns are those its
+    x-extent there covers. So an edge is listed only in the cells it crosses, not in every cell of
+    its bounding box (a long diagonal edge meets O(n) cells of an n × n grid, not O(n²)).
+    """
+    cs = g.cell[0]
+    pad = 1e-9 * max(max(g.shape[0], g.shape[1]) * cs, 1.0)
+    x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
+    yb0 = g.origin[1] + iy * cs - pad
+    yb1 = g.origin[1] + (iy + 1) * cs + pad
+    if y1 == y2:
+        xa, xb = min(x1, x2), max(x1, x2)
+    else:
+        t0 = (yb0 - y1) / (y2 - y1)
+        t1 = (yb1 - y1) / (y2 - y1)
+        lo_t, hi_t = max(min(t0, t1), 0.0), min(max(t0, t1), 1.0)
+        if lo_t > hi_t:
+            return 1, 0
+        xa = x1 + lo_t * (x2 - x1)
+        xb = x1 + hi_t * (x2 - x1)
+        xa, xb = min(xa, xb), max(xa, xb)
+    lo = math.floor((xa - pad - g.origin[0]) / cs)
+    hi = math.floor((xb + pad - g.origin[0]) / cs)
+    return max(lo, g.edge_cells[k, 0]), min(hi, g.edge_cells[k, 2])
+
+
+@njit(cache=True)
+def _count_cells(g: EdgeGrid, n: int) -> NDArray[np.int64]:
+    """How many cells each of the first ``n`` edges is listed in."""
+    out = np.zeros(n, dtype=np.int64)
+    for k in range(n):
+        for iy in range(g.edge_cells[k, 1], g.edge_cells[k, 3] + 1):
+            lo, hi = _row_columns(g, k, iy)
+            if hi >= lo:
+                out[k] += hi - lo + 1
+    return out
+
+
+@njit(cache=True)
+def _pairs(g: EdgeGrid, n: int, total: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every (edge, cell) listing of the first ``n`` edges, ``total`` of them, in edge order."""
+    edge = np.empty(total, dtype=np.int64)
+    cell = np.empty(total, dtype=np.int64)
+    m = 0
+    nx = g.shape[0]
+    for k in range(n):
+        for iy in range(g.edge_cells[k, 1], g.edge_cells[k, 3] + 1):
+            lo, hi = _row_columns(g, k, iy)
+            for ix in range(lo, hi + 1):
+                edge[m] = k
+                cell[m] = iy * nx + ix
+                m += 1
+    return edge, cell
 
 
 def build_edge_grid(
@@ -253,16 +316,22 @@ def build_edge_grid(
     ny = max(1, math.ceil((ymax - ymin + 2 * pad) / cell))
     origin = np.array([ox, oy])
     shape = np.array([nx, ny], dtype=np.int64)
-    ranges = edge_cell_ranges(edges, origin, cell, shape)
-    # Every (edge, cell) pair, sorted by cell: a CSR layout, then room to spare in each block.
-    wx = ranges[:, 2] - ranges[:, 0] + 1
-    wy = ranges[:, 3] - ranges[:, 1] + 1
-    per_edge = wx * wy
-    k = np.repeat(np.arange(len(edges)), per_edge)
-    local = np.arange(len(k)) - np.repeat(np.cumsum(per_edge) - per_edge, per_edge)
-    cx = ranges[k, 0] + local % wx[k]
-    cy = ranges[k, 1] + local // wx[k]
-    cells = cy * nx + cx
+    rows, cols = np.divmod(np.arange(nx * ny), nx)
+    grid = EdgeGrid(
+        edges=edges,
+        edge_cells=edge_cell_ranges(edges, origin, cell, shape),
+        origin=origin,
+        cell=np.array([cell]),
+        shape=shape,
+        cell_start=np.zeros(nx * ny, dtype=np.int64),
+        cell_len=np.zeros(nx * ny, dtype=np.int64),
+        cell_cap=np.zeros(nx * ny, dtype=np.int64),
+        pool=np.zeros(0, dtype=np.int64),
+        ref=np.stack([ox + (cols + 0.5) * cell, oy + (rows + 0.5) * cell], axis=1),
+        ref_free=np.zeros(nx * ny, dtype=np.bool_),
+    )
+    # Every (edge, cell) listing, sorted by cell: a CSR layout, then room to spare in each block.
+    k, cells = _pairs(grid, len(edges), int(_count_cells(grid, len(edges)).sum()))
     order = np.argsort(cells, kind="stable")
     counts = np.bincount(cells, minlength=nx * ny).astype(np.int64)
     cap = counts + np.maximum(4, counts // 2)
@@ -270,36 +339,17 @@ def build_edge_grid(
     pool = np.full(int(cap.sum()) * 2, -1, dtype=np.int64)
     rank = np.arange(len(k)) - np.repeat(np.cumsum(counts) - counts, counts)
     pool[start[cells[order]] + rank] = k[order]
-    rows, cols = np.divmod(np.arange(nx * ny), nx)
-    ref = np.stack([ox + (cols + 0.5) * cell, oy + (rows + 0.5) * cell], axis=1)
-    grid = EdgeGrid(
-        edges=edges,
-        edge_cells=ranges,
-        origin=origin,
-        cell=np.array([cell]),
-        shape=shape,
-        cell_start=start,
-        cell_len=counts,
-        cell_cap=cap,
-        pool=pool,
-        ref=ref,
-        ref_free=np.zeros(nx * ny, dtype=np.bool_),
-    )
+    grid = grid._replace(cell_start=start, cell_len=counts, cell_cap=cap, pool=pool)
     update_ref_status(grid, 0, 0, nx - 1, ny - 1)
     return grid
 
 
 @njit(cache=True)
-def _crossings(
-    g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float, skip_lo_x: int
-) -> int:
-    """Boundary edges of cell ``c`` that the segment A→B crosses (the rule of :func:`point_free`),
-    leaving out edges whose cell range starts at or left of column ``skip_lo_x``."""
+def _crossings(g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float) -> int:
+    """Boundary edges of cell ``c`` that the segment A→B crosses (the rule of :func:`point_free`)."""
     n = 0
     for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
         k = g.pool[j]
-        if g.edge_cells[k, 0] <= skip_lo_x:
-            continue
         x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
         s1 = _orient(ax, ay, bx, by, x1, y1) > 0
         s2 = _orient(ax, ay, bx, by, x2, y2) > 0
@@ -317,8 +367,10 @@ def update_ref_status(g: EdgeGrid, ix0: int, iy0: int, ix1: int, iy1: int) -> No
 
     Along each row, the status is carried from the cell left of the range (or from a point left
     of the grid, which is outside) to each reference point in turn, flipped by every boundary
-    edge crossed on the way. The step between two neighbouring centres lies in those two cells,
-    so only their edges are tested (an edge listed in both counts once).
+    edge crossed on the way. The step between two neighbouring centres is split where it leaves
+    the first cell: each half lies in one cell and is tested against that cell's edges. An edge
+    through the split point counts in exactly one half (the half-open rule of
+    :func:`point_free`, which decides by the side the far end lies on).
     """
     nx = g.shape[0]
     cs = g.cell[0]
@@ -333,9 +385,12 @@ def update_ref_status(g: EdgeGrid, ix0: int, iy0: int, ix1: int, iy1: int) -> No
         for ix in range(ix0, ix1 + 1):
             c = iy * nx + ix
             qx = g.ref[c, 0]
-            n = _crossings(g, c, px, y, qx, y, ix - 1)
+            mx = g.origin[0] + ix * cs  # the boundary between cells ix - 1 and ix
+            n = _crossings(g, c, mx, y, qx, y)
             if ix > 0:
-                n += _crossings(g, c - 1, px, y, qx, y, -1)
+                n += _crossings(g, c - 1, px, y, mx, y)
+            else:
+                n += _crossings(g, c, px, y, mx, y)  # left of the grid: no edges but cell 0's
             if n % 2 == 1:
                 inside = not inside
             g.ref_free[c] = inside
@@ -344,22 +399,18 @@ def update_ref_status(g: EdgeGrid, ix0: int, iy0: int, ix1: int, iy1: int) -> No
 
 @njit(cache=True)
 def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
-    """List edges ``ids`` (rows of :attr:`EdgeGrid.edges` with their :attr:`~EdgeGrid.edge_cells`
-    set) in their cells; a full cell block moves to the pool's end with twice the room.
+    """List edges ``ids`` in the cells they cross; a full cell block moves to the pool's end.
 
-    Returns the pool's new used length, or -1 if the pool ran out (nothing is lost: the caller
-    grows the pool and calls again; edges already listed are skipped).
+    The rows of :attr:`EdgeGrid.edges` and :attr:`~EdgeGrid.edge_cells` of ``ids`` must be set.
+    A block that is full moves to the pool's end with twice the room. Returns the pool's new used
+    length, or -1 if the pool ran out (nothing is lost: the caller grows the pool and calls
+    again; edges already listed are skipped).
     """
     nx = g.shape[0]
     for k in ids:
-        lo_x, lo_y, hi_x, hi_y = (
-            g.edge_cells[k, 0],
-            g.edge_cells[k, 1],
-            g.edge_cells[k, 2],
-            g.edge_cells[k, 3],
-        )
-        for iy in range(lo_y, hi_y + 1):
-            for ix in range(lo_x, hi_x + 1):
+        for iy in range(g.edge_cells[k, 1], g.edge_cells[k, 3] + 1):
+            lo, hi = _row_columns(g, k, iy)
+            for ix in range(lo, hi + 1):
                 c = iy * nx + ix
                 s, n = g.cell_start[c], g.cell_len[c]
                 listed = False
@@ -385,17 +436,12 @@ def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
 
 @njit(cache=True)
 def remove_edges(g: EdgeGrid, ids: NDArray[np.int64]) -> None:
-    """Take edges ``ids`` out of every cell that lists them."""
+    """Take edges ``ids`` out of every cell that lists them (their rows must be unchanged)."""
     nx = g.shape[0]
     for k in ids:
-        lo_x, lo_y, hi_x, hi_y = (
-            g.edge_cells[k, 0],
-            g.edge_cells[k, 1],
-            g.edge_cells[k, 2],
-            g.edge_cells[k, 3],
-        )
-        for iy in range(lo_y, hi_y + 1):
-            for ix in range(lo_x, hi_x + 1):
+        for iy in range(g.edge_cells[k, 1], g.edge_cells[k, 3] + 1):
+            lo, hi = _row_columns(g, k, iy)
+            for ix in range(lo, hi + 1):
                 c = iy * nx + ix
                 s, n = g.cell_start[c], g.cell_len[c]
                 for j in range(s, s + n):
