@@ -159,11 +159,10 @@ class Workspace:
         self.source = source
         shapes = [_zone_polygon(z) for z in zones]
         self._zones: dict[int, Polygon] = dict(enumerate(shapes))
-        self._geo: dict[int, Ring | GeoCircle] = (
-            dict(enumerate(geo_zones))
-            if geo_zones is not None
-            else {i: self._to_geo_zone(z) for i, z in enumerate(zones)}
-        )
+        # For to_mission(): the mission's own WGS84 zones where it has them; local zones are
+        # kept as given and converted, all at once, only when a mission is asked for.
+        self._geo: dict[int, Ring | GeoCircle] = dict(enumerate(geo_zones or ()))
+        self._local: dict[int, Zone] = {} if geo_zones is not None else dict(enumerate(zones))
         self._next_id = len(shapes)
         self._free = ClearedSpace(fence, self._zones, self.clearance_m, indexed=False)
         self._plan = ClearedSpace(
@@ -291,7 +290,7 @@ class Workspace:
         self._free.add(zid, shape)
         self._plan.add(zid, shape)
         self._zones[zid] = shape
-        self._geo[zid] = self._to_geo_zone(zone)
+        self._local[zid] = zone
         self._changed()
         if self._plan.area <= 0:
             self.remove_zone(zid)
@@ -311,20 +310,31 @@ class Workspace:
             raise MissionError(f"zone {zone_id}", "no such zone", f"known ids: {known}")
         self._free.remove(zone_id)
         self._plan.remove(zone_id)
-        del self._zones[zone_id], self._geo[zone_id]
+        del self._zones[zone_id]
+        self._geo.pop(zone_id, None)
+        self._local.pop(zone_id, None)
         self._changed()
 
     def _changed(self) -> None:
         self.version += 1
         self._cache.clear()
 
-    def _to_geo_zone(self, zone: Zone) -> Ring | GeoCircle:
-        if isinstance(zone, Polygon):
-            ll = self.frame.to_geo(np.asarray(zone.exterior.coords)[:-1])
-            return tuple((float(a), float(b)) for a, b in ll)
-        (x, y), r = zone
-        lat, lon = self.frame.to_geo(np.array([[x, y]]))[0]
-        return GeoCircle((float(lat), float(lon)), float(r))
+    def _geo_zones(self) -> list[Ring | GeoCircle]:
+        """Every zone in WGS84, in id order; the local ones converted in one call."""
+        ids = sorted(self._local)
+        parts = [
+            np.asarray(z.exterior.coords)[:-1] if isinstance(z, Polygon) else np.asarray([z[0]])
+            for z in (self._local[i] for i in ids)
+        ]
+        flat = self.frame.to_geo(np.concatenate(parts)) if parts else np.zeros((0, 2))
+        out = dict(self._geo)
+        at = 0
+        for i, part in zip(ids, parts, strict=True):
+            ll = [(float(a), float(b)) for a, b in flat[at : at + len(part)]]
+            at += len(part)
+            z = self._local[i]
+            out[i] = tuple(ll) if isinstance(z, Polygon) else GeoCircle(ll[0], float(z[1]))
+        return [out[i] for i in sorted(out)]
 
     # --- derived geometry -------------------------------------------------------------------
 
@@ -551,8 +561,9 @@ class Workspace:
         home, goal = (
             (float(a), float(b)) for a, b in self.frame.to_geo(np.stack([query.start, query.goal]))
         )
-        rings = tuple(z for _, z in sorted(self._geo.items()) if not isinstance(z, GeoCircle))
-        circles = tuple(z for _, z in sorted(self._geo.items()) if isinstance(z, GeoCircle))
+        geo = self._geo_zones()
+        rings = tuple(z for z in geo if not isinstance(z, GeoCircle))
+        circles = tuple(z for z in geo if isinstance(z, GeoCircle))
         base = self.source
         if base is None:
             base = Mission(
