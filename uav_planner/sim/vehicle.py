@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import logging
 import math
+import struct
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from types import TracebackType
 from typing import Any
@@ -19,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from ..mavlink.peers import PeerTable, bound_udp_peers
 from ..mavlink.wire import (
     GCS_COMPONENT_ID,
     GCS_SYSTEM_ID,
@@ -53,6 +56,8 @@ _RALLY_COMMANDS = frozenset({Command.NAV_RALLY_POINT})
 _ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
 _REREQUEST_GAP_S = 0.03
 """Wall seconds after a request within which a copy of the previous item is taken for a duplicate."""
+_MAX_MESSAGES_PER_TICK = 2000
+"""Messages read per turn of the loop, so that a flood cannot starve the heartbeat and timers."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,13 @@ class SimConfig:
         MISSION_REQUEST_INT is answered).
     upload_timeout_s
         An upload with no item for this long (wall seconds) is abandoned; the old items stay.
+    max_peers
+        Most ground-station addresses a ``udpin`` vehicle answers at once (the most recently
+        heard; each is forgotten after 5 s of silence).
+    max_sessions
+        Most uploads in progress at once, one per ground station ``(system, component)``; a
+        MISSION_COUNT beyond them is answered with MAV_MISSION_DENIED (busy), as ArduPilot
+        answers a second upload.
     """
 
     flavour: Flavour = Flavour.ARDUPILOT
@@ -114,6 +126,8 @@ class SimConfig:
     accept_float_items: bool = False
     answer_float_requests: bool = False
     upload_timeout_s: float = 5.0
+    max_peers: int = 64
+    max_sessions: int = 32
 
     def __post_init__(self) -> None:
         for name in (
@@ -126,6 +140,9 @@ class SimConfig:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be a positive number, got {v}")
+        for name in ("max_peers", "max_sessions"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.signing_key is not None and len(self.signing_key) != 32:
             raise ValueError("signing_key must be 32 bytes")
 
@@ -146,6 +163,10 @@ class SimStats:
         Packets delivered twice.
     uploads
         Uploads completed, all mission types.
+    peers
+        Ground-station addresses answered now (``udpin`` links; 0 for others).
+    ignored
+        Messages ignored because a field could not be used (NaN, out of range).
     """
 
     received: int
@@ -154,6 +175,15 @@ class SimStats:
     dropped_out: int
     duplicated: int
     uploads: int
+    peers: int
+    ignored: int
+
+
+def _whole(value: float) -> int | None:
+    """``value`` as an int if it is a whole number (a command parameter), else None (NaN, 2.5)."""
+    if not math.isfinite(value) or value != int(value):
+        return None
+    return int(value)
 
 
 @dataclass
@@ -208,6 +238,7 @@ class SimVehicle:
             listen, source_system=cfg.system_id, source_component=cfg.component_id
         )
         self.listen = listen
+        self._peers = bound_udp_peers(self._link, PeerTable(cfg.max_peers))
         if cfg.signing_key is not None:
             enable_signing(self._link, cfg.signing_key)
         rng = np.random.default_rng(cfg.seed)
@@ -220,12 +251,15 @@ class SimVehicle:
             MissionType.FENCE: [],
             MissionType.RALLY: [],
         }
-        self._upload: _Upload | None = None
-        self._last_done: tuple[int, int] | None = None
+        self._sessions: dict[tuple[int, int], _Upload] = {}
+        """Uploads in progress, by ground station ``(system, component)``."""
+        self._last_done: OrderedDict[tuple[int, int], tuple[int, int]] = OrderedDict()
+        """``(mission type, count)`` of each ground station's last finished upload (a few)."""
         self._gcs = (GCS_SYSTEM_ID, GCS_COMPONENT_ID)
         self._received = 0
         self._rejected = 0
         self._uploads = 0
+        self._ignored = 0
         self.silent = False
         """When True the vehicle neither answers nor sends anything (a lost link)."""
         self.armed = False
@@ -308,6 +342,8 @@ class SimVehicle:
             dropped_out=self._out.dropped,
             duplicated=self._in.duplicated + self._out.duplicated,
             uploads=self._uploads,
+            peers=len(self._peers),
+            ignored=self._ignored,
         )
 
     @property
@@ -322,9 +358,14 @@ class SimVehicle:
         link = self._link
         msg = link.recv_match(blocking=True, timeout=0.005)
         now = time.monotonic()
-        while msg is not None:
+        for _ in range(_MAX_MESSAGES_PER_TICK):
+            if msg is None:
+                break
             self._arrive(msg, now)
             msg = link.recv_match(blocking=False)
+        else:
+            if msg is not None:
+                self._arrive(msg, now)
         for m in self._in.due(now):
             if not self.silent:
                 self._handle(m, now)
@@ -360,10 +401,10 @@ class SimVehicle:
         if now >= self._next_current:
             self._next_current = now + 1.0
             self._send_current()
-        up = self._upload
-        if up is not None and now - up.last_activity > cfg.upload_timeout_s:
-            log.info("abandoning an unfinished upload of %d items", up.count)
-            self._upload = None
+        for gcs, up in list(self._sessions.items()):
+            if now - up.last_activity > cfg.upload_timeout_s:
+                log.info("abandoning an unfinished upload of %d items from %s", up.count, gcs)
+                del self._sessions[gcs]
 
     def _heartbeat(self) -> None:
         mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -384,8 +425,15 @@ class SimVehicle:
         if getattr(msg, "target_system", self.config.system_id) not in (0, self.config.system_id):
             return
         handler = getattr(self, f"_on_{msg.get_type().lower()}", None)
-        if handler is not None:
+        if handler is None:
+            return
+        try:
             handler(msg, now)
+        except (ValueError, OverflowError, TypeError, struct.error) as e:
+            # The handlers check what they convert; this is the last line, so that no message
+            # content can stop the vehicle.
+            self._ignored += 1
+            log.warning("ignored a %s the vehicle could not use: %s", msg.get_type(), e)
 
     def _ack(self, result: int, mission_type: int) -> None:
         self._link.mav.mission_ack_send(*self._gcs, result, mission_type)
@@ -412,7 +460,11 @@ class SimVehicle:
             self._clear(mt)
             self._ack(_ACCEPTED, mt)
             return
-        self._upload = _Upload(mt, n, [], now, now)
+        if self._gcs not in self._sessions and len(self._sessions) >= self.config.max_sessions:
+            log.info("refused an upload from %s: %d uploads in progress", self._gcs, n)
+            self._ack(mavlink.MAV_MISSION_DENIED, mt)
+            return
+        self._sessions[self._gcs] = _Upload(mt, n, [], now, now)
         self._request(0, mt)
 
     def _on_mission_item(self, msg: Any, now: float) -> None:
@@ -421,16 +473,17 @@ class SimVehicle:
 
     def _on_mission_item_int(self, msg: Any, now: float) -> None:
         mt, seq = int(msg.mission_type), int(msg.seq)
-        up = self._upload
+        gcs = self._gcs
+        up = self._sessions.get(gcs)
         if up is None or up.mission_type != mt:
             # The ACK of a finished upload was lost and the last item comes again: ACK again.
-            if self._last_done == (mt, seq + 1):
+            if self._last_done.get(gcs) == (mt, seq + 1):
                 self._ack(_ACCEPTED, mt)
             return
         up.last_activity = now
         expected = len(up.items)
         if seq >= up.count:
-            self._upload = None
+            del self._sessions[gcs]
             self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
         if seq != expected:
@@ -441,13 +494,16 @@ class SimVehicle:
                 self._request(expected, mt)
                 up.last_request = now
             return
-        item = item_from_msg(msg)
-        result = self._check(item, mt)
+        try:
+            item = item_from_msg(msg)
+        except (ValueError, OverflowError):  # a float MISSION_ITEM with a NaN or infinite x, y
+            item = None
+        result = mavlink.MAV_MISSION_INVALID if item is None else self._check(item, mt)
         forced = self.config.force_nack
         if result == _ACCEPTED and forced is not None and forced[1] == seq:
             result = forced[0]
-        if result != _ACCEPTED:
-            self._upload = None  # an error ends the transfer; the old items stay
+        if item is None or result != _ACCEPTED:
+            del self._sessions[gcs]  # an error ends the transfer; the old items stay
             self._ack(result, mt)
             return
         up.items.append(item)
@@ -456,8 +512,11 @@ class SimVehicle:
             up.last_request = now
             return
         self._stored[mt] = up.items
-        self._upload = None
-        self._last_done = (mt, up.count)
+        del self._sessions[gcs]
+        self._last_done[gcs] = (mt, up.count)
+        self._last_done.move_to_end(gcs)
+        while len(self._last_done) > self.config.max_sessions:
+            self._last_done.popitem(last=False)
         self._uploads += 1
         if mt == MissionType.MISSION:
             self._flying = False
@@ -536,7 +595,7 @@ class SimVehicle:
 
     def _clear(self, mt: int) -> None:
         self._stored[mt] = []
-        self._last_done = None
+        self._last_done.clear()
         if mt == MissionType.MISSION:
             self._flying = False
             self._current = 0
@@ -558,7 +617,10 @@ class SimVehicle:
         cmd = int(msg.command)
         result = mavlink.MAV_RESULT_ACCEPTED
         if cmd == Command.COMPONENT_ARM_DISARM:
-            if msg.param1 == 1:
+            arm = _whole(msg.param1)
+            if arm not in (0, 1):
+                result = mavlink.MAV_RESULT_DENIED  # NaN, 0.5, 7: neither arm nor disarm
+            elif arm == 1:
                 self.armed = True
             elif self._flying and self._pos[2] > 0.1:
                 result = mavlink.MAV_RESULT_DENIED
@@ -573,7 +635,8 @@ class SimVehicle:
                 self._flying = True
                 self._next_position = 0.0  # stream at the flight rate from now on
         elif cmd == Command.DO_SET_MISSION_CURRENT:
-            if not self._set_current(int(msg.param1)):
+            seq = _whole(msg.param1)
+            if seq is None or not self._set_current(seq):
                 result = mavlink.MAV_RESULT_DENIED
         else:
             result = mavlink.MAV_RESULT_UNSUPPORTED
