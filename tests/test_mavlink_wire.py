@@ -22,9 +22,9 @@ from uav_planner.mavlink.wire import (
 from uav_planner.mission import MissionItem
 
 
-def test_signing_key_hex_and_passphrase() -> None:
-    hex_key = "00ff" * 16
-    assert signing_key(hex_key) == bytes.fromhex(hex_key)
+def test_signing_key_is_always_the_passphrase_hash() -> None:
+    hex_key = "00ff" * 16  # a passphrase like any other, as in MAVProxy
+    assert signing_key(hex_key) == hashlib.sha256(hex_key.encode()).digest()
     assert signing_key("correct horse") == hashlib.sha256(b"correct horse").digest()
     assert len(signing_key("x")) == 32
     with pytest.raises(MavlinkError) as e:

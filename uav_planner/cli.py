@@ -13,6 +13,7 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -284,7 +285,7 @@ def _connect(args: argparse.Namespace) -> Vehicle:
     return connect(
         args.connection,
         timeout=args.timeout,
-        signing_key=args.signing_key,
+        signing_key=_passphrase(args),
         step_timeout_s=args.step_timeout,
         retries=args.retries,
     )
@@ -389,7 +390,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         flavour=Flavour(args.flavour),
         faults=faults,
         seed=args.seed,
-        signing_key=signing_key(args.signing_key) if args.signing_key else None,
+        signing_key=signing_key(key) if (key := _passphrase(args)) else None,
         speed_m_s=args.speed,
         time_scale=args.time_scale,
     )
@@ -464,10 +465,53 @@ def _link_url(text: str) -> str:
 
 
 def _key(text: str) -> str:
-    """An argparse type: a MAVLink 2 signing key, 64 hex digits or a passphrase (not empty)."""
+    """An argparse type: a MAVLink 2 signing passphrase (not empty)."""
     if not text:
         raise argparse.ArgumentTypeError("the signing key is empty")
     return text
+
+
+SIGNING_KEY_ENV = "UAV_PLANNER_SIGNING_KEY"
+"""Environment variable a signing passphrase is read from when no option gives one (not in ``ps``)."""
+_KEY_FILE_LIMIT = 4096
+"""Most bytes read from a signing key file (a passphrase is one line)."""
+
+
+def _key_file(text: str) -> str:
+    """An argparse type: a file whose first line is the signing passphrase; returns the passphrase."""
+    try:
+        with open(text, "rb") as f:
+            data = f.read(_KEY_FILE_LIMIT + 1)
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"{text}: {e.strerror or e}") from None
+    if len(data) > _KEY_FILE_LIMIT:
+        raise argparse.ArgumentTypeError(f"{text}: longer than {_KEY_FILE_LIMIT} bytes")
+    lines = data.decode("utf-8", "surrogateescape").splitlines()
+    if not lines or not lines[0]:
+        raise argparse.ArgumentTypeError(f"{text}: the first line (the passphrase) is empty")
+    return lines[0]
+
+
+def _passphrase(args: argparse.Namespace) -> str | None:
+    """The signing passphrase: ``--signing-key``, ``--signing-key-file``, or the environment."""
+    return args.signing_key or args.signing_key_file or os.environ.get(SIGNING_KEY_ENV) or None
+
+
+def _add_signing_options(p: argparse.ArgumentParser, what: str) -> None:
+    keys = p.add_mutually_exclusive_group()
+    keys.add_argument(
+        "--signing-key",
+        type=_key,
+        metavar="PASS",
+        help=f"{what} with the key SHA-256(PASS), as MAVProxy's `signing setup PASS` "
+        f"(visible in ps: prefer --signing-key-file or ${SIGNING_KEY_ENV}) (default: unsigned)",
+    )
+    keys.add_argument(
+        "--signing-key-file",
+        type=_key_file,
+        metavar="FILE",
+        help=f"as --signing-key, with the passphrase on FILE's first line (default: ${SIGNING_KEY_ENV})",
+    )
 
 
 class _Parser(argparse.ArgumentParser):
@@ -648,13 +692,7 @@ def _add_link_options(
         help="pymavlink connection string, e.g. udpout:127.0.0.1:14550, tcp:HOST:PORT, "
         "/dev/ttyACM0,57600" + ("" if required else " (default: no upload)"),
     )
-    p.add_argument(
-        "--signing-key",
-        type=_key,
-        metavar="KEY",
-        help="MAVLink 2 signing key: 64 hex digits or a passphrase (SHA-256, as MAVProxy) "
-        "(default: unsigned)",
-    )
+    _add_signing_options(p, "sign MAVLink 2 messages and require signed answers")
     p.add_argument(
         "--timeout",
         type=_POSITIVE,
@@ -736,13 +774,7 @@ def _add_sim(sub: _Commands) -> None:
         help="latency added to every packet, seconds",
     )
     p.add_argument("--seed", type=_NATURAL, default=0, help="seed of the fault injection")
-    p.add_argument(
-        "--signing-key",
-        type=_key,
-        metavar="KEY",
-        help="require MAVLink 2 signing with this key (64 hex digits or a passphrase) "
-        "(default: unsigned)",
-    )
+    _add_signing_options(p, "require MAVLink 2 signing")
     p.add_argument("--speed", type=_POSITIVE, default=10.0, metavar="M/S", help="flight speed")
     p.add_argument(
         "--time-scale",

@@ -527,7 +527,7 @@ def connect(
     timeout
         How long to wait for the heartbeat, seconds.
     signing_key
-        MAVLink 2 signing: 64 hex digits, a passphrase (SHA-256 as MAVProxy), or 32 raw bytes.
+        MAVLink 2 signing: a passphrase (its SHA-256 is the key, as MAVProxy's), or 32 raw bytes.
         With a key, everything is signed and unsigned or wrongly signed replies are refused.
     step_timeout_s
         How long each protocol step waits for its answer before trying again, seconds.

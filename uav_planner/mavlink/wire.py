@@ -8,9 +8,10 @@ MAVLink 2 is selected.
 from __future__ import annotations
 
 import hashlib
+import hmac
 import math
-import re
 import socket
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -27,33 +28,43 @@ GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
 """The ground station's MAVLink component id."""
 
-_HEX_KEY = re.compile(r"[0-9a-fA-F]{64}")
+_EPOCH_2015_S = 1420070400
+"""1 January 2015 GMT in Unix seconds: the origin of MAVLink 2 signing timestamps."""
+_NEW_STREAM_GRACE = 60 * 100_000
+"""How far (10 µs units: one minute) a new stream may lag our timestamp, as the signing spec says."""
 
 
 def signing_key(text: str) -> bytes:
-    """The 32-byte MAVLink 2 signing secret for a key given on a command line or in code.
+    """The 32-byte MAVLink 2 signing secret for a passphrase, hashed as MAVProxy hashes it.
+
+    MAVProxy's ``signing setup`` always takes SHA-256 of the passphrase, whatever it looks like,
+    so the same text sets up the same key in both tools; 64 hexadecimal digits are a passphrase
+    too (a raw 32-byte key is given as ``bytes`` in the Python API instead).
 
     Parameters
     ----------
     text
-        64 hexadecimal digits (the raw key), or a passphrase, hashed with SHA-256 as MAVProxy's
-        ``signing setup`` does.
+        The passphrase (UTF-8).
 
     Returns
     -------
     bytes
-        The 32-byte secret.
+        ``sha256(text)``, the 32-byte secret.
 
     Raises
     ------
     MavlinkError
-        ``SIGNING`` if ``text`` is empty.
+        ``SIGNING`` if ``text`` is empty or not text.
     """
     if not text:
         raise MavlinkError(MavlinkResult.SIGNING, "signing", "the signing key is empty")
-    if _HEX_KEY.fullmatch(text):
-        return bytes.fromhex(text)
-    return hashlib.sha256(text.encode("utf-8")).digest()
+    try:
+        data = text.encode("utf-8", "surrogateescape")  # undecodable argv bytes as they were
+    except UnicodeEncodeError:
+        raise MavlinkError(
+            MavlinkResult.SIGNING, "signing", "the signing key is not valid UTF-8 text"
+        ) from None
+    return hashlib.sha256(data).digest()
 
 
 _NETWORK_SCHEMES = ("udpin", "udpout", "udp", "udpbcast", "tcp", "tcpin")
@@ -150,16 +161,74 @@ def _bind_exclusive(link: Any, port: int) -> None:
     link.fd = sock.fileno()
 
 
-def enable_signing(link: Any, key: bytes) -> None:
+def signing_timestamp(unix_s: float | None = None) -> int:
+    """A MAVLink 2 signing timestamp: 10 µs units since 1 January 2015 GMT.
+
+    Parameters
+    ----------
+    unix_s
+        Unix time, seconds; now (the wall clock) when omitted.
+
+    Returns
+    -------
+    int
+        The timestamp, 10 µs units.
+    """
+    now = time.time() if unix_s is None else unix_s
+    return max(0, int((now - _EPOCH_2015_S) * 100_000))
+
+
+def enable_signing(link: Any, key: bytes, *, refuse_before_now: bool = False) -> None:
     """Sign everything ``link`` sends with ``key`` and refuse every unsigned or badly signed packet.
 
     Refused packets come out of ``recv_match`` as ``BAD_DATA`` with reason "Invalid signature".
+    pymavlink's own check stores a packet's timestamp before it checks the signature, so one
+    forged packet stamped 2⁴⁸ − 1 would lock its stream out; the check installed here takes a
+    timestamp only from a packet whose signature is good.
+
+    Parameters
+    ----------
+    link
+        A pymavlink connection.
+    key
+        The 32-byte secret.
+    refuse_before_now
+        Also refuse every timestamp from before this call, on every stream: for a vehicle that
+        has just started, so that nothing recorded before it started can be replayed into it.
+        The timestamp floor is the wall clock, as the signing spec asks of systems with a clock;
+        a ground station whose timestamps lag catches up from the vehicle's first signed packet.
     """
 
     def refuse(_mav: Any, _msg_id: int) -> bool:
         return False
 
     link.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=refuse)
+    floor = signing_timestamp() if refuse_before_now else -1
+    link.mav.check_signature = _signature_check(link.mav, floor)
+
+
+def _signature_check(mav: Any, floor: int) -> Callable[[bytearray, int, int], bool]:
+    """pymavlink's ``check_signature`` in the order the signing spec gives: signature first."""
+    signing = mav.signing
+
+    def check(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
+        expected = hashlib.sha256(signing.secret_key + bytes(msgbuf[:-6])).digest()[:6]
+        if not hmac.compare_digest(expected, bytes(msgbuf[-6:])):
+            return False
+        low, high = mav.mav_sign_unpacker.unpack(msgbuf[-12:-6])
+        timestamp = low + (high << 32)
+        stream = (msgbuf[-13], src_system, src_component)
+        last = signing.stream_timestamps.get(stream)
+        if last is not None:
+            if timestamp <= last:
+                return False  # a replay, or an older packet of the stream
+        elif timestamp <= floor or timestamp + _NEW_STREAM_GRACE < signing.timestamp:
+            return False  # a new stream from before we started, or more than a minute behind
+        signing.stream_timestamps[stream] = timestamp
+        signing.timestamp = max(signing.timestamp, timestamp)
+        return True
+
+    return check
 
 
 def is_signed(msg: Any) -> bool:

@@ -240,7 +240,7 @@ class SimVehicle:
         self.listen = listen
         self._peers = bound_udp_peers(self._link, PeerTable(cfg.max_peers))
         if cfg.signing_key is not None:
-            enable_signing(self._link, cfg.signing_key)
+            enable_signing(self._link, cfg.signing_key, refuse_before_now=True)
         rng = np.random.default_rng(cfg.seed)
         self._in: FaultyQueue[Any] = FaultyQueue(cfg.faults, cfg.faults.drop_in, rng)
         self._out: FaultyQueue[bytes] = FaultyQueue(cfg.faults, cfg.faults.drop_out, rng)
