@@ -67,7 +67,7 @@ def test_missing_or_corrupt_weights_are_model_errors(tmp_path: Path) -> None:
         load_model(bad, Weights.DEFAULT.value.sha256)
     other = tmp_path / "other.pt"
     torch.save({"format": 1, "encoder": "compact", "state_dict": {"x": torch.zeros(1)}}, other)
-    with pytest.raises(ModelError, match="do not fit"):
+    with pytest.raises(ModelError, match="metadata is missing"):
         load_model(other)
     with pytest.raises(ModelError, match="unknown weights"):
         HeatmapModel.load("NOPE")

@@ -81,7 +81,7 @@ class HeatmapModel:
         _set_threads(threads)
         # The first forward pass pays for torch's lazy set-up (tens of ms); pay it here, once,
         # so that every planning query sees the steady-state time.
-        self.predict(np.zeros((3, GRID_SIZE, GRID_SIZE), dtype=np.float32))
+        self._forward(np.zeros((3, GRID_SIZE, GRID_SIZE), dtype=np.float32))
 
     @classmethod
     def load(
@@ -130,13 +130,53 @@ class HeatmapModel:
         Raises
         ------
         ModelError
-            ``image`` has the wrong shape.
+            ``image`` has the wrong shape, or the heatmap is not usable (see
+            :func:`check_heatmap`).
         """
         shape = (3, GRID_SIZE, GRID_SIZE)
         if np.shape(image) != shape:
             raise ModelError(f"heatmap input must have shape {shape}, not {np.shape(image)}")
+        p = self._forward(image)
+        check_heatmap(p, self.name)
+        return p
+
+    def _forward(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
         x = torch.from_numpy(np.ascontiguousarray(image, dtype=np.float32))[None]
         x = x.contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
             p = torch.sigmoid(self.net(x))[0, 0]
         return p.numpy().astype(np.float32, copy=False)
+
+
+MIN_HEATMAP_SPREAD = 1e-6
+"""Smallest ``max - min`` of a usable heatmap: a flatter one says nothing about where the path is
+(weights that saturate every cell)."""
+
+
+def check_heatmap(p: NDArray[np.floating], source: str) -> None:
+    """Refuse a heatmap the planners cannot sample from: not finite, outside [0, 1], or constant.
+
+    Parameters
+    ----------
+    p
+        ``(224, 224)`` path probabilities.
+    source
+        The model's name or weights file, for the message.
+
+    Raises
+    ------
+    ModelError
+        One line saying what is wrong with the heatmap (the weights are the likely cause).
+    """
+    if not np.isfinite(p).all():
+        bad = int(np.size(p) - np.isfinite(p).sum())
+        raise ModelError(
+            f"{source}: the heatmap has {bad} NaN or infinite cells; the weights are corrupt"
+        )
+    low, high = float(p.min()), float(p.max())
+    if low < 0.0 or high > 1.0:
+        raise ModelError(f"{source}: heatmap values span [{low:g}, {high:g}], outside [0, 1]")
+    if high - low < MIN_HEATMAP_SPREAD:
+        raise ModelError(
+            f"{source}: the heatmap is constant ({low:g} everywhere); the weights are corrupt"
+        )

@@ -1,8 +1,12 @@
 """Shipped heatmap-model weights: the registry, the file format and checked loading.
 
 A weights file is ``torch.save`` of a dict ``{"format": 1, "encoder": str, "state_dict": {...},
-"meta": {...}}``; it is read with ``torch.load(weights_only=True)`` (no pickled code runs) after
-its sha256 is checked against :class:`Weights`. The shipped files live in the repository's
+"meta": {...}, "digest": str}``; it is read with ``torch.load(weights_only=True)`` (no pickled code
+runs) after its sha256 is checked against :class:`Weights`. torch does not notice flipped bits in
+tensor data, so :func:`save_weights` stores a sha256 of the tensors (``digest``), and every file
+is checked before use (:func:`check_weights`): every tensor the network expects, no other, each
+of the right shape and dtype, finite and of a plausible size. Files written before the digest
+existed (the shipped one is covered by its file checksum) are checked without it. The shipped files live in the repository's
 ``models/`` folder, installed as the package ``uav_planner._models`` and found by
 :func:`uav_planner.shipped.shipped_path`, after a regular ``pip install`` as well as an editable
 one. Nothing is ever downloaded.
@@ -12,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import logging
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -23,6 +28,8 @@ from ..errors import ModelError
 from ..io.atomic import write_bytes
 from ..shipped import shipped_path
 from .unet import ENCODERS, UNet
+
+log = logging.getLogger(__name__)
 
 FORMAT = 1
 """Version of the weights-file layout."""
@@ -109,12 +116,34 @@ def sha256_of(path: Path) -> str:
     return h.hexdigest()
 
 
+MAX_ABS_WEIGHT = 1e5
+"""Largest magnitude a trained value may have (the shipped model's largest is about 600); a
+flipped exponent bit gives 1e38."""
+
+
+def state_digest(state: dict[str, torch.Tensor]) -> str:
+    """Hex sha256 of a state dict's tensors: names, dtypes, shapes and bytes, in name order."""
+    h = hashlib.sha256()
+    for name in sorted(state):
+        t = state[name].detach().cpu().contiguous()
+        h.update(f"{name}\0{t.dtype}\0{tuple(t.shape)}\0".encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    return h.hexdigest()
+
+
 def save_weights(path: Path, model: UNet, meta: dict[str, Any]) -> None:
-    """Write ``model``'s weights (float32, CPU) and ``meta`` to ``path`` atomically."""
+    """Write ``model``'s weights (float32, CPU), their digest and ``meta`` to ``path`` atomically."""
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
     buf = io.BytesIO()
     torch.save(
-        {"format": FORMAT, "encoder": model.encoder_name, "state_dict": state, "meta": meta}, buf
+        {
+            "format": FORMAT,
+            "encoder": model.encoder_name,
+            "state_dict": state,
+            "meta": meta,
+            "digest": state_digest(state),
+        },
+        buf,
     )
     write_bytes(path, buf.getvalue())
 
@@ -156,18 +185,77 @@ def read_weights(path: Path, sha256: str | None = None) -> dict[str, Any]:
     return data
 
 
+def check_weights(path: Path, data: dict[str, Any], model: UNet) -> None:
+    """Check a weights file's contents against the network they are for, before loading them.
+
+    Parameters
+    ----------
+    path
+        The file (for messages).
+    data
+        What :func:`read_weights` returned.
+    model
+        A network of the file's encoder; its state dict says which tensors must be there.
+
+    Raises
+    ------
+    ModelError
+        One line naming the first problem: metadata that is not a dict, a digest that is not
+        the tensors' (flipped bits), a tensor missing or not expected, a wrong shape or dtype,
+        a NaN or infinite value, or a value too large for trained weights.
+    """
+    if not isinstance(data.get("meta"), dict):
+        raise ModelError(f"{path}: the weights file's metadata is missing or not a dict")
+    state, expected = data["state_dict"], model.state_dict()
+    missing = [k for k in expected if k not in state]
+    extra = [k for k in state if k not in expected]
+    if missing or extra:
+        what = f"tensor {missing[0]!r} is missing" if missing else f"unexpected entry {extra[0]!r}"
+        count = len(missing) + len(extra)
+        more = f" ({count - 1} more differences)" if count > 1 else ""
+        raise ModelError(f"{path}: not {data['encoder']} U-Net weights: {what}{more}")
+    for name, want in expected.items():
+        got = state[name]
+        if not isinstance(got, torch.Tensor):
+            raise ModelError(f"{path}: {name} is a {type(got).__name__}, not a tensor")
+        if got.shape != want.shape or got.dtype != want.dtype:
+            raise ModelError(
+                f"{path}: {name} is {got.dtype} {tuple(got.shape)}, "
+                f"expected {want.dtype} {tuple(want.shape)}"
+            )
+        if got.is_floating_point():
+            if not bool(torch.isfinite(got).all()):
+                raise ModelError(f"{path}: {name} holds NaN or infinite values")
+            biggest = float(got.abs().max()) if got.numel() else 0.0
+            if biggest > MAX_ABS_WEIGHT:
+                raise ModelError(
+                    f"{path}: {name} holds {biggest:.3g}, too large for trained weights "
+                    f"(over {MAX_ABS_WEIGHT:g}: corrupt data)"
+                )
+            if name.endswith("running_var") and float(got.min()) < 0:
+                raise ModelError(f"{path}: {name} holds a negative variance")
+    digest = data.get("digest")
+    if digest is None:
+        log.info("%s has no tensor digest (an older file): flipped bits cannot be detected", path)
+    elif not (isinstance(digest, str) and digest == state_digest(state)):
+        raise ModelError(
+            f"{path}: the tensors do not match the file's digest (the file is corrupt)"
+        )
+
+
 def load_model(path: Path, sha256: str | None = None) -> UNet:
     """A U-Net with the weights of any weights file (its encoder read from the file), in eval mode.
 
     Raises
     ------
     ModelError
-        As :func:`read_weights`, or the weights do not fit the network.
+        As :func:`read_weights` and :func:`check_weights`, or the weights do not fit the network.
     """
     data = read_weights(path, sha256)
     if data["encoder"] not in ENCODERS:
         raise ModelError(f"{path}: unknown encoder {data['encoder']!r}")
     model = UNet(data["encoder"])
+    check_weights(path, data, model)
     try:
         model.load_state_dict(data["state_dict"])
     except RuntimeError as e:
