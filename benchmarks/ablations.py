@@ -42,6 +42,7 @@ class ConstantModel:
     """A model that has learned nothing."""
 
     def predict(self, image: np.ndarray) -> np.ndarray:
+        """Probability 0.5 in every cell of the ``(3, H, W)`` image: an ``(H, W)`` float32 map."""
         return np.full(image.shape[1:], 0.5, dtype=np.float32)
 
 
@@ -69,6 +70,10 @@ def _runs(planner: Planner, maps: list[BenchMap], runs: int) -> dict[str, float]
 
 
 def main() -> None:
+    """Run the five ablations and print each table row as it is done.
+
+    With ``--out``, the Markdown tables are also written to that file.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--out", type=Path)

@@ -28,6 +28,11 @@ from uav_planner.learning.infer import INFER_THREADS, HeatmapModel
 
 
 def main() -> None:
+    """Time ``--calls`` predictions after ``--warmup`` untimed ones and print the JSON summary.
+
+    Times are milliseconds (median, 10th and 90th percentile, mean), with the torch threads and
+    the machine they were measured on.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=100, help="timed calls (at least 50)")
     parser.add_argument("--warmup", type=int, default=10, help="untimed calls first")

@@ -27,6 +27,7 @@ BENCH = Path(__file__).resolve().parents[1] / "missions" / "bench"
 
 
 def main() -> None:
+    """Print each sampler's median time per 1000 iterations (ms), then the memory of 10 000."""
     spaces = []
     for p in sorted(BENCH.glob("*.json")):
         mission = load_mission(p)

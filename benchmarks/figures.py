@@ -19,6 +19,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
+    """Plan ``--map`` with three planners and the demo mission; write both PNGs to ``--out``.
+
+    Prints each planner's raw path length (metres), planning time (ms) and success.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "docs")
     parser.add_argument("--map", default="dense_2")

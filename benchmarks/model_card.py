@@ -67,6 +67,10 @@ def _figure(model: torch.nn.Module, samples: list[Sample], path: Path) -> None:
 
 
 def main() -> None:
+    """Score ``--weights`` on its validation split and on unseen maps; print one JSON object.
+
+    With ``--figure``, the validation figure is written there too.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, required=True)
     parser.add_argument("--data", type=Path, required=True, help="the training dataset folder")

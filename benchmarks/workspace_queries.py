@@ -1,5 +1,6 @@
-"""The environment apart from the query: what a workspace built once saves, and what an
-incremental zone costs against a full rebuild.
+"""The environment apart from the query: one workspace for many queries, and incremental zones.
+
+What a workspace built once saves, and what an incremental zone costs against a full rebuild.
 
     python benchmarks/workspace_queries.py [--queries 100] [--repeats 30]
 
@@ -46,6 +47,11 @@ def _ms(times: list[float]) -> str:
 
 
 def queries(n: int) -> None:
+    """Time ``n`` RRT* queries on one workspace against the same queries planned from the mission.
+
+    Prints the median time per query (ms) both ways, the median workspace build alone and the
+    totals (s), and how many of the ``n`` paths are the same both ways.
+    """
     path = max(BENCH.glob("*.json"), key=lambda p: len(load_mission(p).no_fly))
     mission = load_mission(path)
     ws = Workspace.from_mission(mission)
@@ -89,6 +95,11 @@ def _time_add(ws: Workspace, zone: Zone, repeats: int) -> tuple[list[float], lis
 
 
 def zones(repeats: int) -> None:
+    """Time ``add_zone`` + ``remove_zone`` against a full rebuild, ``repeats`` times each.
+
+    First on the benchmark map with the most zones, then as a Markdown table on cities of 10 × 10
+    to 80 × 80 buildings; times are medians in ms.
+    """
     path = max(BENCH.glob("*.json"), key=lambda p: len(load_mission(p).no_fly))
     ws = Workspace.from_mission(replace(load_mission(path), clearance_m=1.0))
     add, rebuild = _time_add(ws, ((112.0, 112.0), 6.0), repeats)
@@ -123,6 +134,7 @@ def zones(repeats: int) -> None:
 
 
 def main() -> None:
+    """Compile the kernels, then run :func:`queries` and :func:`zones` with the given counts."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=30)

@@ -222,6 +222,7 @@ def check(mission: Mission) -> None:
 
 
 def main() -> None:
+    """Build, check and write every layout's ``.plan`` next to this script."""
     for make in LAYOUTS:
         layout = make()
         mission, items = mission_of(layout)

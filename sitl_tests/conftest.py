@@ -1,5 +1,7 @@
-"""Fixtures for the tests against the simulated vehicle: each test gets its own vehicles on free
-127.0.0.1 ports, stopped (bounded) at the end."""
+"""Fixtures for the tests against the simulated vehicle.
+
+Each test gets its own vehicles on free 127.0.0.1 ports, stopped (bounded) at the end.
+"""
 
 from __future__ import annotations
 

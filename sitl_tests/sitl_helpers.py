@@ -24,8 +24,10 @@ def same_items(a: Sequence[MissionItem], b: Sequence[MissionItem]) -> bool:
 
 
 def straight_route(mission: Mission, n_waypoints: int, flavour: Flavour) -> list[MissionItem]:
-    """Mission items along the straight line home → goal with ``n_waypoints`` waypoints (for
-    protocol tests, where the path does not matter)."""
+    """Mission items along the straight line home → goal with ``n_waypoints`` waypoints.
+
+    For protocol tests, where the path does not matter.
+    """
     lat = np.linspace(mission.home[0], mission.goal[0], n_waypoints + 1)
     lon = np.linspace(mission.home[1], mission.goal[1], n_waypoints + 1)
     return route_items(np.c_[lat, lon], mission, flavour=flavour)

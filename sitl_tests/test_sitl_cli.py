@@ -154,8 +154,10 @@ def test_sim_command_serves_a_ground_station(sparse_mission: Mission, tmp_path: 
 def test_upload_plan_file_checks_its_route(
     make_sim: MakeSim, sparse_mission: Mission, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A planned .plan's mission, fence and rally items go up together; a route edited to cross
-    a no-fly zone never leaves."""
+    """A planned .plan's mission, fence and rally items go up together.
+
+    A route edited to cross a no-fly zone never leaves.
+    """
     mission = replace(sparse_mission, rally=((*sparse_mission.home, 20.0),))
     result = Planner("rrt-star", iterations=3000, seed=0).plan(mission)
     src = write_mission(result, tmp_path / "site.plan", flavour=Flavour.ARDUPILOT)

@@ -1,5 +1,8 @@
-"""A lossy, duplicating, reordering link: the upload completes and verifies. A vehicle that falls
-silent times out within the bound, with a clear error, and never holds a partial mission."""
+"""A lossy, duplicating, reordering link: the upload completes and verifies.
+
+A vehicle that falls silent times out within the bound, with a clear error, and never holds a
+partial mission.
+"""
 
 from __future__ import annotations
 

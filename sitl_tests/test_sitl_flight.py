@@ -1,5 +1,7 @@
-"""A simulated flight of a route with straight legs never leaves the fence nor enters a no-fly
-zone, checked on the positions the vehicle streams."""
+"""A simulated flight of a route never leaves the fence nor enters a no-fly zone.
+
+The route has straight legs; the check is on the positions the vehicle streams.
+"""
 
 from __future__ import annotations
 
@@ -18,8 +20,10 @@ GLOBAL_POSITION_INT cannot take a streamed point across a boundary."""
 
 
 def free_route(ws: Workspace, query: Query) -> NDArray[np.float64]:
-    """A short route start → via → goal (or start → via → via → goal) whose legs are free with
-    ``MARGIN_M`` to spare, found on a 4 m grid; local metres."""
+    """A short route start → via → goal (or start → via → via → goal), local metres.
+
+    Found on a 4 m grid, its legs free with ``MARGIN_M`` to spare.
+    """
     safe = Workspace.from_local(
         ws.fence, ws.no_fly, clearance_m=ws.clearance_m + MARGIN_M, frame=ws.frame
     )

@@ -1,5 +1,7 @@
-"""Every refusal from the vehicle comes back as a MavlinkError naming the result and the item;
-the vehicle keeps its previous mission."""
+"""Every refusal from the vehicle comes back as a MavlinkError naming the result and the item.
+
+The vehicle keeps its previous mission.
+"""
 
 from __future__ import annotations
 

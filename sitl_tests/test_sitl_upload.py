@@ -74,8 +74,10 @@ def test_deprecated_mission_request_is_answered(make_sim: MakeSim, sparse_missio
 def test_vehicle_that_ignores_float_items_still_works(
     make_sim: MakeSim, sparse_mission: Mission
 ) -> None:
-    """Real vehicles drop float MISSION_ITEM uploads silently and answer only MISSION_REQUEST_INT;
-    the client must use the _INT messages throughout."""
+    """The client uses the _INT messages throughout.
+
+    Real vehicles drop float MISSION_ITEM uploads silently and answer only MISSION_REQUEST_INT.
+    """
     sim = make_sim(accept_float_items=False, answer_float_requests=False)
     items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
     # A float item is ignored: no ACK, nothing stored.

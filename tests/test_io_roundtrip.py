@@ -325,9 +325,12 @@ def test_overrides_replace_file_values(tmp_path: Path) -> None:
 
 @st.composite
 def sites(draw: st.DrawFn) -> Mission:
-    """A rectangular fence of 10 × 6 units (a unit 0.0002-0.002°) anywhere in ±50° latitude, 1-2
-    rectangular no-fly zones and a circle in its upper part, start and goal in its lower corners
-    (the straight leg between them is free), 0-2 rally points on that leg."""
+    """A random site: a fence of 10 × 6 units (a unit 0.0002-0.002°) anywhere in ±50° latitude.
+
+    The fence is rectangular, with 1-2 rectangular no-fly zones and a circle in its upper part,
+    start and goal in its lower corners (the straight leg between them is free) and 0-2 rally
+    points on that leg.
+    """
     lat0 = draw(st.floats(-50.0, 50.0))
     lon0 = draw(st.floats(-179.0, 178.9))
     d = draw(st.floats(2e-4, 2e-3))

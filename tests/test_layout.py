@@ -1,6 +1,9 @@
-"""The package's layering (DESIGN.md): ``io/`` and ``planning/`` never import ``mavlink/``, and the
-MAVLink vocabulary does not import pymavlink's ``mavutil``. Each check imports in a fresh
-interpreter, so that nothing this test session imported counts."""
+"""The package's layering (DESIGN.md), each check in a fresh interpreter.
+
+``io/`` and ``planning/`` never import ``mavlink/``, and the MAVLink vocabulary does not import
+pymavlink's ``mavutil``. Each check imports in a fresh interpreter, so that nothing this test
+session imported counts.
+"""
 
 from __future__ import annotations
 

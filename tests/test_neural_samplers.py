@@ -22,6 +22,7 @@ class ConstantModel:
     """A model that has learned nothing: the same probability everywhere."""
 
     def predict(self, image: np.ndarray) -> np.ndarray:
+        """Probability 0.5 in every cell of a ``(3, 224, 224)`` image: ``(224, 224)`` float32."""
         assert image.shape == (3, 224, 224)
         return np.full((224, 224), 0.5, dtype=np.float32)
 

@@ -188,7 +188,7 @@ def test_steering_from_the_next_nearest_node_wastes_fewer_samples(
 
 
 def test_cached_engine_reloads_in_a_new_process(tmp_path: Path) -> None:
-    """numba's on-disk cache, written by one process and read by the next, must run the same.
+    """Numba's on-disk cache, written by one process and read by the next, must run the same.
 
     For each module with kernels that call into another module's (the engine and the samplers
     call the geometry kernels), its cache is dropped, rebuilt by a process that read everything

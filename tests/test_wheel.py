@@ -28,9 +28,12 @@ SOURCES = ("pyproject.toml", "README.md", "uav_planner", "missions", "models")
 
 
 def _can_build_wheels() -> bool:
-    """Whether this interpreter can build a wheel without a network: pip, and setuptools with
-    ``bdist_wheel`` (built in from setuptools 70.1; before that the ``wheel`` package). Read from
-    the installed metadata: importing setuptools here would replace the stdlib's distutils."""
+    """Whether this interpreter can build a wheel without a network.
+
+    That takes pip, and setuptools with ``bdist_wheel`` (built in from setuptools 70.1; before that
+    the ``wheel`` package). Read from the installed metadata: importing setuptools here would
+    replace the stdlib's distutils.
+    """
 
     def version(name: str) -> tuple[int, ...] | None:
         try:

@@ -1,5 +1,7 @@
-"""The environment apart from the query: many queries on one workspace, zones added and removed
-incrementally with the same answers as a full rebuild."""
+"""The environment apart from the query: many queries on one workspace, zones edited in place.
+
+Zones added and removed incrementally give the same answers as a full rebuild.
+"""
 
 from __future__ import annotations
 

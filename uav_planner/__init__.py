@@ -1,5 +1,8 @@
-"""uav-planner: safe, short, smooth UAV routes around no-fly zones, planned by RRT*, Neural RRT*
-and Neural Informed RRT*, and sent to autopilots over MAVLink."""
+"""uav-planner: safe, short, smooth UAV routes around no-fly zones, sent over MAVLink.
+
+The routes are planned by RRT*, Neural RRT* and Neural Informed RRT*, and sent to autopilots over
+MAVLink.
+"""
 
 from __future__ import annotations
 

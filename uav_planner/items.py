@@ -1,5 +1,6 @@
-"""The mission items of a :class:`~uav_planner.mission.Mission`: its route (shaped per autopilot
-flavour), its geofence and its rally points.
+"""The mission items of a :class:`~uav_planner.mission.Mission`: route, geofence, rally points.
+
+The route is shaped per autopilot flavour.
 
 Positions are integer degrees·1e7 (``x`` = latitude, ``y`` = longitude); ``z`` is metres in the
 item's frame. Sequence numbers are the items' positions in their list.
@@ -20,8 +21,11 @@ DEFAULT_ACCEPTANCE_RADIUS_M = 2.0
 
 
 def home_item(mission: Mission) -> MissionItem:
-    """ArduPilot's mission item 0: home, as a NAV_WAYPOINT in frame ``GLOBAL_INT`` with the AMSL
-    altitude (metres), as its firmware and MAVSDK's ``.plan`` importer expect."""
+    """ArduPilot's mission item 0: home, as a NAV_WAYPOINT in frame ``GLOBAL_INT``.
+
+    It carries the AMSL altitude (metres), as ArduPilot's firmware and MAVSDK's ``.plan`` importer
+    expect.
+    """
     lat, lon = mission.home
     return MissionItem(
         Command.NAV_WAYPOINT, Frame.GLOBAL_INT, deg_e7(lat), deg_e7(lon), mission.home_amsl_m
@@ -91,8 +95,11 @@ def route_items(
 
 
 def fence_items(mission: Mission) -> list[MissionItem]:
-    """The geofence as FENCE items: one vertex item per polygon vertex (param1 = vertex count),
-    one item per circle (param1 = radius, metres)."""
+    """The geofence as FENCE items.
+
+    One vertex item per polygon vertex (param1 = vertex count), one item per circle (param1 =
+    radius, metres).
+    """
     items: list[MissionItem] = []
 
     def polygon(ring: tuple[tuple[float, float], ...], command: Command) -> None:

@@ -1,5 +1,7 @@
-"""Mission value types (WGS84) and the mission items a route becomes. No I/O here: readers live
-in :mod:`uav_planner.io`, the MAVLink client in :mod:`uav_planner.mavlink`.
+"""Mission value types (WGS84) and the mission items a route becomes.
+
+No I/O here: readers live in :mod:`uav_planner.io`, the MAVLink client in
+:mod:`uav_planner.mavlink`.
 
 Coordinates are ``(lat, lon)`` pairs in degrees (WGS84); heights are metres. Item positions are
 integer degrees·1e7 (``x`` = latitude, ``y`` = longitude), as MISSION_ITEM_INT carries them.

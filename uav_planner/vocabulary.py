@@ -1,5 +1,6 @@
-"""The MAVLink vocabulary of mission items: mission types, frames, commands and autopilots as
-``IntEnum``s.
+"""The MAVLink vocabulary of mission items as ``IntEnum``s.
+
+Mission types, frames, commands and autopilots.
 
 The values are pymavlink's own constants, taken from the generated MAVLink 2 ``common`` dialect
 module. That module is imported directly, never through ``pymavlink.mavutil``, so this module (and
@@ -143,8 +144,9 @@ def mission_type_name(value: int) -> str:
 
 
 def position_scale(frame: int) -> float:
-    """How MISSION_ITEM_INT scales x/y in ``frame`` relative to the float MISSION_ITEM (and to a
-    QGC WPL file).
+    """How MISSION_ITEM_INT scales x/y in ``frame`` relative to the float MISSION_ITEM.
+
+    The same scale holds relative to a QGC WPL file.
 
     Parameters
     ----------

@@ -1,5 +1,7 @@
-"""Seeded generator of local-frame maps: sparse, medium and dense fields of convex and concave
-no-fly polygons inside a square fence, with a far-apart start and goal that do not see each other.
+"""Seeded generator of local-frame maps: sparse, medium and dense fields of no-fly polygons.
+
+The polygons are convex and concave, inside a square fence, with a far-apart start and goal that
+do not see each other.
 
 The benchmark maps (``missions/bench``) and the U-Net's training maps come from this one generator,
 from disjoint seed ranges (:data:`BENCH_SEED_BASE`, :data:`TRAIN_SEED_BASE`).
@@ -101,8 +103,10 @@ def pick_start_goal(
     margin: float = 4.0,
     tries: int = 400,
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """A start and goal in one free component, ≥ :data:`MIN_START_GOAL_M` apart, ``margin`` metres
-    from every obstacle and not in sight of each other; ``None`` if none is found."""
+    """A start and goal in one free component, ≥ :data:`MIN_START_GOAL_M` apart; ``None`` if none.
+
+    Both are ``margin`` metres from every obstacle and not in sight of each other.
+    """
     inner = ws_free.buffer(-margin)
     if inner.is_empty:
         return None

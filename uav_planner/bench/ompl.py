@@ -63,8 +63,10 @@ def run_ompl(
     iterations: int,
     time_budget_s: float | None,
 ) -> OmplRun:
-    """Run one OMPL planner (a name of :data:`OMPL_PLANNERS`) from ``query.start`` to
-    ``query.goal`` on ``ws``."""
+    """Run one OMPL planner (a name of :data:`OMPL_PLANNERS`) for ``query`` on ``ws``.
+
+    The search runs from ``query.start`` to ``query.goal``.
+    """
     ob, og = _ompl()
     g = ws.grid
     space = ob.RealVectorStateSpace(2)

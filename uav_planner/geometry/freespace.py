@@ -258,8 +258,9 @@ def _rows_in(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_
 
 
 class ClearedSpace:
-    """The free space at one clearance: the fence shrunk by ``distance``, minus the zones grown by
-    it, updated zone by zone.
+    """The free space at one clearance, updated zone by zone.
+
+    The fence shrunk by ``distance``, minus the zones grown by it.
 
     Parameters
     ----------

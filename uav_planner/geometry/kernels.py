@@ -293,8 +293,10 @@ def build_edge_grid(
 def _crossings(
     g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float, skip_lo_x: int
 ) -> int:
-    """Boundary edges of cell ``c`` that the segment A→B crosses (the rule of :func:`point_free`),
-    leaving out edges whose cell range starts at or left of column ``skip_lo_x``."""
+    """Boundary edges of cell ``c`` that the segment A→B crosses (the rule of :func:`point_free`).
+
+    Edges whose cell range starts at or left of column ``skip_lo_x`` are left out.
+    """
     n = 0
     for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
         k = g.pool[j]
@@ -344,8 +346,9 @@ def update_ref_status(g: EdgeGrid, ix0: int, iy0: int, ix1: int, iy1: int) -> No
 
 @njit(cache=True)
 def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
-    """List edges ``ids`` (rows of :attr:`EdgeGrid.edges` with their :attr:`~EdgeGrid.edge_cells`
-    set) in their cells; a full cell block moves to the pool's end with twice the room.
+    """List edges ``ids`` in their cells; a full cell block moves to the pool's end, twice as big.
+
+    The edges are rows of :attr:`EdgeGrid.edges` with their :attr:`~EdgeGrid.edge_cells` set.
 
     Returns the pool's new used length, or -1 if the pool ran out (nothing is lost: the caller
     grows the pool and calls again; edges already listed are skipped).

@@ -113,10 +113,10 @@ def unet_image(
     raster: Raster | None = None,
     obstacles: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float32]:
-    """The U-Net input for ``query`` on ``ws``: ``(3, size, size)`` float32, encoded as the module
-    describes.
+    """The U-Net input for ``query`` on ``ws``: ``(3, size, size)`` float32.
 
-    ``obstacles`` may pass a precomputed :func:`obstacle_mask` to save its cost.
+    Encoded as the module describes. ``obstacles`` may pass a precomputed :func:`obstacle_mask`
+    to save its cost.
     """
     raster = raster or Raster.for_workspace(ws)
     occ = obstacle_mask(ws, raster) if obstacles is None else obstacles

@@ -1,5 +1,6 @@
-"""The environment of a mission in local metres: fence, no-fly zones and clearance, with exact
-vectorised queries for the planners and one independent route checker.
+"""The environment of a mission in local metres: fence, no-fly zones and clearance.
+
+It answers exact vectorised queries for the planners and holds one independent route checker.
 
 A :class:`Workspace` holds no start and no goal (as OMPL keeps ``SpaceInformation`` apart from
 ``ProblemDefinition``): it is built once and answers any number of :class:`Query` objects, and
@@ -525,8 +526,10 @@ class Workspace:
     # --- summaries and missions ------------------------------------------------------------
 
     def summary(self, query: Query | None = None) -> WorkspaceSummary:
-        """Fence area, zones, free fraction and clearance, and with ``query`` the straight line
-        from start to goal and whether it is free."""
+        """Fence area, zones, free fraction and clearance (and the straight line of ``query``).
+
+        With ``query``, also the straight line from start to goal and whether it is free.
+        """
         area = float(self.fence.area)
         sees = None
         if query is not None:

@@ -1,5 +1,7 @@
-"""Field checks shared by the mission readers: each failure is a MissionFileError naming the file,
-the field and the fix."""
+"""Field checks shared by the mission readers.
+
+Each failure is a MissionFileError naming the file, the field and the fix.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""A planned route leaves the program here as a ``.plan``, ``.waypoints`` (QGC WPL 110) or
-``.geojson`` file.
+"""A planned route leaves the program here as a ``.plan``, ``.waypoints`` or ``.geojson`` file.
+
+``.waypoints`` is the QGC WPL 110 text format.
 
 Every leg is checked again, exactly, against the fence and the buffered no-fly zones just before it
 is written; a violation raises and leaves no file behind.

@@ -1,5 +1,6 @@
-"""Local-frame maps in metres (benchmarks, tests), placed at the nominal origin
-:data:`~uav_planner.geometry.frames.LOCAL_MAP_ORIGIN`.
+"""Local-frame maps in metres (benchmarks, tests), placed at a nominal origin.
+
+The origin is :data:`~uav_planner.geometry.frames.LOCAL_MAP_ORIGIN`.
 
 Schema (extra keys are ignored; ``category`` is read when present)::
 

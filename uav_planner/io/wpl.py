@@ -1,5 +1,6 @@
-"""QGC WPL 110 text files of mission items (the ``.waypoints`` format of QGroundControl, Mission
-Planner and MAVProxy).
+"""QGC WPL 110 text files of mission items.
+
+This is the ``.waypoints`` format of QGroundControl, Mission Planner and MAVProxy.
 
 Line 1 is ``QGC WPL 110``; then one tab-separated line per item:
 ``seq current frame command p1 p2 p3 p4 x/lat y/lon z/alt autocontinue``. Latitude and longitude

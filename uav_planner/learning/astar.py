@@ -106,8 +106,11 @@ def _astar(
 
 @njit(cache=True)
 def _visible(blocked: NDArray[np.bool_], r0: int, c0: int, r1: int, c1: int) -> bool:
-    """Whether the segment between two cell centres crosses no blocked cell (sampled every
-    quarter cell: good enough for a tie-break reference, which never decides what is free)."""
+    """Whether the segment between two cell centres crosses no blocked cell.
+
+    Sampled every quarter cell: good enough for a tie-break reference, which never decides what is
+    free.
+    """
     steps = 4 * max(abs(r1 - r0), abs(c1 - c0)) + 1
     for i in range(steps + 1):
         t = i / steps
@@ -118,8 +121,10 @@ def _visible(blocked: NDArray[np.bool_], r0: int, c0: int, r1: int, c1: int) -> 
 
 @njit(cache=True)
 def _pull_taut(blocked: NDArray[np.bool_], path: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Indices into ``path`` of the vertices of the path pulled straight: from each vertex, on to
-    the last path cell that is still in sight."""
+    """Indices into ``path`` of the vertices of the path pulled straight.
+
+    From each vertex, the path goes on to the last path cell that is still in sight.
+    """
     keep = [0]
     i, n = 0, len(path)
     while i < n - 1:
@@ -160,8 +165,10 @@ def disc_offsets(radius: float) -> NDArray[np.int64]:
 
 
 def dilate(mask: NDArray[np.bool_], radius: float) -> NDArray[np.bool_]:
-    """``mask`` grown by a disc of ``radius`` cells (cells whose centre is within ``radius`` of a
-    True cell's centre); cells beyond the edge count as False."""
+    """``mask`` grown by a disc of ``radius`` cells; cells beyond the edge count as False.
+
+    A cell is set when its centre is within ``radius`` of a True cell's centre.
+    """
     if radius <= 0:
         return mask.copy()
     k = math.floor(radius)

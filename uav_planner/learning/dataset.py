@@ -106,8 +106,11 @@ def decode(codes: NDArray[np.uint8]) -> NDArray[np.float32]:
 
 
 def vary_obstacles(rng: np.random.Generator, zones: list[Polygon]) -> list[Polygon]:
-    """A random variation of a map's obstacles: each dropped with probability 0.15, the others
-    moved by up to about 6 m, turned by up to 20° and scaled by 0.8–1.2 about their centroid."""
+    """A random variation of a map's obstacles.
+
+    Each is dropped with probability 0.15; the others are moved by up to about 6 m, turned by up
+    to 20° and scaled by 0.8–1.2 about their centroid.
+    """
     out = []
     for z in zones:
         if rng.random() < 0.15:

@@ -41,8 +41,11 @@ def _set_threads(threads: int) -> None:
 
 
 def fold_batch_norm(net: nn.Module) -> nn.Module:
-    """Fold each ``Conv2d`` directly followed by a ``BatchNorm2d`` inside an ``nn.Sequential``
-    into one ``Conv2d`` (in place; ``net`` must be in eval mode). Outputs agree to about 1e-5."""
+    """Fold each ``Conv2d`` + ``BatchNorm2d`` pair in an ``nn.Sequential`` into one ``Conv2d``.
+
+    The batch norm must directly follow the convolution. In place; ``net`` must be in eval mode.
+    Outputs agree to about 1e-5.
+    """
     for module in list(net.modules()):
         if not isinstance(module, nn.Sequential):
             continue

@@ -89,6 +89,7 @@ class Bottleneck(nn.Module):
             )
 
     def forward(self, x: Tensor) -> Tensor:
+        """``(B, c_in, H, W)`` → ``(B, 4·width, H/stride, W/stride)``: ReLU of body + shortcut."""
         return F.relu(self.body(x) + self.shortcut(x))
 
 

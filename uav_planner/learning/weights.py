@@ -65,8 +65,10 @@ class WeightsInfo:
 
 
 class Weights(Enum):
-    """Known weights, in the style of torchvision's weight enums; ``DEFAULT`` is the one the
-    neural planners load."""
+    """Known weights, in the style of torchvision's weight enums.
+
+    ``DEFAULT`` is the one the neural planners load.
+    """
 
     COMPACT_V2 = WeightsInfo(
         file="unet_compact_v2.pt",

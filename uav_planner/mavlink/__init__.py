@@ -1,5 +1,7 @@
-"""The MAVLink mission-protocol client, the upload of a plan with its last safety check, and the
-link helpers the client and the simulated vehicle share. The items themselves are domain types
+"""The MAVLink mission-protocol client, the upload of a plan, and the shared link helpers.
+
+The upload makes the plan's last safety check; the link helpers are shared by the client and the
+simulated vehicle. The items themselves are domain types
 (:mod:`uav_planner.mission`, :mod:`uav_planner.items`, :mod:`uav_planner.vocabulary`).
 
 ``mission_type`` is a MAVLink 2 extension field, so MAVLink 2 is selected here, once, before any

@@ -50,8 +50,10 @@ def _command_name(command: int) -> str:
 
 
 def _action_result(value: int, command: int) -> tuple[ActionResult, str]:
-    """The :class:`ActionResult` of a COMMAND_ACK result and the detail naming the command
-    (unknown values: ``MAV_RESULT_FAILED``, with the number in the detail)."""
+    """The :class:`ActionResult` of a COMMAND_ACK result and the detail naming the command.
+
+    Unknown values give ``MAV_RESULT_FAILED``, with the number in the detail.
+    """
     name = _command_name(command)
     if value in ActionResult._value2member_map_:
         return ActionResult(value), f"{name} refused"
@@ -156,8 +158,10 @@ class Vehicle:
     def _wait(
         self, types: Sequence[str], accept: Callable[[Any], bool], timeout_s: float
     ) -> Any | None:
-        """The first message of ``types`` from the vehicle that ``accept`` takes, or None once
-        ``timeout_s`` has passed; keeps the heartbeat going meanwhile."""
+        """The first message of ``types`` from the vehicle that ``accept`` takes, or None.
+
+        None once ``timeout_s`` (seconds) has passed; keeps the heartbeat going meanwhile.
+        """
         deadline = time.monotonic() + timeout_s
         wanted = [*types, "BAD_DATA"]
         own = self._link.mav.srcSystem
@@ -400,8 +404,10 @@ class Vehicle:
         return items
 
     def clear(self, mission_type: int = MissionType.MISSION) -> None:
-        """Clear the vehicle's mission, geofence, rally points or all of them
-        (:class:`~uav_planner.vocabulary.MissionType`) with MISSION_CLEAR_ALL.
+        """Clear the vehicle's mission, geofence, rally points or all of them.
+
+        ``mission_type`` (:class:`~uav_planner.vocabulary.MissionType`) picks which; the clear is
+        one MISSION_CLEAR_ALL.
 
         Raises
         ------
@@ -466,7 +472,9 @@ class Vehicle:
 
     def set_current(self, seq: int) -> None:
         """Make ``seq`` the current mission item (MAV_CMD_DO_SET_MISSION_CURRENT).
-        Raises as :meth:`command`."""
+
+        Raises as :meth:`command`.
+        """
         self._command(f"set_current({seq})", Command.DO_SET_MISSION_CURRENT, float(seq))
 
     def follow(self, last_seq: int, timeout_s: float) -> Flight:

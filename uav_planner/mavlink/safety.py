@@ -1,5 +1,7 @@
-"""The last check before a route leaves for a vehicle: every leg of the mission items lies inside
-the geofence items and outside their exclusion zones (DESIGN.md, safety invariant)."""
+"""The last check before a route leaves for a vehicle (DESIGN.md, safety invariant).
+
+Every leg of the mission items lies inside the geofence items and outside their exclusion zones.
+"""
 
 from __future__ import annotations
 
@@ -58,8 +60,10 @@ def fence_zones(
 
 
 def route_track(items: Sequence[MissionItem]) -> NDArray[np.float64]:
-    """The horizontal track ``(N, 2)`` (lat, lon degrees) the items fly: each positioned NAV item
-    in order, and back to the first point for RETURN_TO_LAUNCH."""
+    """The horizontal track ``(N, 2)`` (lat, lon degrees) the items fly.
+
+    Each positioned NAV item in order, and back to the first point for RETURN_TO_LAUNCH.
+    """
     track = [(it.lat, it.lon) for it in items if it.has_position]
     if track and any(it.command == Command.NAV_RETURN_TO_LAUNCH for it in items):
         track.append(track[0])
@@ -69,9 +73,10 @@ def route_track(items: Sequence[MissionItem]) -> NDArray[np.float64]:
 def check_route(
     mission_items: Sequence[MissionItem], fence: Sequence[MissionItem], *, clearance_m: float = 0.0
 ) -> None:
-    """Raise unless every leg of ``mission_items`` stays inside ``fence`` (its inclusion zones,
-    outside its exclusion zones, with ``clearance_m`` metres to spare). Nothing to check without
-    fence items or positions.
+    """Raise unless every leg of ``mission_items`` stays inside ``fence``.
+
+    Inside means in its inclusion zones and outside its exclusion zones, with ``clearance_m``
+    metres to spare. Nothing to check without fence items or positions.
 
     The fence items become a workspace (local frame at the first position) and the track goes
     through its route checker, :meth:`~uav_planner.geometry.workspace.Workspace.check_route`.

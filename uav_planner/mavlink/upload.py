@@ -48,8 +48,9 @@ def upload_plan(
     acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
     progress: Callable[[int, int], None] | None = None,
 ) -> UploadReport:
-    """Upload ``result``'s route (in the vehicle's own conventions), then its geofence and rally
-    points, each verified by reading it back.
+    """Upload ``result``'s route, then its geofence and rally points, each read back to verify.
+
+    The route is shaped in the vehicle's own conventions.
 
     The route's legs are checked again against the mission's free space before anything is sent.
 

@@ -1,5 +1,6 @@
-"""What the client and the simulated vehicle share on the wire: links, signing keys, item
-conversion and item comparison.
+"""What the client and the simulated vehicle share on the wire.
+
+Links, signing keys, item conversion and item comparison.
 
 Import this module (or :mod:`uav_planner.mavlink`) before anything else imports pymavlink, so that
 MAVLink 2 is selected.
@@ -198,8 +199,10 @@ def send_item(
     current: int = 0,
     as_float: bool = False,
 ) -> None:
-    """Send ``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``,
-    or, with ``as_float``, as the deprecated float MISSION_ITEM (positions in degrees)."""
+    """Send ``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``.
+
+    With ``as_float``, it goes as the deprecated float MISSION_ITEM (positions in degrees).
+    """
     if as_float:
         scale = position_scale(item.frame)
         send, x, y = link.mav.mission_item_send, item.x / scale, item.y / scale
@@ -232,8 +235,10 @@ def _same_float(a: float, b: float) -> bool:
 
 
 def item_differences(sent: MissionItem, got: MissionItem) -> list[str]:
-    """The fields in which ``got`` differs from ``sent``: integers exactly, floats to float32
-    precision (NaN equals NaN). Empty if they match."""
+    """The fields in which ``got`` differs from ``sent``; empty if they match.
+
+    Integers are compared exactly, floats to float32 precision (NaN equals NaN).
+    """
     diffs = [  # ids as numbers, whether they came as enum members or as ints
         f"{name} {getattr(sent, name)} != {getattr(got, name)}"
         for name in ("command", "frame", "x", "y", "autocontinue", "mission_type")

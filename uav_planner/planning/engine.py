@@ -1,5 +1,6 @@
-"""The one RRT* loop: sample → nearest → steer → check → choose parent → insert → rewire →
-connect to the goal.
+"""The one RRT* loop, shared by every planner.
+
+Sample → nearest → steer → check → choose parent → insert → rewire → connect to the goal.
 
 Every planner in the package is this loop with a different :class:`~.samplers.Sampler`, as OMPL
 makes InformedRRT* a configuration of RRT*. The loop asks the sampler for points in small batches
@@ -257,8 +258,11 @@ def _nearest(
     out: NDArray[np.int64],
     out_d: NDArray[np.float64],
 ) -> int:
-    """The ``len(out)`` nodes nearest to ``(x, y)`` of the ``n_nodes`` in the tree, nearest
-    first, into ``out``/``out_d``; returns how many were found (fewer when the tree is smaller)."""
+    """The ``len(out)`` nodes nearest to ``(x, y)`` of the ``n_nodes`` in the tree.
+
+    They go nearest first into ``out``/``out_d``; returns how many were found (fewer when the tree
+    is smaller).
+    """
     kmax = min(out.shape[0], n_nodes)
     cx, cy = _cell_index(x, y, org, cs, shp)
     m = 0
@@ -304,9 +308,10 @@ def _steer(
     first: int,
     end: int,
 ) -> tuple[int, float, float]:
-    """The first of the candidate nodes ``cand[first:end]`` (nearest first) whose step towards
-    the sample ``(sx, sy)`` is a free motion, and the point reached: ``(node, x, y)``, or
-    ``(-1, 0, 0)``.
+    """The first candidate node that can step freely towards ``(sx, sy)``, and the point reached.
+
+    The candidates are ``cand[first:end]`` (nearest first); returns ``(node, x, y)``, or
+    ``(-1, 0, 0)`` if none can.
 
     A function of its own rather than a loop inside :func:`_grow`: with the loop inlined there,
     numba's cached ``_grow`` crashed when loaded by a later process (the test

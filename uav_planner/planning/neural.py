@@ -123,8 +123,10 @@ class HeatmapSampler:
         return self.mixture(rng, n, c_best, 1.0)
 
     def mixture(self, rng: np.random.Generator, n: int, c_best: float, alpha: float) -> Samples:
-        """``n`` points of ``α·P + (1 − α)·U`` over free space, both restricted to the informed
-        ellipse of ``c_best`` when it is finite (metres)."""
+        """``n`` points of ``α·P + (1 − α)·U`` over free space.
+
+        Both are restricted to the informed ellipse of ``c_best`` when it is finite (metres).
+        """
         if not math.isfinite(c_best):
             return draw_points(rng, self.space, n, alpha=alpha, pixels=self.pixels)
         return draw_points(

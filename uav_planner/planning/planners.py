@@ -384,9 +384,11 @@ _COMPILED: set[str] = set()
 
 
 def _compile_once(planner: Planner) -> None:
-    """Plan once on a tiny map, the first time a recipe is built in a process, so that numba's
-    compilation (seconds on a new machine, then read from its cache) never counts as planning
-    time."""
+    """Plan once on a tiny map, the first time a recipe is built in a process.
+
+    That way numba's compilation (seconds on a new machine, then read from its cache) never
+    counts as planning time.
+    """
     if planner.name in _COMPILED:
         return
     ws = Workspace.from_local(

@@ -350,8 +350,9 @@ def _draw_points(
 
 
 class Reserve:
-    """Points of a distribution that does not change, drawn ahead in one call and handed out in
-    order, so that a batch costs no kernel call of its own.
+    """Points of a distribution that does not change, drawn ahead in one call, handed out in order.
+
+    That way a batch costs no kernel call of its own.
 
     The points handed out are exactly those that drawing each batch afresh would give: the
     kernel draws point after point from the generator. A different generator (another run)

@@ -1,5 +1,6 @@
-"""Path smoothing: shortcutting, then corner rounding, each step re-checked exactly against the
-workspace, then densification to mission waypoints.
+"""Path smoothing: shortcutting, corner rounding, then densification to mission waypoints.
+
+Each shortcut and rounding step is re-checked exactly against the workspace.
 
 The result is never longer than the input (a shortcut obeys the triangle inequality; an arc is
 shorter than the two tangent legs it replaces) and never leaves free space (every new leg is

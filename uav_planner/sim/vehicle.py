@@ -1,6 +1,8 @@
-"""A simulated MAVLink autopilot: heartbeat, the vehicle side of the mission protocol for
-missions, geofences and rally points (with the refusals a real autopilot gives), and a simple
-kinematic flight of the mission, all over a real pymavlink link on UDP or TCP.
+"""A simulated MAVLink autopilot over a real pymavlink link on UDP or TCP.
+
+It sends heartbeats, runs the vehicle side of the mission protocol for missions, geofences and
+rally points (with the refusals a real autopilot gives), and flies a simple kinematic flight of
+the mission.
 
 It runs in a background thread (:meth:`SimVehicle.start` / :meth:`SimVehicle.stop`) for tests,
 or in the foreground (:meth:`SimVehicle.run`) for ``uav-planner sim``.
@@ -174,8 +176,10 @@ class _Leg:
 
 
 class _Outbox:
-    """Stands in for the link as pymavlink's write target, so that sent packets go through the
-    fault queue."""
+    """Stands in for the link as pymavlink's write target.
+
+    Sent packets then go through the fault queue.
+    """
 
     def __init__(self, vehicle: SimVehicle) -> None:
         self._vehicle = vehicle

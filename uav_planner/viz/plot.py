@@ -40,8 +40,10 @@ def _polygons(ax: Axes, geom: object, **style: Any) -> None:
 
 
 def draw_workspace(ax: Axes, ws: Workspace, query: Query | None = None) -> None:
-    """Fence, no-fly zones (raw, and grown by the clearance), and the query's start and goal,
-    in metres."""
+    """Fence, no-fly zones (raw, and grown by the clearance), and the query's start and goal.
+
+    All in metres.
+    """
     fx, fy = ws.fence.exterior.xy if hasattr(ws.fence, "exterior") else ([], [])
     ax.plot(fx, fy, color="black", lw=1.0)
     for zone in ws.no_fly:
