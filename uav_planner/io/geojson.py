@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -72,84 +73,10 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
     props = doc.get("properties") or {}
     if not isinstance(props, dict):
         raise MissionFileError(path, "properties", "must be an object")
-    fence: list[Ring] = []
-    no_fly: list[Ring] = []
-    circles: dict[str, list[GeoCircle]] = {"fence": [], "no-fly": []}
-    points: dict[str, LatLon] = {}
-    rally: list[tuple[float, float, float]] = []
+    parts = _Parts()
     for i, feature in enumerate(features):
-        where = f"features[{i}]"
-        if not isinstance(feature, dict) or feature.get("type") != "Feature":
-            raise MissionFileError(path, where, 'expected an object with "type": "Feature"')
-        fprops = feature.get("properties") or {}
-        if not isinstance(fprops, dict):
-            raise MissionFileError(path, f"{where}.properties", "must be an object")
-        role = fprops.get("role")
-        geom = feature.get("geometry")
-        if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
-            raise MissionFileError(path, f"{where}.geometry", "missing or without a type")
-        kind = geom["type"]
-        gwhere = f"{where}.geometry"
-        if role not in _ROLES:
-            if kind in ("Polygon", "MultiPolygon"):
-                raise MissionFileError(
-                    path,
-                    f"{where}.properties.role",
-                    f'is {json.dumps(role)}; a polygon needs role "fence" or "no-fly"',
-                )
-            log.debug("%s: %s: ignoring a %s with role %r", path, where, kind, role)
-            continue
-        if role in ("fence", "no-fly") and kind in ("Polygon", "MultiPolygon"):
-            polygons = [geom.get("coordinates")]
-            if kind == "MultiPolygon":
-                polygons = checks.array(path, f"{gwhere}.coordinates", geom.get("coordinates"))
-            for k, rings in enumerate(polygons):
-                pwhere = f"{gwhere}.coordinates" + (f"[{k}]" if kind == "MultiPolygon" else "")
-                outer, holes = _polygon(path, pwhere, rings)
-                if role == "fence":
-                    fence.append(outer)
-                    no_fly.extend(holes)
-                else:
-                    no_fly.append(outer)
-                    if holes:
-                        log.warning(
-                            "%s: %s: the no-fly zone's %d hole(s) are treated as no-fly too",
-                            path,
-                            pwhere,
-                            len(holes),
-                        )
-        elif kind == "Point" and role in ("fence", "no-fly"):
-            if "radius_m" not in fprops:
-                raise MissionFileError(
-                    path, f"{where}.properties.radius_m", f"a {role} Point needs a radius_m"
-                )
-            radius = checks.number(path, f"{where}.properties.radius_m", fprops["radius_m"])
-            if radius <= 0:
-                raise MissionFileError(
-                    path, f"{where}.properties.radius_m", f"is {radius:g}, must be > 0"
-                )
-            circles[role].append(GeoCircle(_position(path, gwhere, geom), radius))
-        elif kind == "Point" and role in ("start", "goal"):
-            if role in points:
-                raise MissionFileError(path, where, f"a second {role} Point; give exactly one")
-            points[role] = _position(path, gwhere, geom)
-        elif kind == "Point" and role == "rally":
-            lat, lon = _position(path, gwhere, geom)
-            alt = checks.number(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
-            rally.append((lat, lon, alt))
-        else:
-            raise MissionFileError(path, gwhere, f"a {kind} cannot have role {json.dumps(role)}")
-    if "start" not in points:
-        raise MissionFileError(
-            path, "features", 'no start: add a Point feature with "role": "start"'
-        )
-    if goal is None:
-        if "goal" not in points:
-            raise MissionFileError(
-                path, "features", 'no goal: add a Point feature with "role": "goal"'
-            )
-        goal = points["goal"]
-    start = points["start"]
+        _read_feature(path, f"features[{i}]", feature, parts)
+    start, goal = _start_goal(path, parts.points, goal)
     return Mission(
         name=str(props.get("name", path.stem)),
         home=start,
@@ -160,13 +87,127 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
         clearance_m=checks.non_negative(
             path, "properties.clearance_m", props.get("clearance_m", 0.0)
         ),
-        fence=tuple(fence),
-        no_fly=tuple(no_fly),
-        fence_circles=tuple(circles["fence"]),
-        no_fly_circles=tuple(circles["no-fly"]),
+        fence=tuple(parts.fence),
+        no_fly=tuple(parts.no_fly),
+        fence_circles=tuple(parts.circles["fence"]),
+        no_fly_circles=tuple(parts.circles["no-fly"]),
         origin=(start[0], start[1], 0.0),
-        rally=tuple(rally),
+        rally=tuple(parts.rally),
     )
+
+
+@dataclass
+class _Parts:
+    """What a mission file's features add up to, in file order (lat/lon degrees, metres)."""
+
+    fence: list[Ring] = field(default_factory=list)
+    no_fly: list[Ring] = field(default_factory=list)
+    circles: dict[str, list[GeoCircle]] = field(default_factory=lambda: {"fence": [], "no-fly": []})
+    points: dict[str, LatLon] = field(default_factory=dict)
+    rally: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+def _read_feature(path: Path, where: str, feature: Any, parts: _Parts) -> None:
+    """Add one feature (``features[i]``, named ``where`` in errors) to ``parts`` by its role.
+
+    Raises
+    ------
+    MissionFileError
+        The feature is malformed, a polygon has no mission role, or a geometry cannot have its
+        role.
+    """
+    if not isinstance(feature, dict) or feature.get("type") != "Feature":
+        raise MissionFileError(path, where, 'expected an object with "type": "Feature"')
+    fprops = feature.get("properties") or {}
+    if not isinstance(fprops, dict):
+        raise MissionFileError(path, f"{where}.properties", "must be an object")
+    role = fprops.get("role")
+    geom = feature.get("geometry")
+    if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
+        raise MissionFileError(path, f"{where}.geometry", "missing or without a type")
+    kind = geom["type"]
+    gwhere = f"{where}.geometry"
+    if role not in _ROLES:
+        if kind in ("Polygon", "MultiPolygon"):
+            raise MissionFileError(
+                path,
+                f"{where}.properties.role",
+                f'is {json.dumps(role)}; a polygon needs role "fence" or "no-fly"',
+            )
+        log.debug("%s: %s: ignoring a %s with role %r", path, where, kind, role)
+        return
+    if role in ("fence", "no-fly") and kind in ("Polygon", "MultiPolygon"):
+        _read_polygons(path, gwhere, role, geom, parts)
+    elif kind == "Point" and role in ("fence", "no-fly"):
+        parts.circles[role].append(_circle(path, where, role, fprops, geom))
+    elif kind == "Point" and role in ("start", "goal"):
+        if role in parts.points:
+            raise MissionFileError(path, where, f"a second {role} Point; give exactly one")
+        parts.points[role] = _position(path, gwhere, geom)
+    elif kind == "Point" and role == "rally":
+        lat, lon = _position(path, gwhere, geom)
+        alt = checks.number(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
+        parts.rally.append((lat, lon, alt))
+    else:
+        raise MissionFileError(path, gwhere, f"a {kind} cannot have role {json.dumps(role)}")
+
+
+def _read_polygons(path: Path, gwhere: str, role: str, geom: dict[str, Any], parts: _Parts) -> None:
+    """Add a fence or no-fly Polygon or MultiPolygon geometry (at ``gwhere``) to ``parts``.
+
+    A fence polygon's holes are no-fly zones; a no-fly polygon's holes are filled, with a
+    warning (the whole outline is avoided, which is safe).
+    """
+    kind = geom["type"]
+    polygons = [geom.get("coordinates")]
+    if kind == "MultiPolygon":
+        polygons = checks.array(path, f"{gwhere}.coordinates", geom.get("coordinates"))
+    for k, rings in enumerate(polygons):
+        pwhere = f"{gwhere}.coordinates" + (f"[{k}]" if kind == "MultiPolygon" else "")
+        outer, holes = _polygon(path, pwhere, rings)
+        if role == "fence":
+            parts.fence.append(outer)
+            parts.no_fly.extend(holes)
+        else:
+            parts.no_fly.append(outer)
+            if holes:
+                log.warning(
+                    "%s: %s: the no-fly zone's %d hole(s) are treated as no-fly too",
+                    path,
+                    pwhere,
+                    len(holes),
+                )
+
+
+def _circle(
+    path: Path, where: str, role: str, fprops: dict[str, Any], geom: dict[str, Any]
+) -> GeoCircle:
+    """A fence or no-fly circle: the Point of feature ``where`` and its ``radius_m`` (> 0 m)."""
+    if "radius_m" not in fprops:
+        raise MissionFileError(
+            path, f"{where}.properties.radius_m", f"a {role} Point needs a radius_m"
+        )
+    radius = checks.number(path, f"{where}.properties.radius_m", fprops["radius_m"])
+    if radius <= 0:
+        raise MissionFileError(path, f"{where}.properties.radius_m", f"is {radius:g}, must be > 0")
+    return GeoCircle(_position(path, f"{where}.geometry", geom), radius)
+
+
+def _start_goal(
+    path: Path, points: dict[str, LatLon], goal: LatLon | None
+) -> tuple[LatLon, LatLon]:
+    """The file's start and its goal, or ``goal`` when given (then the file needs none)."""
+    if "start" not in points:
+        raise MissionFileError(
+            path, "features", 'no start: add a Point feature with "role": "start"'
+        )
+    if goal is None:
+        if "goal" not in points:
+            raise MissionFileError(
+                path, "features", 'no goal: add a Point feature with "role": "goal"'
+            )
+        goal = points["goal"]
+    return points["start"], goal
 
 
 def write_geojson(path: str | Path, mission: Mission, waypoints: ArrayLike) -> None:
