@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,8 +28,11 @@ from ..io.atomic import write_text
 from ..mission import Mission
 from ..planning.metrics import ompl_smoothness, smoothness_rad
 from ..planning.optimal import shortest_path
-from ..planning.planners import RECIPES, Planner, PlannerOptions
+from ..planning.planners import RECIPES, Planner, PlannerOptions, PlanResult
 from ..shipped import shipped_path
+
+if TYPE_CHECKING:
+    from .ompl import OmplRun
 
 log = logging.getLogger(__name__)
 
@@ -242,11 +245,7 @@ def run_bench(config: BenchConfig) -> BenchResult:
             f"unknown planner(s) {', '.join(unknown)}; choose from {', '.join(RECIPES)}"
         )
     maps = load_maps(config.maps_dir)
-    # The paper's protocol (iterations), then, with a budget, everything again on that budget.
-    passes: list[tuple[str, int, float | None]] = [("", config.iterations, None)]
-    if config.time_budget_s is not None:
-        cap = max(config.iterations, int(config.time_budget_s * 1e6))  # never the limit
-        passes.append((f"@{1000 * config.time_budget_s:g}ms", cap, config.time_budget_s))
+    passes = _passes(config)
     ompl_names: list[str] = []
     if config.ompl:
         from .ompl import OMPL_PLANNERS, run_ompl
@@ -271,44 +270,12 @@ def run_bench(config: BenchConfig) -> BenchResult:
                     curve = np.full((config.runs, iterations), np.inf)
                     for run in range(config.runs):
                         seed = 1000 * mi + run
-                        recorder = None
+                        record = None
                         if config.record_dir is not None and run == 0:
-                            from ..viz.record import RerunRecorder
-
-                            path = Path(config.record_dir) / f"{m.name}_{label}.rrd"
-                            recorder = RerunRecorder(path, planner.name)
-                        r = planner.plan(
-                            m.workspace,
-                            start=m.query.start,
-                            goal=m.query.goal,
-                            rng=np.random.default_rng(seed),
-                            observer=recorder,
-                        )
-                        if recorder is not None:
-                            recorder.finish(r)
-                        best = r.search.best_cost / m.optimum_m
-                        curve[run, : len(best)] = best
-                        if len(best) and len(best) < iterations:  # stopped early: hold the last
-                            curve[run, len(best) :] = best[-1]
-                        rows.append(
-                            _row(
-                                m,
-                                label,
-                                run,
-                                seed,
-                                r.success,
-                                r.raw.length_m,
-                                r.planning_time_s,
-                                r.raw.smoothness_rad,
-                                r.search.iterations,
-                                r.search.time_to_first_s,
-                                ompl_s=r.raw.ompl_smoothness,
-                                smoothed_len=r.smoothed.length_m,
-                                smoothed_s=r.smoothed.smoothness_rad,
-                                inference_s=r.inference_time_s,
-                                budget=budget,
-                            )
-                        )
+                            record = Path(config.record_dir) / f"{m.name}_{label}.rrd"
+                        r = _plan(planner, m, seed, record)
+                        _hold_curve(curve[run], r.search.best_cost / m.optimum_m)
+                        rows.append(_planner_row(m, label, run, seed, r, budget))
                         if r.success:
                             paths.setdefault((m.name, label), r.raw_path)
                         bar.update()
@@ -318,29 +285,98 @@ def run_bench(config: BenchConfig) -> BenchResult:
                     for run in range(config.runs):
                         seed = 1000 * mi + run
                         o = run_ompl(name, m.workspace, m.query, seed, iterations, budget_s)
-                        rows.append(
-                            _row(
-                                m,
-                                name + suffix,
-                                run,
-                                seed,
-                                o.success,
-                                o.length,
-                                o.time_s,
-                                smoothness_rad(o.path),
-                                o.iterations,
-                                math.nan,
-                                ompl_s=ompl_smoothness(o.path),
-                                smoothed_len=math.nan,
-                                smoothed_s=math.nan,
-                                inference_s=0.0,
-                                budget=budget,
-                            )
-                        )
+                        rows.append(_ompl_row(m, name + suffix, run, seed, o, budget))
                         if o.success:
                             paths.setdefault((m.name, name + suffix), o.path)
                         bar.update()
     return BenchResult(maps, rows, paths, curves)
+
+
+def _passes(config: BenchConfig) -> list[tuple[str, int, float | None]]:
+    """The benchmark's passes as ``(label suffix, iterations, time budget in s or None)``.
+
+    The paper's protocol (iterations), then, with a budget, everything again on that budget.
+    """
+    passes: list[tuple[str, int, float | None]] = [("", config.iterations, None)]
+    if config.time_budget_s is not None:
+        cap = max(config.iterations, int(config.time_budget_s * 1e6))  # never the limit
+        passes.append((f"@{1000 * config.time_budget_s:g}ms", cap, config.time_budget_s))
+    return passes
+
+
+def _plan(planner: Planner, m: BenchMap, seed: int, record: Path | None) -> PlanResult:
+    """One run of ``planner`` on ``m`` with generator seed ``seed``, recorded to ``record``."""
+    recorder = None
+    if record is not None:
+        from ..viz.record import RerunRecorder
+
+        recorder = RerunRecorder(record, planner.name)
+    r = planner.plan(
+        m.workspace,
+        start=m.query.start,
+        goal=m.query.goal,
+        rng=np.random.default_rng(seed),
+        observer=recorder,
+    )
+    if recorder is not None:
+        recorder.finish(r)
+    return r
+
+
+def _hold_curve(row: np.ndarray, best: np.ndarray) -> None:
+    """Write a run's best cost / optimum per iteration into ``row``, holding the last value.
+
+    A run that stopped early (or at a time budget) keeps its last value to the row's end.
+    """
+    row[: len(best)] = best
+    if len(best) and len(best) < len(row):  # stopped early: hold the last
+        row[len(best) :] = best[-1]
+
+
+def _planner_row(
+    m: BenchMap, label: str, run: int, seed: int, r: PlanResult, budget: str
+) -> dict[str, Any]:
+    """The CSV row of one run of our planners (``label`` with its pass's suffix)."""
+    return _row(
+        m,
+        label,
+        run,
+        seed,
+        r.success,
+        r.raw.length_m,
+        r.planning_time_s,
+        r.raw.smoothness_rad,
+        r.search.iterations,
+        r.search.time_to_first_s,
+        ompl_s=r.raw.ompl_smoothness,
+        smoothed_len=r.smoothed.length_m,
+        smoothed_s=r.smoothed.smoothness_rad,
+        inference_s=r.inference_time_s,
+        budget=budget,
+    )
+
+
+def _ompl_row(
+    m: BenchMap, label: str, run: int, seed: int, o: OmplRun, budget: str
+) -> dict[str, Any]:
+    """The CSV row of one OMPL run (no smoothing, no inference, no time to the first path)."""
+    return _row(
+        m,
+        label,
+        run,
+        seed,
+        o.success,
+        o.length,
+        o.time_s,
+        smoothness_rad(o.path),
+        o.iterations,
+        math.nan,
+        ompl_s=ompl_smoothness(o.path),
+        smoothed_len=math.nan,
+        smoothed_s=math.nan,
+        inference_s=0.0,
+        budget=budget,
+    )
 
 
 def _fmt(values: np.ndarray, scale: float = 1.0, digits: int = 1) -> str:
