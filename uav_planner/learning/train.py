@@ -260,8 +260,6 @@ def train(
     ModelError
         ``resume`` without a readable checkpoint, or CUDA asked for but absent.
     """
-    from tqdm import tqdm
-
     if config.device == "cuda" and not torch.cuda.is_available():
         raise ModelError("--device cuda: no CUDA device is available (use --device cpu)")
     device = torch.device(config.device)
@@ -278,55 +276,26 @@ def train(
     start_epoch, elapsed0 = 0, 0.0
     best = {"epoch": 0, "dice": -1.0, "iou": 0.0}
     if resume:
-        state = _read_checkpoint(_ckpt_path(out))
-        free = {"epochs", "max_minutes"}  # a resumed run may be extended or given more time
-        saved = {**asdict(TrainConfig()), **state["config"]}  # fields added since: defaults
-        if {k: v for k, v in saved.items() if k not in free} != {
-            k: v for k, v in asdict(config).items() if k not in free
-        }:
-            raise ModelError(f"{_ckpt_path(out)}: was made with other settings than these")
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        start_epoch, elapsed0 = int(state["epoch"]), float(state["seconds"])
-        best = dict(state["best"])
-        history = list(state["history"])
+        start_epoch, elapsed0, best, history = _resume(_ckpt_path(out), config, model, opt)
     t0 = time.perf_counter() - elapsed0
     deadline = None if config.max_minutes is None else t0 + 60 * config.max_minutes
     lr = config.lr
     for epoch in range(start_epoch, config.epochs):
         rng = np.random.default_rng([config.seed, 2, epoch])
         order = tr[rng.permutation(len(tr))]
-        model.train()
-        steps = range(0, len(order), config.batch_size)
-        bar = tqdm(steps, desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress)
-        loss_sum, dice_sum, seen = 0.0, 0.0, 0
-        for i in bar:
-            done = (epoch + i / len(order)) / config.epochs
-            if deadline is not None:
-                done = max(done, (time.perf_counter() - t0) / (deadline - t0))
-            lr = _lr_at(config, done)
-            for group in opt.param_groups:
-                group["lr"] = lr
-            idx = np.sort(order[i : i + config.batch_size])
-            c, y_np = dataset.augment(rng, codes[idx], labels[idx])
-            x, y = batch_tensors(c, y_np, device)
-            with torch.autocast(device.type, torch.bfloat16, enabled=config.precision == "bf16"):
-                logits = model(x).float()
-            loss = dice_loss(logits, y)
-            if config.bce_weight > 0:
-                loss = loss + config.bce_weight * F.binary_cross_entropy_with_logits(logits, y)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            with torch.no_grad():
-                d, _ = hard_scores(logits, y)
-            loss_sum += float(loss.detach()) * len(idx)
-            dice_sum += float(d.sum())
-            seen += len(idx)
-            bar.set_postfix(loss=f"{loss_sum / seen:.3f}", dice=f"{dice_sum / seen:.3f}")
-            if deadline is not None and time.perf_counter() > deadline:
-                break
-        bar.close()
+        loss_sum, dice_sum, seen, lr = _train_epoch(
+            model,
+            opt,
+            config,
+            (codes, labels),
+            order,
+            rng,
+            epoch,
+            device,
+            (t0, deadline),
+            lr,
+            progress,
+        )
         val = evaluate(model, codes[va], labels[va], batch_size=32, device=device)
         row = {
             "epoch": epoch + 1,
@@ -371,6 +340,95 @@ def train(
         log_path=log_path,
         history=history,
     )
+
+
+def _resume(
+    path: Path, config: TrainConfig, model: UNet, opt: torch.optim.Optimizer
+) -> tuple[int, float, dict[str, Any], list[dict[str, float]]]:
+    """Load the checkpoint at ``path`` into ``model`` and ``opt``.
+
+    Returns the epochs done, the seconds spent, the best epoch's scores and the history.
+
+    Raises
+    ------
+    ModelError
+        The checkpoint is unreadable or was made with other settings than ``config`` (its
+        ``epochs`` and ``max_minutes`` may differ).
+    """
+    state = _read_checkpoint(path)
+    free = {"epochs", "max_minutes"}  # a resumed run may be extended or given more time
+    saved = {**asdict(TrainConfig()), **state["config"]}  # fields added since: defaults
+    if {k: v for k, v in saved.items() if k not in free} != {
+        k: v for k, v in asdict(config).items() if k not in free
+    }:
+        raise ModelError(f"{path}: was made with other settings than these")
+    model.load_state_dict(state["model"])
+    opt.load_state_dict(state["optimizer"])
+    return int(state["epoch"]), float(state["seconds"]), dict(state["best"]), list(state["history"])
+
+
+def _train_epoch(
+    model: UNet,
+    opt: torch.optim.Optimizer,
+    config: TrainConfig,
+    data: tuple[NDArray[np.uint8], NDArray[np.uint8]],
+    order: NDArray[np.int64],
+    rng: np.random.Generator,
+    epoch: int,
+    device: torch.device,
+    clock: tuple[float, float | None],
+    lr: float,
+    progress: bool,
+) -> tuple[float, float, int, float]:
+    """Train one epoch on the samples ``order`` (in that order, augmented with ``rng``).
+
+    ``data`` is the dataset's ``(codes, labels)``; ``clock`` is ``(t0, deadline)`` in
+    ``time.perf_counter`` seconds (no deadline: ``None``), and the epoch stops after the batch that
+    passes the deadline. The learning rate follows :func:`_lr_at` over the whole run (or the time
+    to the deadline, if that is further along).
+
+    Returns
+    -------
+    tuple
+        The sum of the batch losses × batch sizes, the sum of the hard Dice scores, the samples
+        seen, and the last learning rate (``lr`` if no batch ran).
+    """
+    from tqdm import tqdm
+
+    codes, labels = data
+    t0, deadline = clock
+    model.train()
+    steps = range(0, len(order), config.batch_size)
+    bar = tqdm(steps, desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress)
+    loss_sum, dice_sum, seen = 0.0, 0.0, 0
+    for i in bar:
+        done = (epoch + i / len(order)) / config.epochs
+        if deadline is not None:
+            done = max(done, (time.perf_counter() - t0) / (deadline - t0))
+        lr = _lr_at(config, done)
+        for group in opt.param_groups:
+            group["lr"] = lr
+        idx = np.sort(order[i : i + config.batch_size])
+        c, y_np = dataset.augment(rng, codes[idx], labels[idx])
+        x, y = batch_tensors(c, y_np, device)
+        with torch.autocast(device.type, torch.bfloat16, enabled=config.precision == "bf16"):
+            logits = model(x).float()
+        loss = dice_loss(logits, y)
+        if config.bce_weight > 0:
+            loss = loss + config.bce_weight * F.binary_cross_entropy_with_logits(logits, y)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        with torch.no_grad():
+            d, _ = hard_scores(logits, y)
+        loss_sum += float(loss.detach()) * len(idx)
+        dice_sum += float(d.sum())
+        seen += len(idx)
+        bar.set_postfix(loss=f"{loss_sum / seen:.3f}", dice=f"{dice_sum / seen:.3f}")
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+    bar.close()
+    return loss_sum, dice_sum, seen, lr
 
 
 def _write_log(path: Path, history: list[dict[str, float]]) -> None:
