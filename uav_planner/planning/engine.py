@@ -604,41 +604,7 @@ def grow_tree(
     cap = min(n_iter, _FIRST_CAPACITY) + 1
     n_log = cap - 1
     start, goal = query.start.astype(np.float64), query.goal.astype(np.float64)
-    radius = opts.rewire_radius_m
-    gamma = 0.0
-    if radius == "auto":
-        gamma = 2.0 * math.sqrt(1.5 * ws.free_area / math.pi)
-        radius = opts.step_m
-    cs = max(opts.step_m, float(radius))
-    xmin, ymin, xmax, ymax = ws.bounds
-    shape = [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))]
-    st = _State(
-        pos=np.zeros((cap, 2)),
-        parent=np.full(cap, -1, dtype=np.int64),
-        cost=np.zeros(cap),
-        node_iter=np.full(cap, -1, dtype=np.int64),
-        first_child=np.full(cap, -1, dtype=np.int64),
-        next_sib=np.full(cap, -1, dtype=np.int64),
-        grid_origin=np.array([xmin, ymin]),
-        grid_shape=np.array(shape, dtype=np.int64),
-        head=np.full(shape[0] * shape[1], -1, dtype=np.int64),
-        nxt=np.full(cap, -1, dtype=np.int64),
-        goal=goal,
-        goal_nodes=np.zeros(cap, dtype=np.int64),
-        counters=np.array([1, 0, 0, -1], dtype=np.int64),
-        c_best=np.array([np.inf]),
-        new_node=np.full(n_log, -1, dtype=np.int64),
-        best_log=np.full(n_log, np.inf),
-        params=_Params(
-            cell=float(cs),
-            step=float(opts.step_m),
-            radius=float(radius),
-            gamma=float(gamma),
-            goal_tolerance=float(opts.goal_tolerance_m or opts.step_m),
-            refresh=float(opts.refresh_fraction),
-            steer_candidates=int(opts.steer_candidates),
-        ),
-    )
+    st = _new_state(ws, goal, _params(ws, opts), cap, n_log)
     samples: NDArray[np.float64] = np.zeros((n_log, 2))
     sources: NDArray[np.int8] = np.zeros(n_log, dtype=np.int8)
     rewires: NDArray[np.int64] = np.zeros((4 * cap, 4), dtype=np.int64)
@@ -650,10 +616,7 @@ def grow_tree(
         return _result(
             Status.INVALID_START_GOAL, st, samples, sources, rewires, 0, t0, math.nan, -1
         )
-    st.pos[0] = start
-    hx = min(int((start[0] - xmin) / cs), shape[0] - 1)
-    hy = min(int((start[1] - ymin) / cs), shape[1] - 1)
-    st.head[hy * shape[0] + hx] = 0
+    _plant_root(st, start)
 
     it = 0
     t_first = math.nan
@@ -669,26 +632,13 @@ def grow_tree(
                 break
         else:
             (pts, src), rest = rest, None
-        if it + len(pts) > len(samples):  # room in the per-iteration logs
-            size = min(n_iter, max(2 * len(samples), it + len(pts)))
-            samples, sources = _grown(samples, size, 0.0), _grown(sources, size, 0)
-            st = st._replace(
-                new_node=_grown(st.new_node, size, -1), best_log=_grown(st.best_log, size, np.inf)
-            )
+        st, samples, sources = _with_log_room(st, samples, sources, it + len(pts), n_iter)
         used, code = _grow(ws.grid, np.ascontiguousarray(pts, dtype=np.float64), it, st, rewires)
         samples[it : it + used] = pts[:used]
         sources[it : it + used] = src[:used]
         it += used
         if code == _LOG_FULL:  # grow the arrays, then go on with the rest of the batch
-            n, n_rw = int(st.counters[0]), int(st.counters[2])
-            if n >= len(st.pos):
-                size = min(n_iter + 1, 2 * len(st.pos))
-                grown: dict[str, Any] = {
-                    f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL
-                }
-                st = st._replace(**grown)
-            if n_rw + n > len(rewires):
-                rewires = _grown(rewires, max(2 * len(rewires), n_rw + n + 1), 0)
+            st, rewires = _with_tree_room(st, rewires, n_iter + 1)
             rest = (pts[used:], src[used:]) if used < len(pts) else None
         if code == _IMPROVED and it_first < 0:
             t_first = time.perf_counter() - t0
@@ -727,6 +677,96 @@ def _grown(a: NDArray[Any], size: int, fill: float) -> NDArray[Any]:
     out = np.full((size, *a.shape[1:]), fill, dtype=a.dtype)
     out[: len(a)] = a
     return out
+
+
+def _params(ws: Workspace, opts: EngineOptions) -> _Params:
+    """The kernel's constants for ``opts`` on ``ws``; an ``"auto"`` radius sets γ from its area."""
+    radius = opts.rewire_radius_m
+    gamma = 0.0
+    if radius == "auto":
+        gamma = 2.0 * math.sqrt(1.5 * ws.free_area / math.pi)
+        radius = opts.step_m
+    return _Params(
+        cell=float(max(opts.step_m, float(radius))),
+        step=float(opts.step_m),
+        radius=float(radius),
+        gamma=float(gamma),
+        goal_tolerance=float(opts.goal_tolerance_m or opts.step_m),
+        refresh=float(opts.refresh_fraction),
+        steer_candidates=int(opts.steer_candidates),
+    )
+
+
+def _new_state(
+    ws: Workspace, goal: NDArray[np.float64], params: _Params, cap: int, n_log: int
+) -> _State:
+    """An empty tree of room ``cap`` nodes and logs of ``n_log`` iterations on ``ws``'s bounds.
+
+    The node grid covers the workspace's bounding box with cells of ``params.cell`` metres.
+    """
+    cs = params.cell
+    xmin, ymin, xmax, ymax = ws.bounds
+    shape = [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))]
+    return _State(
+        pos=np.zeros((cap, 2)),
+        parent=np.full(cap, -1, dtype=np.int64),
+        cost=np.zeros(cap),
+        node_iter=np.full(cap, -1, dtype=np.int64),
+        first_child=np.full(cap, -1, dtype=np.int64),
+        next_sib=np.full(cap, -1, dtype=np.int64),
+        grid_origin=np.array([xmin, ymin]),
+        grid_shape=np.array(shape, dtype=np.int64),
+        head=np.full(shape[0] * shape[1], -1, dtype=np.int64),
+        nxt=np.full(cap, -1, dtype=np.int64),
+        goal=goal,
+        goal_nodes=np.zeros(cap, dtype=np.int64),
+        counters=np.array([1, 0, 0, -1], dtype=np.int64),
+        c_best=np.array([np.inf]),
+        new_node=np.full(n_log, -1, dtype=np.int64),
+        best_log=np.full(n_log, np.inf),
+        params=params,
+    )
+
+
+def _plant_root(st: _State, start: NDArray[np.float64]) -> None:
+    """Make ``start`` (metres) node 0, the root, in its cell of the node grid."""
+    xmin, ymin = st.grid_origin
+    cs, shape = st.params.cell, st.grid_shape
+    st.pos[0] = start
+    hx = min(int((start[0] - xmin) / cs), int(shape[0]) - 1)
+    hy = min(int((start[1] - ymin) / cs), int(shape[1]) - 1)
+    st.head[hy * int(shape[0]) + hx] = 0
+
+
+def _with_log_room(
+    st: _State, samples: NDArray[np.float64], sources: NDArray[np.int8], need: int, n_iter: int
+) -> tuple[_State, NDArray[np.float64], NDArray[np.int8]]:
+    """The per-iteration logs (the state's and ``samples``/``sources``) with room for ``need``.
+
+    They are returned as they are when they have the room, else at least doubled (at most
+    ``n_iter`` iterations).
+    """
+    if need <= len(samples):
+        return st, samples, sources
+    size = min(n_iter, max(2 * len(samples), need))
+    st = st._replace(
+        new_node=_grown(st.new_node, size, -1), best_log=_grown(st.best_log, size, np.inf)
+    )
+    return st, _grown(samples, size, 0.0), _grown(sources, size, 0)
+
+
+def _with_tree_room(
+    st: _State, rewires: NDArray[np.int64], max_nodes: int
+) -> tuple[_State, NDArray[np.int64]]:
+    """The node arrays (up to ``max_nodes``) and the rewire log doubled where the kernel ran out."""
+    n, n_rw = int(st.counters[0]), int(st.counters[2])
+    if n >= len(st.pos):
+        size = min(max_nodes, 2 * len(st.pos))
+        grown: dict[str, Any] = {f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL}
+        st = st._replace(**grown)
+    if n_rw + n > len(rewires):
+        rewires = _grown(rewires, max(2 * len(rewires), n_rw + n + 1), 0)
+    return st, rewires
 
 
 def _report(
