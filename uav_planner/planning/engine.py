@@ -397,8 +397,11 @@ class _State(NamedTuple):
     params: _Params
 
 
+# One kernel, not split into helpers: with each iteration's steps as @njit(cache=True) functions,
+# benchmarks/engine_speed.py's RRT* median rose from ~3.0 to ~4.2 ms (~60 % when they took the
+# _State), and still ~20 % in CPU time with inline="always"; the results were bit-identical.
 @njit(cache=True)
-def _grow(
+def _grow(  # noqa: PLR0915
     g: EdgeGrid, samples: NDArray[np.float64], it0: int, st: _State, rewires: NDArray[np.int64]
 ) -> tuple[int, int]:
     """Grow the tree with ``samples``; returns (samples used, code 0 | improved | log full).
