@@ -1,6 +1,9 @@
-"""Corrupted weights files from a seeded generator: each is refused with a one-line ModelError
-(exit 2 from the CLI) or, where the damage misses everything torch reads, loads the very same
-tensors; never a changed model that plans a different route."""
+"""Corrupted weights files from a seeded generator: refused, or the very same tensors.
+
+Each is refused with a one-line ModelError (exit 2 from the CLI) or, where the damage misses
+everything torch reads, loads the very same tensors; never a changed model that plans a different
+route.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""The one RRT* loop: sample → nearest → steer → check → choose parent → insert → rewire →
-connect to the goal.
+"""The one RRT* loop, shared by every planner.
+
+Sample → nearest → steer → check → choose parent → insert → rewire → connect to the goal.
 
 Every planner in the package is this loop with a different :class:`~.samplers.Sampler`, as OMPL
 makes InformedRRT* a configuration of RRT*. The loop asks the sampler for points in small batches
@@ -257,8 +258,11 @@ def _nearest(
     out: NDArray[np.int64],
     out_d: NDArray[np.float64],
 ) -> int:
-    """The ``len(out)`` nodes nearest to ``(x, y)`` of the ``n_nodes`` in the tree, nearest
-    first, into ``out``/``out_d``; returns how many were found (fewer when the tree is smaller)."""
+    """The ``len(out)`` nodes nearest to ``(x, y)`` of the ``n_nodes`` in the tree.
+
+    They go nearest first into ``out``/``out_d``; returns how many were found (fewer when the tree
+    is smaller).
+    """
     kmax = min(out.shape[0], n_nodes)
     cx, cy = _cell_index(x, y, org, cs, shp)
     m = 0
@@ -304,9 +308,10 @@ def _steer(
     first: int,
     end: int,
 ) -> tuple[int, float, float]:
-    """The first of the candidate nodes ``cand[first:end]`` (nearest first) whose step towards
-    the sample ``(sx, sy)`` is a free motion, and the point reached: ``(node, x, y)``, or
-    ``(-1, 0, 0)``.
+    """The first candidate node that can step freely towards ``(sx, sy)``, and the point reached.
+
+    The candidates are ``cand[first:end]`` (nearest first); returns ``(node, x, y)``, or
+    ``(-1, 0, 0)`` if none can.
 
     A function of its own rather than a loop inside :func:`_grow`: with the loop inlined there,
     numba's cached ``_grow`` crashed when loaded by a later process (the test
@@ -392,8 +397,11 @@ class _State(NamedTuple):
     params: _Params
 
 
+# One kernel, not split into helpers: with each iteration's steps as @njit(cache=True) functions,
+# benchmarks/engine_speed.py's RRT* median rose from ~3.0 to ~4.2 ms (~60 % when they took the
+# _State), and still ~20 % in CPU time with inline="always"; the results were bit-identical.
 @njit(cache=True)
-def _grow(
+def _grow(  # noqa: PLR0915
     g: EdgeGrid, samples: NDArray[np.float64], it0: int, st: _State, rewires: NDArray[np.int64]
 ) -> tuple[int, int]:
     """Grow the tree with ``samples``; returns (samples used, code 0 | improved | log full).
@@ -599,41 +607,7 @@ def grow_tree(
     cap = min(n_iter, _FIRST_CAPACITY) + 1
     n_log = cap - 1
     start, goal = query.start.astype(np.float64), query.goal.astype(np.float64)
-    radius = opts.rewire_radius_m
-    gamma = 0.0
-    if radius == "auto":
-        gamma = 2.0 * math.sqrt(1.5 * ws.free_area / math.pi)
-        radius = opts.step_m
-    cs = max(opts.step_m, float(radius))
-    xmin, ymin, xmax, ymax = ws.bounds
-    shape = [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))]
-    st = _State(
-        pos=np.zeros((cap, 2)),
-        parent=np.full(cap, -1, dtype=np.int64),
-        cost=np.zeros(cap),
-        node_iter=np.full(cap, -1, dtype=np.int64),
-        first_child=np.full(cap, -1, dtype=np.int64),
-        next_sib=np.full(cap, -1, dtype=np.int64),
-        grid_origin=np.array([xmin, ymin]),
-        grid_shape=np.array(shape, dtype=np.int64),
-        head=np.full(shape[0] * shape[1], -1, dtype=np.int64),
-        nxt=np.full(cap, -1, dtype=np.int64),
-        goal=goal,
-        goal_nodes=np.zeros(cap, dtype=np.int64),
-        counters=np.array([1, 0, 0, -1], dtype=np.int64),
-        c_best=np.array([np.inf]),
-        new_node=np.full(n_log, -1, dtype=np.int64),
-        best_log=np.full(n_log, np.inf),
-        params=_Params(
-            cell=float(cs),
-            step=float(opts.step_m),
-            radius=float(radius),
-            gamma=float(gamma),
-            goal_tolerance=float(opts.goal_tolerance_m or opts.step_m),
-            refresh=float(opts.refresh_fraction),
-            steer_candidates=int(opts.steer_candidates),
-        ),
-    )
+    st = _new_state(ws, goal, _params(ws, opts), cap, n_log)
     samples: NDArray[np.float64] = np.zeros((n_log, 2))
     sources: NDArray[np.int8] = np.zeros(n_log, dtype=np.int8)
     rewires: NDArray[np.int64] = np.zeros((4 * cap, 4), dtype=np.int64)
@@ -645,10 +619,7 @@ def grow_tree(
         return _result(
             Status.INVALID_START_GOAL, st, samples, sources, rewires, 0, t0, math.nan, -1
         )
-    st.pos[0] = start
-    hx = min(int((start[0] - xmin) / cs), shape[0] - 1)
-    hy = min(int((start[1] - ymin) / cs), shape[1] - 1)
-    st.head[hy * shape[0] + hx] = 0
+    _plant_root(st, start)
 
     it = 0
     t_first = math.nan
@@ -664,26 +635,13 @@ def grow_tree(
                 break
         else:
             (pts, src), rest = rest, None
-        if it + len(pts) > len(samples):  # room in the per-iteration logs
-            size = min(n_iter, max(2 * len(samples), it + len(pts)))
-            samples, sources = _grown(samples, size, 0.0), _grown(sources, size, 0)
-            st = st._replace(
-                new_node=_grown(st.new_node, size, -1), best_log=_grown(st.best_log, size, np.inf)
-            )
+        st, samples, sources = _with_log_room(st, samples, sources, it + len(pts), n_iter)
         used, code = _grow(ws.grid, np.ascontiguousarray(pts, dtype=np.float64), it, st, rewires)
         samples[it : it + used] = pts[:used]
         sources[it : it + used] = src[:used]
         it += used
         if code == _LOG_FULL:  # grow the arrays, then go on with the rest of the batch
-            n, n_rw = int(st.counters[0]), int(st.counters[2])
-            if n >= len(st.pos):
-                size = min(n_iter + 1, 2 * len(st.pos))
-                grown: dict[str, Any] = {
-                    f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL
-                }
-                st = st._replace(**grown)
-            if n_rw + n > len(rewires):
-                rewires = _grown(rewires, max(2 * len(rewires), n_rw + n + 1), 0)
+            st, rewires = _with_tree_room(st, rewires, n_iter + 1)
             rest = (pts[used:], src[used:]) if used < len(pts) else None
         if code == _IMPROVED and it_first < 0:
             t_first = time.perf_counter() - t0
@@ -722,6 +680,96 @@ def _grown(a: NDArray[Any], size: int, fill: float) -> NDArray[Any]:
     out = np.full((size, *a.shape[1:]), fill, dtype=a.dtype)
     out[: len(a)] = a
     return out
+
+
+def _params(ws: Workspace, opts: EngineOptions) -> _Params:
+    """The kernel's constants for ``opts`` on ``ws``; an ``"auto"`` radius sets γ from its area."""
+    radius = opts.rewire_radius_m
+    gamma = 0.0
+    if radius == "auto":
+        gamma = 2.0 * math.sqrt(1.5 * ws.free_area / math.pi)
+        radius = opts.step_m
+    return _Params(
+        cell=float(max(opts.step_m, float(radius))),
+        step=float(opts.step_m),
+        radius=float(radius),
+        gamma=float(gamma),
+        goal_tolerance=float(opts.goal_tolerance_m or opts.step_m),
+        refresh=float(opts.refresh_fraction),
+        steer_candidates=int(opts.steer_candidates),
+    )
+
+
+def _new_state(
+    ws: Workspace, goal: NDArray[np.float64], params: _Params, cap: int, n_log: int
+) -> _State:
+    """An empty tree of room ``cap`` nodes and logs of ``n_log`` iterations on ``ws``'s bounds.
+
+    The node grid covers the workspace's bounding box with cells of ``params.cell`` metres.
+    """
+    cs = params.cell
+    xmin, ymin, xmax, ymax = ws.bounds
+    shape = [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))]
+    return _State(
+        pos=np.zeros((cap, 2)),
+        parent=np.full(cap, -1, dtype=np.int64),
+        cost=np.zeros(cap),
+        node_iter=np.full(cap, -1, dtype=np.int64),
+        first_child=np.full(cap, -1, dtype=np.int64),
+        next_sib=np.full(cap, -1, dtype=np.int64),
+        grid_origin=np.array([xmin, ymin]),
+        grid_shape=np.array(shape, dtype=np.int64),
+        head=np.full(shape[0] * shape[1], -1, dtype=np.int64),
+        nxt=np.full(cap, -1, dtype=np.int64),
+        goal=goal,
+        goal_nodes=np.zeros(cap, dtype=np.int64),
+        counters=np.array([1, 0, 0, -1], dtype=np.int64),
+        c_best=np.array([np.inf]),
+        new_node=np.full(n_log, -1, dtype=np.int64),
+        best_log=np.full(n_log, np.inf),
+        params=params,
+    )
+
+
+def _plant_root(st: _State, start: NDArray[np.float64]) -> None:
+    """Make ``start`` (metres) node 0, the root, in its cell of the node grid."""
+    xmin, ymin = st.grid_origin
+    cs, shape = st.params.cell, st.grid_shape
+    st.pos[0] = start
+    hx = min(int((start[0] - xmin) / cs), int(shape[0]) - 1)
+    hy = min(int((start[1] - ymin) / cs), int(shape[1]) - 1)
+    st.head[hy * int(shape[0]) + hx] = 0
+
+
+def _with_log_room(
+    st: _State, samples: NDArray[np.float64], sources: NDArray[np.int8], need: int, n_iter: int
+) -> tuple[_State, NDArray[np.float64], NDArray[np.int8]]:
+    """The per-iteration logs (the state's and ``samples``/``sources``) with room for ``need``.
+
+    They are returned as they are when they have the room, else at least doubled (at most
+    ``n_iter`` iterations).
+    """
+    if need <= len(samples):
+        return st, samples, sources
+    size = min(n_iter, max(2 * len(samples), need))
+    st = st._replace(
+        new_node=_grown(st.new_node, size, -1), best_log=_grown(st.best_log, size, np.inf)
+    )
+    return st, _grown(samples, size, 0.0), _grown(sources, size, 0)
+
+
+def _with_tree_room(
+    st: _State, rewires: NDArray[np.int64], max_nodes: int
+) -> tuple[_State, NDArray[np.int64]]:
+    """The node arrays (up to ``max_nodes``) and the rewire log doubled where the kernel ran out."""
+    n, n_rw = int(st.counters[0]), int(st.counters[2])
+    if n >= len(st.pos):
+        size = min(max_nodes, 2 * len(st.pos))
+        grown: dict[str, Any] = {f: _grown(getattr(st, f), size, _NODE_FILL[f]) for f in _NODE_FILL}
+        st = st._replace(**grown)
+    if n_rw + n > len(rewires):
+        rewires = _grown(rewires, max(2 * len(rewires), n_rw + n + 1), 0)
+    return st, rewires
 
 
 def _report(

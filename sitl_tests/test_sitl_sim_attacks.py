@@ -1,6 +1,8 @@
-"""Hostile ground stations against the simulated vehicle: no message content stops it, spoofed
-source addresses do not make it send to every address ever seen, and concurrent ground
-stations each complete their upload. After each attack an ordinary upload succeeds."""
+"""Hostile ground stations against the simulated vehicle; after each attack an upload succeeds.
+
+No message content stops it, spoofed source addresses do not make it send to every address ever
+seen, and concurrent ground stations each complete their upload.
+"""
 
 from __future__ import annotations
 
