@@ -66,8 +66,9 @@ def test_vehicle_refuses_a_wrong_key_mid_session(
     make_sim: MakeSim, sparse_mission: Mission
 ) -> None:
     sim = make_sim(signing_key=signing_key(KEY))
+    # 3 tries of 0.4 s span a tick of the vehicle's 1 Hz streams, whose refused replies say why.
     with connect(
-        sim.client_url, timeout=3, signing_key=KEY, step_timeout_s=0.1, retries=2
+        sim.client_url, timeout=3, signing_key=KEY, step_timeout_s=0.4, retries=2
     ) as vehicle:
         vehicle.link.setup_signing(signing_key("not the key"), sign_outgoing=True)
         before = sim.stats().rejected_signature

@@ -7,6 +7,15 @@ MISSION_REQUEST is answered too) → MISSION_ITEM_INT → MISSION_ACK. A step th
 tried again; only when the retries are spent is it an error. The ground station sends its own
 heartbeat about once a second throughout, since a vehicle listening on ``udpin`` learns where to
 answer from it.
+
+Every transfer is bounded twice. Each step (the count, each item, the final ACK) has a timer that
+only progress resets: an answer that does not move the transfer on (a repeated request, a stale
+ACK, a request past the end) is answered or ignored, counted, and never buys more time. And the
+whole transfer has an overall deadline, :func:`transfer_deadline_s`, which a caller's
+``timeout_s`` can only shorten. A vehicle that keeps talking without progress fails with a
+``PROTOCOL`` error naming what it did. When an upload fails on the ground station's side (a
+timeout, the deadline, a misbehaving vehicle), it cancels the transfer (MISSION_ACK with
+MAV_MISSION_OPERATION_CANCELLED), so that the vehicle keeps its old items.
 """
 
 from __future__ import annotations
@@ -68,6 +77,53 @@ def _key(key: str | bytes | None) -> bytes | None:
     return signing_key(key)
 
 
+def transfer_deadline_s(n_items: int, step_timeout_s: float, retries: int) -> float:
+    """The overall deadline of one transfer of ``n_items`` items, seconds.
+
+    ``(2 × (n_items + 2) + retries + 1) × step_timeout_s``. The count, each item and the final ACK
+    are ``n_items + 2`` steps; each may take two step timeouts (a lost message and its retry), and
+    one of them may use every retry besides. A clear is a transfer of 0 items; a download counts
+    from its request with the number of items the vehicle announced; a verified upload gets the
+    download's deadline on top of its own.
+
+    Parameters
+    ----------
+    n_items
+        Items in the transfer.
+    step_timeout_s
+        How long each step waits for its answer before trying again, seconds.
+    retries
+        How many times a step is tried again.
+
+    Returns
+    -------
+    float
+        Seconds.
+    """
+    return (2 * (n_items + 2) + retries + 1) * step_timeout_s
+
+
+def _frame_system(bad: Any) -> int | None:
+    """The sender's system id in the header of a BAD_DATA frame, if it has a whole header."""
+    data = bytes(getattr(bad, "data", b""))
+    if len(data) >= 6 and data[0] == mavlink.PROTOCOL_MARKER_V2:
+        return data[5]
+    if len(data) >= 4 and data[0] == mavlink.PROTOCOL_MARKER_V1:
+        return data[3]
+    return None
+
+
+def _id_list(ids: Sequence[int]) -> str:
+    """Sorted ids with runs shortened: ``1-3, 7``."""
+    runs: list[list[int]] = []
+    for i in sorted(set(ids)):
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+
+
 @dataclass(frozen=True)
 class Flight:
     """What a vehicle streamed while flying its mission.
@@ -96,6 +152,10 @@ class Vehicle:
         ArduPilot or PX4 conventions, from HEARTBEAT.autopilot.
     autopilot
         The MAV_AUTOPILOT value of the heartbeat.
+    repeat_limit
+        How many answers one upload step takes without progress (requests for items already
+        sent, requests past the end, accepting ACKs before the last item) before the vehicle is
+        called misbehaving: ``3 × (retries + 1)``, room for a duplicating, reordering link.
     """
 
     def __init__(
@@ -107,7 +167,8 @@ class Vehicle:
         step_timeout_s: float,
         retries: int,
         signed: bool,
-        vehicle_signs: bool,
+        signed_heartbeats: int = 0,
+        unsigned_heartbeats: int = 0,
     ) -> None:
         self._link = link
         self.url = url
@@ -117,8 +178,11 @@ class Vehicle:
         self.step_timeout_s = step_timeout_s
         self.retries = retries
         self._signed = signed
-        self._vehicle_signs = vehicle_signs
+        self.repeat_limit = 3 * (retries + 1)
+        # From the vehicle's own system: refused signatures, and accepted messages by signature.
         self._bad_signatures = 0
+        self._signed_seen = signed_heartbeats
+        self._unsigned_seen = unsigned_heartbeats
         self._next_heartbeat = 0.0
 
     @property
@@ -157,9 +221,14 @@ class Vehicle:
         self, types: Sequence[str], accept: Callable[[Any], bool], timeout_s: float
     ) -> Any | None:
         """The first message of ``types`` from the vehicle that ``accept`` takes, or None once
-        ``timeout_s`` has passed; keeps the heartbeat going meanwhile."""
+        ``timeout_s`` has passed; keeps the heartbeat going meanwhile.
+
+        The wait ends at a fixed time, whatever else arrives. Messages from the vehicle are
+        counted as signed or unsigned, and refused signatures only when the frame names the
+        vehicle's system, so that junk on the link says nothing about signing.
+        """
         deadline = time.monotonic() + timeout_s
-        wanted = [*types, "BAD_DATA"]
+        wanted = [*types, "BAD_DATA", "HEARTBEAT"]
         own = self._link.mav.srcSystem
         while True:
             self._heartbeat()
@@ -170,19 +239,26 @@ class Vehicle:
             if msg is None:
                 continue
             if msg.get_type() == "BAD_DATA":
-                if "signature" in str(getattr(msg, "reason", "")):
+                signature = "signature" in str(getattr(msg, "reason", ""))
+                if signature and _frame_system(msg) == self.target[0]:
                     self._bad_signatures += 1
                 continue
-            if msg.get_srcSystem() != self.target[0]:
+            if (msg.get_srcSystem(), msg.get_srcComponent()) != self.target:
+                continue
+            if is_signed(msg):
+                self._signed_seen += 1
+            else:
+                self._unsigned_seen += 1
+            if msg.get_type() not in types:
                 continue
             if getattr(msg, "target_system", own) not in (0, own):
                 continue
             if accept(msg):
                 return msg
 
-    def _timeout(self, call: str, waiting_for: str) -> MavlinkError:
+    def _timeout(self, call: str, waiting_for: str, chatter: str = "") -> MavlinkError:
         tries = self.retries + 1
-        detail = f"no {waiting_for} after {tries} tries of {self.step_timeout_s:g} s"
+        detail = f"no {waiting_for} after {tries} tries of {self.step_timeout_s:g} s{chatter}"
         if self._signed and self._bad_signatures:
             return MavlinkError(
                 MavlinkResult.SIGNING,
@@ -190,11 +266,34 @@ class Vehicle:
                 f"{detail}; {self._bad_signatures} replies with a bad or missing signature were "
                 "refused (wrong signing key?)",
             )
-        if self._vehicle_signs and not self._signed:
+        if not self._signed and self._signed_seen and not self._unsigned_seen:
             detail += (
                 "; the vehicle signs its messages, so it likely refuses ours (give its signing key)"
             )
         return MavlinkError(MavlinkResult.TIMEOUT, call, detail)
+
+    def _end(self, timeout_s: float | None, n_items: int, started: float | None = None) -> float:
+        """The monotonic time by which a transfer of ``n_items`` items must end.
+
+        That is ``started`` (default: now) plus its :func:`transfer_deadline_s`, or plus
+        ``timeout_s`` if sooner.
+        """
+        budget = transfer_deadline_s(n_items, self.step_timeout_s, self.retries)
+        if timeout_s is not None:
+            budget = min(budget, max(0.0, timeout_s))
+        return (time.monotonic() if started is None else started) + budget
+
+    def _overdue(self, call: str, started: float, waiting_for: str) -> MavlinkError:
+        spent = time.monotonic() - started
+        return MavlinkError(
+            MavlinkResult.TIMEOUT,
+            call,
+            f"overall deadline passed after {spent:.3g} s, waiting for {waiting_for}",
+        )
+
+    def _cancel(self, mt: int) -> None:
+        """Tell the vehicle the upload is over (the protocol's cancel), so it keeps its old items."""
+        self._link.mav.mission_ack_send(*self.target, mavlink.MAV_MISSION_OPERATION_CANCELLED, mt)
 
     # -- mission protocol ------------------------------------------------------------------
 
@@ -205,6 +304,7 @@ class Vehicle:
         *,
         verify: bool = True,
         progress: Progress | None = None,
+        timeout_s: float | None = None,
     ) -> None:
         """Upload ``items`` as the vehicle's mission, geofence or rally points.
 
@@ -221,14 +321,20 @@ class Vehicle:
             float32 precision, NaN equal to NaN).
         progress
             Called with ``(items sent, items in all)`` as the vehicle asks for new items.
+        timeout_s
+            Overall bound on the call, upload and read-back together, seconds. Each transfer
+            also ends by its own :func:`transfer_deadline_s`, whichever comes first.
 
         Raises
         ------
         MavlinkError
             The vehicle refused the upload (``result`` names the MAV_MISSION_RESULT and the detail
-            the item), a step went unanswered through every retry (``TIMEOUT``, or ``SIGNING`` when
-            the replies were refused for their signature), or the read-back differs
-            (``VERIFY_MISMATCH``). The vehicle keeps its previous mission after a refusal.
+            the item), a step went unanswered through every retry or the overall deadline passed
+            (``TIMEOUT``, or ``SIGNING`` when the replies were refused for their signature), the
+            vehicle kept answering without progress (``PROTOCOL``: the same item asked for over
+            and over, requests cycling through the items, requests past the end, a flood of
+            ACKs), or the read-back differs (``VERIFY_MISMATCH``). The vehicle keeps its previous
+            mission after a refusal.
         """
         if mission_type is not None:
             mt = mission_type
@@ -242,43 +348,82 @@ class Vehicle:
                     call,
                     f"item {seq} has mission_type {item.mission_type}, not {mt}",
                 )
+        started = time.monotonic()
         if not items:
-            self.clear(mt)
+            self.clear(mt, timeout_s=timeout_s)
         else:
-            self._upload(items, mt, call, progress)
+            self._upload(items, mt, call, progress, self._end(timeout_s, len(items)))
         if verify:
+            left = None if timeout_s is None else timeout_s - (time.monotonic() - started)
             try:
-                got = self.download(mt)
+                got = self.download(mt, timeout_s=left)
             except MavlinkError as e:
                 raise MavlinkError(e.result, call, f"reading the items back: {e.detail}") from None
             compare_items(items, got, call)
             log.info("%s: %d items verified", call, len(items))
 
     def _upload(
-        self, items: Sequence[MissionItem], mt: int, call: str, progress: Progress | None
+        self,
+        items: Sequence[MissionItem],
+        mt: int,
+        call: str,
+        progress: Progress | None,
+        end: float,
     ) -> None:
         n = len(items)
         if n > 0xFFFF:
             raise MavlinkError(MavlinkResult.PROTOCOL, call, f"{n} items is more than 65535")
         link = self._link
+        started = time.monotonic()
+        limit = self.repeat_limit
 
         def send_count() -> None:
             link.mav.mission_count_send(*self.target, n, mt)
 
+        def fail(error: MavlinkError) -> MavlinkError:
+            self._cancel(mt)
+            return error
+
+        def misbehaved(what: str) -> MavlinkError:
+            return fail(MavlinkError(MavlinkResult.PROTOCOL, call, f"the vehicle {what}"))
+
         send_count()
         highest = -1  # the highest item number sent so far
         tries_left = self.retries
+        step_end = time.monotonic() + self.step_timeout_s
+        # Answers since the last progress that did not move the transfer on, and all of them.
+        repeats: dict[int, int] = {}
+        past_end = stale_acks = 0
+        totals = {"repeated requests": 0, "requests past the end": 0, "early ACKs": 0}
+
+        def waiting_for() -> str:
+            return "MISSION_ACK" if highest == n - 1 else f"request for item {highest + 1}"
+
+        def next_step() -> str:
+            return (
+                "sending its MISSION_ACK" if highest == n - 1 else f"asking for item {highest + 1}"
+            )
+
+        def chatter() -> str:
+            seen = ", ".join(f"{k} {what}" for what, k in totals.items() if k)
+            return f" (meanwhile the vehicle sent {seen})" if seen else ""
+
         while True:
+            now = time.monotonic()
+            if now >= end:
+                raise fail(self._overdue(call, started, waiting_for() + chatter()))
             msg = self._wait(
                 ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
                 lambda m: m.mission_type == mt,
-                self.step_timeout_s,
+                min(step_end, end) - now,
             )
             if msg is None:
+                if time.monotonic() >= end:
+                    continue
                 if tries_left == 0:
-                    what = "MISSION_ACK" if highest == n - 1 else f"request for item {highest + 1}"
-                    raise self._timeout(call, what)
+                    raise fail(self._timeout(call, waiting_for(), chatter()))
                 tries_left -= 1
+                step_end = time.monotonic() + self.step_timeout_s
                 # Resending the last thing sent makes the vehicle repeat its last request or ACK.
                 if highest < 0:
                     send_count()
@@ -295,17 +440,47 @@ class Vehicle:
                 if highest == n - 1:
                     log.info("%s: %d items accepted", call, n)
                     return
-                continue  # a stale or duplicated ACK of an earlier transfer
+                # A stale or duplicated ACK of an earlier transfer; a stream of them is a flood.
+                stale_acks += 1
+                totals["early ACKs"] += 1
+                if stale_acks > limit:
+                    raise misbehaved(
+                        f"sent {stale_acks} accepting MISSION_ACKs before asking for item "
+                        f"{highest + 1} of {n} (an ACK flood)"
+                    )
+                continue
             seq = int(msg.seq)
             if not 0 <= seq < n:
-                log.debug("%s: ignoring a request for item %d of %d", call, seq, n)
+                # Ignored, not NACKed: an ACK from the ground station would end the vehicle's
+                # side of the transfer.
+                past_end += 1
+                totals["requests past the end"] += 1
+                if past_end > limit:
+                    raise misbehaved(
+                        f"asked {past_end} times for items past the end (item {seq} of {n}, "
+                        f"numbered 0 to {n - 1})"
+                    )
                 continue
             send_item(link, items[seq], seq, self.target)
             if seq > highest:
                 highest = seq
                 tries_left = self.retries
+                step_end = time.monotonic() + self.step_timeout_s
+                repeats.clear()
+                past_end = stale_acks = 0
                 if progress is not None:
                     progress(seq + 1, n)
+                continue
+            repeats[seq] = repeats.get(seq, 0) + 1
+            totals["repeated requests"] += 1
+            asked = sum(repeats.values())
+            if asked > limit:
+                if len(repeats) == 1:
+                    raise misbehaved(f"asked for item {seq} {asked} times without {next_step()}")
+                raise misbehaved(
+                    f"went back over items {min(repeats)} to {max(repeats)} with {asked} requests "
+                    f"without {next_step()} (its requests cycle)"
+                )
 
     @staticmethod
     def _refused(items: Sequence[MissionItem], highest: int, n: int, result: int) -> str:
@@ -315,7 +490,11 @@ class Vehicle:
         return f"item {highest} ({_command_name(items[highest].command)}) refused with {name}"
 
     def download(
-        self, mission_type: int = MissionType.MISSION, *, progress: Progress | None = None
+        self,
+        mission_type: int = MissionType.MISSION,
+        *,
+        progress: Progress | None = None,
+        timeout_s: float | None = None,
     ) -> list[MissionItem]:
         """Read the vehicle's mission, geofence or rally points.
 
@@ -325,6 +504,9 @@ class Vehicle:
             A :class:`~uav_planner.vocabulary.MissionType` (mission, fence or rally).
         progress
             Called with ``(items received, items in all)``.
+        timeout_s
+            Overall bound on the call, seconds; it also ends by :func:`transfer_deadline_s` of
+            the count the vehicle announced, whichever comes first.
 
         Returns
         -------
@@ -334,12 +516,15 @@ class Vehicle:
         Raises
         ------
         MavlinkError
-            A step went unanswered through every retry (``TIMEOUT``/``SIGNING``), or the vehicle
-            refused (``result`` names why).
+            A step went unanswered through every retry or the overall deadline passed
+            (``TIMEOUT``/``SIGNING``), or the vehicle refused (``result`` names why).
         """
         mt = mission_type
         call = f"download({mission_type_name(mt)})"
         link = self._link
+        started = time.monotonic()
+        # Until the count is known, the deadline is that of an empty transfer.
+        end = self._end(timeout_s, 0, started)
 
         def ask(
             send: Callable[[], None],
@@ -347,15 +532,17 @@ class Vehicle:
             accept: Callable[[Any], bool],
             what: str,
         ) -> Any:
-            send()
-            for _ in range(self.retries):
-                msg = self._wait((*types, "MISSION_ACK"), accept, self.step_timeout_s)
+            for _ in range(self.retries + 1):
+                left = end - time.monotonic()
+                if left <= 0:
+                    raise self._overdue(call, started, what)
+                send()
+                msg = self._wait((*types, "MISSION_ACK"), accept, min(self.step_timeout_s, left))
                 if msg is not None:
                     break
-                send()
             else:
-                msg = self._wait((*types, "MISSION_ACK"), accept, self.step_timeout_s)
-            if msg is None:
+                if time.monotonic() >= end:
+                    raise self._overdue(call, started, what)
                 raise self._timeout(call, what)
             if msg.get_type() == "MISSION_ACK":
                 raise MavlinkError(
@@ -379,6 +566,7 @@ class Vehicle:
             "MISSION_COUNT",
         )
         n = int(count_msg.count)
+        end = self._end(timeout_s, n, started)
         items: list[MissionItem] = []
         for seq in range(n):
 
@@ -399,20 +587,37 @@ class Vehicle:
         log.info("%s: %d items", call, n)
         return items
 
-    def clear(self, mission_type: int = MissionType.MISSION) -> None:
+    def clear(
+        self, mission_type: int = MissionType.MISSION, *, timeout_s: float | None = None
+    ) -> None:
         """Clear the vehicle's mission, geofence, rally points or all of them
         (:class:`~uav_planner.vocabulary.MissionType`) with MISSION_CLEAR_ALL.
+
+        Parameters
+        ----------
+        mission_type
+            What to clear.
+        timeout_s
+            Overall bound on the call, seconds (and at most :func:`transfer_deadline_s` of 0
+            items).
 
         Raises
         ------
         MavlinkError
-            No ACK through every retry, or a refusal naming its result.
+            No ACK through every retry or by the deadline, or a refusal naming its result.
         """
         mt = mission_type
         call = f"clear({mission_type_name(mt)})"
+        started = time.monotonic()
+        end = self._end(timeout_s, 0)
         for _ in range(self.retries + 1):
+            left = end - time.monotonic()
+            if left <= 0:
+                raise self._overdue(call, started, "MISSION_ACK")
             self._link.mav.mission_clear_all_send(*self.target, mt)
-            msg = self._wait(("MISSION_ACK",), lambda m: m.mission_type == mt, self.step_timeout_s)
+            msg = self._wait(
+                ("MISSION_ACK",), lambda m: m.mission_type == mt, min(self.step_timeout_s, left)
+            )
             if msg is None:
                 continue
             if msg.type != mavlink.MAV_MISSION_ACCEPTED:
@@ -420,6 +625,8 @@ class Vehicle:
                     mission_result(msg.type), call, f"refused with {result_name(msg.type)}"
                 )
             return
+        if time.monotonic() >= end:
+            raise self._overdue(call, started, "MISSION_ACK")
         raise self._timeout(call, "MISSION_ACK")
 
     # -- commands and flight ---------------------------------------------------------------
@@ -509,6 +716,12 @@ class Vehicle:
                     )
 
 
+HEARTBEAT_WINDOW_S = 1.1
+"""How long :func:`connect` listens for other vehicles when no target system is given, seconds:
+one heartbeat period and a little, by which every vehicle that heard our first heartbeat has sent
+one of its own."""
+
+
 def connect(
     url: str,
     *,
@@ -516,6 +729,8 @@ def connect(
     signing_key: str | bytes | None = None,
     step_timeout_s: float = 1.5,
     retries: int = 5,
+    target_system: int | None = None,
+    target_component: int | None = None,
 ) -> Vehicle:
     """Open a MAVLink link and wait for a vehicle's heartbeat.
 
@@ -533,6 +748,12 @@ def connect(
         How long each protocol step waits for its answer before trying again, seconds.
     retries
         How many times a step is tried again before it is an error.
+    target_system, target_component
+        The vehicle to talk to; the first heartbeat from it ends the wait. Without a system, the
+        link is listened to for :data:`HEARTBEAT_WINDOW_S` (or ``timeout`` if shorter): exactly
+        one vehicle system must be heard, and of its components the autopilot
+        (MAV_COMP_ID_AUTOPILOT1) is taken, else the lowest id. Ground stations (MAV_TYPE_GCS)
+        and components without an autopilot are never vehicles.
 
     Returns
     -------
@@ -542,22 +763,32 @@ def connect(
     Raises
     ------
     MavlinkError
-        ``CONNECTION_FAILED`` (bad address), ``TIMEOUT`` (no heartbeat), ``SIGNING`` (only
-        heartbeats with a bad or missing signature came).
+        ``CONNECTION_FAILED`` (bad address, or heartbeats from several vehicle systems and no
+        ``target_system``: the detail lists their ids), ``TIMEOUT`` (no heartbeat from a
+        vehicle, or from the target), ``SIGNING`` (only heartbeats with a bad or missing
+        signature came).
     """
+    call = f"connect({url})"
     if not (step_timeout_s > 0 and math.isfinite(step_timeout_s)) or retries < 0:
         raise MavlinkError(
-            MavlinkResult.PROTOCOL, f"connect({url})", "step timeout must be > 0 and retries >= 0"
+            MavlinkResult.PROTOCOL, call, "step timeout must be > 0 and retries >= 0"
         )
     key = _key(signing_key)
     link = open_link(url, source_system=GCS_SYSTEM_ID, source_component=GCS_COMPONENT_ID)
     try:
         if key is not None:
             enable_signing(link, key)
-        deadline = time.monotonic() + timeout
+        start = time.monotonic()
+        deadline = start + timeout
+        settled = start + min(HEARTBEAT_WINDOW_S, timeout)
         next_beat = 0.0
         bad = 0
-        while time.monotonic() < deadline:
+        heard: dict[int, dict[int, Any]] = {}  # vehicle system → component → first heartbeat
+        signs: dict[tuple[int, int], list[int]] = {}  # (system, component) → [signed, unsigned]
+        chosen = None
+        while chosen is None and time.monotonic() < deadline:
+            if target_system is None and heard and time.monotonic() >= settled:
+                break
             if time.monotonic() >= next_beat:
                 link.mav.heartbeat_send(
                     mavlink.MAV_TYPE_GCS,
@@ -575,29 +806,61 @@ def connect(
                 continue
             if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == Autopilot.INVALID:
                 continue
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            signs.setdefault(src, [0, 0])[0 if is_signed(msg) else 1] += 1
+            if target_component is not None and src[1] != target_component:
+                continue
+            heard.setdefault(src[0], {}).setdefault(src[1], msg)
+            if src[0] == target_system:
+                chosen = msg
+        if chosen is None and target_system is None and heard:
+            if len(heard) > 1:
+                raise MavlinkError(
+                    MavlinkResult.CONNECTION_FAILED,
+                    call,
+                    f"heartbeats from {len(heard)} vehicle systems ({_id_list(list(heard))}); "
+                    "choose one with target_system (--target-system)",
+                )
+            (components,) = heard.values()
+            autopilot = mavlink.MAV_COMP_ID_AUTOPILOT1
+            chosen = components[autopilot if autopilot in components else min(components)]
+        if chosen is not None:
+            src = (chosen.get_srcSystem(), chosen.get_srcComponent())
             log.info(
-                "connected to system %d (autopilot %d) on %s",
-                msg.get_srcSystem(),
-                msg.autopilot,
+                "connected to system %d component %d (autopilot %d) on %s",
+                *src,
+                chosen.autopilot,
                 url,
             )
             return Vehicle(
                 link,
                 url,
-                msg,
+                chosen,
                 step_timeout_s=step_timeout_s,
                 retries=retries,
                 signed=key is not None,
-                vehicle_signs=is_signed(msg),
+                signed_heartbeats=signs[src][0],
+                unsigned_heartbeats=signs[src][1],
             )
         if bad:
             raise MavlinkError(
                 MavlinkResult.SIGNING,
-                f"connect({url})",
+                call,
                 f"{bad} heartbeats with a bad or missing signature refused in {timeout:g} s (wrong signing key?)",
             )
+        if target_system is None and target_component is None:
+            raise MavlinkError(
+                MavlinkResult.TIMEOUT, call, f"no vehicle heartbeat in {timeout:g} s"
+            )
+        wanted = " ".join(
+            f"{name} {i}"
+            for name, i in (("system", target_system), ("component", target_component))
+            if i is not None
+        )
+        others = sorted({s for s, _ in signs})
+        also = f" (heard systems {_id_list(others)})" if others else ""
         raise MavlinkError(
-            MavlinkResult.TIMEOUT, f"connect({url})", f"no vehicle heartbeat in {timeout:g} s"
+            MavlinkResult.TIMEOUT, call, f"no heartbeat from {wanted} in {timeout:g} s{also}"
         )
     except BaseException:
         link.close()
