@@ -24,7 +24,7 @@ from .geometry.workspace import Workspace
 from .io import load_mission
 from .mission import FinalAction, Flavour, LatLon
 from .shipped import shipped_path
-from .vocabulary import MissionType, mission_type_name
+from .vocabulary import MissionType
 
 if TYPE_CHECKING:
     from .mavlink.client import Vehicle
@@ -131,6 +131,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 fence=not args.no_fence,
                 final_action=final,
                 progress=_transfer_callback(bar),
+                timeout_s=_time_left(args),
             )
         summary["upload"] = dataclasses.asdict(sent)
         uploaded = (
@@ -279,15 +280,28 @@ def _transfer_callback(bar: Any) -> Callable[[int, int], None]:
 
 
 def _connect(args: argparse.Namespace) -> Vehicle:
+    """Connect as the link options say; ``--timeout`` starts the overall clock here."""
+    import time
+
     from .mavlink.client import connect
 
+    args.deadline = None if args.timeout is None else time.monotonic() + args.timeout
     return connect(
         args.connection,
-        timeout=args.timeout,
+        timeout=10.0 if args.timeout is None else args.timeout,
         signing_key=args.signing_key,
         step_timeout_s=args.step_timeout,
         retries=args.retries,
+        target_system=args.target_system,
+        target_component=args.target_component,
     )
+
+
+def _time_left(args: argparse.Namespace) -> float | None:
+    """Seconds left of ``--timeout`` (None without it: each transfer by its own deadline)."""
+    import time
+
+    return None if args.deadline is None else args.deadline - time.monotonic()
 
 
 def _upload_sets(args: argparse.Namespace) -> list[tuple[int, list[Any]]]:
@@ -314,6 +328,7 @@ def _cmd_upload(args: argparse.Namespace) -> int:
     import time
 
     from .mavlink.safety import check_route
+    from .mavlink.upload import upload_sets
 
     sets = _upload_sets(args)
     by_type = dict(sets)
@@ -323,18 +338,17 @@ def _cmd_upload(args: argparse.Namespace) -> int:
     report: dict[str, Any] = {"connection": args.connection, "uploads": []}
     with _connect(args) as vehicle:
         report["system"], report["flavour"] = vehicle.target[0], vehicle.flavour.value
-        for mission_type, items in sets:
-            name = mission_type_name(mission_type)
-            with _progress_bar(args, f"upload {name}") as bar:
-                vehicle.upload(
-                    items,
-                    mission_type,
-                    verify=not args.no_verify,
-                    progress=_transfer_callback(bar),
-                )
-            report["uploads"].append(
-                {"type": name, "items": len(items), "verified": not args.no_verify}
+        with _progress_bar(args, "upload") as bar:
+            counts = upload_sets(
+                vehicle,
+                sets,
+                verify=not args.no_verify,
+                progress=_transfer_callback(bar),
+                timeout_s=_time_left(args),
             )
+        report["uploads"] = [
+            {"type": name, "items": n, "verified": not args.no_verify} for name, n in counts.items()
+        ]
     report["seconds"] = round(time.monotonic() - started, 3)
     if args.json:
         print(json.dumps(report))
@@ -357,7 +371,9 @@ def _cmd_download(args: argparse.Namespace) -> int:
         _connect(args) as vehicle,
         _progress_bar(args, f"download {args.type}") as bar,
     ):
-        items = vehicle.download(mission_type, progress=_transfer_callback(bar))
+        items = vehicle.download(
+            mission_type, progress=_transfer_callback(bar), timeout_s=_time_left(args)
+        )
         system = vehicle.target[0]
     write_wpl(out, items)
     if args.json:
@@ -439,6 +455,7 @@ _FRACTION = _number(float, 0.0, high=1.0)
 _OPEN_FRACTION = _number(float, 0.0, high=1.0, open_low=True, open_high=True)
 _COUNT = _number(int, 1)
 _NATURAL = _number(int, 0)
+_SYSTEM_ID = _number(int, 1, high=255)
 
 
 def _file(*suffixes: str) -> Callable[[str], str]:
@@ -658,9 +675,9 @@ def _add_link_options(
     p.add_argument(
         "--timeout",
         type=_POSITIVE,
-        default=10.0,
         metavar="S",
-        help="seconds to wait for the vehicle's heartbeat",
+        help="overall bound, seconds: the heartbeat wait and every transfer end within it "
+        "(default: 10 s for the heartbeat, then each transfer by its own deadline)",
     )
     p.add_argument(
         "--step-timeout",
@@ -670,6 +687,18 @@ def _add_link_options(
         help="seconds each protocol step waits before retrying",
     )
     p.add_argument("--retries", type=_NATURAL, default=5, help="retries per protocol step")
+    p.add_argument(
+        "--target-system",
+        type=_SYSTEM_ID,
+        metavar="ID",
+        help="the vehicle's MAVLink system id (default: the only vehicle heard; several is an error)",
+    )
+    p.add_argument(
+        "--target-component",
+        type=_SYSTEM_ID,
+        metavar="ID",
+        help="the vehicle's component id (default: its autopilot, else its lowest)",
+    )
     p.add_argument(
         "--progress",
         action="store_true",
