@@ -28,12 +28,12 @@ def route(tmp_path: Path) -> list[MissionItem]:
     return route_items(wp, mission, flavour=Flavour.ARDUPILOT)
 
 
-def test_round_trip_is_exact(tmp_path: Path, route: list[MissionItem]) -> None:
-    path = tmp_path / "r.waypoints"
-    write_wpl(path, route)
-    back = read_wpl(path)
-    assert len(back) == len(route)
-    for a, b in zip(route, back, strict=True):
+def _assert_same_items(
+    sent: list[MissionItem], back: list[MissionItem], *, z_m: float, param: float
+) -> None:
+    """The items read back equal those written: fields exactly, z and parameters to a tolerance."""
+    assert len(back) == len(sent)
+    for a, b in zip(sent, back, strict=True):
         assert (a.command, a.frame, a.x, a.y, a.autocontinue, a.mission_type) == (
             b.command,
             b.frame,
@@ -42,13 +42,19 @@ def test_round_trip_is_exact(tmp_path: Path, route: list[MissionItem]) -> None:
             b.autocontinue,
             b.mission_type,
         )
-        assert a.z == pytest.approx(b.z, abs=1e-6)
+        assert b.z == pytest.approx(a.z, abs=z_m)
         for p, q in zip(
             (a.param1, a.param2, a.param3, a.param4),
             (b.param1, b.param2, b.param3, b.param4),
             strict=True,
         ):
-            assert (math.isnan(p) and math.isnan(q)) or p == pytest.approx(q, abs=1e-8)
+            assert (math.isnan(p) and math.isnan(q)) or q == pytest.approx(p, abs=param)
+
+
+def test_round_trip_is_exact(tmp_path: Path, route: list[MissionItem]) -> None:
+    path = tmp_path / "r.waypoints"
+    write_wpl(path, route)
+    _assert_same_items(route, read_wpl(path), z_m=1e-6, param=1e-8)
 
 
 def test_pymavlink_loader_reads_our_file(tmp_path: Path, route: list[MissionItem]) -> None:
@@ -147,21 +153,6 @@ def test_any_items_read_back_as_written(
 ) -> None:
     path = tmp_path_factory.mktemp("wpl") / "r.waypoints"
     write_wpl(path, route)
-    back = read_wpl(path, mission_type=MissionType.MISSION)
-    assert len(back) == len(route)
-    for a, b in zip(route, back, strict=True):
-        assert (a.command, a.frame, a.x, a.y, a.autocontinue, a.mission_type) == (
-            b.command,
-            b.frame,
-            b.x,
-            b.y,
-            b.autocontinue,
-            b.mission_type,
-        )
-        assert b.z == pytest.approx(a.z, abs=5e-7)
-        for p, q in zip(
-            (a.param1, a.param2, a.param3, a.param4),
-            (b.param1, b.param2, b.param3, b.param4),
-            strict=True,
-        ):
-            assert (math.isnan(p) and math.isnan(q)) or q == pytest.approx(p, abs=5e-9)
+    _assert_same_items(
+        route, read_wpl(path, mission_type=MissionType.MISSION), z_m=5e-7, param=5e-9
+    )

@@ -110,6 +110,28 @@ def _cell_of(g: EdgeGrid, x: float, y: float) -> int:
 
 
 @njit(cache=True)
+def _crossings(g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float) -> int:
+    """Boundary edges of cell ``c`` that the segment A→B crosses.
+
+    An edge counts when its ends lie on strictly different sides of the line AB (an end on the
+    line counts as below: the half-open rule of a ray cast) and A and B lie on different sides of
+    the edge's line.
+    """
+    n = 0
+    for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
+        k = g.pool[j]
+        x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
+        s1 = _orient(ax, ay, bx, by, x1, y1) > 0
+        s2 = _orient(ax, ay, bx, by, x2, y2) > 0
+        if s1 != s2:
+            o1 = _orient(x1, y1, x2, y2, ax, ay)
+            o2 = _orient(x1, y1, x2, y2, bx, by)
+            if (o1 > 0) != (o2 > 0):
+                n += 1
+    return n
+
+
+@njit(cache=True)
 def point_free(g: EdgeGrid, x: float, y: float) -> bool:
     """Whether (x, y) lies in the free space.
 
@@ -119,20 +141,8 @@ def point_free(g: EdgeGrid, x: float, y: float) -> bool:
     c = _cell_of(g, x, y)
     if c < 0:
         return False
-    rx = g.ref[c, 0]
-    ry = g.ref[c, 1]
-    inside = g.ref_free[c]
-    for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
-        k = g.pool[j]
-        x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
-        s1 = _orient(rx, ry, x, y, x1, y1) > 0
-        s2 = _orient(rx, ry, x, y, x2, y2) > 0
-        if s1 != s2:
-            o1 = _orient(x1, y1, x2, y2, rx, ry)
-            o2 = _orient(x1, y1, x2, y2, x, y)
-            if (o1 > 0) != (o2 > 0):
-                inside = not inside
-    return inside
+    crossed = _crossings(g, c, g.ref[c, 0], g.ref[c, 1], x, y)
+    return g.ref_free[c] != (crossed % 2 == 1)
 
 
 @njit(cache=True)
@@ -342,23 +352,6 @@ def build_edge_grid(
     grid = grid._replace(cell_start=start, cell_len=counts, cell_cap=cap, pool=pool)
     update_ref_status(grid, 0, 0, nx - 1, ny - 1)
     return grid
-
-
-@njit(cache=True)
-def _crossings(g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float) -> int:
-    """Boundary edges of cell ``c`` that the segment A→B crosses (the rule of :func:`point_free`)."""
-    n = 0
-    for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
-        k = g.pool[j]
-        x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
-        s1 = _orient(ax, ay, bx, by, x1, y1) > 0
-        s2 = _orient(ax, ay, bx, by, x2, y2) > 0
-        if s1 != s2:
-            o1 = _orient(x1, y1, x2, y2, ax, ay)
-            o2 = _orient(x1, y1, x2, y2, bx, by)
-            if (o1 > 0) != (o2 > 0):
-                n += 1
-    return n
 
 
 @njit(cache=True)
