@@ -66,15 +66,16 @@ def load_mission(
     else:
         raise _unknown_format(path, doc)
     if clearance_m is not None:
-        mission = replace(
-            mission, clearance_m=checks.non_negative(path, "--clearance", clearance_m)
-        )
+        mission = replace(mission, clearance_m=checks.clearance(path, "--clearance", clearance_m))
     if altitude_m is not None:
-        mission = replace(mission, altitude_m=checks.non_negative(path, "--altitude", altitude_m))
+        mission = replace(
+            mission, altitude_m=checks.flight_altitude(path, "--altitude", altitude_m)
+        )
     try:
         Workspace.from_mission(mission).mission_query(mission)
     except MissionError as e:
         raise MissionFileError.wrap(path, e) from None
+    checks.extent(path, mission)
     return mission
 
 
@@ -91,7 +92,7 @@ def _unknown_format(path: Path, doc: Any) -> MissionFileError:
         return MissionFileError(
             path,
             "type",
-            f'is "{doc["type"]}"; a GeoJSON mission is a FeatureCollection of its features',
+            f"is {checks.shown(doc['type'])}; a GeoJSON mission is a FeatureCollection of its features",
         )
     return MissionFileError(
         path,

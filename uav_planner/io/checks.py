@@ -1,75 +1,292 @@
 """Field checks shared by the mission readers: each failure is a MissionFileError naming the file,
-the field and the fix."""
+the field and the fix.
+
+The limits below bound what a file may ask for, so that every file is read in bounded time and
+memory and every value it holds can be packed into a MAVLink message (the README's "Mission
+files" section lists them).
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from shapely.geometry import MultiPoint, Polygon
 from shapely.validation import explain_validity
 
 from ..errors import MissionFileError
+from ..geometry.frames import LocalFrame
+from ..mission import Mission
+
+MAX_FILE_BYTES = 64 * 2**20
+"""Largest mission file read, bytes (64 MiB); only regular files are read."""
+
+MAX_JSON_DEPTH = 32
+"""Deepest nesting of JSON arrays and objects (a GeoJSON MultiPolygon needs 8)."""
+
+MAX_ZONES = 5_000
+"""Most fence polygons, circles and no-fly zones (holes included) in one file."""
+
+MAX_VERTICES = 100_000
+"""Most polygon vertices in one file, all polygons together."""
+
+MAX_ITEMS = 65_535
+"""Most mission items, and most fence items or rally points, in one file (MAVLink counts are
+16-bit)."""
+
+MAX_ALTITUDE_M = 10_000.0
+"""Largest altitude magnitude, metres: flight altitude, home AMSL, item and rally altitudes."""
+
+MAX_DISTANCE_M = 1_000_000.0
+"""Largest horizontal distance, metres (1000 km): circle radii, the clearance, local-map
+coordinates, and how far any vertex, circle, start, goal or rally point lies from the origin."""
+
+MAX_NAME_CHARS = 256
+"""Longest mission name or category, characters."""
+
+FLOAT32_MAX = 3.4028234663852886e38
+"""Largest finite float32: the bound of every MAVLink float field (item parameters, z)."""
+
+INT32_RANGE = range(-(2**31), 2**31)
+"""MAVLink int32 fields: an item's x and y."""
+
+COMMAND_RANGE = range(2**16)
+"""MAV_CMD ids (uint16)."""
+
+FRAME_RANGE = range(2**8)
+"""MAV_FRAME ids (uint8)."""
+
+_INT_DIGITS = 18
+"""Longer JSON integers are read as floats: Python's ``int`` refuses over 4300 digits and its
+``float`` overflows at 309, so such a number meets the range checks as a float."""
+
+
+def printable(text: str, limit: int = 40) -> str:
+    """Escape what a terminal would act on and cut a text short, for messages.
+
+    Parameters
+    ----------
+    text
+        Text from a file.
+    limit
+        Most characters kept (an ellipsis marks a cut).
+
+    Returns
+    -------
+    str
+        ``text`` with control characters, format characters (bidirectional overrides), line
+        separators and lone surrogates written as Python escapes (``\\n``, ``\\x1b``,
+        ``\\ud800``), so that it prints as one line and encodes to UTF-8.
+    """
+    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[: limit + 1])
+    return out if len(out) <= limit else out[: limit - 1] + "…"
+
+
+def shown(value: Any, limit: int = 40) -> str:
+    """A JSON value as a message shows it: JSON text (escaped, one line), cut short."""
+    return printable(json.dumps(value, ensure_ascii=True, allow_nan=True), limit)
+
+
+def name(path: Path, where: str, value: Any) -> str:
+    """A short text (a mission's name or category), with unprintable characters escaped."""
+    if not isinstance(value, str):
+        raise MissionFileError(path, where, f"expected a string, got {shown(value)}")
+    if len(value) > MAX_NAME_CHARS:
+        raise MissionFileError(
+            path, where, f"is {len(value)} characters long, at most {MAX_NAME_CHARS}"
+        )
+    return printable(value, 4 * MAX_NAME_CHARS)
+
+
+def read_bytes(path: Path) -> bytes:
+    """A regular file's content, at most :data:`MAX_FILE_BYTES`.
+
+    Devices (``/dev/zero``), pipes and sockets are refused before anything is read: opening
+    without blocking and checking the opened file means a FIFO cannot stall the reader.
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise MissionFileError(path, "", "no such file", "check the path") from None
+    except OSError as e:
+        raise MissionFileError(path, "", f"cannot be read ({e.strerror})") from None
+    too_large = MissionFileError(
+        path,
+        "",
+        f"is larger than {MAX_FILE_BYTES // 2**20} MiB, the limit for a mission file",
+        "split the mission or simplify its polygons",
+    )
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_FILE_BYTES:
+        os.close(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise MissionFileError(path, "", "is a directory", "give a mission file")
+        if not stat.S_ISREG(info.st_mode):
+            raise MissionFileError(
+                path, "", "not a regular file (a device, pipe or socket)", "give a mission file"
+            )
+        raise too_large
+    with os.fdopen(fd, "rb") as f:
+        try:
+            data = f.read(MAX_FILE_BYTES + 1)  # one byte more shows a file that grew
+        except OSError as e:
+            raise MissionFileError(path, "", f"cannot be read ({e.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise too_large
+    return data
 
 
 def read_text(path: Path) -> str:
-    """A UTF-8 text file's content; a missing or unreadable file is a MissionFileError."""
+    """A UTF-8 text file's content; a missing, unreadable or oversized file is a
+    MissionFileError."""
     try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionFileError(path, "", "no such file", "check the path") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise MissionFileError(path, "", f"cannot be read ({e})") from None
+        return read_bytes(path).decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise MissionFileError(
+            path, f"byte {e.start}", "not UTF-8 text", "save the file as UTF-8"
+        ) from None
+
+
+def _json_int(text: str) -> int | float:
+    return int(text) if len(text) <= _INT_DIGITS else float(text)
+
+
+def _depth(doc: Any) -> int:
+    """How deep JSON arrays and objects nest in ``doc`` (without recursion)."""
+    deepest = 0
+    stack = [(doc, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > deepest:
+            deepest = depth
+            if deepest > MAX_JSON_DEPTH:
+                break
+        children = node.values() if isinstance(node, dict) else node
+        stack.extend((c, depth + 1) for c in children if isinstance(c, dict | list))
+    return deepest
 
 
 def read_json(path: Path) -> Any:
-    """Parse a JSON file; a missing, empty or malformed file is a MissionFileError."""
+    """Parse a JSON file; a missing, empty, malformed, oversized or too deep file is a
+    MissionFileError."""
     text = read_text(path)
     if not text.strip():
         raise MissionFileError(
             path, "", "the file is empty", "give a .plan, .geojson or local-map JSON file"
         )
+    too_deep = MissionFileError(
+        path, "", f"JSON nested deeper than {MAX_JSON_DEPTH} levels", "is it a mission file?"
+    )
     try:
-        return json.loads(text)
+        doc = json.loads(text, parse_int=_json_int)
     except json.JSONDecodeError as e:
         raise MissionFileError(
             path, f"line {e.lineno} column {e.colno}", f"not valid JSON ({e.msg})"
         ) from None
+    except RecursionError:
+        raise too_deep from None
+    if isinstance(doc, dict | list) and _depth(doc) > MAX_JSON_DEPTH:
+        raise too_deep
+    return doc
 
 
-def number(path: Path, where: str, value: Any) -> float:
-    """A finite number."""
+def number(
+    path: Path, where: str, value: Any, low: float = -math.inf, high: float = math.inf
+) -> float:
+    """A finite number within ``[low, high]``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise MissionFileError(path, where, f"expected a number, got {json.dumps(value)[:40]}")
-    if not math.isfinite(value):
-        raise MissionFileError(path, where, f"is {value}, not a finite number")
-    return float(value)
-
-
-def non_negative(path: Path, where: str, value: Any) -> float:
-    """A finite number ≥ 0."""
-    v = number(path, where, value)
-    if v < 0:
-        raise MissionFileError(path, where, f"is {v:g}, must be ≥ 0")
+        raise MissionFileError(path, where, f"expected a number, got {shown(value)}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise MissionFileError(path, where, f"is {v}, not a finite number")
+    if not low <= v <= high:
+        raise MissionFileError(path, where, f"is {v:g}, out of the range [{low:g}, {high:g}]")
     return v
 
 
-def array(path: Path, where: str, value: Any) -> list[Any]:
-    """A JSON array."""
-    if not isinstance(value, list):
-        raise MissionFileError(path, where, f"expected a list, got {json.dumps(value)[:40]}")
+def non_negative(path: Path, where: str, value: Any, high: float = math.inf) -> float:
+    """A finite number ≥ 0 and ≤ ``high``."""
+    v = number(path, where, value)
+    if v < 0:
+        raise MissionFileError(path, where, f"is {v:g}, must be ≥ 0")
+    if v > high:
+        raise MissionFileError(path, where, f"is {v:g} m, at most {high:g} m")
+    return v
+
+
+def altitude(path: Path, where: str, value: Any) -> float:
+    """An altitude in metres, within ±:data:`MAX_ALTITUDE_M`."""
+    return number(path, where, value, -MAX_ALTITUDE_M, MAX_ALTITUDE_M)
+
+
+def clearance(path: Path, where: str, value: Any) -> float:
+    """A clearance in metres, from 0 to :data:`MAX_DISTANCE_M`."""
+    return non_negative(path, where, value, MAX_DISTANCE_M)
+
+
+def flight_altitude(path: Path, where: str, value: Any) -> float:
+    """A flight altitude above home in metres, from 0 to :data:`MAX_ALTITUDE_M`."""
+    return non_negative(path, where, value, MAX_ALTITUDE_M)
+
+
+def radius(path: Path, where: str, value: Any) -> float:
+    """A circle's radius in metres, above 0 and at most :data:`MAX_DISTANCE_M`."""
+    r = number(path, where, value)
+    if r <= 0:
+        raise MissionFileError(path, where, f"is {r:g}, must be > 0")
+    if r > MAX_DISTANCE_M:
+        raise MissionFileError(path, where, f"is {r:g} m, at most {MAX_DISTANCE_M:g} m")
+    return r
+
+
+def float32(path: Path, where: str, value: float) -> float:
+    """A value for a MAVLink float field: NaN (unset) or finite within ±:data:`FLOAT32_MAX`."""
+    if math.isnan(value):
+        return value
+    if not -FLOAT32_MAX <= value <= FLOAT32_MAX:
+        raise MissionFileError(
+            path,
+            where,
+            f"is {value:g}, beyond the ±{FLOAT32_MAX:.4g} of a MAVLink float",
+        )
     return value
 
 
-def pair(path: Path, where: str, value: Any) -> tuple[float, float]:
-    """Two finite numbers."""
-    if not isinstance(value, list | tuple) or len(value) < 2:
+def integer(path: Path, where: str, value: Any, bounds: range, what: str) -> int:
+    """An integer within ``bounds`` (a MAVLink field's range)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MissionFileError(path, where, f"expected an integer {what}, got {shown(value)}")
+    if value not in bounds:
         raise MissionFileError(
-            path, where, f"expected a pair of numbers, got {json.dumps(value)[:40]}"
+            path,
+            where,
+            f"is {value}, out of the range [{bounds.start}, {bounds.stop - 1}] of a {what}",
         )
-    return number(path, f"{where}[0]", value[0]), number(path, f"{where}[1]", value[1])
+    return value
+
+
+def array(path: Path, where: str, value: Any, limit: int | None = None) -> list[Any]:
+    """A JSON array, of at most ``limit`` entries."""
+    if not isinstance(value, list):
+        raise MissionFileError(path, where, f"expected a list, got {shown(value)}")
+    if limit is not None and len(value) > limit:
+        raise MissionFileError(path, where, f"has {len(value)} entries, at most {limit}")
+    return value
+
+
+def pair(path: Path, where: str, value: Any, bound: float = math.inf) -> tuple[float, float]:
+    """Two finite numbers, each within ``±bound``."""
+    if not isinstance(value, list | tuple) or len(value) < 2:
+        raise MissionFileError(path, where, f"expected a pair of numbers, got {shown(value)}")
+    return (
+        number(path, f"{where}[0]", value[0], -bound, bound),
+        number(path, f"{where}[1]", value[1], -bound, bound),
+    )
 
 
 def latlon(path: Path, where: str, lat: Any, lon: Any) -> tuple[float, float]:
@@ -80,6 +297,47 @@ def latlon(path: Path, where: str, lat: Any, lon: Any) -> tuple[float, float]:
     if not -180.0 <= lo <= 180.0:
         raise MissionFileError(path, where, f"longitude {lo:g} is out of range [-180, 180]")
     return la, lo
+
+
+class Budget:
+    """Counts a file's zones and vertices as they are read, against :data:`MAX_ZONES` and
+    :data:`MAX_VERTICES`, so that an oversized file is refused before its polygons are built.
+
+    Parameters
+    ----------
+    path
+        The file (for error messages).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.zones = 0
+        self.vertices = 0
+
+    def zone(self, where: str, vertices: int = 0) -> None:
+        """Count one polygon of ``vertices`` vertices, or one circle."""
+        self.zones += 1
+        self.vertices += vertices
+        if self.zones > MAX_ZONES:
+            raise MissionFileError(
+                self.path,
+                where,
+                f"more than {MAX_ZONES} fence polygons, circles and no-fly zones in all",
+                "merge small zones or split the mission",
+            )
+        if self.vertices > MAX_VERTICES:
+            raise MissionFileError(
+                self.path,
+                where,
+                f"more than {MAX_VERTICES} polygon vertices in all",
+                "simplify the polygons (e.g. with shapely's simplify)",
+            )
+
+    def ring(self, where: str, value: Any) -> list[Any]:
+        """A polygon's list of vertices, counted as one zone."""
+        vertices = array(self.path, where, value)
+        self.zone(where, len(vertices))
+        return vertices
 
 
 def ring(path: Path, where: str, pts: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
@@ -108,3 +366,35 @@ def ring(path: Path, where: str, pts: list[tuple[float, float]]) -> tuple[tuple[
             "reorder the vertices so that its edges do not cross",
         )
     return tuple(pts)
+
+
+def extent(path: Path, mission: Mission) -> None:
+    """Raise unless every vertex, circle, start, goal and rally point lies within
+    :data:`MAX_DISTANCE_M` of the mission's origin."""
+    frame = LocalFrame(*mission.frame_origin)
+    named: list[tuple[str, list[tuple[float, float]], float]] = [
+        ("start", [mission.home], 0.0),
+        ("goal", [mission.goal], 0.0),
+    ]
+    for kind, rings in (("fence", mission.fence), ("no_fly", mission.no_fly)):
+        named += [(f"{kind}[{i}]", list(r), 0.0) for i, r in enumerate(rings)]
+    for kind, circles in (
+        ("fence_circles", mission.fence_circles),
+        ("no_fly_circles", mission.no_fly_circles),
+    ):
+        named += [(f"{kind}[{i}]", [c.center], c.radius_m) for i, c in enumerate(circles)]
+    named += [(f"rally[{i}]", [(p[0], p[1])], 0.0) for i, p in enumerate(mission.rally)]
+    points = np.array([p for _, pts, _ in named for p in pts], dtype=np.float64)
+    reach = np.hypot(*frame.to_local(points).T)
+    start = 0
+    for where, pts, r in named:
+        far = float(reach[start : start + len(pts)].max()) + r
+        start += len(pts)
+        if not far <= MAX_DISTANCE_M:
+            raise MissionFileError(
+                path,
+                where,
+                f"reaches {far / 1000:.0f} km from the origin, more than the "
+                f"{MAX_DISTANCE_M / 1000:g} km limit",
+                "check the coordinates, or split the mission",
+            )

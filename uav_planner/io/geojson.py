@@ -77,6 +77,7 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
     circles: dict[str, list[GeoCircle]] = {"fence": [], "no-fly": []}
     points: dict[str, LatLon] = {}
     rally: list[tuple[float, float, float]] = []
+    budget = checks.Budget(path)
     for i, feature in enumerate(features):
         where = f"features[{i}]"
         if not isinstance(feature, dict) or feature.get("type") != "Feature":
@@ -88,14 +89,14 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
         geom = feature.get("geometry")
         if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
             raise MissionFileError(path, f"{where}.geometry", "missing or without a type")
-        kind = geom["type"]
+        kind = checks.printable(geom["type"])
         gwhere = f"{where}.geometry"
         if role not in _ROLES:
             if kind in ("Polygon", "MultiPolygon"):
                 raise MissionFileError(
                     path,
                     f"{where}.properties.role",
-                    f'is {json.dumps(role)}; a polygon needs role "fence" or "no-fly"',
+                    f'is {checks.shown(role)}; a polygon needs role "fence" or "no-fly"',
                 )
             log.debug("%s: %s: ignoring a %s with role %r", path, where, kind, role)
             continue
@@ -105,7 +106,7 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
                 polygons = checks.array(path, f"{gwhere}.coordinates", geom.get("coordinates"))
             for k, rings in enumerate(polygons):
                 pwhere = f"{gwhere}.coordinates" + (f"[{k}]" if kind == "MultiPolygon" else "")
-                outer, holes = _polygon(path, pwhere, rings)
+                outer, holes = _polygon(path, pwhere, rings, budget)
                 if role == "fence":
                     fence.append(outer)
                     no_fly.extend(holes)
@@ -123,22 +124,23 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
                 raise MissionFileError(
                     path, f"{where}.properties.radius_m", f"a {role} Point needs a radius_m"
                 )
-            radius = checks.number(path, f"{where}.properties.radius_m", fprops["radius_m"])
-            if radius <= 0:
-                raise MissionFileError(
-                    path, f"{where}.properties.radius_m", f"is {radius:g}, must be > 0"
-                )
+            radius = checks.radius(path, f"{where}.properties.radius_m", fprops["radius_m"])
+            budget.zone(where)
             circles[role].append(GeoCircle(_position(path, gwhere, geom), radius))
         elif kind == "Point" and role in ("start", "goal"):
             if role in points:
                 raise MissionFileError(path, where, f"a second {role} Point; give exactly one")
             points[role] = _position(path, gwhere, geom)
         elif kind == "Point" and role == "rally":
+            if len(rally) == checks.MAX_ITEMS:
+                raise MissionFileError(
+                    path, where, f"more than {checks.MAX_ITEMS} rally points", "keep fewer"
+                )
             lat, lon = _position(path, gwhere, geom)
-            alt = checks.number(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
+            alt = checks.altitude(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
             rally.append((lat, lon, alt))
         else:
-            raise MissionFileError(path, gwhere, f"a {kind} cannot have role {json.dumps(role)}")
+            raise MissionFileError(path, gwhere, f"a {kind} cannot have role {checks.shown(role)}")
     if "start" not in points:
         raise MissionFileError(
             path, "features", 'no start: add a Point feature with "role": "start"'
@@ -151,15 +153,13 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
         goal = points["goal"]
     start = points["start"]
     return Mission(
-        name=str(props.get("name", path.stem)),
+        name=checks.name(path, "properties.name", props.get("name", path.stem[:256])),
         home=start,
         goal=goal,
-        altitude_m=checks.non_negative(
+        altitude_m=checks.flight_altitude(
             path, "properties.altitude_m", props.get("altitude_m", DEFAULT_ALTITUDE_M)
         ),
-        clearance_m=checks.non_negative(
-            path, "properties.clearance_m", props.get("clearance_m", 0.0)
-        ),
+        clearance_m=checks.clearance(path, "properties.clearance_m", props.get("clearance_m", 0.0)),
         fence=tuple(fence),
         no_fly=tuple(no_fly),
         fence_circles=tuple(circles["fence"]),
@@ -242,7 +242,7 @@ def _lonlat(path: Path, where: str, value: Any) -> LatLon:
     """A GeoJSON position ``[lon, lat(, alt)]`` as ``(lat, lon)``."""
     if not isinstance(value, list) or len(value) < 2:
         raise MissionFileError(
-            path, where, f"expected a position [lon, lat], got {json.dumps(value)[:40]}"
+            path, where, f"expected a position [lon, lat], got {checks.shown(value)}"
         )
     return checks.latlon(path, where, value[1], value[0])
 
@@ -251,7 +251,7 @@ def _position(path: Path, where: str, geom: dict[str, Any]) -> LatLon:
     return _lonlat(path, f"{where}.coordinates", geom.get("coordinates"))
 
 
-def _polygon(path: Path, where: str, rings: Any) -> tuple[Ring, list[Ring]]:
+def _polygon(path: Path, where: str, rings: Any, budget: checks.Budget) -> tuple[Ring, list[Ring]]:
     """A GeoJSON polygon (exterior ring, then holes) as ``(exterior, holes)`` of lat/lon rings."""
     rings = checks.array(path, where, rings)
     if not rings:
@@ -259,10 +259,7 @@ def _polygon(path: Path, where: str, rings: Any) -> tuple[Ring, list[Ring]]:
     out = []
     for r, ring in enumerate(rings):
         rwhere = f"{where}[{r}]"
-        pts = [
-            _lonlat(path, f"{rwhere}[{k}]", p)
-            for k, p in enumerate(checks.array(path, rwhere, ring))
-        ]
+        pts = [_lonlat(path, f"{rwhere}[{k}]", p) for k, p in enumerate(budget.ring(rwhere, ring))]
         out.append(checks.ring(path, rwhere, pts))
     outer, holes = out[0], out[1:]
     poly = Polygon(outer, holes)

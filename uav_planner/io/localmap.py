@@ -36,32 +36,36 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
         if key not in doc:
             raise MissionFileError(path, key, f"missing; a local map needs {key!r}")
 
+    budget = checks.Budget(path)
+
+    def xy(where: str, value: Any) -> tuple[float, float]:
+        return checks.pair(path, where, value, checks.MAX_DISTANCE_M)
+
     def geo_ring(where: str, value: Any) -> tuple[tuple[float, float], ...]:
         if not isinstance(value, list):
             raise MissionFileError(path, where, "expected a list of [x, y] vertices")
-        pts = checks.ring(
-            path, where, [checks.pair(path, f"{where}[{i}]", p) for i, p in enumerate(value)]
-        )
+        budget.zone(where, len(value))
+        pts = checks.ring(path, where, [xy(f"{where}[{i}]", p) for i, p in enumerate(value)])
         return tuple((float(a), float(b)) for a, b in frame.to_geo(np.asarray(pts)))
 
     no_fly = doc.get("no_fly", [])
     if not isinstance(no_fly, list):
         raise MissionFileError(path, "no_fly", "expected a list of polygons")
-    start = checks.pair(path, "start", doc["start"])
-    goal = checks.pair(path, "goal", doc["goal"])
+    start = xy("start", doc["start"])
+    goal = xy("goal", doc["goal"])
     home_ll, goal_ll = frame.to_geo(np.asarray([start, goal]))
     return Mission(
-        name=str(doc.get("name", path.stem)),
+        name=checks.name(path, "name", doc.get("name", path.stem[:256])),
         home=(float(home_ll[0]), float(home_ll[1])),
         goal=(float(goal_ll[0]), float(goal_ll[1])),
-        altitude_m=checks.non_negative(
+        altitude_m=checks.flight_altitude(
             path, "altitude_m", doc.get("altitude_m", DEFAULT_ALTITUDE_M)
         ),
-        clearance_m=checks.non_negative(path, "clearance_m", doc.get("clearance_m", 0.0)),
+        clearance_m=checks.clearance(path, "clearance_m", doc.get("clearance_m", 0.0)),
         fence=(geo_ring("fence", doc["fence"]),),
         no_fly=tuple(geo_ring(f"no_fly[{i}]", z) for i, z in enumerate(no_fly)),
         origin=LOCAL_MAP_ORIGIN,
-        category=str(doc.get("category", "")),
+        category=checks.name(path, "category", doc.get("category", "")),
         local_frame=True,
     )
 

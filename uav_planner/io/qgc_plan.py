@@ -174,7 +174,17 @@ def read_plan_items(
     mission_items = [it for _, it in items]
     if flavour is Flavour.ARDUPILOT:
         mission_items.insert(0, home_item(geometry))
-    return mission_items, fence_items(geometry), rally_items(geometry)
+    sets = (mission_items, fence_items(geometry), rally_items(geometry))
+    for kind, its in zip(("mission", "fence", "rally"), sets, strict=True):
+        if len(its) > checks.MAX_ITEMS:
+            raise MissionFileError(
+                path,
+                "geoFence" if kind == "fence" else "mission.items",
+                f"makes {len(its)} {kind} items, more than the {checks.MAX_ITEMS} that MAVLink "
+                "can count",
+                "simplify the polygons or split the mission",
+            )
+    return sets
 
 
 def write_plan(
@@ -269,7 +279,7 @@ def _read(
     items = _items(path, section)
     fence, no_fly, fence_circles, no_fly_circles = _geofence(path, doc)
     base = Mission(
-        name=str(ext.get("name", path.stem)),
+        name=ext.get("name", checks.printable(path.stem, checks.MAX_NAME_CHARS)),
         home=(home_lat, home_lon),
         goal=(home_lat, home_lon),
         altitude_m=DEFAULT_ALTITUDE_M,
@@ -288,7 +298,7 @@ def _read(
 def not_a_plan(path: Path, doc: Any) -> MissionFileError:
     """The error for a JSON document that is not a ``.plan`` (names its ``fileType``)."""
     kind = doc.get("fileType") if isinstance(doc, dict) else None
-    what = f"fileType is {json.dumps(kind)}" if kind is not None else "has no fileType"
+    what = f"fileType is {checks.shown(kind)}" if kind is not None else "has no fileType"
     return MissionFileError(
         path, "fileType", f'{what}, expected "Plan": not a QGroundControl .plan'
     )
@@ -312,7 +322,7 @@ def _home(path: Path, mission: dict[str, Any]) -> tuple[float, float, float]:
     if not isinstance(home, list) or len(home) < 2:
         raise MissionFileError(path, where, "expected [lat, lon, altitude AMSL]")
     lat, lon = checks.latlon(path, where, home[0], home[1])
-    amsl = checks.number(path, f"{where}[2]", home[2]) if len(home) > 2 else 0.0
+    amsl = checks.altitude(path, f"{where}[2]", home[2]) if len(home) > 2 else 0.0
     return lat, lon, amsl
 
 
@@ -325,15 +335,18 @@ def _extension(path: Path, doc: dict[str, Any]) -> dict[str, Any]:
         raise MissionFileError(path, EXTENSION_KEY, "must be an object")
     out: dict[str, Any] = {}
     if "name" in ext:
-        out["name"] = str(ext["name"])
+        out["name"] = checks.name(path, f"{EXTENSION_KEY}.name", ext["name"])
     if ext.get("goal") is not None:
         goal = ext["goal"]
         if not isinstance(goal, list) or len(goal) < 2:
             raise MissionFileError(path, f"{EXTENSION_KEY}.goal", "expected [lat, lon]")
         out["goal"] = checks.latlon(path, f"{EXTENSION_KEY}.goal", goal[0], goal[1])
-    for key in ("altitude_m", "clearance_m"):
-        if ext.get(key) is not None:
-            out[key] = checks.non_negative(path, f"{EXTENSION_KEY}.{key}", ext[key])
+    if ext.get("altitude_m") is not None:
+        where = f"{EXTENSION_KEY}.altitude_m"
+        out["altitude_m"] = checks.flight_altitude(path, where, ext["altitude_m"])
+    if ext.get("clearance_m") is not None:
+        where = f"{EXTENSION_KEY}.clearance_m"
+        out["clearance_m"] = checks.clearance(path, where, ext["clearance_m"])
     return out
 
 
@@ -343,13 +356,14 @@ def _param(path: Path, where: str, value: Any) -> float:
         return math.nan
     if isinstance(value, float) and math.isnan(value):
         return math.nan
-    return checks.number(path, where, value)
+    return checks.float32(path, where, checks.number(path, where, value))
 
 
 def _items(path: Path, mission: dict[str, Any]) -> list[tuple[int, MissionItem]]:
     """``(index in mission.items, item)`` for every SimpleItem."""
     out: list[tuple[int, MissionItem]] = []
-    for i, raw in enumerate(checks.array(path, "mission.items", mission.get("items", []))):
+    raws = checks.array(path, "mission.items", mission.get("items", []), checks.MAX_ITEMS)
+    for i, raw in enumerate(raws):
         where = f"mission.items[{i}]"
         if not isinstance(raw, dict):
             raise MissionFileError(path, where, "must be an object")
@@ -359,8 +373,8 @@ def _items(path: Path, mission: dict[str, Any]) -> list[tuple[int, MissionItem]]
                 "%s: %s: skipping %s item %s (only SimpleItems are read)",
                 path,
                 where,
-                kind,
-                raw.get("complexItemType", ""),
+                checks.printable(str(kind)),
+                checks.printable(str(raw.get("complexItemType", ""))),
             )
             continue
         out.append((i, _simple(path, where, raw)))
@@ -368,11 +382,12 @@ def _items(path: Path, mission: dict[str, Any]) -> list[tuple[int, MissionItem]]
 
 
 def _simple(path: Path, where: str, raw: dict[str, Any]) -> MissionItem:
-    for key in ("command", "frame"):
-        value = raw.get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise MissionFileError(path, f"{where}.{key}", "missing or not a non-negative integer")
-    command, frame = int(raw["command"]), int(raw["frame"])
+    command = checks.integer(
+        path, f"{where}.command", raw.get("command"), checks.COMMAND_RANGE, "MAV_CMD id"
+    )
+    frame = checks.integer(
+        path, f"{where}.frame", raw.get("frame"), checks.FRAME_RANGE, "MAV_FRAME id"
+    )
     params = raw.get("params")
     if not isinstance(params, list) or len(params) != 7:
         raise MissionFileError(path, f"{where}.params", "expected a list of 7 values")
@@ -386,10 +401,14 @@ def _simple(path: Path, where: str, raw: dict[str, Any]) -> MissionItem:
             lat, lon = checks.latlon(path, f"{where}.params", p[4], p[5])
             x, y = deg_e7(lat), deg_e7(lon)
         frame = _ITEM_FRAME.get(frame, frame)
+        if not math.isnan(p[6]):
+            checks.altitude(path, f"{where}.params[6]", p[6])
     elif frame == Frame.MISSION:
         # x/y are plain integers here, as MAVSDK reads them.
-        x = 0 if math.isnan(p[4]) else int(p[4])
-        y = 0 if math.isnan(p[5]) else int(p[5])
+        x, y = (
+            0 if math.isnan(v) else checks.integer(path, w, int(v), checks.INT32_RANGE, "int32")
+            for v, w in ((p[4], f"{where}.params[4]"), (p[5], f"{where}.params[5]"))
+        )
     else:
         raise MissionFileError(
             path, f"{where}.frame", f"frame {frame} is not supported (global or mission frames)"
@@ -425,22 +444,22 @@ def _geofence(
         raise MissionFileError(path, "geoFence", "must be an object")
     rings: dict[bool, list[Ring]] = {True: [], False: []}
     circles: dict[bool, list[GeoCircle]] = {True: [], False: []}
+    budget = checks.Budget(path)
     for i, poly in enumerate(checks.array(path, "geoFence.polygons", fence.get("polygons", []))):
         where = f"geoFence.polygons[{i}]"
         inclusion = _inclusion(path, where, poly)
-        pts = checks.array(path, f"{where}.polygon", poly.get("polygon"))
+        pts = budget.ring(f"{where}.polygon", poly.get("polygon"))
         latlons = [_latlon_pair(path, f"{where}.polygon[{k}]", v) for k, v in enumerate(pts)]
         rings[inclusion].append(checks.ring(path, where, latlons))
     for i, circ in enumerate(checks.array(path, "geoFence.circles", fence.get("circles", []))):
         where = f"geoFence.circles[{i}]"
         inclusion = _inclusion(path, where, circ)
+        budget.zone(where)
         body = circ.get("circle")
         if not isinstance(body, dict):
             raise MissionFileError(path, f"{where}.circle", "missing {center, radius}")
         center = _latlon_pair(path, f"{where}.circle.center", body.get("center"))
-        radius = checks.number(path, f"{where}.circle.radius", body.get("radius"))
-        if radius <= 0:
-            raise MissionFileError(path, f"{where}.circle.radius", f"is {radius:g}, must be > 0")
+        radius = checks.radius(path, f"{where}.circle.radius", body.get("radius"))
         circles[inclusion].append(GeoCircle(center, radius))
     return tuple(rings[True]), tuple(rings[False]), tuple(circles[True]), tuple(circles[False])
 
@@ -456,7 +475,7 @@ def _inclusion(path: Path, where: str, entry: Any) -> bool:
 
 def _latlon_pair(path: Path, where: str, value: Any) -> LatLon:
     if not isinstance(value, list) or len(value) < 2:
-        raise MissionFileError(path, where, f"expected [lat, lon], got {json.dumps(value)[:40]}")
+        raise MissionFileError(path, where, f"expected [lat, lon], got {checks.shown(value)}")
     return checks.latlon(path, where, value[0], value[1])
 
 
@@ -467,10 +486,11 @@ def _rally(path: Path, doc: dict[str, Any]) -> tuple[tuple[float, float, float],
     if not isinstance(rally, dict):
         raise MissionFileError(path, "rallyPoints", "must be an object")
     out = []
-    for i, p in enumerate(checks.array(path, "rallyPoints.points", rally.get("points", []))):
+    points = checks.array(path, "rallyPoints.points", rally.get("points", []), checks.MAX_ITEMS)
+    for i, p in enumerate(points):
         where = f"rallyPoints.points[{i}]"
         lat, lon = _latlon_pair(path, where, p)
-        alt = checks.number(path, f"{where}[2]", p[2]) if len(p) > 2 else 0.0
+        alt = checks.altitude(path, f"{where}[2]", p[2]) if len(p) > 2 else 0.0
         out.append((lat, lon, alt))
     return tuple(out)
 

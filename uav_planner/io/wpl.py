@@ -15,13 +15,17 @@ from pathlib import Path
 
 from ..errors import MissionFileError
 from ..mission import MissionItem
-from ..vocabulary import FENCE_COMMANDS, Command, MissionType, position_scale
+from ..vocabulary import FENCE_COMMANDS, Command, Frame, MissionType, position_scale
+from . import checks
 from .atomic import write_text
-from .checks import read_text
 
 HEADER = "QGC WPL 110"
 _ACCEPTED_HEADERS = ("QGC WPL 110", "QGC WPL 100", "QGC WPL PB 110")
-_INT32 = 2**31
+_GLOBAL_FRAMES = frozenset(
+    {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_INT,
+     Frame.GLOBAL_RELATIVE_ALT_INT, Frame.GLOBAL_TERRAIN_ALT_INT}
+)  # fmt: skip
+"""Frames whose z is an altitude in metres."""
 
 
 def _num(value: float, decimals: int) -> str:
@@ -102,10 +106,13 @@ def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionI
     ------
     MissionFileError
         Missing file, wrong header, a malformed line (naming the line and column), items out of
-        sequence, or mixed item types.
+        sequence, mixed item types, or a value that MAVLink cannot carry (a command above
+        65 535, a frame above 255, a parameter beyond float32, x/y beyond int32) or out of the
+        limits of :mod:`uav_planner.io.checks` (an altitude beyond ±10 km, more than 65 535
+        items).
     """
     path = Path(path)
-    lines = read_text(path).splitlines()
+    lines = checks.read_text(path).splitlines()
     if not lines or lines[0].strip() not in _ACCEPTED_HEADERS:
         first = lines[0].strip()[:40] if lines else ""
         raise MissionFileError(
@@ -120,6 +127,10 @@ def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionI
         if line.strip() and not line.lstrip().startswith("#")
     ]
     parsed: list[tuple[int, int, int, list[float], float, float, float, bool]] = []
+    if len(rows) > checks.MAX_ITEMS:
+        raise MissionFileError(
+            path, "", f"has {len(rows)} items, more than the {checks.MAX_ITEMS} MAVLink can count"
+        )
     for n, cols in rows:
         where = f"line {n}"
         if len(cols) != 12:
@@ -137,25 +148,36 @@ def read_wpl(path: str | Path, mission_type: int | None = None) -> list[MissionI
             raise MissionFileError(path, where, "params, x, y and z must be numbers") from None
         if seq != len(parsed):
             raise MissionFileError(path, where, f"item number {seq}, expected {len(parsed)}")
+        checks.integer(path, f"{where} frame", frame, checks.FRAME_RANGE, "MAV_FRAME id")
+        checks.integer(path, f"{where} command", command, checks.COMMAND_RANGE, "MAV_CMD id")
+        for k, v in enumerate(p[:4]):
+            if math.isinf(v):
+                raise MissionFileError(path, f"{where} param{k + 1}", f"is {v}, not a number")
+            checks.float32(path, f"{where} param{k + 1}", v)
         for name, v in (("x/lat", p[4]), ("y/lon", p[5]), ("z/alt", p[6])):
             if not math.isfinite(v):
                 raise MissionFileError(path, where, f"{name} is {v}, not a finite number")
+        if frame in _GLOBAL_FRAMES:
+            checks.altitude(path, f"{where} z/alt", p[6])
+        else:
+            checks.float32(path, f"{where} z", p[6])
+        scale = position_scale(frame)
+        for name, v in (("x/lat", p[4]), ("y/lon", p[5])):
+            if not abs(v * scale) < 2**31 - 1:
+                raise MissionFileError(
+                    path, where, f"item {seq}: {name} {v:g} is out of the int32 range"
+                )
         parsed.append((seq, frame, command, p[:4], p[4], p[5], p[6], bool(autocontinue)))
     mt = _infer_type(path, [r[2] for r in parsed]) if mission_type is None else mission_type
     items: list[MissionItem] = []
-    for (seq, frame, command, params, x, y, z, autocontinue), (n, _) in zip(
-        parsed, rows, strict=True
-    ):
+    for _seq, frame, command, params, x, y, z, autocontinue in parsed:
         scale = position_scale(frame)
-        xi, yi = round(x * scale), round(y * scale)
-        if not (-_INT32 <= xi < _INT32 and -_INT32 <= yi < _INT32):
-            raise MissionFileError(path, f"line {n}", f"item {seq}: x/y out of the int32 range")
         items.append(
             MissionItem(
                 command=command,
                 frame=frame,
-                x=xi,
-                y=yi,
+                x=round(x * scale),
+                y=round(y * scale),
                 z=z,
                 param1=params[0],
                 param2=params[1],
