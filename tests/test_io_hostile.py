@@ -175,6 +175,10 @@ RADIUS: dict[str, Key] = {
     "plan": ("geoFence", "circles", 0, "circle", "radius"),
     "geojson": ("features", 4, "properties", "radius_m"),
 }
+SPAN: dict[str, Key] = {
+    "plan": ("geoFence", "polygons", 1, "polygon", 1, 0),
+    "geojson": ("features", 1, "geometry", "coordinates", 0, 1, 1),
+}
 TERMINAL = ["\x1b[2J", "\x1b]0;owned\x07", "\n", "\r", "\x00", "\x9b", "\u202e", "\ud800", "\udfff"]
 """What a terminal acts on, or what cannot be encoded: escapes, newlines, NUL, a bidi override,
 lone surrogates."""
@@ -281,6 +285,8 @@ def hostile_cases(seed: int) -> list[Case]:
         n = checks.MAX_VERTICES + 1 + rng.randint(0, 1000)
         add("vertices", _text(_many_vertices(ext, n)), "vertices")
         add("zones", _text(_many_zones(ext, checks.MAX_ZONES + rng.randint(0, 100))), "zones")
+        if ext in SPAN:  # a vertex at a far latitude (a 0 typed for a coordinate)
+            add("span", _text(_set(doc, SPAN[ext], rng.uniform(-60, 30))), "1000 km limit")
         if ext in RADIUS:
             add("radius", _text(_set(doc, RADIUS[ext], _big(rng, 6.1))), "radius")
         if ext == "json":

@@ -71,11 +71,12 @@ def load_mission(
         mission = replace(
             mission, altitude_m=checks.flight_altitude(path, "--altitude", altitude_m)
         )
+    checks.span(path, mission)
     try:
         Workspace.from_mission(mission).mission_query(mission)
     except MissionError as e:
         raise MissionFileError.wrap(path, e) from None
-    checks.extent(path, mission)
+    checks.reach(path, mission)
     return mission
 
 

@@ -1,7 +1,6 @@
-"""Field checks shared by the mission readers: each failure is a MissionFileError naming the file,
-the field and the fix.
+"""Field checks and limits shared by the mission readers.
 
-The limits below bound what a file may ask for, so that every file is read in bounded time and
+Each failure is a MissionFileError naming the file, the field and the fix. The limits below bound what a file may ask for, so that every file is read in bounded time and
 memory and every value it holds can be packed into a MAVLink message (the README's "Mission
 files" section lists them).
 """
@@ -16,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from shapely.geometry import MultiPoint, Polygon
 from shapely.validation import explain_validity
 
@@ -44,7 +44,8 @@ MAX_ALTITUDE_M = 10_000.0
 
 MAX_DISTANCE_M = 1_000_000.0
 """Largest horizontal distance, metres (1000 km): circle radii, the clearance, local-map
-coordinates, and how far any vertex, circle, start, goal or rally point lies from the origin."""
+coordinates, the span of the fence, no-fly zones and circles together, and how far the start,
+goal and rally points lie from the origin."""
 
 MAX_NAME_CHARS = 256
 """Longest mission name or category, characters."""
@@ -67,7 +68,7 @@ _INT_DIGITS = 18
 
 
 def printable(text: str, limit: int = 40) -> str:
-    """Escape what a terminal would act on and cut a text short, for messages.
+    r"""Escape what a terminal would act on and cut a text short, for messages.
 
     Parameters
     ----------
@@ -142,8 +143,10 @@ def read_bytes(path: Path) -> bytes:
 
 
 def read_text(path: Path) -> str:
-    """A UTF-8 text file's content; a missing, unreadable or oversized file is a
-    MissionFileError."""
+    """Read a UTF-8 text file.
+
+    A missing, unreadable, oversized or non-UTF-8 file is a MissionFileError.
+    """
     try:
         return read_bytes(path).decode("utf-8")
     except UnicodeDecodeError as e:
@@ -172,8 +175,10 @@ def _depth(doc: Any) -> int:
 
 
 def read_json(path: Path) -> Any:
-    """Parse a JSON file; a missing, empty, malformed, oversized or too deep file is a
-    MissionFileError."""
+    """Parse a JSON file.
+
+    A missing, empty, malformed, oversized or too deeply nested file is a MissionFileError.
+    """
     text = read_text(path)
     if not text.strip():
         raise MissionFileError(
@@ -300,8 +305,10 @@ def latlon(path: Path, where: str, lat: Any, lon: Any) -> tuple[float, float]:
 
 
 class Budget:
-    """Counts a file's zones and vertices as they are read, against :data:`MAX_ZONES` and
-    :data:`MAX_VERTICES`, so that an oversized file is refused before its polygons are built.
+    """Counts of a file's zones and vertices as they are read, against the limits.
+
+    :data:`MAX_ZONES` and :data:`MAX_VERTICES` refuse an oversized file before its polygons are
+    built.
 
     Parameters
     ----------
@@ -368,33 +375,60 @@ def ring(path: Path, where: str, pts: list[tuple[float, float]]) -> tuple[tuple[
     return tuple(pts)
 
 
-def extent(path: Path, mission: Mission) -> None:
-    """Raise unless every vertex, circle, start, goal and rally point lies within
-    :data:`MAX_DISTANCE_M` of the mission's origin."""
+def span(path: Path, mission: Mission) -> None:
+    """Raise unless the fence, the no-fly zones and the circles fit in a square of 1000 km.
+
+    The side is :data:`MAX_DISTANCE_M`; this is checked before the workspace is built, as its cost
+    grows with the area.
+    """
     frame = LocalFrame(*mission.frame_origin)
-    named: list[tuple[str, list[tuple[float, float]], float]] = [
-        ("start", [mission.home], 0.0),
-        ("goal", [mission.goal], 0.0),
-    ]
+    boxes: list[tuple[str, NDArray[np.float64]]] = []
     for kind, rings in (("fence", mission.fence), ("no_fly", mission.no_fly)):
-        named += [(f"{kind}[{i}]", list(r), 0.0) for i, r in enumerate(rings)]
+        for i, ring in enumerate(rings):
+            xy = frame.to_local(np.asarray(ring, dtype=np.float64))
+            boxes.append((f"{kind}[{i}]", np.concatenate([xy.min(0), xy.max(0)])))
     for kind, circles in (
         ("fence_circles", mission.fence_circles),
         ("no_fly_circles", mission.no_fly_circles),
     ):
-        named += [(f"{kind}[{i}]", [c.center], c.radius_m) for i, c in enumerate(circles)]
-    named += [(f"rally[{i}]", [(p[0], p[1])], 0.0) for i, p in enumerate(mission.rally)]
-    points = np.array([p for _, pts, _ in named for p in pts], dtype=np.float64)
-    reach = np.hypot(*frame.to_local(points).T)
-    start = 0
-    for where, pts, r in named:
-        far = float(reach[start : start + len(pts)].max()) + r
-        start += len(pts)
-        if not far <= MAX_DISTANCE_M:
+        for i, c in enumerate(circles):
+            x, y = frame.point_to_local(c.center)
+            r = c.radius_m
+            boxes.append((f"{kind}[{i}]", np.array([x - r, y - r, x + r, y + r])))
+    if not boxes:
+        return
+    b = np.array([box for _, box in boxes])
+    size = float(max(b[:, 2].max() - b[:, 0].min(), b[:, 3].max() - b[:, 1].min()))
+    if size <= MAX_DISTANCE_M:
+        return
+    own = np.maximum(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1])
+    k = int(own.argmax())
+    where, what = boxes[k][0], f"spans {own[k] / 1000:.0f} km"
+    if own[k] <= MAX_DISTANCE_M:
+        where, what = "", f"the fence, no-fly zones and circles span {size / 1000:.0f} km"
+    raise MissionFileError(
+        path,
+        where,
+        f"{what}, more than the {MAX_DISTANCE_M / 1000:g} km limit",
+        "check the coordinates (a latitude or longitude of 0?), or split the mission",
+    )
+
+
+def reach(path: Path, mission: Mission) -> None:
+    """Raise unless the start, goal and rally points lie within 1000 km of the origin.
+
+    The distance is :data:`MAX_DISTANCE_M`.
+    """
+    frame = LocalFrame(*mission.frame_origin)
+    named = [("start", mission.home), ("goal", mission.goal)]
+    named += [(f"rally[{i}]", (p[0], p[1])) for i, p in enumerate(mission.rally)]
+    far = np.hypot(*frame.to_local(np.array([p for _, p in named], dtype=np.float64)).T)
+    for (where, _), d in zip(named, far, strict=True):
+        if not d <= MAX_DISTANCE_M:
             raise MissionFileError(
                 path,
                 where,
-                f"reaches {far / 1000:.0f} km from the origin, more than the "
+                f"lies {d / 1000:.0f} km from the origin, more than the "
                 f"{MAX_DISTANCE_M / 1000:g} km limit",
-                "check the coordinates, or split the mission",
+                "check the coordinates",
             )

@@ -170,6 +170,7 @@ def read_plan_items(
     if not is_plan(doc):
         raise not_a_plan(path, doc)
     geometry, _, items = _read(path, doc)
+    checks.span(path, geometry)
     _check_route(path, geometry, items)
     mission_items = [it for _, it in items]
     if flavour is Flavour.ARDUPILOT:
