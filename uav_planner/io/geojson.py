@@ -73,20 +73,18 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
     props = doc.get("properties") or {}
     if not isinstance(props, dict):
         raise MissionFileError(path, "properties", "must be an object")
-    parts = _Parts()
+    parts = _Parts(checks.Budget(path))
     for i, feature in enumerate(features):
         _read_feature(path, f"features[{i}]", feature, parts)
     start, goal = _start_goal(path, parts.points, goal)
     return Mission(
-        name=str(props.get("name", path.stem)),
+        name=checks.name(path, "properties.name", props.get("name", path.stem[:256])),
         home=start,
         goal=goal,
-        altitude_m=checks.non_negative(
+        altitude_m=checks.flight_altitude(
             path, "properties.altitude_m", props.get("altitude_m", DEFAULT_ALTITUDE_M)
         ),
-        clearance_m=checks.non_negative(
-            path, "properties.clearance_m", props.get("clearance_m", 0.0)
-        ),
+        clearance_m=checks.clearance(path, "properties.clearance_m", props.get("clearance_m", 0.0)),
         fence=tuple(parts.fence),
         no_fly=tuple(parts.no_fly),
         fence_circles=tuple(parts.circles["fence"]),
@@ -100,6 +98,7 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
 class _Parts:
     """What a mission file's features add up to, in file order (lat/lon degrees, metres)."""
 
+    budget: checks.Budget
     fence: list[Ring] = field(default_factory=list)
     no_fly: list[Ring] = field(default_factory=list)
     circles: dict[str, list[GeoCircle]] = field(default_factory=lambda: {"fence": [], "no-fly": []})
@@ -125,14 +124,14 @@ def _read_feature(path: Path, where: str, feature: Any, parts: _Parts) -> None:
     geom = feature.get("geometry")
     if not isinstance(geom, dict) or not isinstance(geom.get("type"), str):
         raise MissionFileError(path, f"{where}.geometry", "missing or without a type")
-    kind = geom["type"]
+    kind = checks.printable(geom["type"])
     gwhere = f"{where}.geometry"
     if role not in _ROLES:
         if kind in ("Polygon", "MultiPolygon"):
             raise MissionFileError(
                 path,
                 f"{where}.properties.role",
-                f'is {json.dumps(role)}; a polygon needs role "fence" or "no-fly"',
+                f'is {checks.shown(role)}; a polygon needs role "fence" or "no-fly"',
             )
         log.debug("%s: %s: ignoring a %s with role %r", path, where, kind, role)
         return
@@ -140,16 +139,21 @@ def _read_feature(path: Path, where: str, feature: Any, parts: _Parts) -> None:
         _read_polygons(path, gwhere, role, geom, parts)
     elif kind == "Point" and role in ("fence", "no-fly"):
         parts.circles[role].append(_circle(path, where, role, fprops, geom))
+        parts.budget.zone(where)
     elif kind == "Point" and role in ("start", "goal"):
         if role in parts.points:
             raise MissionFileError(path, where, f"a second {role} Point; give exactly one")
         parts.points[role] = _position(path, gwhere, geom)
     elif kind == "Point" and role == "rally":
+        if len(parts.rally) == checks.MAX_ITEMS:
+            raise MissionFileError(
+                path, where, f"more than {checks.MAX_ITEMS} rally points", "keep fewer"
+            )
         lat, lon = _position(path, gwhere, geom)
-        alt = checks.number(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
+        alt = checks.altitude(path, f"{where}.properties.alt_m", fprops.get("alt_m", 0.0))
         parts.rally.append((lat, lon, alt))
     else:
-        raise MissionFileError(path, gwhere, f"a {kind} cannot have role {json.dumps(role)}")
+        raise MissionFileError(path, gwhere, f"a {kind} cannot have role {checks.shown(role)}")
 
 
 def _read_polygons(path: Path, gwhere: str, role: str, geom: dict[str, Any], parts: _Parts) -> None:
@@ -164,7 +168,7 @@ def _read_polygons(path: Path, gwhere: str, role: str, geom: dict[str, Any], par
         polygons = checks.array(path, f"{gwhere}.coordinates", geom.get("coordinates"))
     for k, rings in enumerate(polygons):
         pwhere = f"{gwhere}.coordinates" + (f"[{k}]" if kind == "MultiPolygon" else "")
-        outer, holes = _polygon(path, pwhere, rings)
+        outer, holes = _polygon(path, pwhere, rings, parts.budget)
         if role == "fence":
             parts.fence.append(outer)
             parts.no_fly.extend(holes)
@@ -187,9 +191,7 @@ def _circle(
         raise MissionFileError(
             path, f"{where}.properties.radius_m", f"a {role} Point needs a radius_m"
         )
-    radius = checks.number(path, f"{where}.properties.radius_m", fprops["radius_m"])
-    if radius <= 0:
-        raise MissionFileError(path, f"{where}.properties.radius_m", f"is {radius:g}, must be > 0")
+    radius = checks.radius(path, f"{where}.properties.radius_m", fprops["radius_m"])
     return GeoCircle(_position(path, f"{where}.geometry", geom), radius)
 
 
@@ -283,7 +285,7 @@ def _lonlat(path: Path, where: str, value: Any) -> LatLon:
     """A GeoJSON position ``[lon, lat(, alt)]`` as ``(lat, lon)``."""
     if not isinstance(value, list) or len(value) < 2:
         raise MissionFileError(
-            path, where, f"expected a position [lon, lat], got {json.dumps(value)[:40]}"
+            path, where, f"expected a position [lon, lat], got {checks.shown(value)}"
         )
     return checks.latlon(path, where, value[1], value[0])
 
@@ -292,7 +294,7 @@ def _position(path: Path, where: str, geom: dict[str, Any]) -> LatLon:
     return _lonlat(path, f"{where}.coordinates", geom.get("coordinates"))
 
 
-def _polygon(path: Path, where: str, rings: Any) -> tuple[Ring, list[Ring]]:
+def _polygon(path: Path, where: str, rings: Any, budget: checks.Budget) -> tuple[Ring, list[Ring]]:
     """A GeoJSON polygon (exterior ring, then holes) as ``(exterior, holes)`` of lat/lon rings."""
     rings = checks.array(path, where, rings)
     if not rings:
@@ -300,10 +302,7 @@ def _polygon(path: Path, where: str, rings: Any) -> tuple[Ring, list[Ring]]:
     out = []
     for r, ring in enumerate(rings):
         rwhere = f"{where}[{r}]"
-        pts = [
-            _lonlat(path, f"{rwhere}[{k}]", p)
-            for k, p in enumerate(checks.array(path, rwhere, ring))
-        ]
+        pts = [_lonlat(path, f"{rwhere}[{k}]", p) for k, p in enumerate(budget.ring(rwhere, ring))]
         out.append(checks.ring(path, rwhere, pts))
     outer, holes = out[0], out[1:]
     poly = Polygon(outer, holes)
