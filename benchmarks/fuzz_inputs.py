@@ -196,7 +196,77 @@ def _deep(rng: random.Random) -> Any:
     return Raw('{"a":' * depth + "1" + "}" * depth)
 
 
+def _mutate_value(rng: random.Random, doc: Any, kind: str, place: Callable[[Any], Any]) -> bool:
+    """Apply a value mutation of ``kind`` somewhere in ``doc``; False if it has nowhere to go."""
+    slots = _slots(doc)
+    numeric = [(c, k) for c, k in slots if isinstance(c[k], int | float)]
+    strings = [(c, k) for c, k in slots if isinstance(c[k], str)]
+    dicts = [c for c, _ in slots if isinstance(c, dict)] or [doc]
+    if kind in ("extreme", "nan") and numeric:
+        c, k = rng.choice(numeric)
+        c[k] = place(
+            _extreme(rng)
+            if kind == "extreme"
+            else rng.choice([math.nan, math.inf, -math.inf, "NaN", "nan", "Infinity", "inf"])
+        )
+    elif kind == "swap" and slots:
+        c, k = rng.choice(slots)
+        c[k] = _swap(rng)
+    elif kind == "deep" and slots:
+        c, k = rng.choice(slots)
+        c[k] = place(_deep(rng))
+    elif kind == "string":
+        if strings:
+            c, k = rng.choice(strings)
+            c[k] = _weird_string(rng)
+        elif isinstance(doc, dict):
+            doc["name"] = _weird_string(rng)
+    elif kind == "huge":
+        target = rng.choice(strings) if strings else None
+        text = rng.choice(["A", "\x1b", "\ud800", "é"]) * rng.choice([300, 10**5, 10**6])
+        if target:
+            target[0][target[1]] = text
+        elif isinstance(doc, dict):
+            doc["name"] = text
+    elif kind == "missing":
+        d = rng.choice(dicts)
+        if d:
+            del d[rng.choice(list(d))]
+    elif kind == "extra":
+        d = rng.choice(dicts)
+        d[rng.choice(["extra", "type", "frame", "fileType", "role", _weird_string(rng)])] = _swap(
+            rng
+        )
+    else:
+        return False
+    return True
+
+
+def _mutate_ring(rng: random.Random, ring: list[Any], kind: str) -> None:
+    """Make ``ring`` degenerate, self-crossing, or (any other kind) repeat some of its vertices."""
+    if kind == "degenerate":
+        choice = rng.randrange(4)
+        if choice == 0:
+            del ring[rng.randint(0, 2) :]
+        elif choice == 1:
+            ring[:] = [copy.deepcopy(ring[0]) for _ in ring]
+        elif choice == 2:  # collinear
+            a, b = ring[0], ring[1]
+            ring[:] = [[a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])] for t in
+                       (0, 0.5, 1, 2, 3)]  # fmt: skip
+        else:  # a sliver
+            ring[2] = [ring[0][0] + 1e-12, ring[0][1]]
+    elif kind == "crossing":
+        i, j = rng.sample(range(len(ring)), 2)
+        ring[i], ring[j] = ring[j], ring[i]
+    else:
+        for _ in range(rng.randint(1, 5)):
+            i = rng.randrange(len(ring))
+            ring.insert(i, copy.deepcopy(ring[i]))
+
+
 def _mutate_json(rng: random.Random, doc: Any) -> str:
+    """One to three mutations of a parsed JSON document, serialised (raw text spliced in)."""
     raws: list[Raw] = []
 
     def place(value: Any) -> Any:
@@ -206,71 +276,13 @@ def _mutate_json(rng: random.Random, doc: Any) -> str:
         return value
 
     for _ in range(rng.choice([1, 1, 1, 2, 3])):
-        slots = _slots(doc)
-        numeric = [(c, k) for c, k in slots if isinstance(c[k], int | float)]
-        strings = [(c, k) for c, k in slots if isinstance(c[k], str)]
-        dicts = [c for c, _ in slots if isinstance(c, dict)] or [doc]
         rings = _rings(doc)
         kind = rng.choice(
             ["extreme", "extreme", "swap", "deep", "string", "missing", "extra", "nan",
              "degenerate", "crossing", "duplicate", "huge"]
         )  # fmt: skip
-        if kind in ("extreme", "nan") and numeric:
-            c, k = rng.choice(numeric)
-            c[k] = place(
-                _extreme(rng)
-                if kind == "extreme"
-                else rng.choice([math.nan, math.inf, -math.inf, "NaN", "nan", "Infinity", "inf"])
-            )
-        elif kind == "swap" and slots:
-            c, k = rng.choice(slots)
-            c[k] = _swap(rng)
-        elif kind == "deep" and slots:
-            c, k = rng.choice(slots)
-            c[k] = place(_deep(rng))
-        elif kind == "string":
-            if strings:
-                c, k = rng.choice(strings)
-                c[k] = _weird_string(rng)
-            elif isinstance(doc, dict):
-                doc["name"] = _weird_string(rng)
-        elif kind == "huge":
-            target = rng.choice(strings) if strings else None
-            text = rng.choice(["A", "\x1b", "\ud800", "é"]) * rng.choice([300, 10**5, 10**6])
-            if target:
-                target[0][target[1]] = text
-            elif isinstance(doc, dict):
-                doc["name"] = text
-        elif kind == "missing":
-            d = rng.choice(dicts)
-            if d:
-                del d[rng.choice(list(d))]
-        elif kind == "extra":
-            d = rng.choice(dicts)
-            d[rng.choice(["extra", "type", "frame", "fileType", "role", _weird_string(rng)])] = (
-                _swap(rng)
-            )
-        elif rings:
-            ring = rng.choice(rings)
-            if kind == "degenerate":
-                choice = rng.randrange(4)
-                if choice == 0:
-                    del ring[rng.randint(0, 2) :]
-                elif choice == 1:
-                    ring[:] = [copy.deepcopy(ring[0]) for _ in ring]
-                elif choice == 2:  # collinear
-                    a, b = ring[0], ring[1]
-                    ring[:] = [[a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])] for t in
-                               (0, 0.5, 1, 2, 3)]  # fmt: skip
-                else:  # a sliver
-                    ring[2] = [ring[0][0] + 1e-12, ring[0][1]]
-            elif kind == "crossing":
-                i, j = rng.sample(range(len(ring)), 2)
-                ring[i], ring[j] = ring[j], ring[i]
-            else:
-                for _ in range(rng.randint(1, 5)):
-                    i = rng.randrange(len(ring))
-                    ring.insert(i, copy.deepcopy(ring[i]))
+        if not _mutate_value(rng, doc, kind, place) and rings:
+            _mutate_ring(rng, rng.choice(rings), kind)
     text = json.dumps(doc, indent=rng.choice([None, 1]))
     for raw in raws:
         text = text.replace(f'"{raw.mark}"', raw.text)

@@ -15,6 +15,7 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
+from ._jit_cache import drop_stale_cache
 from .errors import (
     ActionError,
     ActionResult,
@@ -37,6 +38,9 @@ from .vocabulary import Autopilot, Command, Frame, MissionType
 
 if TYPE_CHECKING:
     from .mavlink.client import Vehicle, connect
+
+# Before any JIT-compiled kernel is loaded from numba's cache (nothing runs one on import).
+drop_stale_cache()
 
 __all__ = [
     "RECIPES",
