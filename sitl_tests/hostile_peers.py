@@ -1,5 +1,6 @@
-"""Hostile vehicles for the client's tests: pymavlink on a 127.0.0.1 UDP socket, each one looking
-like a vehicle and misbehaving in one way.
+"""Hostile vehicles for the client's tests, each misbehaving in one way.
+
+Each peer is pymavlink on a 127.0.0.1 UDP socket, looking like a vehicle.
 
 A peer listens on a free port (the client connects with :attr:`HostilePeer.url`), learns the
 ground station's address from its datagrams, sends a heartbeat every 0.2 s and answers by

@@ -1,5 +1,7 @@
-"""Hostile vehicles: whatever the peer sends, upload and download end within their overall
-timeout with a typed error naming what the peer did, and a normal upload goes through afterwards.
+"""Hostile vehicles: every upload and download ends in time, with a typed error.
+
+Whatever the peer sends, upload and download end within their overall timeout with a typed error
+naming what the peer did, and a normal upload goes through afterwards.
 
 Each test runs under an alarm, so that a client that hangs fails the test instead of stalling the
 suite.
