@@ -24,7 +24,7 @@ import logging
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import TracebackType
 from typing import Any
 
@@ -372,124 +372,15 @@ class Vehicle:
         progress: Progress | None,
         end: float,
     ) -> None:
+        """Send ``items`` (MISSION_COUNT, then each item as asked) and wait for the accepting ACK.
+
+        ``end`` is the monotonic time by which the transfer must end; :class:`_Upload` does the
+        work.
+        """
         n = len(items)
         if n > 0xFFFF:
             raise MavlinkError(MavlinkResult.PROTOCOL, call, f"{n} items is more than 65535")
-        link = self._link
-        started = time.monotonic()
-        limit = self.repeat_limit
-
-        def send_count() -> None:
-            link.mav.mission_count_send(*self.target, n, mt)
-
-        def fail(error: MavlinkError) -> MavlinkError:
-            self._cancel(mt)
-            return error
-
-        def misbehaved(what: str) -> MavlinkError:
-            return fail(MavlinkError(MavlinkResult.PROTOCOL, call, f"the vehicle {what}"))
-
-        send_count()
-        highest = -1  # the highest item number sent so far
-        tries_left = self.retries
-        step_end = time.monotonic() + self.step_timeout_s
-        # Answers since the last progress that did not move the transfer on, and all of them.
-        repeats: dict[int, int] = {}
-        past_end = stale_acks = 0
-        totals = {"repeated requests": 0, "requests past the end": 0, "early ACKs": 0}
-
-        def waiting_for() -> str:
-            return "MISSION_ACK" if highest == n - 1 else f"request for item {highest + 1}"
-
-        def next_step() -> str:
-            return (
-                "sending its MISSION_ACK" if highest == n - 1 else f"asking for item {highest + 1}"
-            )
-
-        def chatter() -> str:
-            seen = ", ".join(f"{k} {what}" for what, k in totals.items() if k)
-            return f" (meanwhile the vehicle sent {seen})" if seen else ""
-
-        while True:
-            now = time.monotonic()
-            if now >= end:
-                raise fail(self._overdue(call, started, waiting_for() + chatter()))
-            msg = self._wait(
-                ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
-                lambda m: m.mission_type == mt,
-                min(step_end, end) - now,
-            )
-            if msg is None:
-                if time.monotonic() >= end:
-                    continue
-                if tries_left == 0:
-                    raise fail(self._timeout(call, waiting_for(), chatter()))
-                tries_left -= 1
-                step_end = time.monotonic() + self.step_timeout_s
-                # Resending the last thing sent makes the vehicle repeat its last request or ACK.
-                if highest < 0:
-                    send_count()
-                else:
-                    send_item(link, items[highest], highest, self.target)
-                continue
-            if msg.get_type() == "MISSION_ACK":
-                if msg.type != mavlink.MAV_MISSION_ACCEPTED:
-                    raise MavlinkError(
-                        mission_result(msg.type),
-                        call,
-                        self._refused(items, highest, n, msg.type),
-                    )
-                if highest == n - 1:
-                    log.info("%s: %d items accepted", call, n)
-                    return
-                # A stale or duplicated ACK of an earlier transfer; a stream of them is a flood.
-                stale_acks += 1
-                totals["early ACKs"] += 1
-                if stale_acks > limit:
-                    raise misbehaved(
-                        f"sent {stale_acks} accepting MISSION_ACKs before asking for item "
-                        f"{highest + 1} of {n} (an ACK flood)"
-                    )
-                continue
-            seq = int(msg.seq)
-            if not 0 <= seq < n:
-                # Ignored, not NACKed: an ACK from the ground station would end the vehicle's
-                # side of the transfer.
-                past_end += 1
-                totals["requests past the end"] += 1
-                if past_end > limit:
-                    raise misbehaved(
-                        f"asked {past_end} times for items past the end (item {seq} of {n}, "
-                        f"numbered 0 to {n - 1})"
-                    )
-                continue
-            send_item(link, items[seq], seq, self.target)
-            if seq > highest:
-                highest = seq
-                tries_left = self.retries
-                step_end = time.monotonic() + self.step_timeout_s
-                repeats.clear()
-                past_end = stale_acks = 0
-                if progress is not None:
-                    progress(seq + 1, n)
-                continue
-            repeats[seq] = repeats.get(seq, 0) + 1
-            totals["repeated requests"] += 1
-            asked = sum(repeats.values())
-            if asked > limit:
-                if len(repeats) == 1:
-                    raise misbehaved(f"asked for item {seq} {asked} times without {next_step()}")
-                raise misbehaved(
-                    f"went back over items {min(repeats)} to {max(repeats)} with {asked} requests "
-                    f"without {next_step()} (its requests cycle)"
-                )
-
-    @staticmethod
-    def _refused(items: Sequence[MissionItem], highest: int, n: int, result: int) -> str:
-        name = result_name(result)
-        if highest < 0:
-            return f"the vehicle refused the count of {n} items ({name})"
-        return f"item {highest} ({_command_name(items[highest].command)}) refused with {name}"
+        _Upload(self, items, mt, call, progress, end).run()
 
     def download(
         self,
@@ -722,10 +613,306 @@ class Vehicle:
                     )
 
 
+class _Upload:
+    """One mission upload under way: its state, and a handler for each thing the vehicle does.
+
+    The step timer (``step_end``, ``tries_left``) and the counts of answers without progress
+    (``repeats``, ``past_end``, ``stale_acks``) start again whenever the vehicle asks for a new
+    item; ``totals`` counts those answers over the whole upload, for the error messages. Every
+    error the ground station raises cancels the transfer first; a refusal from the vehicle does
+    not, since the vehicle has ended it.
+    """
+
+    _TYPES = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        items: Sequence[MissionItem],
+        mt: int,
+        call: str,
+        progress: Progress | None,
+        end: float,
+    ) -> None:
+        self.vehicle = vehicle
+        self.items = items
+        self.n = len(items)
+        self.mt = mt
+        self.call = call
+        self.progress = progress
+        self.end = end
+        self.started = time.monotonic()
+        self.limit = vehicle.repeat_limit
+        self.highest = -1  # the highest item number sent so far
+        self.tries_left = vehicle.retries
+        self.step_end = 0.0
+        # Answers since the last progress that did not move the transfer on, and all of them.
+        self.repeats: dict[int, int] = {}
+        self.past_end = 0
+        self.stale_acks = 0
+        self.totals = {"repeated requests": 0, "requests past the end": 0, "early ACKs": 0}
+
+    def run(self) -> None:
+        """Send the count, then answer the vehicle until it accepts the last item."""
+        self._send_count()
+        self._restart_step()
+        while True:
+            now = time.monotonic()
+            if now >= self.end:
+                overdue = self.vehicle._overdue(
+                    self.call, self.started, self._waiting_for() + self._chatter()
+                )
+                raise self._fail(overdue)
+            msg = self.vehicle._wait(self._TYPES, self._ours, min(self.step_end, self.end) - now)
+            if msg is None:
+                self._on_silence()
+            elif msg.get_type() == "MISSION_ACK":
+                if self._on_ack(msg):
+                    return
+            else:
+                self._on_request(int(msg.seq))
+
+    # -- what the vehicle did --------------------------------------------------------------
+
+    def _on_silence(self) -> None:
+        """No answer in the step: send the last message again, or fail if no retries are left."""
+        if time.monotonic() >= self.end:
+            return  # the loop raises the overall deadline
+        if self.tries_left == 0:
+            raise self._fail(self.vehicle._timeout(self.call, self._waiting_for(), self._chatter()))
+        self.tries_left -= 1
+        self._restart_step()
+        # Resending the last thing sent makes the vehicle repeat its last request or ACK.
+        if self.highest < 0:
+            self._send_count()
+        else:
+            send_item(
+                self.vehicle._link, self.items[self.highest], self.highest, self.vehicle.target
+            )
+
+    def _on_ack(self, msg: Any) -> bool:
+        """Handle a MISSION_ACK; True when it accepts the whole upload."""
+        if msg.type != mavlink.MAV_MISSION_ACCEPTED:
+            raise MavlinkError(mission_result(msg.type), self.call, self._refusal(msg.type))
+        if self.highest == self.n - 1:
+            log.info("%s: %d items accepted", self.call, self.n)
+            return True
+        # A stale or duplicated ACK of an earlier transfer; a stream of them is a flood.
+        self.stale_acks += 1
+        self.totals["early ACKs"] += 1
+        if self.stale_acks > self.limit:
+            raise self._misbehaved(
+                f"sent {self.stale_acks} accepting MISSION_ACKs before asking for item "
+                f"{self.highest + 1} of {self.n} (an ACK flood)"
+            )
+        return False
+
+    def _on_request(self, seq: int) -> None:
+        """Handle a MISSION_REQUEST[_INT] for item ``seq``: send it, if it exists."""
+        if not 0 <= seq < self.n:
+            self._on_past_end(seq)
+            return
+        send_item(self.vehicle._link, self.items[seq], seq, self.vehicle.target)
+        if seq > self.highest:
+            self._advance(seq)
+        else:
+            self._on_repeat(seq)
+
+    def _on_past_end(self, seq: int) -> None:
+        """Count a request for an item past the end; too many since the last progress fail."""
+        # Ignored, not NACKed: an ACK from the ground station would end the vehicle's side of the
+        # transfer.
+        self.past_end += 1
+        self.totals["requests past the end"] += 1
+        if self.past_end > self.limit:
+            raise self._misbehaved(
+                f"asked {self.past_end} times for items past the end (item {seq} of {self.n}, "
+                f"numbered 0 to {self.n - 1})"
+            )
+
+    def _advance(self, seq: int) -> None:
+        """Progress: item ``seq`` is the highest asked for yet, so the step starts afresh."""
+        self.highest = seq
+        self.tries_left = self.vehicle.retries
+        self._restart_step()
+        self.repeats.clear()
+        self.past_end = self.stale_acks = 0
+        if self.progress is not None:
+            self.progress(seq + 1, self.n)
+
+    def _on_repeat(self, seq: int) -> None:
+        """Count a request for an item already sent; too many since the last progress fail."""
+        self.repeats[seq] = self.repeats.get(seq, 0) + 1
+        self.totals["repeated requests"] += 1
+        asked = sum(self.repeats.values())
+        if asked <= self.limit:
+            return
+        if len(self.repeats) == 1:
+            raise self._misbehaved(
+                f"asked for item {seq} {asked} times without {self._next_step()}"
+            )
+        raise self._misbehaved(
+            f"went back over items {min(self.repeats)} to {max(self.repeats)} with {asked} "
+            f"requests without {self._next_step()} (its requests cycle)"
+        )
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def _ours(self, msg: Any) -> bool:
+        return bool(msg.mission_type == self.mt)
+
+    def _send_count(self) -> None:
+        self.vehicle._link.mav.mission_count_send(*self.vehicle.target, self.n, self.mt)
+
+    def _restart_step(self) -> None:
+        self.step_end = time.monotonic() + self.vehicle.step_timeout_s
+
+    def _fail(self, error: MavlinkError) -> MavlinkError:
+        """``error``, after cancelling the transfer so that the vehicle keeps its old items."""
+        self.vehicle._cancel(self.mt)
+        return error
+
+    def _misbehaved(self, what: str) -> MavlinkError:
+        return self._fail(MavlinkError(MavlinkResult.PROTOCOL, self.call, f"the vehicle {what}"))
+
+    def _waiting_for(self) -> str:
+        if self.highest == self.n - 1:
+            return "MISSION_ACK"
+        return f"request for item {self.highest + 1}"
+
+    def _next_step(self) -> str:
+        if self.highest == self.n - 1:
+            return "sending its MISSION_ACK"
+        return f"asking for item {self.highest + 1}"
+
+    def _chatter(self) -> str:
+        seen = ", ".join(f"{k} {what}" for what, k in self.totals.items() if k)
+        return f" (meanwhile the vehicle sent {seen})" if seen else ""
+
+    def _refusal(self, result: int) -> str:
+        """The detail of a refusing MISSION_ACK: the count, or the last item sent."""
+        name = result_name(result)
+        if self.highest < 0:
+            return f"the vehicle refused the count of {self.n} items ({name})"
+        command = _command_name(self.items[self.highest].command)
+        return f"item {self.highest} ({command}) refused with {name}"
+
+
 HEARTBEAT_WINDOW_S = 1.1
 """How long :func:`connect` listens for other vehicles when no target system is given, seconds:
 one heartbeat period and a little, by which every vehicle that heard our first heartbeat has sent
 one of its own."""
+
+
+@dataclass
+class _Heard:
+    """The heartbeats :func:`connect` heard while listening for a vehicle.
+
+    Attributes
+    ----------
+    vehicles
+        Vehicle system → component → its first heartbeat (of the target component, if any).
+    signs
+        ``(system, component)`` → ``[signed, unsigned]`` heartbeats, of every vehicle component.
+    bad
+        Frames refused for a bad or missing signature.
+    """
+
+    vehicles: dict[int, dict[int, Any]] = field(default_factory=dict)
+    signs: dict[tuple[int, int], list[int]] = field(default_factory=dict)
+    bad: int = 0
+
+    def add(self, msg: Any, target_component: int | None) -> bool:
+        """Count a HEARTBEAT or BAD_DATA; True if it is a vehicle heartbeat now in ``vehicles``."""
+        if msg.get_type() == "BAD_DATA":
+            self.bad += "signature" in str(getattr(msg, "reason", ""))
+            return False
+        if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == Autopilot.INVALID:
+            return False
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        self.signs.setdefault(src, [0, 0])[0 if is_signed(msg) else 1] += 1
+        if target_component is not None and src[1] != target_component:
+            return False
+        self.vehicles.setdefault(src[0], {}).setdefault(src[1], msg)
+        return True
+
+    def only_vehicle(self, call: str) -> Any:
+        """The heartbeat of the one vehicle system heard: its autopilot, else its lowest component.
+
+        Raises ``CONNECTION_FAILED`` if several vehicle systems were heard.
+        """
+        if len(self.vehicles) > 1:
+            raise MavlinkError(
+                MavlinkResult.CONNECTION_FAILED,
+                call,
+                f"heartbeats from {len(self.vehicles)} vehicle systems "
+                f"({_id_list(list(self.vehicles))}); "
+                "choose one with target_system (--target-system)",
+            )
+        (components,) = self.vehicles.values()
+        autopilot = mavlink.MAV_COMP_ID_AUTOPILOT1
+        return components[autopilot if autopilot in components else min(components)]
+
+    def no_vehicle(
+        self, call: str, timeout: float, target_system: int | None, target_component: int | None
+    ) -> MavlinkError:
+        """The error when no vehicle (or not the target) was heard within ``timeout`` seconds."""
+        if self.bad:
+            return MavlinkError(
+                MavlinkResult.SIGNING,
+                call,
+                f"{self.bad} heartbeats with a bad or missing signature refused in {timeout:g} s "
+                "(wrong signing key?)",
+            )
+        if target_system is None and target_component is None:
+            return MavlinkError(
+                MavlinkResult.TIMEOUT, call, f"no vehicle heartbeat in {timeout:g} s"
+            )
+        wanted = " ".join(
+            f"{name} {i}"
+            for name, i in (("system", target_system), ("component", target_component))
+            if i is not None
+        )
+        others = sorted({s for s, _ in self.signs})
+        also = f" (heard systems {_id_list(others)})" if others else ""
+        return MavlinkError(
+            MavlinkResult.TIMEOUT, call, f"no heartbeat from {wanted} in {timeout:g} s{also}"
+        )
+
+
+def _listen(
+    link: Any, timeout: float, target_system: int | None, target_component: int | None
+) -> tuple[Any | None, _Heard]:
+    """Send heartbeats and listen for vehicles' for :func:`connect`.
+
+    The wait ends at the first heartbeat from ``target_system``, which comes back with what was
+    heard; without a target system, once :data:`HEARTBEAT_WINDOW_S` has passed and a vehicle was
+    heard; in any case after ``timeout`` seconds. None comes back in place of the target's
+    heartbeat when the wait did not end at one.
+    """
+    heard = _Heard()
+    start = time.monotonic()
+    deadline = start + timeout
+    settled = start + min(HEARTBEAT_WINDOW_S, timeout)
+    next_beat = 0.0
+    while time.monotonic() < deadline:
+        if target_system is None and heard.vehicles and time.monotonic() >= settled:
+            break
+        if time.monotonic() >= next_beat:
+            link.mav.heartbeat_send(
+                mavlink.MAV_TYPE_GCS,
+                Autopilot.INVALID,
+                0,
+                0,
+                mavlink.MAV_STATE_ACTIVE,
+            )
+            next_beat = time.monotonic() + 1.0
+        msg = link.recv_match(type=["HEARTBEAT", "BAD_DATA"], blocking=True, timeout=0.05)
+        if msg is None or not heard.add(msg, target_component):
+            continue
+        if msg.get_srcSystem() == target_system:
+            return msg, heard
+    return None, heard
 
 
 def connect(
@@ -784,89 +971,27 @@ def connect(
     try:
         if key is not None:
             enable_signing(link, key)
-        start = time.monotonic()
-        deadline = start + timeout
-        settled = start + min(HEARTBEAT_WINDOW_S, timeout)
-        next_beat = 0.0
-        bad = 0
-        heard: dict[int, dict[int, Any]] = {}  # vehicle system → component → first heartbeat
-        signs: dict[tuple[int, int], list[int]] = {}  # (system, component) → [signed, unsigned]
-        chosen = None
-        while chosen is None and time.monotonic() < deadline:
-            if target_system is None and heard and time.monotonic() >= settled:
-                break
-            if time.monotonic() >= next_beat:
-                link.mav.heartbeat_send(
-                    mavlink.MAV_TYPE_GCS,
-                    Autopilot.INVALID,
-                    0,
-                    0,
-                    mavlink.MAV_STATE_ACTIVE,
-                )
-                next_beat = time.monotonic() + 1.0
-            msg = link.recv_match(type=["HEARTBEAT", "BAD_DATA"], blocking=True, timeout=0.05)
-            if msg is None:
-                continue
-            if msg.get_type() == "BAD_DATA":
-                bad += "signature" in str(getattr(msg, "reason", ""))
-                continue
-            if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == Autopilot.INVALID:
-                continue
-            src = (msg.get_srcSystem(), msg.get_srcComponent())
-            signs.setdefault(src, [0, 0])[0 if is_signed(msg) else 1] += 1
-            if target_component is not None and src[1] != target_component:
-                continue
-            heard.setdefault(src[0], {}).setdefault(src[1], msg)
-            if src[0] == target_system:
-                chosen = msg
-        if chosen is None and target_system is None and heard:
-            if len(heard) > 1:
-                raise MavlinkError(
-                    MavlinkResult.CONNECTION_FAILED,
-                    call,
-                    f"heartbeats from {len(heard)} vehicle systems ({_id_list(list(heard))}); "
-                    "choose one with target_system (--target-system)",
-                )
-            (components,) = heard.values()
-            autopilot = mavlink.MAV_COMP_ID_AUTOPILOT1
-            chosen = components[autopilot if autopilot in components else min(components)]
-        if chosen is not None:
-            src = (chosen.get_srcSystem(), chosen.get_srcComponent())
-            log.info(
-                "connected to system %d component %d (autopilot %d) on %s",
-                *src,
-                chosen.autopilot,
-                url,
-            )
-            return Vehicle(
-                link,
-                url,
-                chosen,
-                step_timeout_s=step_timeout_s,
-                retries=retries,
-                signed=key is not None,
-                signed_heartbeats=signs[src][0],
-                unsigned_heartbeats=signs[src][1],
-            )
-        if bad:
-            raise MavlinkError(
-                MavlinkResult.SIGNING,
-                call,
-                f"{bad} heartbeats with a bad or missing signature refused in {timeout:g} s (wrong signing key?)",
-            )
-        if target_system is None and target_component is None:
-            raise MavlinkError(
-                MavlinkResult.TIMEOUT, call, f"no vehicle heartbeat in {timeout:g} s"
-            )
-        wanted = " ".join(
-            f"{name} {i}"
-            for name, i in (("system", target_system), ("component", target_component))
-            if i is not None
+        chosen, heard = _listen(link, timeout, target_system, target_component)
+        if chosen is None and target_system is None and heard.vehicles:
+            chosen = heard.only_vehicle(call)
+        if chosen is None:
+            raise heard.no_vehicle(call, timeout, target_system, target_component)
+        src = (chosen.get_srcSystem(), chosen.get_srcComponent())
+        log.info(
+            "connected to system %d component %d (autopilot %d) on %s",
+            *src,
+            chosen.autopilot,
+            url,
         )
-        others = sorted({s for s, _ in signs})
-        also = f" (heard systems {_id_list(others)})" if others else ""
-        raise MavlinkError(
-            MavlinkResult.TIMEOUT, call, f"no heartbeat from {wanted} in {timeout:g} s{also}"
+        return Vehicle(
+            link,
+            url,
+            chosen,
+            step_timeout_s=step_timeout_s,
+            retries=retries,
+            signed=key is not None,
+            signed_heartbeats=heard.signs[src][0],
+            unsigned_heartbeats=heard.signs[src][1],
         )
     except BaseException:
         link.close()
