@@ -30,6 +30,7 @@ from uav_planner.bench.mapgen import BENCH_SEED_BASE, DENSITIES
 from uav_planner.learning.dataset import UNSEEN_SEED_BASE, Sample, encode, load, map_samples
 from uav_planner.learning.train import evaluate, split_by_map
 from uav_planner.learning.weights import load_model, read_weights, sha256_of
+from uav_planner.viz.plot import save
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -63,7 +64,7 @@ def _figure(model: torch.nn.Module, samples: list[Sample], path: Path) -> None:
     axes.flat[0].legend(loc="lower left", fontsize=8)
     fig.suptitle("Validation maps (grey: obstacles): predicted heatmap p ≥ 0.05 and the A* path")
     fig.colorbar(im, ax=axes, fraction=0.02, pad=0.01, label="p (path)")
-    fig.savefig(path, dpi=80)
+    save(fig, path, dpi=80)
 
 
 def main() -> None:

@@ -10,6 +10,7 @@ InformedRRTstar and BITstar) ``runs`` times on each local map of a directory, an
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import logging
@@ -277,13 +278,15 @@ def run_bench(config: BenchConfig) -> BenchResult:
 
                             path = Path(config.record_dir) / f"{m.name}_{label}.rrd"
                             recorder = RerunRecorder(path, planner.name)
-                        r = planner.plan(
-                            m.workspace,
-                            start=m.query.start,
-                            goal=m.query.goal,
-                            rng=np.random.default_rng(seed),
-                            observer=recorder,
-                        )
+                        # A run that raises leaves no recording, not even a temporary file.
+                        with recorder or contextlib.nullcontext():
+                            r = planner.plan(
+                                m.workspace,
+                                start=m.query.start,
+                                goal=m.query.goal,
+                                rng=np.random.default_rng(seed),
+                                observer=recorder,
+                            )
                         if recorder is not None:
                             recorder.finish(r)
                         best = r.search.best_cost / m.optimum_m

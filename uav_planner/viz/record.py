@@ -12,13 +12,16 @@
   (one value per iteration);
 - at the end: ``world/path/raw``, ``world/path/smoothed``, ``world/mission/waypoints``.
 
-Open a recording with ``rerun FILE.rrd``.
+Open a recording with ``rerun FILE.rrd``. It is written atomically: to a temporary file beside
+the target (:mod:`uav_planner.io.atomic`), renamed into place by :meth:`RerunRecorder.finish`;
+:meth:`RerunRecorder.discard`, or leaving a ``with`` block on an exception, writes nothing.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from types import TracebackType
 
 import numpy as np
 import rerun as rr
@@ -26,6 +29,7 @@ from numpy.typing import NDArray
 
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Query, Workspace
+from ..io import atomic
 from ..planning.engine import Observer, SearchResult
 from ..planning.planners import PlanResult
 from ..planning.samplers import Ellipse, Source
@@ -53,7 +57,10 @@ def _rings(geom: object) -> list[NDArray[np.float64]]:
 
 
 class RerunRecorder(Observer):
-    """Writes one planning run to an ``.rrd`` file.
+    """Writes one planning run to an ``.rrd`` file, atomically.
+
+    The recording goes to a temporary file beside ``path`` until :meth:`finish` renames it into
+    place; :meth:`discard` (or an exception inside ``with RerunRecorder(...)``) removes it.
 
     Parameters
     ----------
@@ -72,14 +79,28 @@ class RerunRecorder(Observer):
         snapshot_every: int = MIN_SNAPSHOT_EVERY,
     ) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = atomic.temporary(self.path)
         self.rec = rr.RecordingStream(f"uav-planner-{planner}")
-        self.rec.save(str(self.path))
+        self.rec.save(str(self._tmp))
         self.snapshot_every = snapshot_every
         self._next_snapshot = snapshot_every
         self._pending: dict[int, list[NDArray[np.float64]]] = {}
         self._nodes: list[NDArray[np.float64]] = []
         self._parents: list[int] = []
+
+    def __enter__(self) -> RerunRecorder:
+        """Use as a context manager: leaving the block on an exception writes nothing."""
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        """Discard the recording if the block raised (a finished one is already in place)."""
+        if kind is not None:
+            self.discard()
 
     def on_start(self, ws: Workspace, query: Query) -> None:
         """Log the static layers: fence, zones, start, goal and the obstacle grid."""
@@ -185,7 +206,13 @@ class RerunRecorder(Observer):
             )
 
     def finish(self, plan: PlanResult) -> None:
-        """Log the heatmap, the raw and smoothed paths and the mission waypoints; close the file."""
+        """Log the heatmap, the raw and smoothed paths and the mission waypoints; write the file.
+
+        Raises
+        ------
+        OSError
+            The recording cannot be renamed into place (nothing is left behind).
+        """
         if plan.heatmap is not None:
             self.rec.log(
                 "grid/heatmap",
@@ -219,9 +246,18 @@ class RerunRecorder(Observer):
                 level=rr.TextLogLevel.INFO,
             ),
         )
-        self.close()
+        self._close()
+        try:
+            atomic.commit(self._tmp, self.path)
+        except BaseException:
+            atomic.discard(self._tmp)
+            raise
 
-    def close(self) -> None:
-        """Flush and close the recording."""
+    def discard(self) -> None:
+        """Close the recording and remove it: nothing is written at :attr:`path`."""
+        self._close()
+        atomic.discard(self._tmp)
+
+    def _close(self) -> None:
         self.rec.flush()
         self.rec.disconnect()
