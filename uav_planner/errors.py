@@ -71,6 +71,37 @@ class PlanningError(UavPlannerError):
     """Planning could not produce a safe path (invalid request, or a safety check failed)."""
 
 
+class OptionsError(PlanningError, ValueError):
+    """An option is out of range or would make a result too large; bad input (exit code 2).
+
+    Raised by the options dataclasses when they are built (NaN, infinities, values below their
+    bounds) and by planning when an option would need unbounded memory on the map at hand (a
+    node grid or a densified route too large); the message names the option. It is also a
+    :class:`ValueError`, as a dataclass's validation error usually is.
+    """
+
+    exit_code = 2
+
+
+class OutputError(UavPlannerError):
+    """An output path cannot be used (a folder, not writable, the input itself); exit code 2.
+
+    Parameters
+    ----------
+    path
+        The output at fault.
+    what
+        What is wrong with it.
+    """
+
+    exit_code = 2
+
+    def __init__(self, path: str | Path, what: str) -> None:
+        self.path = Path(path)
+        self.what = what
+        super().__init__(f"{path}: {what}")
+
+
 class ModelError(UavPlannerError):
     """A heatmap model file is missing, corrupt or of the wrong shape; bad input (exit code 2)."""
 

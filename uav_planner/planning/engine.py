@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..errors import OptionsError
 from ..geometry.kernels import EdgeGrid, segment_free
 from ..geometry.workspace import Query, Workspace
 from .samplers import Sampler
@@ -68,9 +69,9 @@ class Termination:
 
     def __post_init__(self) -> None:
         if self.iterations < 1:
-            raise ValueError(f"iterations must be ≥ 1, got {self.iterations}")
-        if self.time_s is not None and not self.time_s > 0:
-            raise ValueError(f"time budget must be > 0 s, got {self.time_s}")
+            raise OptionsError(f"iterations must be ≥ 1, got {self.iterations}")
+        if self.time_s is not None and not (math.isfinite(self.time_s) and self.time_s > 0):
+            raise OptionsError(f"time budget must be a finite > 0 s, got {self.time_s}")
 
 
 @dataclass(frozen=True)
@@ -108,19 +109,20 @@ class EngineOptions:
     refresh_fraction: float = 0.01
 
     def __post_init__(self) -> None:
-        if not self.step_m > 0:
-            raise ValueError(f"step must be > 0 m, got {self.step_m}")
+        if not (math.isfinite(self.step_m) and self.step_m > 0):
+            raise OptionsError(f"step must be a finite > 0 m, got {self.step_m}")
         r = self.rewire_radius_m
-        if r != "auto" and not (isinstance(r, int | float) and r > 0):
-            raise ValueError(f"rewiring radius must be > 0 m or 'auto', got {r!r}")
-        if self.goal_tolerance_m is not None and not self.goal_tolerance_m > 0:
-            raise ValueError(f"goal tolerance must be > 0 m, got {self.goal_tolerance_m}")
+        if r != "auto" and not (isinstance(r, int | float) and math.isfinite(r) and r > 0):
+            raise OptionsError(f"rewiring radius must be a finite > 0 m or 'auto', got {r!r}")
+        g = self.goal_tolerance_m
+        if g is not None and not (math.isfinite(g) and g > 0):
+            raise OptionsError(f"goal tolerance must be a finite > 0 m, got {g}")
         if self.batch < 1:
-            raise ValueError("batch must be ≥ 1")
+            raise OptionsError("batch must be ≥ 1")
         if self.steer_candidates < 1:
-            raise ValueError(f"steer candidates must be ≥ 1, got {self.steer_candidates}")
+            raise OptionsError(f"steer candidates must be ≥ 1, got {self.steer_candidates}")
         if not 0.0 <= self.refresh_fraction < 1.0:
-            raise ValueError(f"refresh fraction must be in [0, 1), got {self.refresh_fraction}")
+            raise OptionsError(f"refresh fraction must be in [0, 1), got {self.refresh_fraction}")
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ recipes register in :mod:`.neural`. A new planner is a new recipe, never a copie
 from __future__ import annotations
 
 import gc
+import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -19,7 +20,7 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import PlanningError
+from ..errors import OptionsError, PlanningError
 from ..geometry.raster import Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Query, Workspace
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, route_items
@@ -33,6 +34,9 @@ from .smoothing import SmoothingOptions, smooth
 
 STEP_CELLS = 10.0
 """Default step in U-Net grid cells (the paper's 10 on 224 × 224 maps: 10 m on a 224 m map)."""
+
+MAX_GRID_CELLS = 16_000_000
+"""Most cells of the engine's node grid (8 bytes each): bounds the step from below on a map."""
 
 
 register(
@@ -72,6 +76,11 @@ class PlannerOptions:
         Weight α of the learned distribution (neural planners).
     smoothing
         Shortcut and corner rounding options.
+
+    Raises
+    ------
+    OptionsError
+        A value is NaN, infinite or out of range (also a :class:`ValueError`).
     """
 
     iterations: int = 1000
@@ -86,11 +95,18 @@ class PlannerOptions:
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.alpha <= 1.0:
-            raise ValueError(f"alpha must be in [0, 1], got {self.alpha}")
+            raise OptionsError(f"alpha must be in [0, 1], got {self.alpha}")
         if self.iterations < 1:
-            raise ValueError(f"iterations must be ≥ 1, got {self.iterations}")
-        if self.time_budget_s is not None and not self.time_budget_s > 0:
-            raise ValueError(f"time budget must be > 0 s, got {self.time_budget_s}")
+            raise OptionsError(f"iterations must be ≥ 1, got {self.iterations}")
+        if self.steer_candidates < 1:
+            raise OptionsError(f"steer candidates must be ≥ 1, got {self.steer_candidates}")
+        for name, unit in (("step_m", "m"), ("goal_tolerance_m", "m"), ("time_budget_s", "s")):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise OptionsError(f"{name} must be a finite > 0 {unit} or None, got {v}")
+        r = self.rewire_radius_m
+        if r is not None and r != "auto" and not (math.isfinite(r) and r > 0):
+            raise OptionsError(f"rewire_radius_m must be a finite > 0 m, 'auto' or None, got {r!r}")
 
 
 @dataclass(frozen=True)
@@ -221,7 +237,9 @@ class Planner:
     Raises
     ------
     PlanningError
-        Unknown planner name or invalid options.
+        Unknown planner name.
+    OptionsError
+        Invalid options (a :class:`PlanningError`, exit code 2).
     """
 
     def __init__(
@@ -240,7 +258,7 @@ class Planner:
         try:
             self.options = _replace(options or PlannerOptions(), overrides)
         except (TypeError, ValueError) as e:
-            raise PlanningError(f"invalid planner options: {e}") from None
+            raise OptionsError(f"invalid planner options: {e}") from None
         self.seed = seed
         self.model: HeatmapPredictor | None = model
         if self.recipe.needs_model and self.model is None:
@@ -287,6 +305,9 @@ class Planner:
         PlanningError
             No start or goal for a workspace, or the smoothed path failed the route checker (a
             bug; nothing is output).
+        OptionsError
+            The step is too fine for this map (the node grid would pass :data:`MAX_GRID_CELLS`),
+            or the smoothed route would pass ``smoothing.max_waypoints``.
         """
         # No garbage-collector pause inside the timed part: a full collection of a process
         # holding torch takes tens of ms, a whole budget. It runs after, if it is due.
@@ -317,6 +338,7 @@ class Planner:
             o = self.options
             step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
             radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
+            _check_grid(ws, step, radius)
             ctx = PlanContext(
                 ws=ws, query=query, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ
             )
@@ -338,7 +360,7 @@ class Planner:
                     iterations=o.iterations, time_s=budget, first_solution=o.stop_at_first
                 )
             except ValueError as e:
-                raise PlanningError(f"invalid planner options: {e}") from None
+                raise OptionsError(f"invalid planner options: {e}") from None
             rng = rng if rng is not None else np.random.default_rng(self.seed)
             search = grow_tree(ws, query, sampler, rng, engine, term, observer)
             planning_time = time.perf_counter() - t0
@@ -364,6 +386,25 @@ class Planner:
             inference_time_s=t_inf,
             raster=raster,
             heatmap=heatmap,
+        )
+
+
+def _check_grid(ws: Workspace, step: float, radius: float | Literal["auto"]) -> None:
+    """Refuse a step so fine that the engine's node grid would not fit :data:`MAX_GRID_CELLS`.
+
+    The engine buckets nodes on a grid of cells ``max(step, radius)`` metres wide over the map's
+    bounds (``"auto"``: the step); each cell costs 8 bytes, allocated before the first sample.
+    """
+    cell = max(step, step if radius == "auto" else float(radius))
+    xmin, ymin, xmax, ymax = ws.bounds
+    w, h = xmax - xmin, ymax - ymin
+    cells = max(1, math.ceil(w / cell)) * max(1, math.ceil(h / cell))
+    if cells > MAX_GRID_CELLS:
+        least = 1.01 * math.sqrt(w * h / MAX_GRID_CELLS)  # 1 %: room for the cells rounding up
+        raise OptionsError(
+            f"a step (step_m, --step) of {step:g} m is too fine for this {w:.0f} m × {h:.0f} m "
+            f"map: the node grid would have {cells} cells, more than {MAX_GRID_CELLS} "
+            f"(use a step of at least {least:.3g} m)"
         )
 
 

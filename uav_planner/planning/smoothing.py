@@ -15,7 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import OptionsError
 from ..geometry.workspace import Workspace
+
+MAX_WAYPOINTS = 50_000
+"""Default cap on the points of a smoothed route (MAVLink counts mission items in 16 bits)."""
 
 
 @dataclass(frozen=True)
@@ -31,19 +35,43 @@ class SmoothingOptions:
         Longest chord of a rounded corner.
     waypoint_spacing_m
         Longest leg between mission waypoints after densification (``None``: no densification).
+    max_waypoints
+        Most points a smoothed route may have, arcs and densification included; a route that
+        would need more is refused (:class:`~uav_planner.errors.OptionsError`) before the memory
+        is allocated.
+
+    Raises
+    ------
+    OptionsError
+        A value is NaN, infinite or out of range (also a :class:`ValueError`).
     """
 
     turn_radius_m: float = 5.0
     arc_spacing_m: float = 2.0
     waypoint_spacing_m: float | None = None
+    max_waypoints: int = MAX_WAYPOINTS
 
     def __post_init__(self) -> None:
-        if self.turn_radius_m < 0:
-            raise ValueError(f"turn radius must be ≥ 0 m, got {self.turn_radius_m}")
-        if not self.arc_spacing_m > 0:
-            raise ValueError(f"arc spacing must be > 0 m, got {self.arc_spacing_m}")
-        if self.waypoint_spacing_m is not None and not self.waypoint_spacing_m > 0:
-            raise ValueError(f"waypoint spacing must be > 0 m, got {self.waypoint_spacing_m}")
+        if not (math.isfinite(self.turn_radius_m) and self.turn_radius_m >= 0):
+            raise OptionsError(f"turn radius must be a finite ≥ 0 m, got {self.turn_radius_m}")
+        if not (math.isfinite(self.arc_spacing_m) and self.arc_spacing_m > 0):
+            raise OptionsError(f"arc spacing must be a finite > 0 m, got {self.arc_spacing_m}")
+        w = self.waypoint_spacing_m
+        if w is not None and not (math.isfinite(w) and w > 0):
+            raise OptionsError(f"waypoint spacing must be a finite > 0 m, got {w}")
+        if isinstance(self.max_waypoints, bool) or not (
+            isinstance(self.max_waypoints, int) and self.max_waypoints >= 2
+        ):
+            raise OptionsError(f"max_waypoints must be an integer ≥ 2, got {self.max_waypoints!r}")
+
+
+def _refuse_count(count: int, limit: int, what: str, hint: str = "") -> None:
+    """Raise :class:`OptionsError` if ``count`` points exceed ``limit``; ``what`` names the cause."""
+    if count > limit:
+        raise OptionsError(
+            f"{what} would make {count} waypoints, more than max_waypoints = {limit}"
+            + (f" ({hint})" if hint else "")
+        )
 
 
 def shortcut(ws: Workspace, path: ArrayLike) -> NDArray[np.float64]:
@@ -72,8 +100,15 @@ def _arc(
     b: NDArray[np.float64],
     radius: float,
     spacing: float,
+    max_points: int = MAX_WAYPOINTS,
 ) -> NDArray[np.float64] | None:
-    """Points of the arc of ``radius`` tangent to legs v→a and v→b, from the a-side to the b-side."""
+    """Points of the arc of ``radius`` tangent to legs v→a and v→b, from the a-side to the b-side.
+
+    Raises
+    ------
+    OptionsError
+        The arc would have more than ``max_points`` points.
+    """
     u1 = (a - v) / np.hypot(*(a - v))
     u2 = (b - v) / np.hypot(*(b - v))
     cos = float(np.clip(u1 @ u2, -1.0, 1.0))
@@ -88,23 +123,38 @@ def _arc(
     a2 = math.atan2(*(p2 - center)[::-1])
     sweep = (a2 - a1 + math.pi) % (2 * math.pi) - math.pi
     k = max(2, math.ceil(abs(sweep) * radius / spacing) + 1)
+    _refuse_count(
+        k, max_points, f"a {radius:g} m corner at an arc spacing (arc_spacing_m) of {spacing:g} m"
+    )
     ang = a1 + np.linspace(0.0, sweep, k)
     return np.stack([center[0] + radius * np.cos(ang), center[1] + radius * np.sin(ang)], 1)
 
 
 def round_corners(
-    ws: Workspace, path: ArrayLike, turn_radius_m: float, arc_spacing_m: float = 2.0
+    ws: Workspace,
+    path: ArrayLike,
+    turn_radius_m: float,
+    arc_spacing_m: float = 2.0,
+    *,
+    max_points: int = MAX_WAYPOINTS,
 ) -> NDArray[np.float64]:
     """Replace each interior vertex by a circular arc tangent to both legs.
 
     The radius is ``turn_radius_m`` or less where the legs are short (each tangent point stays
     within half of its leg). An arc whose chords (or links to its neighbours) are not free is
     retried at half the radius, twice, and else the corner stays sharp.
+
+    Raises
+    ------
+    OptionsError
+        The rounded path would have more than ``max_points`` points (``arc_spacing_m`` too fine
+        for ``turn_radius_m``).
     """
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     if len(p) <= 2 or turn_radius_m <= 0:
         return p.copy()
     out: list[NDArray[np.float64]] = [p[:1]]
+    count = 1
     for k in range(1, len(p) - 1):
         a, v, b = out[-1][-1], p[k], p[k + 1]
         la, lb = float(np.hypot(*(a - v))), float(np.hypot(*(b - v)))
@@ -120,7 +170,7 @@ def round_corners(
         r = min(turn_radius_m, min(la, lb / 2) * math.tan(half))
         placed = None
         for _ in range(3):
-            arc = _arc(a, v, b, r, arc_spacing_m)
+            arc = _arc(a, v, b, r, arc_spacing_m, max_points)
             if arc is not None:
                 chain = np.vstack([a[None], arc])
                 if ws.segments_free(chain[:-1], chain[1:]).all():
@@ -128,6 +178,12 @@ def round_corners(
                     break
             r /= 2
         out.append(placed if placed is not None else v[None])
+        count += len(out[-1])
+        _refuse_count(
+            count,
+            max_points,
+            f"rounding corners at an arc spacing (arc_spacing_m) of {arc_spacing_m:g} m",
+        )
     out.append(p[-1:])
     q = np.vstack(out)
     # The last arc must also reach the goal freely; else fall back to the input's last corner.
@@ -136,12 +192,29 @@ def round_corners(
     return q
 
 
-def densify(path: ArrayLike, spacing_m: float) -> NDArray[np.float64]:
-    """Insert points so that no leg is longer than ``spacing_m`` metres."""
+def densify(
+    path: ArrayLike, spacing_m: float, *, max_points: int = MAX_WAYPOINTS
+) -> NDArray[np.float64]:
+    """Insert points so that no leg is longer than ``spacing_m`` metres.
+
+    Raises
+    ------
+    OptionsError
+        The result would have more than ``max_points`` points; counted before any is made.
+    """
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    legs = [float(np.hypot(*(b - a))) for a, b in itertools.pairwise(p)]
+    parts = [max(1, math.ceil(length / spacing_m)) for length in legs]
+    route = sum(legs)
+    _refuse_count(
+        1 + sum(parts),
+        max_points,
+        f"a waypoint spacing (waypoint_spacing_m, --waypoint-spacing) of {spacing_m:g} m on this "
+        f"{route:.0f} m route",
+        f"use a waypoint spacing of at least {route / (max_points - 1):.3g} m",
+    )
     out = [p[:1]]
-    for a, b in itertools.pairwise(p):
-        k = max(1, math.ceil(float(np.hypot(*(b - a))) / spacing_m))
+    for (a, b), k in zip(itertools.pairwise(p), parts, strict=True):
         out.append(a + (b - a) * (np.arange(1, k + 1)[:, None] / k))
     return np.vstack(out)
 
@@ -149,12 +222,20 @@ def densify(path: ArrayLike, spacing_m: float) -> NDArray[np.float64]:
 def smooth(
     ws: Workspace, path: ArrayLike, options: SmoothingOptions | None = None
 ) -> NDArray[np.float64]:
-    """Shortcut, round corners and (optionally) densify ``path`` (metres), all checked exactly."""
+    """Shortcut, round corners and (optionally) densify ``path`` (metres), all checked exactly.
+
+    Raises
+    ------
+    OptionsError
+        The smoothed route would have more than ``options.max_waypoints`` points.
+    """
     opts = options or SmoothingOptions()
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     if len(p) < 2:
         return p.copy()
-    q = round_corners(ws, shortcut(ws, p), opts.turn_radius_m, opts.arc_spacing_m)
+    q = round_corners(
+        ws, shortcut(ws, p), opts.turn_radius_m, opts.arc_spacing_m, max_points=opts.max_waypoints
+    )
     if opts.waypoint_spacing_m is not None:
-        q = densify(q, opts.waypoint_spacing_m)
+        q = densify(q, opts.waypoint_spacing_m, max_points=opts.max_waypoints)
     return q
