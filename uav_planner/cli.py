@@ -9,10 +9,12 @@ line on stderr, never a traceback, and exits 2 for bad input, 1 for a runtime fa
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import logging
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -63,9 +65,64 @@ def _radius(text: str) -> float | str:
     if text == "auto":
         return text
     try:
-        return _POSITIVE(text)
+        return _STEP(text)
     except argparse.ArgumentTypeError as e:
         raise argparse.ArgumentTypeError(f"{e}, or 'auto'") from None
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same inode if both exist, else the same path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return a.resolve() == b.resolve()
+
+
+def _check_outputs(inputs: dict[str, str | None], outputs: dict[str, str | None]) -> None:
+    """Refuse, before any work, output files that cannot be written or would destroy an input.
+
+    Parameters
+    ----------
+    inputs
+        What the command reads, by the name a user knows it by (``"the mission"``, ``"--weights"``).
+    outputs
+        The files it writes, by option (``"--out"``); ``None`` where not given.
+
+    Raises
+    ------
+    OutputError
+        An output is a folder, cannot be created (a parent is a file, a name over 255 bytes, no
+        permission), or is an input or another output of the same command (symbolic and hard
+        links included).
+    """
+    from .errors import OutputError
+    from .io.atomic import unwritable
+
+    seen: list[tuple[str, Path]] = [(name, Path(v)) for name, v in inputs.items() if v]
+    n_inputs = len(seen)
+    for flag, value in outputs.items():
+        if not value:
+            continue
+        path = Path(value)
+        if (why := unwritable(path)) is not None:
+            raise OutputError(path, f"{flag} cannot be written: {why}")
+        for k, (name, other) in enumerate(seen):
+            if _same_file(path, other):
+                what = "input" if k < n_inputs else "output"
+                raise OutputError(
+                    path, f"{flag} would overwrite {name} (the {what}); name another file"
+                )
+        seen.append((flag, path))
+
+
+def _check_folder(flag: str, folder: str | None, first_file: str) -> None:
+    """Refuse an output folder that is a file or cannot be written (``first_file`` goes in it)."""
+    from .errors import OutputError
+
+    if folder and Path(folder).exists() and not Path(folder).is_dir():
+        raise OutputError(folder, f"{flag} cannot be written: it is a file, not a folder")
+    if folder:
+        _check_outputs({}, {flag: str(Path(folder) / first_file)})
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -74,6 +131,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planners import Planner, PlannerOptions
     from .planning.smoothing import SmoothingOptions
 
+    # Before anything is read or planned, so that a bad output costs nothing and writes nothing.
+    _check_outputs(
+        {"the mission file": args.mission, "--weights": args.weights},
+        {"--out": args.out, "--record": args.record, "--plot": args.plot},
+    )
     mission = load_mission(
         args.mission, goal=args.goal, clearance_m=args.clearance, altitude_m=args.altitude
     )
@@ -96,10 +158,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         from .viz.record import RerunRecorder
 
         recorder = RerunRecorder(args.record, planner.name)
-    result = planner.plan(mission, observer=recorder)
+    with recorder or contextlib.nullcontext():  # an exception leaves no recording
+        result = planner.plan(mission, observer=recorder)
+    # Without a path there is nothing to record or plot: no file is written.
     if recorder is not None:
-        recorder.finish(result)
-    if args.plot:
+        if result.success:
+            recorder.finish(result)
+        else:
+            recorder.discard()
+    if args.plot and result.success:
         from .viz.plot import plot_plan
 
         plot_plan(result, args.plot)
@@ -171,13 +238,19 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .viz.record import RerunRecorder
 
     out = Path(args.out)
+    _check_folder("--out", args.out, "route.plan")
+    _check_outputs(
+        {"--mission": args.mission},
+        {f"--out's {name}": str(out / name) for name in ("route.plan", "route.rrd", "route.png")},
+    )
     mission = load_mission(args.mission)
     planner = Planner(args.planner, seed=args.seed)
-    recorder = RerunRecorder(out / "route.rrd", planner.name)
-    result = planner.plan(mission, observer=recorder)
-    recorder.finish(result)
+    with RerunRecorder(out / "route.rrd", planner.name) as recorder:
+        result = planner.plan(mission, observer=recorder)
     if not result.success:
+        recorder.discard()
         raise PlanningError(f"{planner.name} found no path for {args.mission}")
+    recorder.finish(result)
     write_mission(result, out / "route.plan")
     plot_plan(result, out / "route.png")
     print(
@@ -239,6 +312,8 @@ def _ompl_installed() -> bool:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench.runner import BenchConfig, category_table, run_bench, write_outputs
 
+    _check_folder("--out", args.out, "runs.csv")
+    _check_folder("--record-dir", args.record_dir, "x.rrd")
     config = BenchConfig(
         maps_dir=Path(args.maps),
         out_dir=Path(args.out),
@@ -352,6 +427,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() not in (".waypoints", ".txt"):
         raise MissionFileError(out, "", "downloads are written as .waypoints (QGC WPL 110) files")
+    _check_outputs({}, {"--out": args.out})
     mission_type = MissionType[args.type.upper()]
     with (
         _connect(args) as vehicle,
@@ -415,7 +491,7 @@ def _number(
     open_low: bool = False,
     open_high: bool = False,
 ) -> Callable[[str], float]:
-    """An argparse type: a number of ``kind`` in the range from ``low`` to ``high``."""
+    """An argparse type: a finite number of ``kind`` in the range from ``low`` to ``high``."""
 
     def parse(text: str) -> float:
         try:
@@ -423,13 +499,24 @@ def _number(
         except ValueError:
             expected = "an integer" if kind is int else "a number"
             raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
         if not (low < v if open_low else low <= v) or not (v < high if open_high else v <= high):
             left = "(" if open_low else "["
             right = ")" if open_high or math.isinf(high) else "]"
-            raise argparse.ArgumentTypeError(f"{text} is outside {left}{low:g}, {high:g}{right}")
+            raise argparse.ArgumentTypeError(
+                f"{text} is outside {left}{_bound(low)}, {_bound(high)}{right}"
+            )
         return v
 
     return parse
+
+
+def _bound(v: float) -> str:
+    """A range bound as written in an error: integers in full, ``2**63`` as itself."""
+    if isinstance(v, int):
+        return "2**63" if v == 2**63 else str(v)
+    return f"{v:g}"
 
 
 _POSITIVE = _number(float, 0.0, open_low=True, open_high=True)
@@ -439,6 +526,15 @@ _FRACTION = _number(float, 0.0, high=1.0)
 _OPEN_FRACTION = _number(float, 0.0, high=1.0, open_low=True, open_high=True)
 _COUNT = _number(int, 1)
 _NATURAL = _number(int, 0)
+_SEED = _number(int, 0, high=2**63, open_high=True)  # numpy and torch seeds fit in 64 bits
+# Lower bounds a vehicle can fly to (GNSS puts a waypoint within about a metre): finer values
+# only cost memory and time (a 1e-9 m step or spacing is a 190 GiB array).
+MIN_STEP_M = 0.1
+"""Finest ``--step`` and ``--rewire-radius``, metres."""
+MIN_WAYPOINT_SPACING_M = 0.5
+"""Finest ``--waypoint-spacing``, metres."""
+_STEP = _number(float, MIN_STEP_M)
+_SPACING = _number(float, MIN_WAYPOINT_SPACING_M)
 
 
 def _file(*suffixes: str) -> Callable[[str], str]:
@@ -527,11 +623,15 @@ def _add_plan(sub: _Commands) -> None:
         "--planner", default="neural-informed-rrt-star", choices=list(RECIPES), help="the planner"
     )
     p.add_argument("--iterations", type=_COUNT, default=1000, help="RRT* iterations")
-    p.add_argument("--step", type=_POSITIVE, help="steering step, m (default: 10 grid cells)")
     p.add_argument(
-        "--rewire-radius", type=_radius, help="rewiring radius, m or 'auto' (default: the step)"
+        "--step", type=_STEP, help="steering step, m, at least 0.1 (default: 10 grid cells)"
     )
-    p.add_argument("--seed", type=_NATURAL, default=0, help="random seed")
+    p.add_argument(
+        "--rewire-radius",
+        type=_radius,
+        help="rewiring radius, m (at least 0.1) or 'auto' (default: the step)",
+    )
+    p.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p.add_argument(
         "--time-budget",
         type=_POSITIVE,
@@ -557,8 +657,8 @@ def _add_plan(sub: _Commands) -> None:
     )
     p.add_argument(
         "--waypoint-spacing",
-        type=_POSITIVE,
-        help="longest leg between waypoints, m (default: no extra waypoints)",
+        type=_SPACING,
+        help="longest leg between waypoints, m, at least 0.5 (default: no extra waypoints)",
     )
     p.add_argument(
         "--final-action",
@@ -592,7 +692,7 @@ def _add_demo(sub: _Commands) -> None:
     p.add_argument(
         "--planner", default="neural-informed-rrt-star", choices=list(RECIPES), help="the planner"
     )
-    p.add_argument("--seed", type=_NATURAL, default=0, help="random seed")
+    p.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p.add_argument("--out", default="demo-out", help="output folder")
     p.add_argument(
         "--time-scale",
@@ -735,7 +835,7 @@ def _add_sim(sub: _Commands) -> None:
         metavar="S",
         help="latency added to every packet, seconds",
     )
-    p.add_argument("--seed", type=_NATURAL, default=0, help="seed of the fault injection")
+    p.add_argument("--seed", type=_SEED, default=0, help="seed of the fault injection")
     p.add_argument(
         "--signing-key",
         type=_key,
@@ -765,6 +865,7 @@ def _add_sim(sub: _Commands) -> None:
 def _cmd_dataset(args: argparse.Namespace) -> int:
     from .learning.dataset import generate
 
+    _check_folder("--out", args.out, "manifest.json")
     manifest = generate(
         Path(args.out),
         args.maps,
@@ -785,6 +886,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from .learning.train import TrainConfig, train
 
+    _check_outputs({"--data": args.data}, {"--out": args.out})
     config = TrainConfig(
         encoder=args.encoder,
         epochs=args.epochs,
@@ -816,7 +918,7 @@ def _add_dataset(sub: _Commands) -> None:
     p.add_argument("--pairs-per-map", type=_COUNT, default=3, help="start-goal pairs per map")
     p.add_argument("--out", required=True, help="output folder (shards + manifest.json)")
     p.add_argument("--workers", type=_COUNT, default=1, help="worker processes")
-    p.add_argument("--seed", type=_NATURAL, default=0, help="first map seed (training range)")
+    p.add_argument("--seed", type=_SEED, default=0, help="first map seed (training range)")
     p.add_argument("--clearance-px", type=_NON_NEGATIVE, default=0.0, help="A* clearance, cells")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -834,7 +936,7 @@ def _add_train(sub: _Commands) -> None:
     p.add_argument(
         "--val-fraction", type=_OPEN_FRACTION, default=0.1, help="share of maps for validation"
     )
-    p.add_argument("--seed", type=_NATURAL, default=0, help="random seed")
+    p.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu", help="torch device")
     p.add_argument("--threads", type=_COUNT, default=2, help="torch CPU threads")
     p.add_argument(
