@@ -10,6 +10,7 @@ InformedRRTstar and BITstar) ``runs`` times on each local map of a directory, an
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import logging
@@ -311,13 +312,15 @@ def _plan(planner: Planner, m: BenchMap, seed: int, record: Path | None) -> Plan
         from ..viz.record import RerunRecorder
 
         recorder = RerunRecorder(record, planner.name)
-    r = planner.plan(
-        m.workspace,
-        start=m.query.start,
-        goal=m.query.goal,
-        rng=np.random.default_rng(seed),
-        observer=recorder,
-    )
+    # A run that raises leaves no recording, not even a temporary file.
+    with recorder or contextlib.nullcontext():
+        r = planner.plan(
+            m.workspace,
+            start=m.query.start,
+            goal=m.query.goal,
+            rng=np.random.default_rng(seed),
+            observer=recorder,
+        )
     if recorder is not None:
         recorder.finish(r)
     return r
