@@ -94,3 +94,20 @@ def test_long_edges_are_listed_only_in_the_cells_they_cross() -> None:
     assert np.array_equal(ws.segments_free(a, b), ref)
     p = rng.uniform(-5, 1005, (20_000, 2))
     assert np.array_equal(ws.points_free(p), shapely.covers(ws.planning_free, shapely.points(p)))
+
+
+def test_a_clearance_wider_than_the_fence_is_refused_before_any_zone_grows(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Growing 400 zones by 10 km took 29 s and 2 GB, to find the fence empty anyway."""
+    from uav_planner.geometry import workspace as workspace_module
+
+    def grows(*args: object, **kwargs: object) -> None:
+        raise AssertionError("zones were grown")
+
+    monkeypatch.setattr(workspace_module, "ClearedSpace", grows)
+    zones = [
+        shapely.box(10 * i, 10 * j, 10 * i + 5, 10 * j + 5) for i in range(20) for j in range(20)
+    ]
+    with pytest.raises(MissionError, match="no free space is left inside the fence"):
+        Workspace.from_local(shapely.box(0, 0, 200, 200), zones, clearance_m=10_000.0)

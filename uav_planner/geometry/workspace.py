@@ -28,7 +28,7 @@ from shapely.geometry.base import BaseGeometry
 from ..errors import MissionError, PlanningError
 from ..mission import GeoCircle, LatLon, Mission, Ring
 from .frames import LOCAL_MAP_ORIGIN, LocalFrame
-from .freespace import CHORD_FACTOR, ClearedSpace, circle
+from .freespace import CHORD_FACTOR, ClearedSpace, circle, offset, polygons
 from .kernels import EdgeGrid, points_free_many, segments_free_many
 
 PLANNING_MARGIN_M = 0.05
@@ -165,16 +165,20 @@ class Workspace:
         self._geo: dict[int, Ring | GeoCircle] = dict(enumerate(geo_zones or ()))
         self._local: dict[int, Zone] = {} if geo_zones is not None else dict(enumerate(zones))
         self._next_id = len(shapes)
+        no_room = MissionError(
+            "fence",
+            f"no free space is left inside the fence with clearance {clearance_m:g} m",
+            "lower the clearance or shrink the no-fly zones",
+        )
+        # Before growing every zone: a clearance wider than the fence leaves nothing anyway.
+        if polygons(offset(fence, -(self.clearance_m + PLANNING_MARGIN_M))).is_empty:
+            raise no_room
         self._free = ClearedSpace(fence, self._zones, self.clearance_m, indexed=False)
         self._plan = ClearedSpace(
             fence, self._zones, self.clearance_m + PLANNING_MARGIN_M, indexed=True
         )
         if self._plan.effective.is_empty or self._plan.area <= 0:
-            raise MissionError(
-                "fence",
-                f"no free space is left inside the fence with clearance {clearance_m:g} m",
-                "lower the clearance or shrink the no-fly zones",
-            )
+            raise no_room
         self._cache: dict[str, Any] = {}
         self.version = 0
 

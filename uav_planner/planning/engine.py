@@ -702,6 +702,32 @@ def _params(ws: Workspace, opts: EngineOptions) -> _Params:
     )
 
 
+MAX_GRID_CELLS = 16_000_000
+"""Most cells of the node grid (8 bytes each, allocated before the first sample): bounds the step
+from below on a map."""
+
+
+def _node_grid_shape(bounds: tuple[float, float, float, float], cell: float) -> list[int]:
+    """Cells along x and y of the node grid over ``bounds`` with cells of ``cell`` metres.
+
+    Raises
+    ------
+    OptionsError
+        The grid would have more than :data:`MAX_GRID_CELLS` cells (the step is too fine).
+    """
+    xmin, ymin, xmax, ymax = bounds
+    w, h = xmax - xmin, ymax - ymin
+    shape = [max(1, math.ceil(w / cell)), max(1, math.ceil(h / cell))]
+    if shape[0] * shape[1] > MAX_GRID_CELLS:
+        least = 1.01 * math.sqrt(w * h / MAX_GRID_CELLS)  # 1 %: room for the cells rounding up
+        raise OptionsError(
+            f"a step (step_m, --step) of {cell:g} m is too fine for this {w:.0f} m × {h:.0f} m "
+            f"map: the node grid would have {shape[0] * shape[1]} cells, more than "
+            f"{MAX_GRID_CELLS} (use a step of at least {least:.3g} m)"
+        )
+    return shape
+
+
 def _new_state(
     ws: Workspace, goal: NDArray[np.float64], params: _Params, cap: int, n_log: int
 ) -> _State:
@@ -709,9 +735,8 @@ def _new_state(
 
     The node grid covers the workspace's bounding box with cells of ``params.cell`` metres.
     """
-    cs = params.cell
-    xmin, ymin, xmax, ymax = ws.bounds
-    shape = [max(1, math.ceil((xmax - xmin) / cs)), max(1, math.ceil((ymax - ymin) / cs))]
+    xmin, ymin = ws.bounds[:2]
+    shape = _node_grid_shape(ws.bounds, params.cell)
     return _State(
         pos=np.zeros((cap, 2)),
         parent=np.full(cap, -1, dtype=np.int64),

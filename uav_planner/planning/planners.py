@@ -35,9 +35,6 @@ from .smoothing import SmoothingOptions, smooth
 STEP_CELLS = 10.0
 """Default step in U-Net grid cells (the paper's 10 on 224 × 224 maps: 10 m on a 224 m map)."""
 
-MAX_GRID_CELLS = 16_000_000
-"""Most cells of the engine's node grid (8 bytes each): bounds the step from below on a map."""
-
 
 register(
     Recipe("rrt-star", "RRT*: uniform samples over free space", lambda c: UniformSampler(c.ws))
@@ -306,7 +303,7 @@ class Planner:
             No start or goal for a workspace, or the smoothed path failed the route checker (a
             bug; nothing is output).
         OptionsError
-            The step is too fine for this map (the node grid would pass :data:`MAX_GRID_CELLS`),
+            The step is too fine for this map (see :data:`~.engine.MAX_GRID_CELLS`),
             or the smoothed route would pass ``smoothing.max_waypoints``.
         """
         # No garbage-collector pause inside the timed part: a full collection of a process
@@ -338,7 +335,6 @@ class Planner:
             o = self.options
             step = o.step_m if o.step_m is not None else STEP_CELLS * raster.cell_m
             radius = o.rewire_radius_m if o.rewire_radius_m is not None else step
-            _check_grid(ws, step, radius)
             ctx = PlanContext(
                 ws=ws, query=query, raster=raster, alpha=o.alpha, heatmap=heatmap, obstacles=occ
             )
@@ -386,25 +382,6 @@ class Planner:
             inference_time_s=t_inf,
             raster=raster,
             heatmap=heatmap,
-        )
-
-
-def _check_grid(ws: Workspace, step: float, radius: float | Literal["auto"]) -> None:
-    """Refuse a step so fine that the engine's node grid would not fit :data:`MAX_GRID_CELLS`.
-
-    The engine buckets nodes on a grid of cells ``max(step, radius)`` metres wide over the map's
-    bounds (``"auto"``: the step); each cell costs 8 bytes, allocated before the first sample.
-    """
-    cell = max(step, step if radius == "auto" else float(radius))
-    xmin, ymin, xmax, ymax = ws.bounds
-    w, h = xmax - xmin, ymax - ymin
-    cells = max(1, math.ceil(w / cell)) * max(1, math.ceil(h / cell))
-    if cells > MAX_GRID_CELLS:
-        least = 1.01 * math.sqrt(w * h / MAX_GRID_CELLS)  # 1 %: room for the cells rounding up
-        raise OptionsError(
-            f"a step (step_m, --step) of {step:g} m is too fine for this {w:.0f} m × {h:.0f} m "
-            f"map: the node grid would have {cells} cells, more than {MAX_GRID_CELLS} "
-            f"(use a step of at least {least:.3g} m)"
         )
 
 
