@@ -37,6 +37,10 @@ BAD = [
     (["dataset", "--maps", "1", "--out", "d", "--seed", str(2**70)], "argument --seed"),
     (["train", "--data", "d", "--out", "m.pt", "--seed", "-5"], "argument --seed"),
     (["train", "--data", "d", "--out", "m.pt", "--lr", "nan"], "--lr: expected a finite"),
+    (["plan", MAP, "--iterations", str(10**8)], "--iterations: 100000000 is outside [1, 10000000]"),
+    (["bench", "--iterations", str(10**12)], "argument --iterations"),
+    (["dataset", "--maps", "1", "--out", "d", "--workers", "1000"], "--workers: 1000 is outside"),
+    (["train", "--data", "d", "--out", "m.pt", "--threads", "65"], "--threads: 65 is outside"),
 ]
 
 

@@ -541,6 +541,12 @@ _LOSS = _number(float, 0.0, high=1.0, open_high=True)
 _FRACTION = _number(float, 0.0, high=1.0)
 _OPEN_FRACTION = _number(float, 0.0, high=1.0, open_low=True, open_high=True)
 _COUNT = _number(int, 1)
+MAX_ITERATIONS = 10_000_000
+"""Most ``--iterations`` (a tree of 10⁷ nodes holds about 1 GB; use --time-budget for more)."""
+_ITERATIONS = _number(int, 1, high=MAX_ITERATIONS)
+MAX_WORKERS = 64
+"""Most ``--workers`` and ``--threads``."""
+_WORKERS = _number(int, 1, high=MAX_WORKERS)
 _NATURAL = _number(int, 0)
 _SYSTEM_ID = _number(int, 1, high=255)
 _SEED = _number(int, 0, high=2**63, open_high=True)  # numpy and torch seeds fit in 64 bits
@@ -682,7 +688,7 @@ def _add_plan(sub: _Commands) -> None:
     p.add_argument(
         "--planner", default="neural-informed-rrt-star", choices=list(RECIPES), help="the planner"
     )
-    p.add_argument("--iterations", type=_COUNT, default=1000, help="RRT* iterations")
+    p.add_argument("--iterations", type=_ITERATIONS, default=1000, help="RRT* iterations")
     p.add_argument(
         "--step", type=_STEP, help="steering step, m, at least 0.1 (default: 10 grid cells)"
     )
@@ -774,7 +780,7 @@ def _add_bench(sub: _Commands) -> None:
     p.add_argument("--maps", default=str(DEFAULT_MAPS), help="folder of local-map JSON files")
     p.add_argument("--runs", type=_COUNT, default=10, help="runs per planner per map")
     p.add_argument("--planners", help="comma-separated planner names (default: all)")
-    p.add_argument("--iterations", type=_COUNT, default=1000, help="iterations per run")
+    p.add_argument("--iterations", type=_ITERATIONS, default=1000, help="iterations per run")
     p.add_argument(
         "--time-budget",
         type=_POSITIVE,
@@ -977,7 +983,7 @@ def _add_dataset(sub: _Commands) -> None:
     p.add_argument("--maps", type=_COUNT, required=True, help="number of random maps")
     p.add_argument("--pairs-per-map", type=_COUNT, default=3, help="start-goal pairs per map")
     p.add_argument("--out", required=True, help="output folder (shards + manifest.json)")
-    p.add_argument("--workers", type=_COUNT, default=1, help="worker processes")
+    p.add_argument("--workers", type=_WORKERS, default=1, help="worker processes")
     p.add_argument("--seed", type=_SEED, default=0, help="first map seed (training range)")
     p.add_argument("--clearance-px", type=_NON_NEGATIVE, default=0.0, help="A* clearance, cells")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -998,7 +1004,7 @@ def _add_train(sub: _Commands) -> None:
     )
     p.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu", help="torch device")
-    p.add_argument("--threads", type=_COUNT, default=2, help="torch CPU threads")
+    p.add_argument("--threads", type=_WORKERS, default=2, help="torch CPU threads")
     p.add_argument(
         "--max-minutes",
         type=_POSITIVE,
