@@ -158,3 +158,22 @@ def test_endpoint_errors_speak_the_users_terms() -> None:
         local.query((50, 50), (90, 90))
     with pytest.raises(MissionError, match=r"goal \(150\.00, 50\.00\) m is outside the fence"):
         local.query((10, 10), (150, 50))
+
+
+def test_a_zone_far_larger_than_the_fence_is_indexed_in_bounded_cells() -> None:
+    """A 100 km zone around a 100 m fence: once hashed into 10¹⁰ cells (the fuzz sweep's hang)."""
+    from uav_planner.geometry.freespace import BoxIndex
+
+    index = BoxIndex(1.0)
+    index.insert(1, (-50_000.0, -50_000.0, 50_000.0, 50_000.0))
+    index.insert(2, (10.0, 10.0, 12.0, 12.0))
+    assert sum(len(v) for v in index._cells.values()) <= BoxIndex.MAX_CELLS
+    assert index.query((11.0, 11.0, 11.5, 11.5)) == {1, 2}
+    assert index.query((-60_000.0, -60_000.0, 60_000.0, 60_000.0)) == {1, 2}
+    index.remove(1)
+    assert index.query((0.0, 0.0, 100.0, 100.0)) == {2}
+    ring = Polygon([(-40_000, -40_000), (40_000, -40_000), (40_000, 40_000), (-40_000, 30)])
+    ws = Workspace.from_local(shapely.box(0, 0, 100, 100), [shapely.box(40, 40, 60, 60)])
+    zid = ws.add_zone(ring.difference(shapely.box(-10, -10, 110, 110)))
+    _assert_same_space(ws, _rebuilt(ws), seed=5)
+    ws.remove_zone(zid)

@@ -111,34 +111,65 @@ class Component:
 
 
 class BoxIndex:
-    """Ids by bounding box on a uniform hash grid: insert, remove and query are local."""
+    """Ids by bounding box on a uniform hash grid: insert, remove and query are local.
+
+    A box over more than :attr:`MAX_CELLS` cells (a zone far larger than the fence) is kept
+    apart and checked by every query, so no box costs more than that many cells.
+    """
+
+    MAX_CELLS = 4096
 
     def __init__(self, cell_m: float) -> None:
         self.cell_m = max(float(cell_m), 1e-6)
         self._cells: dict[tuple[int, int], set[int]] = {}
         self._boxes: dict[int, tuple[float, float, float, float]] = {}
+        self._large: set[int] = set()
 
-    def _keys(self, box: tuple[float, float, float, float]) -> Iterable[tuple[int, int]]:
+    def _span(self, box: tuple[float, float, float, float]) -> tuple[int, int, int, int] | None:
+        """The cell range of ``box``, or None when it covers more than :attr:`MAX_CELLS`."""
         c = self.cell_m
+        if (box[2] - box[0]) / c * ((box[3] - box[1]) / c) > self.MAX_CELLS or not all(
+            math.isfinite(v) for v in box
+        ):
+            return None
         x0, y0, x1, y1 = (math.floor(v / c) for v in box)
+        if (x1 - x0 + 1) * (y1 - y0 + 1) > self.MAX_CELLS:
+            return None
+        return x0, y0, x1, y1
+
+    @staticmethod
+    def _keys(span: tuple[int, int, int, int]) -> Iterable[tuple[int, int]]:
+        x0, y0, x1, y1 = span
         return ((i, j) for i in range(x0, x1 + 1) for j in range(y0, y1 + 1))
 
     def insert(self, key: int, box: tuple[float, float, float, float]) -> None:
         """Index ``key`` under ``box`` (xmin, ymin, xmax, ymax), metres."""
         self._boxes[key] = box
-        for k in self._keys(box):
+        span = self._span(box)
+        if span is None:
+            self._large.add(key)
+            return
+        for k in self._keys(span):
             self._cells.setdefault(k, set()).add(key)
 
     def remove(self, key: int) -> None:
         """Forget ``key``."""
-        for k in self._keys(self._boxes.pop(key)):
+        span = self._span(self._boxes.pop(key))
+        if span is None:
+            self._large.discard(key)
+            return
+        for k in self._keys(span):
             self._cells[k].discard(key)
 
     def query(self, box: tuple[float, float, float, float]) -> set[int]:
         """Keys whose boxes meet ``box``."""
-        found: set[int] = set()
-        for k in self._keys(box):
-            found |= self._cells.get(k, set())
+        span = self._span(box)
+        if span is None:
+            found = set(self._boxes)
+        else:
+            found = set(self._large)
+            for k in self._keys(span):
+                found |= self._cells.get(k, set())
         x0, y0, x1, y1 = box
         return {
             i
