@@ -11,17 +11,19 @@ upload goes through afterwards.
 from __future__ import annotations
 
 import contextlib
+import math
 import random
 import socket
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 from uav_planner.mavlink.wire import item_from_msg, mavlink, send_item
 from uav_planner.mission import MissionItem
 
-KINDS = ("past_end", "ack_flood", "same_item", "cycle", "garbage", "fence_refuser", "honest")
+UPLOAD_KINDS = ("past_end", "ack_flood", "same_item", "cycle", "garbage", "fence_refuser", "honest")
 """What a peer can do after MISSION_COUNT.
 
 In order: ask for items past the end, flood accepting ACKs, ask for item 0 forever, ask for the
@@ -29,6 +31,32 @@ items in a circle forever, bury its answers in junk (partial frames that swallow
 them, and a forged signed heartbeat first), take the mission but never answer a fence upload or a
 request for a type it does not hold, or follow the protocol.
 """
+DOWNLOAD_KINDS = (
+    "dl_past_end",
+    "dl_huge_seq",
+    "dl_repeat",
+    "dl_out_of_order",
+    "dl_out_of_order_once",
+    "dl_other_type",
+    "dl_count_65535",
+    "dl_count_changes",
+    "dl_count_flood",
+    "dl_inf",
+    "dl_nan_z",
+    "dl_float",
+)
+"""What a peer can do when the ground station downloads; each takes an upload honestly.
+
+When asked for an item, the first five flood the ground station with an item numbered otherwise
+(past the end, 65535, item 0 again, the next one; the fifth sends that next item once per request
+instead), ``dl_other_type`` floods it with the right item marked as a fence item. The count kinds
+announce 65535 items and answer nothing more, announce two more items when asked for item 3, or
+flood the right count and send no items. ``dl_inf`` and ``dl_nan_z`` send item 2 with param1 =
+inf or z = NaN; ``dl_float`` answers with the deprecated float MISSION_ITEM, as the protocol
+allows.
+"""
+KINDS = UPLOAD_KINDS + DOWNLOAD_KINDS
+"""Every kind of peer."""
 
 
 class _Out:
@@ -202,13 +230,12 @@ class HostilePeer:
         elif kind == "MISSION_REQUEST_LIST":
             mt = int(msg.mission_type)
             if mt in self.stored:  # a type it does not hold goes unanswered
-                n = len(self.stored[mt])
-                self._reply(lambda: self._mav.mission_count_send(*self._gcs_ids, n, mt))
+                self._on_request_list(mt)
         elif kind == "MISSION_REQUEST_INT":
             mt, seq = int(msg.mission_type), int(msg.seq)
             stored = self.stored.get(mt, [])
             if 0 <= seq < len(stored):
-                self._reply(lambda: send_item(self, stored[seq], seq, self._gcs_ids))
+                self._on_request_item(stored, seq, mt)
         elif kind == "MISSION_CLEAR_ALL":
             self.stored[int(msg.mission_type)] = []
             self._ack(mavlink.MAV_MISSION_ACCEPTED, int(msg.mission_type))
@@ -259,3 +286,48 @@ class HostilePeer:
         self.stored[mt] = items
         self._upload = None
         self._ack(mavlink.MAV_MISSION_ACCEPTED, mt)
+
+    # -- downloads -----------------------------------------------------------------------------
+
+    def _count(self, n: int, mt: int) -> None:
+        self._reply(lambda: self._mav.mission_count_send(*self._gcs_ids, n, mt))
+
+    def _on_request_list(self, mt: int) -> None:
+        n = len(self.stored[mt])
+        if self.kind == "dl_count_65535":
+            n = 0xFFFF
+        elif self.kind == "dl_count_flood":
+            self._flooding = lambda: self._count(n, mt)
+        self._count(n, mt)
+
+    def _on_request_item(self, stored: list[MissionItem], seq: int, mt: int) -> None:
+        kind, n = self.kind, len(stored)
+        item, as_float = stored[seq], kind == "dl_float"
+        if kind in ("dl_count_65535", "dl_count_flood"):
+            return
+        if kind == "dl_count_changes" and seq == 3:
+            self._count(n + 2, mt)
+            return
+        flood = kind in ("dl_past_end", "dl_huge_seq", "dl_repeat", "dl_out_of_order")
+        if kind == "dl_past_end":
+            seq = n + seq
+        elif kind == "dl_huge_seq":
+            seq = 0xFFFF
+        elif kind == "dl_repeat" and seq > 0:
+            seq, item = 0, stored[0]
+        elif kind in ("dl_out_of_order", "dl_out_of_order_once"):
+            seq = (seq + 1) % n
+            item = stored[seq]
+        elif kind == "dl_other_type":
+            item, flood = replace(item, mission_type=(mt + 1) % 3), True
+        elif kind == "dl_inf" and seq == 2:
+            item = replace(item, param1=math.inf)
+        elif kind == "dl_nan_z" and seq == 2:
+            item = replace(item, z=math.nan)
+
+        def answer() -> None:
+            self._reply(lambda: send_item(self, item, seq, self._gcs_ids, as_float=as_float))
+
+        if flood:
+            self._flooding = answer
+        answer()

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from ..errors import ActionError, ActionResult, MavlinkError, MavlinkResult
 from ..mission import Flavour, MissionItem
-from ..vocabulary import Autopilot, Command, MissionType, mission_type_name
+from ..vocabulary import Autopilot, Command, MissionType, mission_type_name, position_scale
 from .wire import (
     GCS_COMPONENT_ID,
     GCS_SYSTEM_ID,
@@ -48,6 +48,7 @@ from .wire import (
     result_name,
     send_item,
     signing_key,
+    through_float,
 )
 
 log = logging.getLogger(__name__)
@@ -357,11 +358,16 @@ class Vehicle:
             self._upload(items, mt, call, progress, self._end(timeout_s, len(items)))
         if verify:
             left = None if timeout_s is None else timeout_s - (time.monotonic() - started)
+            reading = _Download(self, mt, None, left, expected=len(items))
             try:
-                got = self.download(mt, timeout_s=left)
+                got = reading.run()
             except MavlinkError as e:
                 raise MavlinkError(e.result, call, f"reading the items back: {e.detail}") from None
-            compare_items(items, got, call)
+            # Items that came back as float MISSION_ITEMs carry float32 positions.
+            sent = [
+                through_float(it) if i in reading.as_float else it for i, it in enumerate(items)
+            ]
+            compare_items(sent, got, call)
             log.info("%s: %d items verified", call, len(items))
 
     def _upload(
@@ -391,6 +397,11 @@ class Vehicle:
     ) -> list[MissionItem]:
         """Read the vehicle's mission, geofence or rally points.
 
+        Items may come as MISSION_ITEM_INT or as the deprecated float MISSION_ITEM. As in an
+        upload, each step's timer only progress resets: answers that do not move the download on
+        (items with other numbers, items of another mission type, repeated counts, stale ACKs,
+        requests) are counted and ignored, and too many since the last progress are an error.
+
         Parameters
         ----------
         mission_type
@@ -410,75 +421,12 @@ class Vehicle:
         ------
         MavlinkError
             A step went unanswered through every retry or the overall deadline passed
-            (``TIMEOUT``/``SIGNING``), or the vehicle refused (``result`` names why).
+            (``TIMEOUT``/``SIGNING``), the vehicle refused (``result`` names why), or it
+            misbehaved (``PROTOCOL``: too many answers without progress, a count that changes
+            during the download, an item that cannot be a mission item, such as an infinite
+            parameter).
         """
-        mt = mission_type
-        call = f"download({mission_type_name(mt)})"
-        link = self._link
-        started = time.monotonic()
-        # Until the count is known, the deadline is that of an empty transfer.
-        end = self._end(timeout_s, 0, started)
-
-        def ask(
-            send: Callable[[], None],
-            types: tuple[str, ...],
-            accept: Callable[[Any], bool],
-            what: str,
-        ) -> Any:
-            for _ in range(self.retries + 1):
-                left = end - time.monotonic()
-                if left <= 0:
-                    raise self._overdue(call, started, what)
-                send()
-                msg = self._wait((*types, "MISSION_ACK"), accept, min(self.step_timeout_s, left))
-                if msg is not None:
-                    break
-            else:
-                if time.monotonic() >= end:
-                    raise self._overdue(call, started, what)
-                raise self._timeout(call, what)
-            if msg.get_type() == "MISSION_ACK":
-                raise MavlinkError(
-                    mission_result(msg.type),
-                    call,
-                    f"refused while waiting for {what} ({result_name(msg.type)})",
-                )
-            return msg
-
-        def is_error_ack(m: Any) -> bool:
-            return (
-                m.get_type() == "MISSION_ACK"
-                and m.mission_type == mt
-                and m.type != mavlink.MAV_MISSION_ACCEPTED
-            )
-
-        count_msg = ask(
-            lambda: link.mav.mission_request_list_send(*self.target, mt),
-            ("MISSION_COUNT",),
-            lambda m: m.mission_type == mt and (m.get_type() == "MISSION_COUNT" or is_error_ack(m)),
-            "MISSION_COUNT",
-        )
-        n = int(count_msg.count)
-        end = self._end(timeout_s, n, started)
-        items: list[MissionItem] = []
-        for seq in range(n):
-
-            def request(s: int = seq) -> None:
-                link.mav.mission_request_int_send(*self.target, s, mt)
-
-            def is_item(m: Any, s: int = seq) -> bool:
-                return bool(
-                    m.mission_type == mt
-                    and ((m.get_type() == "MISSION_ITEM_INT" and m.seq == s) or is_error_ack(m))
-                )
-
-            msg = ask(request, ("MISSION_ITEM_INT",), is_item, f"item {seq} of {n}")
-            items.append(item_from_msg(msg))
-            if progress is not None:
-                progress(seq + 1, n)
-        link.mav.mission_ack_send(*self.target, mavlink.MAV_MISSION_ACCEPTED, mt)
-        log.info("%s: %d items", call, n)
-        return items
+        return _Download(self, mission_type, progress, timeout_s).run()
 
     def clear(
         self, mission_type: int = MissionType.MISSION, *, timeout_s: float | None = None
@@ -796,6 +744,226 @@ class _Upload:
             return f"the vehicle refused the count of {self.n} items ({name})"
         command = _command_name(self.items[self.highest].command)
         return f"item {self.highest} ({command}) refused with {name}"
+
+
+def _checked_item(msg: Any, seq: int) -> MissionItem | str:
+    """The item of a MISSION_ITEM[_INT], or what makes it no mission item.
+
+    Parameters may be NaN (unset) but not infinite; z must be finite; a float MISSION_ITEM's
+    x/y must be finite and fit the int32 of MISSION_ITEM_INT once scaled.
+    """
+    name = f"item {seq} ({_command_name(int(msg.command))})"
+    for field_name in ("param1", "param2", "param3", "param4"):
+        if math.isinf(getattr(msg, field_name)):
+            return f"{name} with {field_name} = {getattr(msg, field_name)}, not a number"
+    if not math.isfinite(msg.z):
+        return f"{name} with z = {msg.z}, not a finite number"
+    if msg.get_type() == "MISSION_ITEM":
+        scale = position_scale(msg.frame)
+        for field_name in ("x", "y"):
+            v = getattr(msg, field_name)
+            if not (math.isfinite(v) and abs(v * scale) < 2**31 - 1):
+                return (
+                    f"{name} as MISSION_ITEM with {field_name} = {v:g}, outside int32 once scaled"
+                )
+    return item_from_msg(msg)
+
+
+class _Download:
+    """One download under way: MISSION_REQUEST_LIST → MISSION_COUNT → each item → MISSION_ACK.
+
+    The step timer (``step_end``, ``tries_left``) and the counts of answers without progress
+    (``odd``) start again when the count or the next item comes; ``totals`` counts those answers
+    over the whole download, for the error messages. Every error the ground station raises ends
+    the vehicle's side first (MISSION_ACK, MAV_MISSION_OPERATION_CANCELLED); a refusal from the
+    vehicle does not, since the vehicle has ended it. With ``expected`` (a verifying upload), a
+    count other than ``expected`` ends the download at once with ``VERIFY_MISMATCH``.
+    """
+
+    _TYPES = (
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_ACK",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+    )
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        mt: int,
+        progress: Progress | None,
+        timeout_s: float | None,
+        expected: int | None = None,
+    ) -> None:
+        self.vehicle = vehicle
+        self.mt = mt
+        self.call = f"download({mission_type_name(mt)})"
+        self.progress = progress
+        self.timeout_s = timeout_s
+        self.expected = expected
+        self.started = time.monotonic()
+        # Until the count is known, the deadline is that of an empty transfer.
+        self.end = vehicle._end(timeout_s, 0, self.started)
+        self.limit = vehicle.repeat_limit
+        self.n: int | None = None
+        self.items: list[MissionItem] = []
+        self.tries_left = vehicle.retries
+        self.step_end = 0.0
+        # Answers since the last progress that did not move the download on, by what they were
+        # (with the last one as an example), and all of them.
+        self.odd: dict[str, int] = {}
+        self.example: dict[str, str] = {}
+        self.totals: dict[str, int] = {}
+        self.as_float: set[int] = set()  # items that came as the float MISSION_ITEM
+
+    def run(self) -> list[MissionItem]:
+        """Ask for the count, then for each item in turn; ACK them all."""
+        self._ask()
+        self._restart_step()
+        while self.n is None or len(self.items) < self.n:
+            now = time.monotonic()
+            if now >= self.end:
+                overdue = self.vehicle._overdue(
+                    self.call, self.started, self._waiting_for() + self._chatter()
+                )
+                raise self._fail(overdue)
+            msg = self.vehicle._wait(
+                self._TYPES, lambda m: True, min(self.step_end, self.end) - now
+            )
+            if msg is None:
+                self._on_silence()
+            else:
+                self._on_message(msg)
+        self.vehicle._link.mav.mission_ack_send(
+            *self.vehicle.target, mavlink.MAV_MISSION_ACCEPTED, self.mt
+        )
+        log.info("%s: %d items", self.call, self.n)
+        return self.items
+
+    # -- what the vehicle did --------------------------------------------------------------
+
+    def _on_silence(self) -> None:
+        """No progress in the step: ask again, or fail if no retries are left."""
+        if time.monotonic() >= self.end:
+            return  # the loop raises the overall deadline
+        if self.tries_left == 0:
+            raise self._fail(self.vehicle._timeout(self.call, self._waiting_for(), self._chatter()))
+        self.tries_left -= 1
+        self._restart_step()
+        self._ask()
+
+    def _on_message(self, msg: Any) -> None:
+        kind = msg.get_type()
+        mt = int(msg.mission_type)
+        if mt != self.mt:
+            self._odd("messages of another mission type", f"{kind} for {mission_type_name(mt)}")
+        elif kind == "MISSION_ACK":
+            if msg.type != mavlink.MAV_MISSION_ACCEPTED:
+                raise MavlinkError(
+                    mission_result(msg.type),
+                    self.call,
+                    f"refused while waiting for {self._waiting_for()} ({result_name(msg.type)})",
+                )
+            self._odd("accepting MISSION_ACKs", "nothing was uploaded")
+        elif kind == "MISSION_COUNT":
+            self._on_count(int(msg.count))
+        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            self._on_item(msg, int(msg.seq))
+        else:
+            self._odd("requests for items", f"{kind} for item {msg.seq}; nothing is uploaded")
+
+    def _on_count(self, count: int) -> None:
+        if self.n is None:
+            if self.expected is not None and count != self.expected:
+                raise self._fail(
+                    MavlinkError(
+                        MavlinkResult.VERIFY_MISMATCH,
+                        self.call,
+                        f"uploaded {self.expected} items but the vehicle holds {count}",
+                    )
+                )
+            self.n = count
+            self.end = self.vehicle._end(self.timeout_s, count, self.started)
+            self._advance()
+        elif count == self.n:
+            self._odd("repeated MISSION_COUNTs", f"{count} items")
+        else:
+            raise self._misbehaved(
+                f"changed its count from {self.n} to {count} during the download "
+                f"(at item {len(self.items)})"
+            )
+
+    def _on_item(self, msg: Any, seq: int) -> None:
+        kind = msg.get_type()
+        got = len(self.items)
+        if self.n is None:
+            self._odd("items before its MISSION_COUNT", f"{kind} {seq}")
+        elif seq == got:
+            item = _checked_item(msg, seq)
+            if isinstance(item, str):
+                raise self._misbehaved(f"sent {item}")
+            self.items.append(item)
+            if kind == "MISSION_ITEM":
+                self.as_float.add(seq)
+            if self.progress is not None:
+                self.progress(got + 1, self.n)
+            self._advance()
+        elif seq >= self.n:
+            self._odd("items past the end", f"item {seq} of {self.n}, numbered 0 to {self.n - 1}")
+        elif seq < got:
+            self._odd("items already received", f"item {seq} again")
+        else:
+            self._odd("items out of order", f"item {seq} when item {got} was asked for")
+
+    def _odd(self, what: str, example: str) -> None:
+        """Count an answer without progress; too many of one kind since the last progress fail."""
+        self.odd[what] = self.odd.get(what, 0) + 1
+        self.totals[what] = self.totals.get(what, 0) + 1
+        self.example[what] = example
+        if self.odd[what] > self.limit:
+            raise self._misbehaved(
+                f"sent {self.odd[what]} {what} ({example}) without sending {self._waiting_for()}"
+            )
+
+    def _advance(self) -> None:
+        """Progress: the count or the next item came, so the step starts afresh."""
+        self.tries_left = self.vehicle.retries
+        self.odd.clear()
+        self._restart_step()
+        if self.n is not None and len(self.items) < self.n:
+            self._ask()
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def _ask(self) -> None:
+        """Send the request of the current step: the list, or the next item."""
+        link, target = self.vehicle._link, self.vehicle.target
+        if self.n is None:
+            link.mav.mission_request_list_send(*target, self.mt)
+        else:
+            link.mav.mission_request_int_send(*target, len(self.items), self.mt)
+
+    def _restart_step(self) -> None:
+        self.step_end = time.monotonic() + self.vehicle.step_timeout_s
+
+    def _fail(self, error: MavlinkError) -> MavlinkError:
+        """``error``, after telling the vehicle that the download is over."""
+        self.vehicle._cancel(self.mt)
+        return error
+
+    def _misbehaved(self, what: str) -> MavlinkError:
+        return self._fail(MavlinkError(MavlinkResult.PROTOCOL, self.call, f"the vehicle {what}"))
+
+    def _waiting_for(self) -> str:
+        if self.n is None:
+            return "MISSION_COUNT"
+        return f"item {len(self.items)} of {self.n}"
+
+    def _chatter(self) -> str:
+        seen = ", ".join(f"{k} {what}" for what, k in self.totals.items())
+        return f" (meanwhile the vehicle sent {seen})" if seen else ""
 
 
 HEARTBEAT_WINDOW_S = 1.1

@@ -8,10 +8,12 @@ MAVLink 2 is selected.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import hmac
 import math
 import socket
+import struct
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -257,6 +259,18 @@ def item_from_msg(msg: Any) -> MissionItem:
         autocontinue=bool(msg.autocontinue),
         mission_type=int(msg.mission_type),
     )
+
+
+def through_float(item: MissionItem) -> MissionItem:
+    """``item`` as it comes back through a float MISSION_ITEM: x/y rounded to float32 degrees.
+
+    A vehicle that answers with the deprecated MISSION_ITEM carries positions as float32, about
+    7 digits; a verify compares what was uploaded, passed through the same rounding, with what
+    came back.
+    """
+    scale = position_scale(item.frame)
+    x, y = (struct.unpack("<f", struct.pack("<f", v / scale))[0] for v in (item.x, item.y))
+    return dataclasses.replace(item, x=round(x * scale), y=round(y * scale))
 
 
 def send_item(
