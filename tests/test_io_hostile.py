@@ -448,3 +448,11 @@ def test_dev_zero_is_refused_without_reading(tmp_path: Path) -> None:
     assert run.returncode == 2, run.stderr[-500:]
     assert run.stdout == ""
     assert "not a regular file" in _one_clean_line(run.stderr, Path("/dev/zero"))
+
+
+def test_an_unhashable_type_field_is_one_clean_line(tmp_path: Path) -> None:
+    """``"type": [...]`` in a file of no known format crashed the format guess (fuzz, seed 17)."""
+    path = tmp_path / "odd.json"
+    path.write_text('{"type": ["Feature"], "features": []}')
+    with pytest.raises(MissionFileError, match="not a mission file"):
+        load_mission(path)

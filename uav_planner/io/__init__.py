@@ -89,7 +89,7 @@ _GEOJSON_TYPES = frozenset(
 def _unknown_format(path: Path, doc: Any) -> MissionFileError:
     if path.suffix.lower() == ".plan":
         return not_a_plan(path, doc)
-    if isinstance(doc, dict) and doc.get("type") in _GEOJSON_TYPES:
+    if isinstance(doc, dict) and isinstance(doc.get("type"), str) and doc["type"] in _GEOJSON_TYPES:
         return MissionFileError(
             path,
             "type",
