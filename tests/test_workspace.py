@@ -86,7 +86,7 @@ def test_long_edges_are_listed_only_in_the_cells_they_cross() -> None:
     g = ws.grid
     n = int(g.shape.max())
     # 4 fence edges along the border + 3 sliver edges, each crossing at most ~2n cells.
-    assert int(g.cell_len.sum()) <= 7 * 3 * n
+    assert int(g.cells[:, 1].sum()) <= 7 * 3 * n
     rng = np.random.default_rng(11)
     a = rng.uniform(-5, 1005, (5000, 2))
     b = a + rng.normal(0, 200, (5000, 2))

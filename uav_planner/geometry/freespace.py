@@ -211,7 +211,7 @@ class EdgeIndex:
             at += len(a)
         self._used = at
         self._spare: list[int] = []
-        self._top = int((self.grid.cell_start + self.grid.cell_cap).max(initial=0))
+        self._top = int((self.grid.cells[:, 0] + self.grid.cells[:, 2]).max(initial=0))
 
     def live_edges(self) -> NDArray[np.float64]:
         """``(E, 4)`` every edge currently listed."""

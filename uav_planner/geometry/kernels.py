@@ -39,9 +39,10 @@ class EdgeGrid(NamedTuple):
         ``(1,)`` cell side.
     shape
         ``(2,)`` number of cells along x and y.
-    cell_start, cell_len, cell_cap
-        ``(nx*ny,)`` where each cell's block of :attr:`pool` starts, how many edge indices it
-        holds and how many it has room for; cell index ``iy*nx + ix``.
+    cells
+        ``(nx*ny, 3)`` per cell (index ``iy*nx + ix``): where its block of :attr:`pool` starts,
+        how many edge indices it holds and how many it has room for (one row: a query reads its
+        start and length from one cache line).
     pool
         Edge indices, cell block by cell block.
     ref
@@ -55,9 +56,7 @@ class EdgeGrid(NamedTuple):
     origin: NDArray[np.float64]
     cell: NDArray[np.float64]
     shape: NDArray[np.int64]
-    cell_start: NDArray[np.int64]
-    cell_len: NDArray[np.int64]
-    cell_cap: NDArray[np.int64]
+    cells: NDArray[np.int64]
     pool: NDArray[np.int64]
     ref: NDArray[np.float64]
     ref_free: NDArray[np.bool_]
@@ -118,7 +117,7 @@ def _crossings(g: EdgeGrid, c: int, ax: float, ay: float, bx: float, by: float) 
     the edge's line.
     """
     n = 0
-    for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
+    for j in range(g.cells[c, 0], g.cells[c, 0] + g.cells[c, 1]):
         k = g.pool[j]
         x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
         s1 = _orient(ax, ay, bx, by, x1, y1) > 0
@@ -189,7 +188,7 @@ def segment_free(g: EdgeGrid, ax: float, ay: float, bx: float, by: float) -> boo
         t_dy = inf
     for _ in range(nx + ny + 2):
         c = iy * nx + ix
-        for j in range(g.cell_start[c], g.cell_start[c] + g.cell_len[c]):
+        for j in range(g.cells[c, 0], g.cells[c, 0] + g.cells[c, 1]):
             k = g.pool[j]
             if segments_touch(
                 ax, ay, bx, by, g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
@@ -333,9 +332,7 @@ def build_edge_grid(
         origin=origin,
         cell=np.array([cell]),
         shape=shape,
-        cell_start=np.zeros(nx * ny, dtype=np.int64),
-        cell_len=np.zeros(nx * ny, dtype=np.int64),
-        cell_cap=np.zeros(nx * ny, dtype=np.int64),
+        cells=np.zeros((nx * ny, 3), dtype=np.int64),
         pool=np.zeros(0, dtype=np.int64),
         ref=np.stack([ox + (cols + 0.5) * cell, oy + (rows + 0.5) * cell], axis=1),
         ref_free=np.zeros(nx * ny, dtype=np.bool_),
@@ -349,7 +346,7 @@ def build_edge_grid(
     pool = np.full(int(cap.sum()) * 2, -1, dtype=np.int64)
     rank = np.arange(len(k)) - np.repeat(np.cumsum(counts) - counts, counts)
     pool[start[cells[order]] + rank] = k[order]
-    grid = grid._replace(cell_start=start, cell_len=counts, cell_cap=cap, pool=pool)
+    grid = grid._replace(cells=np.ascontiguousarray(np.stack([start, counts, cap], 1)), pool=pool)
     update_ref_status(grid, 0, 0, nx - 1, ny - 1)
     return grid
 
@@ -405,7 +402,7 @@ def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
             lo, hi = _row_columns(g, k, iy)
             for ix in range(lo, hi + 1):
                 c = iy * nx + ix
-                s, n = g.cell_start[c], g.cell_len[c]
+                s, n = g.cells[c, 0], g.cells[c, 1]
                 listed = False
                 for j in range(s, s + n):
                     if g.pool[j] == k:
@@ -413,17 +410,17 @@ def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
                         break
                 if listed:
                     continue
-                if n == g.cell_cap[c]:
+                if n == g.cells[c, 2]:
                     cap = max(4, 2 * n)
                     if top + cap > g.pool.shape[0]:
                         return -1
                     g.pool[top : top + n] = g.pool[s : s + n]
-                    g.cell_start[c] = top
-                    g.cell_cap[c] = cap
+                    g.cells[c, 0] = top
+                    g.cells[c, 2] = cap
                     s = top
                     top += cap
                 g.pool[s + n] = k
-                g.cell_len[c] = n + 1
+                g.cells[c, 1] = n + 1
     return top
 
 
@@ -436,12 +433,12 @@ def remove_edges(g: EdgeGrid, ids: NDArray[np.int64]) -> None:
             lo, hi = _row_columns(g, k, iy)
             for ix in range(lo, hi + 1):
                 c = iy * nx + ix
-                s, n = g.cell_start[c], g.cell_len[c]
+                s, n = g.cells[c, 0], g.cells[c, 1]
                 for j in range(s, s + n):
                     if g.pool[j] == k:
                         g.pool[j] = g.pool[s + n - 1]
                         g.pool[s + n - 1] = -1
-                        g.cell_len[c] = n - 1
+                        g.cells[c, 1] = n - 1
                         break
 
 
