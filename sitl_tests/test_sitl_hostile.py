@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import json
 import re
-import signal
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from types import FrameType
 
 import pytest
 from hostile_peers import HostilePeer
-from sitl_helpers import same_items, straight_route
+from sitl_helpers import bounded_by, same_items, straight_route
 
 from uav_planner.cli import main
 from uav_planner.errors import MavlinkError, MavlinkResult
@@ -38,24 +36,11 @@ SLACK_S = 1.5
 """Room over a bound for a loaded machine, seconds."""
 
 
-class _Hung(Exception):
-    pass
-
-
 @pytest.fixture(autouse=True)
 def bounded() -> Iterator[None]:
-    """Fail a test that runs past :data:`BOUND_S` (the client polls, so the alarm gets in)."""
-
-    def hung(_signum: int, _frame: FrameType | None) -> None:
-        raise _Hung(f"still running after {BOUND_S:g} s")
-
-    old = signal.signal(signal.SIGALRM, hung)
-    signal.setitimer(signal.ITIMER_REAL, BOUND_S)
-    try:
+    """Fail a test that runs past :data:`BOUND_S`."""
+    with bounded_by(BOUND_S):
         yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def _upload(peer: HostilePeer, mission: Mission) -> tuple[MavlinkError, float]:

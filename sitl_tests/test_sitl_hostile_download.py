@@ -14,15 +14,13 @@ from __future__ import annotations
 
 import math
 import re
-import signal
 import time
 from collections.abc import Iterator
 from dataclasses import replace
-from types import FrameType
 
 import pytest
 from hostile_peers import HostilePeer
-from sitl_helpers import same_items, straight_route
+from sitl_helpers import bounded_by, same_items, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.mavlink.client import connect, transfer_deadline_s
@@ -40,24 +38,11 @@ QUICK_S = (RETRIES + 1) * STEP_S
 """A peer that talks without progress is named before one step's retries are spent, seconds."""
 
 
-class _Hung(Exception):
-    pass
-
-
 @pytest.fixture(autouse=True)
 def bounded() -> Iterator[None]:
-    """Fail a test that runs past :data:`BOUND_S` (the client polls, so the alarm gets in)."""
-
-    def hung(_signum: int, _frame: FrameType | None) -> None:
-        raise _Hung(f"still running after {BOUND_S:g} s")
-
-    old = signal.signal(signal.SIGALRM, hung)
-    signal.setitimer(signal.ITIMER_REAL, BOUND_S)
-    try:
+    """Fail a test that runs past :data:`BOUND_S`."""
+    with bounded_by(BOUND_S):
         yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def _items(mission: Mission) -> list[MissionItem]:

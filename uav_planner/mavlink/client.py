@@ -561,7 +561,27 @@ class Vehicle:
                     )
 
 
-class _Upload:
+class _Transfer:
+    """What an upload and a download share: the vehicle, the mission type, the step timer."""
+
+    vehicle: Vehicle
+    mt: int
+    call: str
+    step_end: float
+
+    def _restart_step(self) -> None:
+        self.step_end = time.monotonic() + self.vehicle.step_timeout_s
+
+    def _fail(self, error: MavlinkError) -> MavlinkError:
+        """``error``, after cancelling the transfer (the vehicle keeps its old items)."""
+        self.vehicle._cancel(self.mt)
+        return error
+
+    def _misbehaved(self, what: str) -> MavlinkError:
+        return self._fail(MavlinkError(MavlinkResult.PROTOCOL, self.call, f"the vehicle {what}"))
+
+
+class _Upload(_Transfer):
     """One mission upload under way: its state, and a handler for each thing the vehicle does.
 
     The step timer (``step_end``, ``tries_left``) and the counts of answers without progress
@@ -712,17 +732,6 @@ class _Upload:
     def _send_count(self) -> None:
         self.vehicle._link.mav.mission_count_send(*self.vehicle.target, self.n, self.mt)
 
-    def _restart_step(self) -> None:
-        self.step_end = time.monotonic() + self.vehicle.step_timeout_s
-
-    def _fail(self, error: MavlinkError) -> MavlinkError:
-        """``error``, after cancelling the transfer so that the vehicle keeps its old items."""
-        self.vehicle._cancel(self.mt)
-        return error
-
-    def _misbehaved(self, what: str) -> MavlinkError:
-        return self._fail(MavlinkError(MavlinkResult.PROTOCOL, self.call, f"the vehicle {what}"))
-
     def _waiting_for(self) -> str:
         if self.highest == self.n - 1:
             return "MISSION_ACK"
@@ -769,7 +778,7 @@ def _checked_item(msg: Any, seq: int) -> MissionItem | str:
     return item_from_msg(msg)
 
 
-class _Download:
+class _Download(_Transfer):
     """One download under way: MISSION_REQUEST_LIST → MISSION_COUNT → each item → MISSION_ACK.
 
     The step timer (``step_end``, ``tries_left``) and the counts of answers without progress
@@ -944,17 +953,6 @@ class _Download:
             link.mav.mission_request_list_send(*target, self.mt)
         else:
             link.mav.mission_request_int_send(*target, len(self.items), self.mt)
-
-    def _restart_step(self) -> None:
-        self.step_end = time.monotonic() + self.vehicle.step_timeout_s
-
-    def _fail(self, error: MavlinkError) -> MavlinkError:
-        """``error``, after telling the vehicle that the download is over."""
-        self.vehicle._cancel(self.mt)
-        return error
-
-    def _misbehaved(self, what: str) -> MavlinkError:
-        return self._fail(MavlinkError(MavlinkResult.PROTOCOL, self.call, f"the vehicle {what}"))
 
     def _waiting_for(self) -> str:
         if self.n is None:
