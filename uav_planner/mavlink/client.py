@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import TracebackType
@@ -561,13 +562,37 @@ class Vehicle:
                     )
 
 
-class _Transfer:
+class _Transfer(ABC):
     """What an upload and a download share: the vehicle, the mission type, the step timer."""
 
     vehicle: Vehicle
     mt: int
     call: str
+    end: float
     step_end: float
+    tries_left: int
+
+    @abstractmethod
+    def _waiting_for(self) -> str:
+        """What the step waits for, for the error messages."""
+
+    @abstractmethod
+    def _chatter(self) -> str:
+        """The answers that made no progress, for the error messages."""
+
+    @abstractmethod
+    def _resend(self) -> None:
+        """Send the step's message again."""
+
+    def _on_silence(self) -> None:
+        """No progress in the step: send again, or fail if no retries are left."""
+        if time.monotonic() >= self.end:
+            return  # the loop raises the overall deadline
+        if self.tries_left == 0:
+            raise self._fail(self.vehicle._timeout(self.call, self._waiting_for(), self._chatter()))
+        self.tries_left -= 1
+        self._restart_step()
+        self._resend()
 
     def _restart_step(self) -> None:
         self.step_end = time.monotonic() + self.vehicle.step_timeout_s
@@ -642,15 +667,8 @@ class _Upload(_Transfer):
 
     # -- what the vehicle did --------------------------------------------------------------
 
-    def _on_silence(self) -> None:
-        """No answer in the step: send the last message again, or fail if no retries are left."""
-        if time.monotonic() >= self.end:
-            return  # the loop raises the overall deadline
-        if self.tries_left == 0:
-            raise self._fail(self.vehicle._timeout(self.call, self._waiting_for(), self._chatter()))
-        self.tries_left -= 1
-        self._restart_step()
-        # Resending the last thing sent makes the vehicle repeat its last request or ACK.
+    def _resend(self) -> None:
+        """Send the last message again: the vehicle then repeats its last request or ACK."""
         if self.highest < 0:
             self._send_count()
         else:
@@ -853,14 +871,8 @@ class _Download(_Transfer):
 
     # -- what the vehicle did --------------------------------------------------------------
 
-    def _on_silence(self) -> None:
-        """No progress in the step: ask again, or fail if no retries are left."""
-        if time.monotonic() >= self.end:
-            return  # the loop raises the overall deadline
-        if self.tries_left == 0:
-            raise self._fail(self.vehicle._timeout(self.call, self._waiting_for(), self._chatter()))
-        self.tries_left -= 1
-        self._restart_step()
+    def _resend(self) -> None:
+        """Ask again for what the step waits for."""
         self._ask()
 
     def _on_message(self, msg: Any) -> None:
