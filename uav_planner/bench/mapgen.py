@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import shapely
+from numpy.typing import ArrayLike
 from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon
 
@@ -142,23 +143,43 @@ def generate_map(seed: int, density: str, name: str | None = None) -> dict[str, 
         start, goal = pair
         # The same checks as any mission: free space left, start and goal in it.
         Workspace.from_local(fence, zones).query(start, goal)
-        return {
-            "name": name or f"{density}_{seed}",
-            "frame": "local",
-            "category": density,
-            "seed": seed,
-            "fence": _coords(fence),
-            "no_fly": [_coords(z) for z in zones],
-            "start": [round(float(v), 3) for v in start],
-            "goal": [round(float(v), 3) for v in goal],
-            "altitude_m": DEFAULT_ALTITUDE_M,
-            "clearance_m": 0.0,
-        }
+        return map_doc(
+            name or f"{density}_{seed}", density, seed, fence, zones, start, goal, clearance_m=0.0
+        )
     raise RuntimeError(f"no valid map for seed {seed} ({density}) after 100 attempts")
 
 
-def _coords(poly: Polygon) -> list[list[float]]:
-    return [[round(float(x), 3), round(float(y), 3)] for x, y in poly.exterior.coords[:-1]]
+def map_doc(
+    name: str,
+    category: str,
+    seed: int,
+    fence: Polygon,
+    zones: list[Polygon],
+    start: ArrayLike,
+    goal: ArrayLike,
+    *,
+    clearance_m: float,
+) -> dict[str, Any]:
+    """A generated map as a local-map document (coordinates in metres, rounded to 1 mm).
+
+    The local-map JSON schema plus ``category`` and ``seed``; exterior rings only.
+    """
+
+    def ring(poly: Polygon) -> list[list[float]]:
+        return [[round(float(x), 3), round(float(y), 3)] for x, y in poly.exterior.coords[:-1]]
+
+    return {
+        "name": name,
+        "frame": "local",
+        "category": category,
+        "seed": seed,
+        "fence": ring(fence),
+        "no_fly": [ring(z) for z in zones],
+        "start": [round(float(v), 3) for v in np.asarray(start)],
+        "goal": [round(float(v), 3) for v in np.asarray(goal)],
+        "altitude_m": DEFAULT_ALTITUDE_M,
+        "clearance_m": clearance_m,
+    }
 
 
 def bench_maps() -> list[dict[str, Any]]:

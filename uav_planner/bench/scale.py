@@ -30,8 +30,7 @@ from shapely.ops import split
 from ..errors import MissionError
 from ..geometry.workspace import Workspace
 from ..io.atomic import write_text
-from ..mission import DEFAULT_ALTITUDE_M
-from .mapgen import _convex, _l_shape, _u_shape
+from .mapgen import _convex, _l_shape, _u_shape, map_doc
 
 SCALE_SEED_BASE = 2_000_000
 """Seeds of the scale set are ``SCALE_SEED_BASE + i``: apart from training and benchmark seeds."""
@@ -226,7 +225,7 @@ def city(k: int, seed: int, name: str | None = None) -> dict[str, Any]:
         rng = np.random.default_rng([seed, attempt])
         zones = _clean(city_zones(rng, k))
         if _connected(fence, zones, CITY_CLEARANCE_M, start, goal):
-            return _doc(
+            return map_doc(
                 name or f"city_{k}_{seed}",
                 "city",
                 seed,
@@ -234,7 +233,7 @@ def city(k: int, seed: int, name: str | None = None) -> dict[str, Any]:
                 zones,
                 start,
                 goal,
-                CITY_CLEARANCE_M,
+                clearance_m=CITY_CLEARANCE_M,
             )
     raise RuntimeError(f"no valid city for seed {seed} (k={k}) after {_ATTEMPTS} attempts")
 
@@ -318,8 +317,15 @@ def region(size_km: float, seed: int, name: str | None = None) -> dict[str, Any]
             if blocked.distance(Point(start)) > 10 and blocked.distance(Point(goal)) > 10:
                 break
         if _connected(fence, zones, 0.0, start, goal):
-            return _doc(
-                name or f"region_{size_km:g}_{seed}", "region", seed, fence, zones, start, goal, 0.0
+            return map_doc(
+                name or f"region_{size_km:g}_{seed}",
+                "region",
+                seed,
+                fence,
+                zones,
+                start,
+                goal,
+                clearance_m=0.0,
             )
     raise RuntimeError(
         f"no valid region for seed {seed} ({size_km:g} km) after {_ATTEMPTS} attempts"
@@ -350,30 +356,3 @@ def _connected(
         return False
     part = next((g for g in getattr(ws.free, "geoms", [ws.free]) if g.covers(Point(start))), None)
     return part is not None and bool(part.covers(Point(goal)))
-
-
-def _doc(
-    name: str,
-    category: str,
-    seed: int,
-    fence: Polygon,
-    zones: list[Polygon],
-    start: np.ndarray,
-    goal: np.ndarray,
-    clearance: float,
-) -> dict[str, Any]:
-    def ring(poly: Polygon) -> list[list[float]]:
-        return [[round(float(x), 3), round(float(y), 3)] for x, y in poly.exterior.coords[:-1]]
-
-    return {
-        "name": name,
-        "frame": "local",
-        "category": category,
-        "seed": seed,
-        "fence": ring(fence),
-        "no_fly": [ring(z) for z in zones],
-        "start": [round(float(v), 3) for v in start],
-        "goal": [round(float(v), 3) for v in goal],
-        "altitude_m": DEFAULT_ALTITUDE_M,
-        "clearance_m": clearance,
-    }
