@@ -229,18 +229,18 @@ class EdgeIndex:
         keep_new = _rows_in(new, old)
         gone = old_rows[~keep_old]
         added = new[~keep_new]
-        changed = np.vstack([g.edges[gone], added])
-        if not len(changed):
+        if not len(gone) and not len(added):
             if len(old_rows):
                 self._rows[owner] = old_rows
             return
-        cells = np.vstack([g.edge_cells[gone], self._cells_of(added)])
+        added_cells = self._cells_of(added)
+        cells = np.vstack([g.edge_cells[gone], added_cells])
         remove_edges(g, gone)
         self._spare.extend(int(r) for r in gone)
         rows = self._take_rows(len(added))
         g = self.grid
         g.edges[rows] = added
-        g.edge_cells[rows] = self._cells_of(added)
+        g.edge_cells[rows] = added_cells
         while True:
             top = insert_edges(self.grid, rows, self._top)
             if top >= 0:
@@ -324,7 +324,6 @@ class ClearedSpace:
         self._comp_of: dict[int, int] = {}
         self.components: dict[int, Component] = {}
         self._next_cid = 0
-        self.version = 0
         ids = list(zones)
         grown = (
             shapely.buffer(
@@ -434,7 +433,6 @@ class ClearedSpace:
         self._changed([comp], new, {cid})
 
     def _changed(self, gone: list[Component], new: list[int], gone_ids: set[int]) -> None:
-        self.version += 1
         fence_moved = any(c.kind is Kind.FENCE for c in gone) or any(
             self.components[c].kind is Kind.FENCE for c in new
         )

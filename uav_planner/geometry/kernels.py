@@ -243,9 +243,10 @@ def edge_cell_ranges(
     return np.ascontiguousarray(np.hstack([lo_c, hi_c]))
 
 
+@njit(cache=True)
 def _pad(cell: float, shape: NDArray[np.int64]) -> float:
     """How far, metres, an edge is widened when it is listed in cells (a hair of the grid's side)."""
-    return 1e-9 * max(float(shape.max()) * cell, 1.0)
+    return 1e-9 * max(max(shape[0], shape[1]) * cell, 1.0)
 
 
 @njit(cache=True)
@@ -257,7 +258,7 @@ def _row_columns(g: EdgeGrid, k: int, iy: int) -> tuple[int, int]:
     its bounding box (a long diagonal edge meets O(n) cells of an n × n grid, not O(n²)).
     """
     cs = g.cell[0]
-    pad = 1e-9 * max(max(g.shape[0], g.shape[1]) * cs, 1.0)
+    pad = _pad(cs, g.shape)
     x1, y1, x2, y2 = g.edges[k, 0], g.edges[k, 1], g.edges[k, 2], g.edges[k, 3]
     yb0 = g.origin[1] + iy * cs - pad
     yb1 = g.origin[1] + (iy + 1) * cs + pad
