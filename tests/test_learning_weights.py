@@ -15,13 +15,9 @@ from uav_planner.errors import ModelError
 from uav_planner.geometry.raster import unet_image
 from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.learning.infer import HeatmapModel
-from uav_planner.learning.weights import (
-    Weights,
-    load_model,
-    sha256_of,
-    unet_compact,
-    unet_resnet50,
-)
+from uav_planner.learning.registry import Weights, sha256_of
+from uav_planner.learning.torch_net import TorchNet
+from uav_planner.learning.weights import load_model, unet_compact, unet_resnet50
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,8 +25,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_default_weights_are_shipped_and_checked() -> None:
     w = Weights.DEFAULT
     assert w.path == ROOT / "models" / w.value.file
-    assert sha256_of(w.path) == w.value.sha256
-    assert w.path.stat().st_size <= 20 * 2**20
+    assert w.onnx_path == ROOT / "models" / w.value.onnx_file
+    for path, sha in ((w.path, w.value.sha256), (w.onnx_path, w.value.onnx_sha256)):
+        assert sha256_of(path) == sha
+        assert path.stat().st_size <= 20 * 2**20
 
 
 def test_shipped_model_predicts_a_heatmap(dense_ws: Workspace, dense_query: Query) -> None:
@@ -103,11 +101,15 @@ def test_cli_without_learning_commands_never_imports_torch() -> None:
     assert run.returncode == 0, run.stderr
 
 
-def test_inference_folding_keeps_the_outputs(dense_ws: Workspace, dense_query: Query) -> None:
+def test_both_runtimes_keep_the_outputs(dense_ws: Workspace, dense_query: Query) -> None:
     image = unet_image(dense_ws, dense_query)
     plain = load_model(Weights.DEFAULT.path)
     with torch.inference_mode():
         ref = torch.sigmoid(plain(torch.from_numpy(image)[None]))[0, 0].numpy()
-    fast = HeatmapModel.load()
-    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.net.modules())
-    assert np.abs(fast.predict(image) - ref).max() < 1e-4
+    shipped = HeatmapModel.load()
+    assert shipped.runtime == "onnxruntime"
+    assert np.abs(shipped.predict(image) - ref).max() < 1e-4
+    folded = HeatmapModel.load(path=Weights.DEFAULT.path)
+    assert isinstance(folded.net, TorchNet) and folded.runtime == "torch"
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in folded.net.net.modules())
+    assert np.abs(folded.predict(image) - ref).max() < 1e-4

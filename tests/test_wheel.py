@@ -88,12 +88,12 @@ def test_the_installed_copy_runs_with_its_own_data(installed: tuple[Path, dict[s
     empty.mkdir()
     code = (
         "import uav_planner, uav_planner.cli as c, uav_planner.bench.runner as r, "
-        "uav_planner.learning.weights as w; "
+        "uav_planner.learning.registry as w; "
         "print(uav_planner.__file__, c.DEFAULT_MISSION, r.DEFAULT_MAPS, w.Weights.DEFAULT.path, "
-        "sep='\\n')"
+        "w.Weights.DEFAULT.onnx_path, sep='\\n')"
     )
     paths = [Path(p) for p in _run([sys.executable, "-c", code], empty, env, 120).splitlines()]
-    assert len(paths) == 4
+    assert len(paths) == 5
     for path in paths:
         assert path.exists() and path.is_relative_to(site), path
         assert not path.resolve().is_relative_to(ROOT.resolve()), path

@@ -912,7 +912,10 @@ def _command(
     return p
 
 
-_WEIGHTS_HELP = "heatmap weights file from `uav-planner train` (default: the shipped model)"
+_WEIGHTS_HELP = (
+    "heatmap model: an .onnx file from `uav-planner export-model`, or a weights file from "
+    "`uav-planner train` (default: the shipped model)"
+)
 
 
 def _add_validate(sub: _Commands) -> None:
@@ -1380,6 +1383,23 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_model(args: argparse.Namespace) -> int:
+    from .errors import OutputError
+    from .learning.export import export_onnx
+    from .learning.weights import load_model
+
+    _check_outputs({"the weights file": args.weights}, {"--out": args.out})
+    out = Path(args.out)
+    if out.suffix.lower() != ".onnx":
+        raise OutputError(out, "an ONNX model file must end in .onnx (give --out NAME.onnx)")
+    worst = export_onnx(load_model(Path(args.weights)), out)
+    print(
+        f"wrote {out}: ONNX Runtime agrees with torch to {worst:.1e} on the bundled missions; "
+        f"plan with --weights {out}"
+    )
+    return 0
+
+
 def _add_dataset(sub: _Commands) -> None:
     text = "generate A*-labelled training maps for the U-Net"
     p = _command(sub, "dataset", text, _cmd_dataset)
@@ -1390,6 +1410,13 @@ def _add_dataset(sub: _Commands) -> None:
     p.add_argument("--seed", type=_SEED, default=0, help="first map seed (training range)")
     p.add_argument("--clearance-px", type=_NON_NEGATIVE, default=0.0, help="A* clearance, cells")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _add_export_model(sub: _Commands) -> None:
+    text = "turn a weights file into the ONNX model the planners start fastest with"
+    p = _command(sub, "export-model", text, _cmd_export_model)
+    p.add_argument("weights", help="weights file from `uav-planner train` (.pt)")
+    p.add_argument("--out", required=True, help="ONNX model to write (.onnx)")
 
 
 def _add_train(sub: _Commands) -> None:
@@ -1446,6 +1473,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_sim,
         _add_dataset,
         _add_train,
+        _add_export_model,
     ):
         add(sub)
     return parser

@@ -1,90 +1,74 @@
 """Heatmap inference for the neural planners: load a model once, predict one map at a time.
 
-Speed, on purpose: at load time every convolution–batch-norm pair is folded into one convolution
-(exact in eval mode) and the network is put in channels-last memory layout, which oneDNN's CPU
-convolutions run faster (about 8.5 ms → 5.5 ms best case on this 2-core machine for the compact
-model, measured interleaved in one process). Thread settings, on purpose: inference uses :data:`INFER_THREADS` intra-op threads (this machine
-has 2 cores; more threads than cores only adds contention) and one inter-op thread (one small
-graph, nothing to run side by side). Both are process-wide torch settings, set when a model is
-loaded; the inter-op count can only be set before torch's first parallel work, so it is left alone
-if that has happened.
+Two runtimes behind one interface (:class:`HeatmapNet`):
+
+ONNX Runtime, for the shipped model and any ``.onnx`` file (:mod:`.ort_net`)
+    The planners' default. A command-line plan does not import torch at all, which saves about a
+    second of its start-up (``python benchmarks/startup.py``).
+torch, for a weights file (``.pt``) from ``uav-planner train`` (:mod:`.torch_net`)
+    Imported only when such a file is loaded; ``uav-planner export-model`` turns one into an
+    ``.onnx`` file that starts as fast as the shipped one.
+
+Both run the same network; their probabilities agree to 1e-4 (checked when a graph is exported,
+and by the tests for the shipped pair). Inference uses :data:`INFER_THREADS` threads (this
+machine has 2 cores; more threads than cores only adds contention).
 """
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
-from torch import nn
-from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from ..errors import ModelError
 from ..geometry.raster import GRID_SIZE
-from .unet import UNet
-from .weights import Weights, load_model
-
-log = logging.getLogger(__name__)
+from .ort_net import OrtNet
+from .registry import MAKE_HINT, SHIPPED_HINT, Weights
 
 INFER_THREADS = 2
-"""torch intra-op threads for inference."""
+"""Intra-op threads for inference."""
 
 
-def _set_threads(threads: int) -> None:
-    torch.set_num_threads(threads)
-    try:
-        torch.set_num_interop_threads(1)
-    except RuntimeError:  # already fixed by earlier parallel work in this process
-        log.debug("torch inter-op threads already set; left at %d", torch.get_num_interop_threads())
+class HeatmapNet(Protocol):
+    """A network in one runtime that maps one map image to path probabilities."""
 
+    runtime: str
+    """``"onnxruntime"`` or ``"torch"``."""
 
-def fold_batch_norm(net: nn.Module) -> nn.Module:
-    """Fold each ``Conv2d`` + ``BatchNorm2d`` pair in an ``nn.Sequential`` into one ``Conv2d``.
+    threads: int
+    """Intra-op threads it runs with."""
 
-    The batch norm must directly follow the convolution. In place; ``net`` must be in eval mode.
-    Outputs agree to about 1e-5.
-    """
-    for module in list(net.modules()):
-        if not isinstance(module, nn.Sequential):
-            continue
-        layers = list(module)
-        folded: list[nn.Module] = []
-        i = 0
-        while i < len(layers):
-            a, b = layers[i], layers[i + 1] if i + 1 < len(layers) else None
-            if isinstance(a, nn.Conv2d) and isinstance(b, nn.BatchNorm2d):
-                folded.append(fuse_conv_bn_eval(a, b))
-                i += 2
-            else:
-                folded.append(a)
-                i += 1
-        if len(folded) < len(layers):
-            for name in list(module._modules):
-                del module._modules[name]
-            for j, layer in enumerate(folded):
-                module.add_module(str(j), layer)
-    return net
+    def __call__(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
+        """``(224, 224)`` float32 probabilities of a ``(3, 224, 224)`` float32 image."""
+        ...
 
 
 class HeatmapModel:
-    """A U-Net in eval mode on the CPU that turns a map image into path probabilities.
+    """A heatmap U-Net in one runtime that turns a map image into path probabilities.
 
     Build it with :meth:`load`; call :meth:`predict` once per planning query.
+
+    Parameters
+    ----------
+    net
+        The network in its runtime.
+    name
+        The model's name or file, for messages.
     """
 
-    def __init__(self, net: UNet, name: str, threads: int = INFER_THREADS) -> None:
-        # Module.to accepts memory_format at run time; torch's type stubs omit it.
-        self.net: nn.Module = fold_batch_norm(net.eval()).to(
-            memory_format=torch.channels_last  # type: ignore[call-overload]
-        )
+    def __init__(self, net: HeatmapNet, name: str) -> None:
+        self.net = net
         self.name = name
-        self.threads = threads
-        _set_threads(threads)
-        # The first forward pass pays for torch's lazy set-up (tens of ms); pay it here, once,
-        # so that every planning query sees the steady-state time.
-        self._forward(np.zeros((3, GRID_SIZE, GRID_SIZE), dtype=np.float32))
+        # The first forward pass pays for the runtime's lazy set-up (tens of ms); pay it here,
+        # once, so that every planning query sees the steady-state time.
+        net(np.zeros((3, GRID_SIZE, GRID_SIZE), dtype=np.float32))
+
+    @property
+    def runtime(self) -> str:
+        """``"onnxruntime"`` or ``"torch"``."""
+        return self.net.runtime
 
     @classmethod
     def load(
@@ -94,16 +78,17 @@ class HeatmapModel:
         path: Path | None = None,
         threads: int = INFER_THREADS,
     ) -> HeatmapModel:
-        """Load shipped weights (checked by sha256), or any weights file given as ``path``.
+        """Load a shipped model's ONNX graph (checked by sha256), or any model file as ``path``.
 
         Parameters
         ----------
         weights
-            A :class:`~.weights.Weights` member or name; the default model when omitted.
+            A :class:`~.registry.Weights` member or name; the default model when omitted.
         path
-            A weights file of your own (from ``uav-planner train``); no checksum is expected.
+            A model file of your own: an ``.onnx`` graph (run by ONNX Runtime) or a weights file
+            from ``uav-planner train`` (any other name; run by torch). No checksum is expected.
         threads
-            torch intra-op threads.
+            Intra-op threads.
 
         Raises
         ------
@@ -112,9 +97,18 @@ class HeatmapModel:
             one).
         """
         if path is not None:
-            return cls(load_model(Path(path)), str(path), threads)
+            path = Path(path)
+            if path.suffix.lower() == ".onnx":
+                hint = MAKE_HINT.format(path=path.with_suffix(".pt"))
+                hint += f", then `uav-planner export-model {path.with_suffix('.pt')} --out {path}`"
+                return cls(OrtNet(path, None, hint, threads), str(path))
+            from .torch_net import TorchNet
+            from .weights import load_model
+
+            return cls(TorchNet(load_model(path), threads), str(path))
         w = Weights.resolve(weights)
-        return cls(load_model(w.path, w.value.sha256), w.name, threads)
+        hint = SHIPPED_HINT.format(path=w.path)
+        return cls(OrtNet(w.onnx_path, w.value.onnx_sha256, hint, threads), w.name)
 
     def predict(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
         """Path probability per cell.
@@ -139,16 +133,9 @@ class HeatmapModel:
         shape = (3, GRID_SIZE, GRID_SIZE)
         if np.shape(image) != shape:
             raise ModelError(f"heatmap input must have shape {shape}, not {np.shape(image)}")
-        p = self._forward(image)
+        p = self.net(image)
         check_heatmap(p, self.name)
         return p
-
-    def _forward(self, image: NDArray[np.float32]) -> NDArray[np.float32]:
-        x = torch.from_numpy(np.ascontiguousarray(image, dtype=np.float32))[None]
-        x = x.contiguous(memory_format=torch.channels_last)
-        with torch.inference_mode():
-            p = torch.sigmoid(self.net(x))[0, 0]
-        return p.numpy().astype(np.float32, copy=False)
 
 
 MIN_HEATMAP_SPREAD = 1e-6

@@ -1,15 +1,13 @@
-"""Shipped heatmap-model weights: the registry, the file format and checked loading.
+"""Heatmap-model weights files: the format, checked reading and writing, the builders.
 
 A weights file is ``torch.save`` of a dict ``{"format": 1, "encoder": str, "state_dict": {...},
 "meta": {...}, "digest": str}``; it is read with ``torch.load(weights_only=True)`` (no pickled code
-runs) after its sha256 is checked against :class:`Weights`. torch does not notice flipped bits in
-tensor data, so :func:`save_weights` stores a sha256 of the tensors (``digest``), and every file
-is checked before use (:func:`check_weights`): every tensor the network expects, no other, each
-of the right shape and dtype, finite and of a plausible size. Files written before the digest
-existed (the shipped one is covered by its file checksum) are checked without it. The shipped files live in the repository's
-``models/`` folder, installed as the package ``uav_planner._models`` and found by
-:func:`uav_planner.shipped.shipped_path`, after a regular ``pip install`` as well as an editable
-one. Nothing is ever downloaded.
+runs) after its sha256 is checked against :class:`~.registry.Weights` where it is a shipped one.
+torch does not notice flipped bits in tensor data, so :func:`save_weights` stores a sha256 of the
+tensors (``digest``), and every file is checked before use (:func:`check_weights`): every tensor
+the network expects, no other, each of the right shape and dtype, finite and of a plausible size.
+Files written before the digest existed (the shipped one is covered by its file checksum) are
+checked without it. Which files are shipped, and where, is :mod:`.registry`'s business.
 """
 
 from __future__ import annotations
@@ -17,8 +15,6 @@ from __future__ import annotations
 import hashlib
 import io
 import logging
-from dataclasses import dataclass
-from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -26,97 +22,13 @@ import torch
 
 from ..errors import ModelError
 from ..io.atomic import write_bytes
-from ..shipped import shipped_path
+from .registry import MAKE_HINT, SHIPPED_HINT, Weights, sha256_of
 from .unet import ENCODERS, UNet
 
 log = logging.getLogger(__name__)
 
 FORMAT = 1
 """Version of the weights-file layout."""
-
-MAKE_HINT = (
-    "make one with `uav-planner dataset --maps 6000 --pairs-per-map 3 --out data/train && "
-    "uav-planner train --data data/train --out {path}`"
-)
-"""How to make a weights file, for error messages."""
-
-SHIPPED_HINT = (
-    "restore the shipped file from the repository's models/, or "
-    + MAKE_HINT
-    + " and load it with HeatmapModel.load(path=...)"
-)
-"""What to do when a shipped weights file is missing or damaged, for error messages."""
-
-
-@dataclass(frozen=True)
-class WeightsInfo:
-    """A shipped checkpoint.
-
-    Attributes
-    ----------
-    file
-        File name inside ``models/``.
-    sha256
-        Hex digest of the file.
-    encoder
-        U-Net encoder it fits (``"compact"`` or ``"resnet50"``).
-    val_dice, val_iou
-        Validation Dice and IoU (p > 0.5) recorded when it was trained (models/README.md).
-    """
-
-    file: str
-    sha256: str
-    encoder: str
-    val_dice: float
-    val_iou: float
-
-
-class Weights(Enum):
-    """Known weights, in the style of torchvision's weight enums.
-
-    ``DEFAULT`` is the one the neural planners load.
-    """
-
-    COMPACT_V2 = WeightsInfo(
-        file="unet_compact_v2.pt",
-        sha256="227f0f657d94a01c47e6d184fed8a05ada4a3a21167799e569cbc1be5d51f72d",
-        encoder="compact",
-        val_dice=0.719,
-        val_iou=0.591,
-    )
-    DEFAULT = COMPACT_V2
-
-    @classmethod
-    def resolve(cls, weights: Weights | str) -> Weights:
-        """A member from itself or its name (``"DEFAULT"``, ``"COMPACT_V2"``).
-
-        Raises
-        ------
-        ModelError
-            Unknown name.
-        """
-        if isinstance(weights, Weights):
-            return weights
-        try:
-            return cls[weights]
-        except KeyError:
-            names = ", ".join(cls.__members__)
-            raise ModelError(f"unknown weights {weights!r} (known: {names})") from None
-
-    @property
-    def path(self) -> Path:
-        """Where the file is (it may be missing)."""
-        return shipped_path("models", self.value.file)
-
-
-def sha256_of(path: Path) -> str:
-    """Hex sha256 of a file."""
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
 
 MAX_ABS_WEIGHT = 1e5
 """Largest magnitude a trained value may have (the shipped model's largest is about 600); a
@@ -288,7 +200,7 @@ def unet_compact(*, weights: Weights | str | None = None) -> UNet:
     Parameters
     ----------
     weights
-        A :class:`~.weights.Weights` member or its name (``"DEFAULT"``) to load from ``models/``;
+        A :class:`~.registry.Weights` member or its name (``"DEFAULT"``) to load from ``models/``;
         ``None`` for random initial weights. Loaded weights come in eval mode.
 
     Raises
@@ -306,6 +218,6 @@ def unet_resnet50(*, weights: Weights | str | None = None) -> UNet:
     ----------
     weights
         As for :func:`unet_compact`; no ResNet-50 checkpoint is shipped, so a trained one must be
-        registered in :class:`~.weights.Weights` first.
+        registered in :class:`~.registry.Weights` first.
     """
     return _build("resnet50", weights)
