@@ -1,12 +1,14 @@
 """Wall and CPU time of one neural ``uav-planner plan`` call, start-up included (medians of N).
 
-    python benchmarks/startup.py [--runs 5] [--root DIR ...]
+    python benchmarks/startup.py [--runs 5] [--root DIR ...] [--planner P]
 
-Runs ``python -m uav_planner plan missions/default.plan --planner neural-informed-rrt-star
---out TMP/x.plan`` in a fresh process ``--runs`` times per checkout, after one untimed run that
-fills numba's cache, and prints each wall time and the medians of wall and CPU (user + system,
-all threads) time. Several ``--root`` checkouts (e.g. an older commit unpacked with
-``git archive``) are run in turn, run by run, so that a busy machine slows them alike.
+Runs ``python -m uav_planner plan missions/default.plan --planner P --out TMP/x.plan`` (P:
+``neural-informed-rrt-star`` unless given) in a fresh process ``--runs`` times per checkout, after
+one untimed run that fills numba's cache (and Python's bytecode cache, unless the environment sets
+``PYTHONDONTWRITEBYTECODE``, as this machine's does: then every run compiles the package's
+sources again), and prints each wall time and the medians of wall and CPU (user + system, all
+threads) time. Several ``--root`` checkouts (e.g. an older commit unpacked with ``git archive``)
+are run in turn, run by run, so that a busy machine slows them alike.
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def time_plan(root: Path, out: Path) -> tuple[float, float]:
+def time_plan(root: Path, out: Path, planner: str) -> tuple[float, float]:
     """Wall and CPU seconds one ``plan`` process takes from start to exit (it must succeed)."""
     command = [sys.executable, "-m", "uav_planner", "plan", str(root / "missions" / "default.plan")]
-    command += ["--planner", "neural-informed-rrt-star", "--out", str(out)]
+    command += ["--planner", planner, "--out", str(out)]
     env = {**os.environ, "PYTHONPATH": str(root)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -45,16 +47,17 @@ def main() -> None:
     parser.add_argument(
         "--root", type=Path, action="append", help="a checkout to time (default: this one)"
     )
+    parser.add_argument("--planner", default="neural-informed-rrt-star", help="planner to run")
     args = parser.parse_args()
     roots: list[Path] = args.root or [ROOT]
     runs: dict[Path, list[tuple[float, float]]] = {root: [] for root in roots}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "x.plan"
         for root in roots:
-            time_plan(root, out)  # fills numba's cache for this checkout
+            time_plan(root, out, args.planner)  # fills numba's cache for this checkout
         for _ in range(args.runs):
             for root in roots:
-                runs[root].append(time_plan(root, out))
+                runs[root].append(time_plan(root, out, args.planner))
     for root, times in runs.items():
         wall = statistics.median(t for t, _ in times)
         cpu = statistics.median(c for _, c in times)
