@@ -14,7 +14,7 @@ The optimum is the exact shortest path in the route checker's free space (the cl
 :func:`uav_planner.planning.shortest.shortest_path`, as the bench's ``optimum_length``).
 Prints a Markdown table.
 
-Inference runs on ``--threads`` torch threads, 1 by default (the package's default is 2): on this
+Inference runs on ``--threads`` threads, 1 by default (the package's default is 2): on this
 2-core machine, shared with other jobs, two threads left the neural planners' set-up at 60–96 ms
 (medians) and 7–10 of 10 runs per city refused at 100 ms in one run of this script, where one
 thread keeps it at 20–41 ms.
@@ -89,7 +89,7 @@ def main() -> None:
     parser.add_argument("--planners", default=",".join(PLANNERS))
     parser.add_argument("--only", help="comma-separated map stems to run (default: all)")
     parser.add_argument(
-        "--threads", type=int, default=1, help="torch threads for inference (see the notes)"
+        "--threads", type=int, default=1, help="inference threads (see the notes)"
     )
     args = parser.parse_args()
     files = sorted(args.maps.glob("*.json"))

@@ -37,7 +37,8 @@ def test_every_option_shows_its_default(name: str) -> None:
         elif action.nargs != 0 and not action.required:
             # No default value: the help says in words what happens without the option.
             assert "(default:" in (action.help or ""), (name, action.dest)
-    assert checked or name == "validate"
+    # validate's options have no value by default, export-model's --out is required.
+    assert checked or name in ("validate", "export-model")
 
 
 def test_the_defaults_are_the_documented_ones() -> None:

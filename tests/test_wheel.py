@@ -106,7 +106,7 @@ def test_the_installed_copy_runs_with_its_own_data(installed: tuple[Path, dict[s
     route, default = load_mission(empty / "demo-out" / "route.plan"), load_mission(paths[1])
     assert route.goal == pytest.approx(default.goal, abs=1e-7) and len(route.no_fly) > 0
 
-    _run([script, "bench", "--runs", "1", "--planners", "rrt-star"], empty, env, 300)
+    _run([script, "bench", "--runs", "1", "--planners", "rrt-star", "--no-ompl"], empty, env, 300)
     with (empty / "bench-out" / "runs.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
     assert sorted(r["map"] for r in rows) == sorted(p.stem for p in paths[2].glob("*.json"))
