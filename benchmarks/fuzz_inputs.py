@@ -31,7 +31,6 @@ import json
 import logging
 import math
 import random
-import signal
 import sys
 import tempfile
 import time
@@ -41,6 +40,8 @@ from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
+
+from time_limit import Hung, time_limit
 
 from uav_planner.cli import main
 from uav_planner.io import load_mission, write_geojson
@@ -59,10 +60,6 @@ PLANNERS = (
 )
 TERMINAL = ["\x1b[2J", "\x1b[31m", "\n", "\r", "\x00", "\x07", "\x9b", "\u202e", "\u2028"]
 SURROGATES = ["\ud800", "\udbff", "\udc00", "\udfff"]
-
-
-class Hang(BaseException):
-    """A run went past its time limit (a BaseException, so that ``main`` does not catch it)."""
 
 
 # --- seeds -----------------------------------------------------------------------------------
@@ -350,33 +347,19 @@ def inputs(seed: int, count: int) -> Iterator[tuple[str, bytes]]:
 # --- running ---------------------------------------------------------------------------------
 
 
-@contextlib.contextmanager
-def _limit(seconds: float) -> Iterator[None]:
-    def expire(signum: int, frame: Any) -> None:
-        raise Hang
-
-    old = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-
-
 def run(argv: list[str], limit_s: float) -> tuple[str, str]:
     """``(outcome, detail)`` of one CLI run: clean, valid, crash or hang."""
     out, err = io.StringIO(), io.StringIO()
     try:
         with (
-            _limit(limit_s),
+            time_limit(limit_s),
             contextlib.redirect_stdout(out),
             contextlib.redirect_stderr(err),
             warnings.catch_warnings(),
         ):
             warnings.simplefilter("error")  # as the tests do: a warning is a crash
             rc = main(argv)
-    except Hang:
+    except Hung:
         return "hang", f"over {limit_s} s"
     except BaseException:  # any escape from main() is what is counted
         return "crash", traceback.format_exc(limit=-3)

@@ -27,7 +27,6 @@ import argparse
 import contextlib
 import math
 import random
-import signal
 import socket
 import sys
 import threading
@@ -35,8 +34,9 @@ import time
 import traceback
 from collections import Counter
 from collections.abc import Callable
-from types import FrameType
 from typing import Any
+
+from time_limit import Hung, time_limit
 
 from uav_planner.errors import MavlinkError
 from uav_planner.mavlink.client import connect
@@ -276,14 +276,6 @@ class FuzzPeer:
             other.heartbeat_send(mavlink.MAV_TYPE_QUADROTOR, 3, 0, 0, 4)
 
 
-class _Hang(Exception):
-    pass
-
-
-def _alarm(_signum: int, _frame: FrameType | None) -> None:
-    raise _Hang
-
-
 def one_run(seed: int, step_s: float, retries: int) -> tuple[str, str]:
     """One seeded run: its outcome (a key of the counts) and a line about it."""
     rng = random.Random(seed)
@@ -296,22 +288,20 @@ def one_run(seed: int, step_s: float, retries: int) -> tuple[str, str]:
     with FuzzPeer(seed, p, held) as peer:
         with connect(peer.url, timeout=3, step_timeout_s=step_s, retries=retries,
                      target_system=1) as vehicle:  # fmt: skip
-            signal.setitimer(signal.ITIMER_REAL, timeout_s + 10.0)
             start = time.monotonic()
             try:
-                if upload:
-                    vehicle.upload(items, verify=True, timeout_s=timeout_s)
-                else:
-                    vehicle.download(timeout_s=timeout_s)
+                with time_limit(timeout_s + 10.0):
+                    if upload:
+                        vehicle.upload(items, verify=True, timeout_s=timeout_s)
+                    else:
+                        vehicle.download(timeout_s=timeout_s)
                 outcome, detail = "successes", "ok"
             except MavlinkError as e:
                 outcome, detail = "typed errors", str(e)
-            except _Hang:
+            except Hung:
                 outcome, detail = "overruns", "hung past the alarm"
             except Exception:  # that is what is counted
                 outcome, detail = "crashes", traceback.format_exc()
-            finally:
-                signal.setitimer(signal.ITIMER_REAL, 0)
             took = time.monotonic() - start
         if outcome == "successes" and upload and _differs(peer.stored[0], items):
             outcome, detail = "false successes", "the peer holds other items"
@@ -335,7 +325,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--retries", type=int, default=2)
     parser.add_argument("--verbose", action="store_true", help="print every run")
     args = parser.parse_args(argv)
-    signal.signal(signal.SIGALRM, _alarm)
     counts: Counter[str] = Counter()
     overtime: list[float] = []
     start = time.monotonic()

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import signal
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from types import FrameType
 
 import numpy as np
 
@@ -49,26 +46,3 @@ def straight_route(mission: Mission, n_waypoints: int, flavour: Flavour) -> list
     lat = np.linspace(mission.home[0], mission.goal[0], n_waypoints + 1)
     lon = np.linspace(mission.home[1], mission.goal[1], n_waypoints + 1)
     return route_items(np.c_[lat, lon], mission, flavour=flavour)
-
-
-class Hung(Exception):
-    """A test ran past its bound (raised by :func:`bounded_by`)."""
-
-
-@contextmanager
-def bounded_by(seconds: float) -> Iterator[None]:
-    """Raise :class:`Hung` in the block once ``seconds`` have passed.
-
-    The client polls, so the alarm gets in: a hang becomes a failure, not a stalled suite.
-    """
-
-    def hung(_signum: int, _frame: FrameType | None) -> None:
-        raise Hung(f"still running after {seconds:g} s")
-
-    old = signal.signal(signal.SIGALRM, hung)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)

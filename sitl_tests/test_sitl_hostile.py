@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 from hostile_peers import HostilePeer
-from sitl_helpers import bounded_by, same_items, straight_route
+from sitl_helpers import same_items, straight_route
+from time_limit import time_limit
 
 from uav_planner.cli import main
 from uav_planner.errors import MavlinkError, MavlinkResult
@@ -39,7 +40,7 @@ SLACK_S = 1.5
 @pytest.fixture(autouse=True)
 def bounded() -> Iterator[None]:
     """Fail a test that runs past :data:`BOUND_S`."""
-    with bounded_by(BOUND_S):
+    with time_limit(BOUND_S):
         yield
 
 

@@ -20,7 +20,8 @@ from dataclasses import replace
 
 import pytest
 from hostile_peers import HostilePeer
-from sitl_helpers import bounded_by, same_items, straight_route
+from sitl_helpers import same_items, straight_route
+from time_limit import time_limit
 
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.mavlink.client import connect, transfer_deadline_s
@@ -41,7 +42,7 @@ QUICK_S = (RETRIES + 1) * STEP_S
 @pytest.fixture(autouse=True)
 def bounded() -> Iterator[None]:
     """Fail a test that runs past :data:`BOUND_S`."""
-    with bounded_by(BOUND_S):
+    with time_limit(BOUND_S):
         yield
 
 

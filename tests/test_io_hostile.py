@@ -16,16 +16,14 @@ import math
 import os
 import random
 import resource
-import signal
 import subprocess
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
+from time_limit import time_limit
 
 from uav_planner.cli import main
 from uav_planner.errors import MissionFileError
@@ -386,22 +384,6 @@ def test_names_are_printed_escaped(
     assert "\\x1b" in out or "\\n" in out or "\\u202e" in out
 
 
-@contextmanager
-def _within(seconds: float) -> Iterator[None]:
-    """Fail, instead of hanging, if the block takes longer (a blocking open() is interrupted)."""
-
-    def expire(signum: int, frame: Any) -> None:
-        raise TimeoutError(f"still blocked after {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-
-
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
 @pytest.mark.parametrize("name", ["pipe.plan", "pipe.waypoints"])
 def test_a_fifo_is_refused_without_blocking(
@@ -412,7 +394,7 @@ def test_a_fifo_is_refused_without_blocking(
     argv = (
         ["upload", str(path), *UPLOAD] if name.endswith(".waypoints") else ["validate", str(path)]
     )
-    with _within(5.0):
+    with time_limit(5.0):  # a blocking open() is interrupted
         assert main(argv) == 2
     assert "not a regular file" in _one_clean_line(capsys.readouterr().err, path)
 
