@@ -847,7 +847,9 @@ def _key_file(text: str) -> str:
         raise argparse.ArgumentTypeError(f"{text}: {e.strerror or e}") from None
     if len(data) > _KEY_FILE_LIMIT:
         raise argparse.ArgumentTypeError(f"{text}: longer than {_KEY_FILE_LIMIT} bytes")
-    lines = data.decode("utf-8", "surrogateescape").splitlines()
+    from .io.checks import utf8_text
+
+    lines = utf8_text(data, "surrogateescape").splitlines()
     if not lines or not lines[0]:
         raise argparse.ArgumentTypeError(f"{text}: the first line (the passphrase) is empty")
     return lines[0]

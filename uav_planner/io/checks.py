@@ -142,17 +142,44 @@ def read_bytes(path: Path) -> bytes:
     return data
 
 
-def read_text(path: Path) -> str:
-    """Read a UTF-8 text file.
+def utf8_text(data: bytes, errors: str = "strict") -> str:
+    """UTF-8 bytes as text, without a leading byte-order mark.
 
-    A missing, unreadable, oversized or non-UTF-8 file is a MissionFileError.
+    Editors on Windows start UTF-8 files with a BOM (``EF BB BF``); RFC 8259 §8.1 lets a JSON
+    parser ignore it, and every text file the tool reads is read through here.
+
+    Parameters
+    ----------
+    data
+        The file's bytes.
+    errors
+        As for :meth:`bytes.decode`.
+
+    Raises
+    ------
+    UnicodeDecodeError
+        ``data`` is not UTF-8 (with ``errors="strict"``); its ``start`` counts the BOM's bytes.
     """
+    return data.decode("utf-8", errors).removeprefix("\ufeff")
+
+
+def read_text(path: Path) -> str:
+    """Read a UTF-8 text file (a leading byte-order mark is dropped).
+
+    A missing, unreadable, oversized or non-UTF-8 file is a MissionFileError. A NUL byte counts
+    as not UTF-8 text: no mission file holds one, and UTF-16 or UTF-32 text without a BOM is
+    valid UTF-8 where it is ASCII, NULs between the letters.
+    """
+    data = read_bytes(path)
     try:
-        return read_bytes(path).decode("utf-8")
+        text = utf8_text(data)
     except UnicodeDecodeError as e:
-        raise MissionFileError(
-            path, f"byte {e.start}", "not UTF-8 text", "save the file as UTF-8"
-        ) from None
+        at = e.start
+    else:
+        if "\x00" not in text:
+            return text
+        at = data.index(b"\x00")
+    raise MissionFileError(path, f"byte {at}", "not UTF-8 text", "save the file as UTF-8")
 
 
 def _json_int(text: str) -> int | float:

@@ -39,6 +39,7 @@ from ..errors import MissionError, UavPlannerError
 from ..geometry.raster import GRID_SIZE, Raster, obstacle_mask, unet_image
 from ..geometry.workspace import Workspace
 from ..io.atomic import write_bytes, write_text
+from ..io.checks import utf8_text
 from .astar import astar, dilate, path_length
 
 log = logging.getLogger(__name__)
@@ -357,7 +358,7 @@ def load(data_dir: Path) -> Loaded:
     """
     path = data_dir / MANIFEST
     try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
+        manifest = json.loads(utf8_text(path.read_bytes()))
         files = [data_dir / s["file"] for s in manifest["shards"]]
     except FileNotFoundError:
         raise DatasetError(
