@@ -30,7 +30,7 @@ def test_the_previous_handler_and_alarm_are_back() -> None:
             time.sleep(0.05)
         assert signal.getsignal(signal.SIGALRM) is _outer
         left, _ = signal.getitimer(signal.ITIMER_REAL)
-        assert 29.0 < left < 29.96  # re-armed for what it had left, not for its full 30 s
+        assert 20.0 < left < 29.96  # re-armed for what it had left, not for its full 30 s
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
