@@ -88,9 +88,7 @@ def main() -> None:
     parser.add_argument("--budget", type=float, default=0.1, help="wall-clock budget, s")
     parser.add_argument("--planners", default=",".join(PLANNERS))
     parser.add_argument("--only", help="comma-separated map stems to run (default: all)")
-    parser.add_argument(
-        "--threads", type=int, default=1, help="inference threads (see the notes)"
-    )
+    parser.add_argument("--threads", type=int, default=1, help="inference threads (see the notes)")
     args = parser.parse_args()
     files = sorted(args.maps.glob("*.json"))
     wanted = set(args.only.split(",")) if args.only else None
