@@ -1,7 +1,7 @@
 """A lossy, duplicating, reordering link: the upload completes and verifies.
 
-A vehicle that falls silent times out within the bound, with a clear error, and never holds a
-partial mission.
+A vehicle that falls silent times out within the bound, with a clear error; ArduPilot then holds
+the items it took.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def test_vehicle_that_stops_answering_times_out(make_sim: MakeSim, sparse_missio
     assert 0.35 < elapsed < 2.0  # 4 tries of 0.1 s, with room for a loaded machine
 
 
-def test_vehicle_silent_mid_transfer_times_out_and_keeps_old_mission(
+def test_vehicle_silent_mid_transfer_times_out_holding_what_it_took(
     make_sim: MakeSim, sparse_mission: Mission
 ) -> None:
     sim = make_sim(force_nack=None)
@@ -77,7 +77,11 @@ def test_vehicle_silent_mid_transfer_times_out_and_keeps_old_mission(
     # The vehicle may have asked for item 20 before it fell silent; it never answers after.
     assert e.value.result is MavlinkResult.TIMEOUT
     assert re.search(r"no request for item 2[01] after 3 tries", str(e.value)), e.value
-    assert sim.items(0) == []
+    # It took at least the items it asked past, and perhaps the last one sent.
+    k = e.value.stored
+    assert k in (19, 20)
+    held = sim.items(0)
+    assert any(held_as_sent(held, items[:n], Flavour.ARDUPILOT) for n in (k, k + 1)), len(held)
 
 
 def test_no_vehicle_gives_a_connect_timeout() -> None:

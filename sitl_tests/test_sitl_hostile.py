@@ -181,7 +181,7 @@ def test_a_failed_fence_says_what_the_vehicle_holds(sparse_mission: Mission) -> 
     assert e.value.call == "upload(fence)" and e.value.result is MavlinkResult.TIMEOUT
     assert (
         "the vehicle holds the new mission (9 items, verified); the fence upload was cancelled: "
-        "the vehicle should keep its previous fence; rally not sent: it keeps its previous ones"
+        "the vehicle's previous fence is unchanged; rally not sent: it keeps its previous ones"
     ) in str(e.value)
 
 

@@ -1,6 +1,6 @@
 """Every refusal from the vehicle comes back as a MavlinkError naming the result and the item.
 
-The vehicle keeps its previous mission.
+ArduPilot keeps the items it took before the refusal (it stores them as they arrive).
 """
 
 from __future__ import annotations
@@ -24,14 +24,20 @@ NACKS = [r for r in MavlinkResult if 0 < r < MavlinkResult.TIMEOUT]
 def test_every_nack_is_named(
     make_sim: MakeSim, sparse_mission: Mission, result: MavlinkResult
 ) -> None:
-    sim = make_sim(force_nack=(int(result), 3))
-    items = straight_route(sparse_mission, 8, Flavour.ARDUPILOT)
+    # ArduPilot's INVALID_SEQUENCE does not end an upload (the client waits on), so a vehicle
+    # that ends one with it is a PX4.
+    wrong_seq = result is MavlinkResult.MAV_MISSION_INVALID_SEQUENCE
+    flavour = Flavour.PX4 if wrong_seq else Flavour.ARDUPILOT
+    sim = make_sim(force_nack=(int(result), 3), flavour=flavour)
+    items = straight_route(sparse_mission, 8, flavour)
     with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(MavlinkError) as e:
         vehicle.upload(items)
     assert e.value.result is result
     assert e.value.call == "upload(mission)"
-    assert result.name in str(e.value) and "item 3 (NAV_WAYPOINT)" in str(e.value)
-    assert sim.items(0) == []
+    assert result.name in str(e.value) and "item 3 (" in str(e.value)
+    assert e.value.stored == 3
+    held = items[:3] if flavour is Flavour.ARDUPILOT else []
+    assert held_as_sent(sim.items(0), held, flavour)
 
 
 def test_refused_count_is_reported(make_sim: MakeSim, sparse_mission: Mission) -> None:

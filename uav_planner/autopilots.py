@@ -9,7 +9,8 @@ differs by board), so a ground station treats these as the likely limits, and th
 answer (MAV_MISSION_NO_SPACE, or a STATUSTEXT) as the truth.
 
 Both the simulated vehicle's personalities (:mod:`uav_planner.sim.personalities`) and the upload's
-fit check (:mod:`uav_planner.mavlink.upload`) take their numbers from here.
+fit check and failure report (:mod:`uav_planner.mavlink.upload`) take their numbers and rules from
+here.
 """
 
 from __future__ import annotations
@@ -81,6 +82,21 @@ PX4_SITL = Storage(mission=2000, fence=64, rally=32)
 def storage(flavour: Flavour) -> Storage:
     """The storage a vehicle of ``flavour`` likely has (its SITL's)."""
     return ARDUPILOT_SITL if flavour is Flavour.ARDUPILOT else PX4_SITL
+
+
+def stored_as_received(flavour: Flavour, mission_type: int) -> bool:
+    """Whether an upload of ``mission_type`` overwrites the vehicle's items as each one arrives.
+
+    ArduPilot's missions and rally points do: ``MissionItemProtocol::handle_mission_count``
+    cuts the stored list to the new count (``AP_Mission::truncate``, ``AP_Rally::truncate``),
+    and ``handle_mission_item`` writes each accepted item straight to storage
+    (``AP_Mission::replace_cmd`` / ``add_cmd``), so an upload that ends early leaves the first
+    items new and the rest from before. Its fence is gathered in memory and written when the
+    last item has come (``MissionItemProtocol_Fence::complete``). PX4 writes every mission type
+    to the storage slot not in use (``_transfer_dataman_id`` in ``mavlink_mission.cpp``) and
+    switches to it only once the last item is in, so a failed upload changes nothing.
+    """
+    return flavour is Flavour.ARDUPILOT and mission_type in (MissionType.MISSION, MissionType.RALLY)
 
 
 def fence_storage_bytes(fence: Sequence[MissionItem]) -> int:

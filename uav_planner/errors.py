@@ -151,12 +151,21 @@ class MavlinkError(UavPlannerError):
         The operation that failed, e.g. ``"upload(mission)"``.
     detail
         What happened, e.g. which item was refused.
+    stored
+        For a failed upload: how many of its items the vehicle is known to have taken (it asked
+        for the one after each), 0 when it asked only for the first; None when it asked for none
+        (the count was refused or went unanswered) or for other operations. ArduPilot keeps the
+        items it took in its mission or rally points (see
+        :func:`~uav_planner.autopilots.stored_as_received`); PX4 drops them.
     """
 
-    def __init__(self, result: MavlinkResult, call: str, detail: str = "") -> None:
+    def __init__(
+        self, result: MavlinkResult, call: str, detail: str = "", *, stored: int | None = None
+    ) -> None:
         self.result = result
         self.call = call
         self.detail = detail
+        self.stored = stored
         super().__init__(_failed(call, result, detail))
 
 

@@ -313,7 +313,10 @@ class Vehicle:
         )
 
     def _cancel(self, mt: int) -> None:
-        """Tell the vehicle the upload is over (the protocol's cancel), so it keeps its old items."""
+        """Tell the vehicle the transfer is over (the protocol's cancel).
+
+        PX4 then ends it at once; ArduPilot ignores it and ends an upload by its own timeout.
+        """
         self._link.mav.mission_ack_send(*self.target, mavlink.MAV_MISSION_OPERATION_CANCELLED, mt)
 
     # -- mission protocol ------------------------------------------------------------------
@@ -355,8 +358,11 @@ class Vehicle:
             (``TIMEOUT``, or ``SIGNING`` when the replies were refused for their signature), the
             vehicle kept answering without progress (``PROTOCOL``: the same item asked for over
             and over, requests cycling through the items, requests past the end, a flood of
-            ACKs), or the read-back differs (``VERIFY_MISMATCH``). The vehicle keeps its previous
-            mission after a refusal.
+            ACKs), or the read-back differs (``VERIFY_MISMATCH``). A failed transfer's error
+            says in ``stored`` how many items the vehicle took before it; ArduPilot keeps them
+            over its previous mission or rally points (it stores items as they arrive), PX4
+            keeps its previous ones whole (:func:`~uav_planner.mavlink.upload.upload_sets`
+            words what the vehicle then holds).
         """
         if mission_type is not None:
             mt = mission_type
@@ -405,7 +411,11 @@ class Vehicle:
         n = len(items)
         if n > 0xFFFF:
             raise MavlinkError(MavlinkResult.PROTOCOL, call, f"{n} items is more than 65535")
-        _Upload(self, items, mt, call, progress, end).run()
+        transfer = _Upload(self, items, mt, call, progress, end)
+        try:
+            transfer.run()
+        except MavlinkError as e:
+            raise MavlinkError(e.result, e.call, e.detail, stored=transfer.stored) from None
 
     def download(
         self,
@@ -617,7 +627,7 @@ class _Transfer(ABC):
         self.step_end = time.monotonic() + self.vehicle.step_timeout_s
 
     def _fail(self, error: MavlinkError) -> MavlinkError:
-        """``error``, after cancelling the transfer (the vehicle keeps its old items)."""
+        """``error``, after cancelling the transfer (:meth:`Vehicle._cancel`)."""
         self.vehicle._cancel(self.mt)
         return error
 
@@ -662,7 +672,17 @@ class _Upload(_Transfer):
         self.repeats: dict[int, int] = {}
         self.past_end = 0
         self.stale_acks = 0
-        self.totals = {"repeated requests": 0, "requests past the end": 0, "early ACKs": 0}
+        self.totals = {
+            "repeated requests": 0,
+            "requests past the end": 0,
+            "early ACKs": 0,
+            "INVALID_SEQUENCE ACKs": 0,
+        }
+
+    @property
+    def stored(self) -> int | None:
+        """Items the vehicle is known to have taken: it asked for each next one (None: none)."""
+        return None if self.highest < 0 else self.highest
 
     def run(self) -> None:
         """Send the count, then answer the vehicle until it accepts the last item."""
@@ -697,6 +717,12 @@ class _Upload(_Transfer):
 
     def _on_ack(self, msg: Any) -> bool:
         """Handle a MISSION_ACK; True when it accepts the whole upload."""
+        wrong_seq = msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
+        if wrong_seq and self.vehicle.flavour is Flavour.ARDUPILOT and self.highest >= 0:
+            # ArduPilot answers an item it did not ask for (a duplicate, or a resend that crossed
+            # its request) this way and goes on asking (MissionItemProtocol::handle_mission_item).
+            self._no_progress("INVALID_SEQUENCE ACKs", "MISSION_ACKs of INVALID_SEQUENCE")
+            return False
         if msg.type != mavlink.MAV_MISSION_ACCEPTED:
             if msg.type == mavlink.MAV_MISSION_NO_SPACE:
                 # ArduPilot tells its limit just after this ACK ("Only 70 items are supported").
@@ -707,14 +733,21 @@ class _Upload(_Transfer):
             log.info("%s: %d items accepted", self.call, self.n)
             return True
         # A stale or duplicated ACK of an earlier transfer; a stream of them is a flood.
+        self._no_progress("early ACKs", "accepting MISSION_ACKs")
+        return False
+
+    def _no_progress(self, total: str, what: str) -> None:
+        """Count an ACK that does not end the upload (``what``, under ``totals[total]``).
+
+        Too many since the last progress are a flood.
+        """
         self.stale_acks += 1
-        self.totals["early ACKs"] += 1
+        self.totals[total] += 1
         if self.stale_acks > self.limit:
             raise self._misbehaved(
-                f"sent {self.stale_acks} accepting MISSION_ACKs before asking for item "
+                f"sent {self.stale_acks} {what} before asking for item "
                 f"{self.highest + 1} of {self.n} (an ACK flood)"
             )
-        return False
 
     def _on_request(self, seq: int) -> None:
         """Handle a MISSION_REQUEST[_INT] for item ``seq``: send it, if it exists."""
@@ -905,6 +938,11 @@ class _Download(_Transfer):
         if mt != self.mt:
             self._odd("messages of another mission type", f"{kind} for {mission_type_name(mt)}")
         elif kind == "MISSION_ACK":
+            if msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED and self.n is None:
+                # ArduPilot ends an upload it gave up on so (MissionItemProtocol::update); it
+                # may cross our request. A refusal of the download names another result.
+                self._odd("MISSION_ACKs of OPERATION_CANCELLED", "the end of an upload")
+                return
             if msg.type != mavlink.MAV_MISSION_ACCEPTED:
                 raise MavlinkError(
                     mission_result(msg.type),

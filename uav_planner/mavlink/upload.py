@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ..autopilots import storage
+from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
 from ..items import fence_items, rally_items, starts_with_takeoff
@@ -219,7 +219,11 @@ def upload_sets(
     after its mission went through leaves the vehicle with the new mission and its previous
     fence. Restoring would mean reading the old fence first and uploading it again over the
     link that just failed, so the error says instead which parts were sent (and verified) and
-    which were not.
+    which were not. Within one upload the autopilots differ (:func:`_after_failure`): PX4
+    takes a new mission, fence or rally set only once whole, so a failed one leaves the
+    previous one unchanged; ArduPilot overwrites its mission and rally points item by item as
+    they arrive (:func:`~uav_planner.autopilots.stored_as_received`), so a failed one leaves
+    them incomplete, and the error says not to fly before uploading again or clearing.
 
     Parameters
     ----------
@@ -240,9 +244,12 @@ def upload_sets(
     Raises
     ------
     MavlinkError
-        The first failed upload, its detail extended with the parts that went through and those
-        that did not, e.g. "...; the vehicle holds the new mission (12 items, verified); fence
-        and rally not sent: the vehicle keeps its previous ones".
+        The first failed upload, its detail extended with what the vehicle now holds, e.g.
+        "...; the vehicle holds the new mission (12 items, verified); the fence was refused:
+        the vehicle's previous fence is unchanged; rally not sent: it keeps its previous ones",
+        or "...; the vehicle's mission is now incomplete (ArduPilot stores items as they
+        arrive): items 0-4 are from this upload and any after them are left from its previous
+        mission; do not fly it: upload again, or clear it with MISSION_CLEAR_ALL".
     """
     started = time.monotonic()
     counts: dict[str, int] = {}
@@ -251,31 +258,76 @@ def upload_sets(
         try:
             vehicle.upload(batch, mission_type, verify=verify, progress=progress, timeout_s=left)
         except MavlinkError as e:
-            if len(sets) == 1:
-                raise
-            held = _held(sets, i, verify, e)
-            raise MavlinkError(e.result, e.call, f"{e.detail}; {held}") from None
+            held = _held(sets, i, verify, e, vehicle.flavour)
+            raise MavlinkError(e.result, e.call, f"{e.detail}; {held}", stored=e.stored) from None
         counts[mission_type_name(mission_type)] = len(batch)
     return counts
 
 
 def _held(
-    sets: Sequence[tuple[int, Sequence[MissionItem]]], failed: int, verify: bool, e: MavlinkError
+    sets: Sequence[tuple[int, Sequence[MissionItem]]],
+    failed: int,
+    verify: bool,
+    e: MavlinkError,
+    flavour: Flavour,
 ) -> str:
     """What the vehicle holds after upload number ``failed`` of ``sets`` failed with ``e``."""
     check = "verified" if verify else "not verified"
     done = [f"{mission_type_name(t)} ({len(b)} items, {check})" for t, b in sets[:failed]]
     rest = [mission_type_name(t) for t, _ in sets[failed + 1 :]]
-    name = mission_type_name(sets[failed][0])
+    mt, batch = sets[failed]
     parts = [f"the vehicle holds the new {' and '.join(done)}"] if done else []
-    if e.result is MavlinkResult.VERIFY_MISMATCH or e.detail.startswith("reading the items back"):
-        parts.append(f"the {name} was accepted but did not verify")
-    elif e.result < MavlinkResult.TIMEOUT:
-        parts.append(f"the {name} was refused: the vehicle keeps its previous {name}")
-    else:
-        parts.append(
-            f"the {name} upload was cancelled: the vehicle should keep its previous {name}"
-        )
+    parts.append(_after_failure(mt, len(batch), e, flavour))
     if rest:
         parts.append(f"{' and '.join(rest)} not sent: it keeps its previous ones")
     return "; ".join(parts)
+
+
+def _after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
+    """What a vehicle of ``flavour`` holds of ``mt`` after an upload of ``n`` items failed.
+
+    Read from the autopilots' sources (:func:`~uav_planner.autopilots.stored_as_received`):
+    ArduPilot checks the count (NO_SPACE, busy) before it cuts its list to it, then stores each
+    item it asks past; it ignores a cancel, so after a ground-station timeout it refuses a clear
+    until its own 8 s upload timeout. PX4 and ArduPilot's fence keep the previous set whole.
+    ``e.stored`` is how many items the vehicle asked past; unless it refused (``result`` below
+    ``TIMEOUT``: it ended the upload), it may have taken the item after them too.
+    """
+    name = mission_type_name(mt)
+    if e.result is MavlinkResult.VERIFY_MISMATCH or e.detail.startswith("reading the items back"):
+        return f"the {name} was accepted but did not verify"
+    refused = e.result < MavlinkResult.TIMEOUT
+    k = e.stored
+    if not stored_as_received(flavour, mt):
+        if refused:
+            return f"the {name} was refused: the vehicle's previous {name} is unchanged"
+        if k == n - 1:  # the last item went; its answer did not come
+            return (
+                f"the {name} upload ended waiting for the vehicle's answer to its last item: "
+                f"the vehicle holds its previous {name} or the new one whole (download to see)"
+            )
+        return f"the {name} upload was cancelled: the vehicle's previous {name} is unchanged"
+    if k is None and refused:
+        return f"the vehicle refused the count: its previous {name} is unchanged"
+    advice = "do not fly it: upload again, or clear it with MISSION_CLEAR_ALL"
+    if not refused:
+        advice += " once the vehicle gives up the upload (8 s)"
+    if k is None:
+        return (
+            f"the vehicle may have cut its {name} to at most {n} items (ArduPilot does so as the "
+            f"count arrives): {advice}"
+        )
+    status = "may be incomplete" if k == n - 1 and not refused else "is now incomplete"
+    if k == 0:
+        what = f"its previous {name} was cut to at most {n} items"
+        if not refused:
+            what += " and item 0 may be from this upload"
+    else:
+        first = "item 0 is" if k == 1 else f"items 0-{k - 1} are"
+        what = (
+            f"{'' if refused else 'at least '}{first} from this upload and any after them are "
+            f"left from its previous {name}"
+        )
+    return (
+        f"the vehicle's {name} {status} (ArduPilot stores items as they arrive): {what}; {advice}"
+    )

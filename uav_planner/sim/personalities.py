@@ -13,14 +13,25 @@ ArduPilot (``AP_Mission.cpp``, ``MissionItemProtocol*.cpp``, ``AC_PolyFence_load
     validated when its last item arrives (vertex counts, radii, storage size), each refusal
     told in a STATUSTEXT, and reads back with frame 0 and z 0. Rally altitudes are whole metres.
     AUTO (MISSION_START) while armed and landed is refused with "Auto: Missing Takeoff Cmd" when
-    the first NAV command after home is not a TAKEOFF.
+    the first NAV command after home is not a TAKEOFF. Uploads are not atomic
+    (``MissionItemProtocol::handle_mission_count`` / ``handle_mission_item``): a mission or rally
+    upload cuts the stored list to the new count and writes each item as it arrives, so one that
+    ends early leaves the first items new and the rest from before (the fence is written only
+    once whole). An item with the wrong seq gets MISSION_ACK INVALID_SEQUENCE and the upload goes
+    on; a ground station's MISSION_ACK does not end it; 8 s without an item ends it ("Mission
+    upload timeout", ACK OPERATION_CANCELLED); meanwhile downloads are DENIED and a clear is an
+    ERROR.
 PX4 (``mavlink_mission.cpp``, ``MissionFeasibility/FeasibilityChecker.cpp``, ``geofence.cpp``)
     asks with MISSION_REQUEST_INT; there is no home item; frames are kept as sent (no terrain
     frames); yaw (param4) is kept as an angle in [0, 360). After each mission or fence upload
     the mission feasibility checks run (take-off first and high enough, ``MIS_DIST_1WP``,
     ``MIS_DIST_WPS``, the 0.05 m gate, every waypoint inside the geofence; legs are not checked,
     PX4 #22255) and a failure is told in a STATUSTEXT; the mission is then refused at
-    MISSION_START.
+    MISSION_START. Uploads are atomic: items go to the storage slot not in use
+    (``_transfer_dataman_id``), switched to only when the last one is in, so a failed upload
+    leaves the old items. An item with the wrong seq is ignored; OPERATION_CANCELLED from the
+    ground station ends the upload; 5 s without a message ends it ("Operation timeout"). While
+    an upload runs, downloads and clears are ignored with a STATUSTEXT.
 """
 
 from __future__ import annotations
@@ -34,7 +45,13 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..autopilots import ARDUPILOT_SITL, PX4_SITL, Storage, fence_storage_bytes
+from ..autopilots import (
+    ARDUPILOT_SITL,
+    PX4_SITL,
+    Storage,
+    fence_storage_bytes,
+    stored_as_received,
+)
 from ..geometry.frames import LocalFrame
 from ..items import starts_with_takeoff
 from ..mavlink.safety import fence_zones
@@ -73,17 +90,17 @@ _AP_FENCE_TYPE: dict[int, int] = {
 
 @dataclass(frozen=True)
 class Completion:
-    """The answer to the last item of an upload.
+    """The vehicle's answer to a step of a transfer: the last item of an upload, a busy request.
 
     Attributes
     ----------
     result
-        The MAV_MISSION_RESULT of the final MISSION_ACK.
+        The MAV_MISSION_RESULT of the MISSION_ACK it sends; None: it sends none.
     texts
         STATUSTEXTs the vehicle sends with it, in order.
     """
 
-    result: int
+    result: int | None
     texts: tuple[str, ...] = ()
 
 
@@ -111,6 +128,15 @@ class Personality:
     legacy_requests: bool
     """Whether upload items are asked for with the deprecated MISSION_REQUEST."""
     mission_frames: frozenset[int]
+    upload_timeout_s: float
+    """Seconds without a new item after which the vehicle abandons an upload."""
+    nacks_wrong_seq: bool
+    """Whether an item with the wrong seq gets MISSION_ACK INVALID_SEQUENCE (else it is ignored);
+    the upload goes on either way."""
+    honours_cancel: bool
+    """Whether the ground station's MISSION_ACK OPERATION_CANCELLED ends its upload."""
+    one_transfer: bool
+    """Whether an upload makes the vehicle busy for every mission type, not only its own."""
 
     def __init__(self, home: tuple[float, float, float], storage: Storage) -> None:
         self.home = home
@@ -124,6 +150,22 @@ class Personality:
     def no_space(self, mission_type: int, count: int) -> tuple[str, ...]:
         """The STATUSTEXTs with a MAV_MISSION_NO_SPACE answer to a MISSION_COUNT of ``count``."""
         return ()
+
+    def stores_as_received(self, mission_type: int) -> bool:
+        """Whether an upload of ``mission_type`` overwrites the stored items as they arrive."""
+        return stored_as_received(self.flavour, mission_type)
+
+    def abandoned(self, mission_type: int) -> Completion:
+        """What the vehicle sends when it gives up an upload of ``mission_type`` (timeout)."""
+        return Completion(None)
+
+    def busy(self, message: str) -> Completion:
+        """The answer to ``message`` when it comes during an upload.
+
+        ``message`` is the type of a download request (MISSION_REQUEST_LIST, MISSION_REQUEST_INT)
+        or MISSION_CLEAR_ALL.
+        """
+        return Completion(None)
 
     # -- one item as it arrives ------------------------------------------------------------
 
@@ -195,10 +237,25 @@ class ArduPilot(Personality):
     flavour = Flavour.ARDUPILOT
     legacy_requests = True
     mission_frames = _ABSOLUTE | _RELATIVE | _TERRAIN
+    upload_timeout_s = 8.0  # MissionItemProtocol::upload_timeout_ms
+    nacks_wrong_seq = True
+    honours_cancel = False  # the ground station's MISSION_ACK is not used
+    one_transfer = False  # one MissionItemProtocol object per mission type
 
     def no_space(self, mission_type: int, count: int) -> tuple[str, ...]:
         """ArduPilot names its limit: "Only N items are supported"."""
         return (f"Only {self.capacity(mission_type)} items are supported",)
+
+    def abandoned(self, mission_type: int) -> Completion:
+        """``MissionItemProtocol::update``: "Mission upload timeout", ACK OPERATION_CANCELLED."""
+        names: dict[int, str] = {MissionType.FENCE: "Fence", MissionType.RALLY: "Rally"}
+        what = names.get(mission_type, "Mission")
+        return Completion(mavlink.MAV_MISSION_OPERATION_CANCELLED, (f"{what} upload timeout",))
+
+    def busy(self, message: str) -> Completion:
+        """A download is DENIED while receiving; a clear fails (MAV_MISSION_ERROR)."""
+        clearing = message == "MISSION_CLEAR_ALL"
+        return Completion(mavlink.MAV_MISSION_ERROR if clearing else mavlink.MAV_MISSION_DENIED)
 
     def check(self, item: MissionItem, mt: int) -> int:
         """The shared checks, then ``AP_Mission::sanity_check_params`` (NaN) and the cm range."""
@@ -348,12 +405,28 @@ class PX4(Personality):
     flavour = Flavour.PX4
     legacy_requests = False
     mission_frames = _ABSOLUTE | _RELATIVE
+    upload_timeout_s = 5.0  # MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT
+    nacks_wrong_seq = False
+    honours_cancel = True
+    one_transfer = True  # one _state for every mission type
 
     def __init__(
         self, home: tuple[float, float, float], storage: Storage, params: PX4Params | None = None
     ) -> None:
         super().__init__(home, storage)
         self.params = params or PX4Params()
+
+    def abandoned(self, mission_type: int) -> Completion:
+        """``MavlinkMissionManager::send``: "Operation timeout", no ACK."""
+        return Completion(None, ("Operation timeout",))
+
+    def busy(self, message: str) -> Completion:
+        """Ignored, with a STATUSTEXT."""
+        text = {
+            "MISSION_CLEAR_ALL": "WPM: IGN CLEAR CMD: Busy",
+            "MISSION_REQUEST_LIST": "Mission download request ignored, already active",
+        }.get(message, "WPM: REJ. CMD: Busy")
+        return Completion(None, (text,))
 
     def check(self, item: MissionItem, mt: int) -> int:
         """The shared checks, then a fence polygon needs 3 vertices and a circle a radius."""

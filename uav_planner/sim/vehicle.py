@@ -37,7 +37,7 @@ from ..mavlink.wire import (
 from ..mission import Flavour, MissionItem, deg_e7
 from ..vocabulary import Command, Frame, MissionType
 from .faults import Faults, FaultyQueue
-from .personalities import Personality, PX4Params, personality
+from .personalities import Completion, Personality, PX4Params, personality
 
 log = logging.getLogger(__name__)
 
@@ -99,7 +99,9 @@ class SimConfig:
         Answer the deprecated MISSION_REQUEST with a float MISSION_ITEM (off: only
         MISSION_REQUEST_INT is answered).
     upload_timeout_s
-        An upload with no item for this long (wall seconds) is abandoned; the old items stay.
+        An upload with no new item for this long (wall seconds) is abandoned, as the
+        personality does (ArduPilot then holds what came; PX4 its old items). None: the
+        personality's (ArduPilot 8 s, PX4 5 s).
     max_peers
         Most ground-station addresses a ``udpin`` vehicle answers at once (the most recently
         heard; each is forgotten after 5 s of silence).
@@ -128,7 +130,7 @@ class SimConfig:
     legacy_requests: bool | None = None
     accept_float_items: bool = False
     answer_float_requests: bool = False
-    upload_timeout_s: float = 5.0
+    upload_timeout_s: float | None = None
     max_peers: int = 64
     max_sessions: int = 32
     px4: PX4Params = field(default_factory=PX4Params)
@@ -142,6 +144,8 @@ class SimConfig:
             "upload_timeout_s",
         ):
             v = getattr(self, name)
+            if v is None and name == "upload_timeout_s":
+                continue
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be a positive number, got {v}")
         if not (self.acceptance_radius_m >= 0 and math.isfinite(self.acceptance_radius_m)):
@@ -266,6 +270,7 @@ class SimVehicle:
         storage = None if cfg.capacity is None else Storage(*cfg.capacity)
         self._rules = rules or personality(cfg.flavour, cfg.home, storage, px4=cfg.px4)
         """How this vehicle stores, refuses and answers items (its autopilot's way)."""
+        self._upload_timeout_s = cfg.upload_timeout_s or self._rules.upload_timeout_s
         self._stored: dict[int, list[MissionItem]] = {
             MissionType.MISSION: [],
             MissionType.FENCE: [],
@@ -422,9 +427,10 @@ class SimVehicle:
             self._next_current = now + 1.0
             self._send_current()
         for gcs, up in list(self._sessions.items()):
-            if now - up.last_activity > cfg.upload_timeout_s:
+            if now - up.last_activity > self._upload_timeout_s:
                 log.info("abandoning an unfinished upload of %d items from %s", up.count, gcs)
                 del self._sessions[gcs]
+                self._answer(self._rules.abandoned(up.mission_type), up.mission_type, gcs)
 
     def _heartbeat(self) -> None:
         mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -457,6 +463,27 @@ class SimVehicle:
 
     def _ack(self, result: int, mission_type: int) -> None:
         self._link.mav.mission_ack_send(*self._gcs, result, mission_type)
+
+    def _answer(self, answer: Completion, mission_type: int, gcs: tuple[int, int]) -> None:
+        """Send ``answer``'s STATUSTEXTs, then its MISSION_ACK (if any) to ``gcs``."""
+        for text in answer.texts:
+            self._say(text)
+        if answer.result is not None:
+            self._link.mav.mission_ack_send(*gcs, answer.result, mission_type)
+
+    def _receiving(self, mission_type: int) -> bool:
+        """Whether an upload under way makes the vehicle busy for ``mission_type``."""
+        if self._rules.one_transfer:
+            return bool(self._sessions)
+        return any(up.mission_type == mission_type for up in self._sessions.values())
+
+    def _busy(self, msg: Any, mission_type: int) -> bool:
+        """Answer ``msg`` as busy if an upload makes the vehicle so; whether it did."""
+        types = list(self._stored) if mission_type == MissionType.ALL else [mission_type]
+        if not any(self._receiving(t) for t in types):
+            return False
+        self._answer(self._rules.busy(msg.get_type()), mission_type, self._gcs)
+        return True
 
     def _say(self, text: str, severity: int = mavlink.MAV_SEVERITY_WARNING) -> None:
         """Send a STATUSTEXT (at most 50 characters, as the message holds)."""
@@ -492,6 +519,9 @@ class SimVehicle:
             self._ack(mavlink.MAV_MISSION_DENIED, mt)
             return
         self._sessions[self._gcs] = _Upload(mt, n, [], now, now)
+        if self._rules.stores_as_received(mt) and len(self._stored[mt]) > n:
+            del self._stored[mt][n:]  # AP_Mission::truncate: the old items beyond the new count
+            self._in_place_change(mt)
         self._request(0, mt)
 
     def _on_mission_item(self, msg: Any, now: float) -> None:
@@ -507,20 +537,11 @@ class SimVehicle:
             if self._last_done.get(gcs) == (mt, seq + 1):
                 self._ack(_ACCEPTED, mt)
             return
-        up.last_activity = now
         expected = len(up.items)
-        if seq >= up.count:
-            del self._sessions[gcs]
-            self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
-            return
         if seq != expected:
-            # Out of order: drop it. The ground station resending the item before the one we
-            # want means our request was lost, so ask again; but not for a copy that comes hard
-            # on the heels of our request (a duplicate), or each duplicate would breed more.
-            if seq == expected - 1 and now - up.last_request >= _REREQUEST_GAP_S:
-                self._request(expected, mt)
-                up.last_request = now
+            self._wrong_seq(up, seq, now)
             return
+        up.last_activity = now
         try:
             item = item_from_msg(msg)
         except (ValueError, OverflowError):  # a float MISSION_ITEM with a NaN or infinite x, y
@@ -529,28 +550,59 @@ class SimVehicle:
         forced = self.config.force_nack
         if result == _ACCEPTED and forced is not None and forced[1] == seq:
             result = forced[0]
+        in_place = self._rules.stores_as_received(mt)
+        if result == _ACCEPTED and in_place and seq > len(self._stored[mt]):
+            result = mavlink.MAV_MISSION_ERROR  # past the end of the list (another upload cut it)
         if item is None or result != _ACCEPTED:
-            del self._sessions[gcs]  # an error ends the transfer; the old items stay
+            # An error ends the transfer; what was stored as it came stays.
+            del self._sessions[gcs]
             self._ack(result, mt)
             return
-        up.items.append(self._rules.store(item, mt))
+        kept = self._rules.store(item, mt)
+        up.items.append(kept)
+        if in_place:  # AP_Mission::replace_cmd, or add_cmd at the end
+            self._stored[mt][seq : seq + 1] = [kept]
+            self._in_place_change(mt)
         if len(up.items) < up.count:
             self._request(len(up.items), mt)
             up.last_request = now
             return
         self._finish(gcs, up)
 
+    def _wrong_seq(self, up: _Upload, seq: int, now: float) -> None:
+        """An item that is not the one asked for: dropped, and the upload goes on.
+
+        ArduPilot answers INVALID_SEQUENCE and does not count it as activity; PX4 ignores it but
+        it keeps the transfer alive. The ground station resending the item before the one we
+        want means our request was lost, so ask again; but not for a copy that comes hard on the
+        heels of our request (a duplicate), or each duplicate would breed more.
+        """
+        if self._rules.nacks_wrong_seq:
+            self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
+        else:
+            up.last_activity = now
+        expected = len(up.items)
+        if seq == expected - 1 and now - up.last_request >= _REREQUEST_GAP_S:
+            self._request(expected, up.mission_type)
+            up.last_request = now
+
+    def _in_place_change(self, mt: int) -> None:
+        """Items of ``mt`` were overwritten during an upload: the mission flown follows them."""
+        if mt == MissionType.MISSION:
+            self._mission_replaced()
+
     def _finish(self, gcs: tuple[int, int], up: _Upload) -> None:
         """The last item of ``up`` came: validate, store and ACK, then run the mission checks."""
         mt = up.mission_type
         del self._sessions[gcs]
         done = self._rules.complete(up.items, mt)
+        if done.result != _ACCEPTED:
+            self._answer(done, mt, gcs)  # the old items stay
+            return
         for text in done.texts:
             self._say(text)
-        if done.result != _ACCEPTED:
-            self._ack(done.result, mt)  # the old items stay
-            return
-        self._stored[mt] = up.items
+        if not self._rules.stores_as_received(mt):
+            self._stored[mt] = up.items  # switched to whole, as PX4's other storage slot
         self._last_done[gcs] = (mt, up.count)
         self._last_done.move_to_end(gcs)
         while len(self._last_done) > self.config.max_sessions:
@@ -565,12 +617,18 @@ class SimVehicle:
             for text in self._rules.feasibility(self._mission, fence):
                 self._say(text, mavlink.MAV_SEVERITY_CRITICAL)
 
+    def _on_mission_ack(self, msg: Any, now: float) -> None:
+        cancelled = int(msg.type) == mavlink.MAV_MISSION_OPERATION_CANCELLED
+        if cancelled and self._rules.honours_cancel and self._sessions.pop(self._gcs, None):
+            log.info("upload from %s cancelled by the ground station", self._gcs)
+
     def _on_mission_request_list(self, msg: Any, now: float) -> None:
         mt = int(msg.mission_type)
         if mt not in self._stored:
             self._ack(mavlink.MAV_MISSION_UNSUPPORTED, mt)
             return
-        self._link.mav.mission_count_send(*self._gcs, len(self._stored[mt]), mt)
+        if not self._busy(msg, mt):
+            self._link.mav.mission_count_send(*self._gcs, len(self._stored[mt]), mt)
 
     def _on_mission_request_int(self, msg: Any, now: float) -> None:
         self._serve(msg, float_item=False)
@@ -585,6 +643,8 @@ class SimVehicle:
         if stored is None:
             self._ack(mavlink.MAV_MISSION_UNSUPPORTED, mt)
             return
+        if self._busy(msg, mt):
+            return
         if not 0 <= seq < len(stored):
             self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
@@ -594,6 +654,8 @@ class SimVehicle:
 
     def _on_mission_clear_all(self, msg: Any, now: float) -> None:
         mt = int(msg.mission_type)
+        if (mt in self._stored or mt == MissionType.ALL) and self._busy(msg, mt):
+            return
         if mt == MissionType.ALL:
             for t in self._stored:
                 self._clear(t)
