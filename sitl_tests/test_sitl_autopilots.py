@@ -93,6 +93,13 @@ def test_ardupilot_refuses_auto_without_takeoff_and_asks_with_mission_request(
         )
         assert request is not None and request.get_type() == "MISSION_REQUEST"  # msg 40
         assert request.get_msgId() == 40
+        # Finish the upload: until then (or its 8 s timeout) ArduPilot refuses other transfers.
+        home = home_item(sparse_mission)
+        raw.mav.mission_item_int_send(
+            1, 1, 0, home.frame, home.command, 0, 1, 0, 0, 0, 0, home.x, home.y, home.z, 0
+        )
+        ack = raw.recv_match(type="MISSION_ACK", blocking=True, timeout=2)
+        assert ack is not None and ack.type == 0
     finally:
         raw.close()
     route = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)

@@ -89,9 +89,13 @@ def test_vehicle_that_ignores_float_items_still_works(
         assert raw.recv_match(type="MISSION_ACK", blocking=True, timeout=0.3) is None
         raw.mav.mission_request_send(1, 1, 0, 0)  # the deprecated request gets no answer either
         assert raw.recv_match(type="MISSION_ITEM", blocking=True, timeout=0.3) is None
+        assert sim.items(0) == []
+        # Finish the upload: until then (or its 8 s timeout) ArduPilot refuses other transfers.
+        raw.mav.mission_item_int_send(1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 474000000, 85000000, 30, 0)
+        ack = raw.recv_match(type="MISSION_ACK", blocking=True, timeout=1.0)
+        assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED
     finally:
         raw.close()
-    assert sim.items(0) == []
     with connect(sim.client_url, timeout=3) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)

@@ -1,10 +1,17 @@
-"""Items take the vehicle's layout, and uploads warn about what will not fit or fly."""
+"""Items take the vehicle's layout; uploads warn, and say what a vehicle holds after a failure."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+from typing import cast
+
+import pytest
+
+from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.io import load_mission
 from uav_planner.items import fence_items, for_flavour, home_item, is_home_item, route_items
-from uav_planner.mavlink.upload import flavour_notes
+from uav_planner.mavlink.client import Vehicle
+from uav_planner.mavlink.upload import flavour_notes, upload_sets
 from uav_planner.mission import FinalAction, Flavour
 from uav_planner.shipped import shipped_path
 from uav_planner.vocabulary import Command, MissionType
@@ -46,3 +53,94 @@ def test_notes_name_what_will_not_fit_or_fly() -> None:
     assert flavour_notes([(MissionType.RALLY, [fence[0]] * 33)], Flavour.PX4) == [
         "the rally may not fit a PX4 vehicle: 33 rally items, more than the 32 it stores"
     ]
+
+
+class _Failing:
+    """A vehicle whose every upload fails with one error (only what ``upload_sets`` uses)."""
+
+    def __init__(self, flavour: Flavour, error: MavlinkError) -> None:
+        self.flavour = flavour
+        self.error = error
+
+    def upload(self, *args: object, **kwargs: object) -> None:
+        raise self.error
+
+
+_NINE = route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT)[:1] * 9
+
+
+@pytest.mark.parametrize(
+    ("flavour", "mt", "error", "said"),
+    [
+        (
+            Flavour.ARDUPILOT,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.MAV_MISSION_NO_SPACE, "upload(mission)"),
+            "the vehicle refused the count: its previous mission is unchanged",
+        ),
+        (
+            Flavour.ARDUPILOT,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.TIMEOUT, "upload(mission)"),
+            "the vehicle may have cut its mission to at most 9 items (ArduPilot does so as the "
+            "count arrives): do not fly it: upload again, or clear it with MISSION_CLEAR_ALL once "
+            "the vehicle gives up the upload (8 s)",
+        ),
+        (
+            Flavour.ARDUPILOT,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.MAV_MISSION_INVALID_PARAM1, "upload(mission)", stored=0),
+            "the vehicle's mission is now incomplete (ArduPilot stores items as they arrive): its "
+            "previous mission was cut to at most 9 items; do not fly it: upload again, or clear "
+            "it with MISSION_CLEAR_ALL",
+        ),
+        (
+            Flavour.ARDUPILOT,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.TIMEOUT, "upload(mission)", stored=8),
+            "the vehicle's mission may be incomplete (ArduPilot stores items as they arrive): at "
+            "least items 0-7 are from this upload",
+        ),
+        (
+            Flavour.ARDUPILOT,
+            MissionType.RALLY,
+            MavlinkError(MavlinkResult.MAV_MISSION_ERROR, "upload(rally)", stored=1),
+            "the vehicle's rally is now incomplete (ArduPilot stores items as they arrive): item 0 "
+            "is from this upload and any after them are left from its previous rally",
+        ),
+        (
+            Flavour.ARDUPILOT,
+            MissionType.FENCE,
+            MavlinkError(MavlinkResult.MAV_MISSION_ERROR, "upload(fence)", stored=8),
+            "the fence was refused: the vehicle's previous fence is unchanged",
+        ),
+        (
+            Flavour.PX4,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.TIMEOUT, "upload(mission)", stored=3),
+            "the mission upload was cancelled: the vehicle's previous mission is unchanged",
+        ),
+        (
+            Flavour.PX4,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.TIMEOUT, "upload(mission)", stored=8),
+            "the mission upload ended waiting for the vehicle's answer to its last item: the "
+            "vehicle holds its previous mission or the new one whole (download to see)",
+        ),
+        (
+            Flavour.ARDUPILOT,
+            MissionType.MISSION,
+            MavlinkError(MavlinkResult.VERIFY_MISMATCH, "upload(mission)", "item 3 differs"),
+            "the mission was accepted but did not verify",
+        ),
+    ],
+)
+def test_a_failed_upload_says_what_the_vehicle_holds(
+    flavour: Flavour, mt: MissionType, error: MavlinkError, said: str
+) -> None:
+    vehicle = cast(Vehicle, _Failing(flavour, error))
+    items = [replace(it, mission_type=mt) for it in _NINE]
+    with pytest.raises(MavlinkError) as e:
+        upload_sets(vehicle, [(mt, items)])
+    assert said in str(e.value) and e.value.stored == error.stored
+    assert str(e.value).startswith(str(error))

@@ -57,9 +57,9 @@ class SimConfig:
     ----------
     flavour
         The personality (:mod:`uav_planner.sim.personalities`): ArduPilot (HEARTBEAT.autopilot
-        3; mission item 0 is home, frames and parameters stored as ArduPilot stores them, fence
-        validation, "Auto: Missing Takeoff Cmd") or PX4 (12; no home item, mission feasibility
-        checks).
+        3; mission item 0 is home, frames and parameters stored as ArduPilot stores them, mission
+        and rally items stored as they arrive, fence validation, "Auto: Missing Takeoff Cmd") or
+        PX4 (12; no home item, uploads taken only once whole, mission feasibility checks).
     system_id, component_id
         The vehicle's MAVLink ids.
     home
@@ -575,7 +575,8 @@ class SimVehicle:
         ArduPilot answers INVALID_SEQUENCE and does not count it as activity; PX4 ignores it but
         it keeps the transfer alive. The ground station resending the item before the one we
         want means our request was lost, so ask again; but not for a copy that comes hard on the
-        heels of our request (a duplicate), or each duplicate would breed more.
+        heels of our request (a duplicate), or each duplicate would breed more. (The real ones
+        ask again on a retry timer, ArduPilot's of 1 s; asking at once keeps tests quick.)
         """
         if self._rules.nacks_wrong_seq:
             self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
@@ -587,9 +588,22 @@ class SimVehicle:
             up.last_request = now
 
     def _in_place_change(self, mt: int) -> None:
-        """Items of ``mt`` were overwritten during an upload: the mission flown follows them."""
-        if mt == MissionType.MISSION:
-            self._mission_replaced()
+        """Items of ``mt`` were overwritten during an upload (ArduPilot): what the vehicle flies.
+
+        On the ground it will start from the first item. In flight, ArduCopter's mission change
+        detector restarts the command at the current index (``ModeAuto::run``,
+        ``AP_Mission::restart_current_nav_cmd``), so the vehicle heads for the item now stored
+        there; if the list was cut below that index the restart fails, and the command under
+        way (held in memory) is flown out, after which the mission ends.
+        """
+        if mt != MissionType.MISSION:
+            return
+        if not self._flying:
+            self._current = self._rules.first_seq(self._mission)
+        elif self._current < len(self._mission):
+            self._plan_legs()
+        else:
+            self._legs = self._legs[:1]
 
     def _finish(self, gcs: tuple[int, int], up: _Upload) -> None:
         """The last item of ``up`` came: validate, store and ACK, then run the mission checks."""
@@ -601,15 +615,16 @@ class SimVehicle:
             return
         for text in done.texts:
             self._say(text)
-        if not self._rules.stores_as_received(mt):
+        whole = not self._rules.stores_as_received(mt)
+        if whole:
             self._stored[mt] = up.items  # switched to whole, as PX4's other storage slot
         self._last_done[gcs] = (mt, up.count)
         self._last_done.move_to_end(gcs)
         while len(self._last_done) > self.config.max_sessions:
             self._last_done.popitem(last=False)
         self._uploads += 1
-        if mt == MissionType.MISSION:
-            self._mission_replaced()
+        if whole and mt == MissionType.MISSION:
+            self._mission_replaced()  # else followed item by item (_in_place_change)
         self._ack(_ACCEPTED, mt)
         self._send_current()
         if mt != MissionType.RALLY:
@@ -833,6 +848,8 @@ class SimVehicle:
         Only a level WAYPOINT with a positional leg after it has one: the vehicle then turns for
         the next item there, cutting the corner as a real autopilot does.
         """
+        if leg.seq >= len(self._mission):  # flown out after the list was cut (ArduPilot)
+            return 0.0
         item = self._mission[leg.seq]
         if item.command != Command.NAV_WAYPOINT or leg.hold or abs(vertical) > 0.5:
             return 0.0
