@@ -69,7 +69,7 @@ def _refused(vehicle: Vehicle, old: list[MissionItem], new: list[MissionItem]) -
 def _link_lost(
     sim: SimVehicle, vehicle: Vehicle, old: list[MissionItem], new: list[MissionItem]
 ) -> None:
-    """The link goes quiet once item 6 is asked for; the ground station gives up and cancels."""
+    """The link goes quiet as item 6 is asked for; the ground station gives up and cancels."""
 
     def cut(done: int, total: int) -> None:
         sim.silent = sim.silent or done == 7
@@ -85,9 +85,10 @@ def _link_lost(
         assert busy.value.result is MavlinkResult.MAV_MISSION_DENIED
         time.sleep(max(0.0, VEHICLE_TIMEOUT_S + 0.1 - (time.monotonic() - given_up)))
     held = vehicle.download(MISSION)
+    # Item 6 went out as the link went quiet: the vehicle may have taken it, and even asked for
+    # item 7 (and then taken that) before it fell silent.
     k = e.value.stored
-    assert e.value.result is MavlinkResult.TIMEOUT and k == 6
-    # Item 6 went out before the link went quiet; whether the vehicle took it is not known.
+    assert e.value.result is MavlinkResult.TIMEOUT and k in (6, 7)
     assert any(
         held_as_sent(held, _held_after(old, new, j, vehicle.flavour), vehicle.flavour)
         for j in (k, k + 1)
@@ -95,7 +96,7 @@ def _link_lost(
     if vehicle.flavour is Flavour.ARDUPILOT:
         assert (
             "the vehicle's mission is now incomplete (ArduPilot stores items as they arrive): "
-            "at least items 0-5 are from this upload and any after them are left from its "
+            f"at least items 0-{k - 1} are from this upload and any after them are left from its "
             "previous mission; do not fly it: upload again, or clear it with MISSION_CLEAR_ALL "
             "once the vehicle gives up the upload (8 s)"
         ) in str(e.value)
