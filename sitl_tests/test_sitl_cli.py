@@ -83,7 +83,7 @@ def test_refusal_is_one_line_naming_the_result(
         "uav-planner upload: error: upload(mission) failed: MAV_MISSION_NO_SPACE: "
         "the vehicle refused the count of 13 items (MAV_MISSION_NO_SPACE) "
         "(the vehicle said: Only 5 items are supported); "
-        "the vehicle refused the count: its previous mission is unchanged"
+        "its previous mission is unchanged"
     )
 
 

@@ -76,7 +76,7 @@ _NINE = route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT)[:1] * 9
             Flavour.ARDUPILOT,
             MissionType.MISSION,
             MavlinkError(MavlinkResult.MAV_MISSION_NO_SPACE, "upload(mission)"),
-            "the vehicle refused the count: its previous mission is unchanged",
+            "its previous mission is unchanged",
         ),
         (
             Flavour.ARDUPILOT,

@@ -308,7 +308,7 @@ def _after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
             )
         return f"the {name} upload was cancelled: the vehicle's previous {name} is unchanged"
     if k is None and refused:
-        return f"the vehicle refused the count: its previous {name} is unchanged"
+        return f"its previous {name} is unchanged"
     advice = "do not fly it: upload again, or clear it with MISSION_CLEAR_ALL"
     if not refused:
         advice += " once the vehicle gives up the upload (8 s)"
