@@ -7,6 +7,7 @@ slot and switches only when the last item is in, so it keeps the old one whole.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -17,6 +18,7 @@ from sitl_helpers import MakeSim, held_as_sent, straight_route
 from uav_planner.cli import main
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.io.wpl import write_wpl
+from uav_planner.items import fence_items
 from uav_planner.mavlink.client import Vehicle, connect
 from uav_planner.mavlink.upload import upload_sets
 from uav_planner.mavlink.wire import mavlink, open_link
@@ -57,7 +59,7 @@ def _refused(vehicle: Vehicle, old: list[MissionItem], new: list[MissionItem]) -
             "refused with MAV_MISSION_INVALID_PARAM2; the vehicle's mission is now incomplete "
             "(ArduPilot stores items as they arrive): items 0-4 are from this upload and any "
             "after them are left from its previous mission; do not fly it: upload again, or "
-            "clear it with MISSION_CLEAR_ALL"
+            "clear it with MISSION_CLEAR_ALL (uav-planner clear)"
         ), e.value
     else:
         assert str(e.value).endswith(
@@ -97,7 +99,7 @@ def _link_lost(
         assert (
             "the vehicle's mission is now incomplete (ArduPilot stores items as they arrive): "
             f"at least items 0-{k - 1} are from this upload and any after them are left from its "
-            "previous mission; do not fly it: upload again, or clear it with MISSION_CLEAR_ALL "
+            "previous mission; do not fly it: upload again, or clear it with MISSION_CLEAR_ALL (uav-planner clear) "
             "once the vehicle gives up the upload (8 s)"
         ) in str(e.value)
     else:
@@ -136,12 +138,24 @@ def test_failed_uploads_then_a_download_and_the_cli_line(
     if flavour is Flavour.ARDUPILOT:
         assert "the vehicle's mission is now incomplete" in err and "items 0-4 are from" in err
         assert err.rstrip().endswith(
-            "do not fly it: upload again, or clear it with MISSION_CLEAR_ALL"
+            "do not fly it: upload again, or clear it with MISSION_CLEAR_ALL (uav-planner clear)"
         )
         assert held_as_sent(sim.items(MISSION), _held_after(old, file_items, BAD, flavour), flavour)
     else:
         assert err.rstrip().endswith("the vehicle's previous mission is unchanged")
         assert held_as_sent(sim.items(MISSION), old, flavour)
+    # What the line advises: clear the mission from the command line (the fence is left alone).
+    fence = fence_items(sparse_mission)
+    with connect(sim.client_url, timeout=3) as vehicle:
+        vehicle.upload(fence, MissionType.FENCE)
+    link = ["--connection", sim.client_url, "--timeout", "3"]
+    assert main(["clear", *link]) == 0
+    assert capsys.readouterr().out.startswith(f"cleared the mission of system 1 ({flavour.value})")
+    assert sim.items(MISSION) == []
+    assert len(sim.items(MissionType.FENCE)) == len(fence)
+    assert main(["clear", "--type", "all", *link, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["cleared"] == ["mission", "fence", "rally"]
+    assert sim.items(MissionType.FENCE) == []
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS, ids=lambda f: f.value)

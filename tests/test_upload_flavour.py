@@ -83,7 +83,7 @@ _NINE = route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT)[:1] * 9
             MissionType.MISSION,
             MavlinkError(MavlinkResult.TIMEOUT, "upload(mission)"),
             "the vehicle may have cut its mission to at most 9 items (ArduPilot does so as the "
-            "count arrives): do not fly it: upload again, or clear it with MISSION_CLEAR_ALL once "
+            "count arrives): do not fly it: upload again, or clear it with MISSION_CLEAR_ALL (uav-planner clear) once "
             "the vehicle gives up the upload (8 s)",
         ),
         (

@@ -712,6 +712,21 @@ def _cmd_download(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_clear(args: argparse.Namespace) -> int:
+    kinds = ("mission", "fence", "rally") if args.type == "all" else (args.type,)
+    with _connect(args) as vehicle:
+        # One MISSION_CLEAR_ALL per list, not one of type ALL: not every autopilot takes ALL.
+        for kind in kinds:
+            vehicle.clear(MissionType[kind.upper()], timeout_s=_time_left(args))
+        system, flavour = vehicle.target[0], vehicle.flavour.value
+    if args.json:
+        doc = {"connection": args.connection, "system": system, "flavour": flavour}
+        print(json.dumps({**doc, "cleared": list(kinds)}))
+    else:
+        print(f"cleared the {', '.join(kinds)} of system {system} ({flavour})")
+    return 0
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     from .mavlink.wire import signing_key
     from .sim.faults import Faults
@@ -1277,6 +1292,18 @@ def _add_download(sub: _Commands) -> None:
     _add_link_options(p)
 
 
+def _add_clear(sub: _Commands) -> None:
+    text = "clear a vehicle's mission, geofence or rally points (MISSION_CLEAR_ALL)"
+    p = _command(sub, "clear", text, _cmd_clear)
+    p.add_argument(
+        "--type",
+        choices=("mission", "fence", "rally", "all"),
+        default="mission",
+        help="what to clear",
+    )
+    _add_link_options(p)
+
+
 SIM_LISTEN = "udpin:127.0.0.1:14560"
 """Where ``uav-planner sim`` listens by default: not 14550, which a running QGroundControl holds
 (it is where PX4 and ArduPilot SITL send to the ground station), nor MAVSDK's 14540."""
@@ -1472,6 +1499,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_bench,
         _add_upload,
         _add_download,
+        _add_clear,
         _add_sim,
         _add_dataset,
         _add_train,

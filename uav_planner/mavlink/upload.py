@@ -249,7 +249,7 @@ def upload_sets(
         the vehicle's previous fence is unchanged; rally not sent: it keeps its previous ones",
         or "...; the vehicle's mission is now incomplete (ArduPilot stores items as they
         arrive): items 0-4 are from this upload and any after them are left from its previous
-        mission; do not fly it: upload again, or clear it with MISSION_CLEAR_ALL".
+        mission; do not fly it: upload again, or clear it with MISSION_CLEAR_ALL (uav-planner clear)".
     """
     started = time.monotonic()
     counts: dict[str, int] = {}
@@ -309,7 +309,7 @@ def _after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
         return f"the {name} upload was cancelled: the vehicle's previous {name} is unchanged"
     if k is None and refused:
         return f"its previous {name} is unchanged"
-    advice = "do not fly it: upload again, or clear it with MISSION_CLEAR_ALL"
+    advice = "do not fly it: upload again, or clear it with MISSION_CLEAR_ALL (uav-planner clear)"
     if not refused:
         advice += " once the vehicle gives up the upload (8 s)"
     if k is None:
