@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from types import SimpleNamespace
 from typing import Any
 
 import pytest
+from pymavlink.dialects.v20 import common as mavlink
 
 pytest.importorskip("MAVProxy")
 
@@ -91,3 +93,44 @@ def test_the_route_is_drawn_on_the_map_when_it_is_loaded(module: Any) -> None:
     assert len(polygon.points) == len(route.path)
     lat, lon = polygon.points[-1]
     assert abs(lat - mission.goal[0]) < 1e-6 and abs(lon - mission.goal[1]) < 1e-6
+
+
+def _ack(result: int, mission_type: int = 0) -> SimpleNamespace:
+    return SimpleNamespace(get_type=lambda: "MISSION_ACK", type=result, mission_type=mission_type)
+
+
+def _request(seq: int) -> SimpleNamespace:
+    return SimpleNamespace(get_type=lambda: "MISSION_REQUEST_INT", seq=seq, mission_type=0)
+
+
+@pytest.mark.parametrize(
+    ("flavour", "said"),
+    [
+        (
+            "ARDUPILOT",
+            "the vehicle's mission is now incomplete (ArduPilot stores items as they arrive): "
+            "items 0-4 are from this upload",
+        ),
+        ("PX4", "the mission was refused: the vehicle's previous mission is unchanged"),
+    ],
+)
+def test_a_refused_upload_says_what_the_vehicle_holds(
+    module: Any, capsys: pytest.CaptureFixture[str], flavour: str, said: str
+) -> None:
+    from uav_planner.mavproxy.module import _Upload
+    from uav_planner.mission import Flavour, MissionItem
+    from uav_planner.vocabulary import Command, Frame
+
+    waypoint = MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL_RELATIVE_ALT, x=474000000, y=85000000)
+    items = [waypoint] * 10
+    module._flavour = Flavour[flavour]
+    module._upload = _Upload(items, None, 0.0, None, deadline=time.monotonic() + 60)
+    for seq in range(6):
+        module._upload_packet(_request(seq), module._upload)
+    # ArduPilot's answer to a duplicated item: it goes on receiving; not the upload's end.
+    module._upload_packet(_ack(mavlink.MAV_MISSION_INVALID_SEQUENCE), module._upload)
+    assert module._upload is not None and capsys.readouterr().out == ""
+    module._upload_packet(_ack(mavlink.MAV_MISSION_INVALID_PARAM2), module._upload)
+    out = capsys.readouterr().out
+    assert module._upload is None and out.count("\n") == 1, out
+    assert "refused the mission: MAV_MISSION_INVALID_PARAM2" in out and said in out, out

@@ -219,7 +219,7 @@ def upload_sets(
     after its mission went through leaves the vehicle with the new mission and its previous
     fence. Restoring would mean reading the old fence first and uploading it again over the
     link that just failed, so the error says instead which parts were sent (and verified) and
-    which were not. Within one upload the autopilots differ (:func:`_after_failure`): PX4
+    which were not. Within one upload the autopilots differ (:func:`held_after_failure`): PX4
     takes a new mission, fence or rally set only once whole, so a failed one leaves the
     previous one unchanged; ArduPilot overwrites its mission and rally points item by item as
     they arrive (:func:`~uav_planner.autopilots.stored_as_received`), so a failed one leaves
@@ -277,13 +277,13 @@ def _held(
     rest = [mission_type_name(t) for t, _ in sets[failed + 1 :]]
     mt, batch = sets[failed]
     parts = [f"the vehicle holds the new {' and '.join(done)}"] if done else []
-    parts.append(_after_failure(mt, len(batch), e, flavour))
+    parts.append(held_after_failure(mt, len(batch), e, flavour))
     if rest:
         parts.append(f"{' and '.join(rest)} not sent: it keeps its previous ones")
     return "; ".join(parts)
 
 
-def _after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
+def held_after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
     """What a vehicle of ``flavour`` holds of ``mt`` after an upload of ``n`` items failed.
 
     Read from the autopilots' sources (:func:`~uav_planner.autopilots.stored_as_received`):

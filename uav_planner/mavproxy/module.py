@@ -19,9 +19,10 @@ from typing import Any
 from MAVProxy.modules.lib import mp_module
 from pymavlink import mavutil
 
-from ..errors import MavlinkError, UavPlannerError
+from ..errors import MavlinkError, MavlinkResult, UavPlannerError
 from ..mavlink.readback import verify_readback
 from ..mavlink.safety import fence_zones
+from ..mavlink.upload import held_after_failure
 from ..mavlink.wire import item_from_msg, result_name
 from ..mission import Flavour, GeoCircle, LatLon, Mission, MissionItem, deg_e7
 from ..planning.replan import NoRoute, Replan
@@ -52,6 +53,14 @@ def _signature(loader: Any) -> tuple[tuple[int, int, int, int, float], ...]:
     return tuple((it.command, it.frame, it.x, it.y, it.param1) for it in items)
 
 
+def _result(value: int) -> MavlinkResult:
+    """The MAV_MISSION_RESULT of an ACK; one this package does not know counts as an error."""
+    try:
+        return MavlinkResult(value)
+    except ValueError:
+        return MavlinkResult.MAV_MISSION_ERROR
+
+
 @dataclass
 class _Upload:
     """A route on its way to the vehicle through the ``wp`` module."""
@@ -63,6 +72,8 @@ class _Upload:
     """Planning time of an in-flight replan (``None``: a ``uavplan upload``)."""
     phase: str = "ack"
     deadline: float = 0.0
+    asked: int | None = None
+    """The highest item the vehicle has asked for: the items before it are stored."""
 
 
 class UavPlanModule(mp_module.MPModule):
@@ -385,9 +396,20 @@ class UavPlanModule(mp_module.MPModule):
 
     def _upload_packet(self, m: Any, up: _Upload) -> None:
         kind = m.get_type()
+        if (
+            up.phase == "ack"
+            and kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT")
+            and m.mission_type == MissionType.MISSION
+        ):
+            up.asked = max(up.asked or 0, int(m.seq))
         if up.phase == "ack" and kind == "MISSION_ACK" and m.mission_type == MissionType.MISSION:
+            if m.type == mavutil.mavlink.MAV_MISSION_INVALID_SEQUENCE:
+                # ArduPilot's answer to an item it did not ask for (a duplicate): it goes on
+                # receiving, so this is not the upload's end (MissionItemProtocol.cpp).
+                return
             if m.type != mavutil.mavlink.MAV_MISSION_ACCEPTED:
-                self._upload_failed(f"the vehicle refused the mission: {result_name(m.type)}")
+                why = f"the vehicle refused the mission: {result_name(m.type)}"
+                self._upload_failed(why, _result(m.type))
             elif up.current is not None:
                 self.module("wp").cmd_set([str(up.current)])
                 self._next_phase(up, "current")
@@ -411,7 +433,8 @@ class UavPlanModule(mp_module.MPModule):
 
     def _upload_idle(self, up: _Upload) -> None:
         if time.monotonic() > up.deadline:
-            self._upload_failed(f"timed out after {UPLOAD_TIMEOUT_S:g} s waiting for {up.phase}")
+            why = f"timed out after {UPLOAD_TIMEOUT_S:g} s waiting for {up.phase}"
+            self._upload_failed(why, MavlinkResult.TIMEOUT if up.phase == "ack" else None)
             return
         loader = self.module("wp").wploader
         if up.phase != "read" or self.module("wp").wp_op is not None:
@@ -437,8 +460,17 @@ class UavPlanModule(mp_module.MPModule):
         else:
             self._say(f"uploaded {len(got)} items{current}, verified by read-back")
 
-    def _upload_failed(self, why: str) -> None:
-        self._upload = None
+    def _upload_failed(self, why: str, result: MavlinkResult | None = None) -> None:
+        """Say why the upload failed, and what the vehicle's mission now is.
+
+        Where the failure ended the mission transfer (``result``), the line says what the
+        vehicle holds: ArduPilot stores items as they arrive, PX4 keeps its previous mission.
+        """
+        up, self._upload = self._upload, None
+        if result is not None and up is not None:
+            error = MavlinkError(result, "uavplan upload", why, stored=up.asked)
+            held = held_after_failure(MissionType.MISSION, len(up.items), error, self._flavour)
+            why = f"{why}; {held}"
         self._say(f"error: upload failed: {why}")
 
     # --- what the vehicle reports -----------------------------------------------------------
