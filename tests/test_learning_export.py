@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
@@ -120,13 +119,3 @@ def test_a_damaged_shipped_model_is_refused(
     )
     with pytest.raises(ModelError, match=r"sha256 mismatch.*restore the shipped file"):
         HeatmapModel.load()
-
-
-def test_planning_with_the_shipped_model_never_imports_torch() -> None:
-    code = (
-        "import sys; from uav_planner.cli import main; "
-        f"rc = main(['plan', {MISSION!r}, '--planner', 'neural-informed-rrt-star']); "
-        "assert 'torch' not in sys.modules, 'torch imported'; sys.exit(rc)"
-    )
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr

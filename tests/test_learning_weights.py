@@ -91,13 +91,27 @@ def test_plan_and_bench_take_a_weights_file(
     assert (tmp_path / "b" / "runs.csv").is_file()
 
 
-def test_cli_without_learning_commands_never_imports_torch() -> None:
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["validate", str(ROOT / "missions/bench/dense_1.json")],
+        # The neural planners run the shipped model with ONNX Runtime.
+        [
+            "plan",
+            str(ROOT / "missions/bench/dense_1.json"),
+            "--planner",
+            "neural-informed-rrt-star",
+        ],
+    ],
+    ids=["validate", "neural-plan"],
+)
+def test_cli_without_learning_commands_never_imports_torch(argv: list[str]) -> None:
     code = (
         "import sys; from uav_planner.cli import main; "
-        f"rc = main(['validate', {str(ROOT / 'missions/bench/dense_1.json')!r}]); "
+        f"rc = main({argv!r}); "
         "assert 'torch' not in sys.modules, 'torch imported'; sys.exit(rc)"
     )
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
 
 
