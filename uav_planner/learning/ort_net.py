@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..errors import ModelError
 from ..geometry.raster import GRID_SIZE
-from .registry import sha256_of
+from .registry import check_file
 
 IMAGE_SHAPE = (1, 3, GRID_SIZE, GRID_SIZE)
 """The graph's input: one map image."""
@@ -40,6 +40,11 @@ def _options(threads: int) -> ort.SessionOptions:
     options.add_session_config_entry("session.inter_op.allow_spinning", "0")
     options.log_severity_level = 3  # errors only: its warnings are not the user's business
     return options
+
+
+def _first_line(e: Exception) -> str:
+    """The first line of an ONNX Runtime error (its messages run over many), at most 200 chars."""
+    return (str(e).splitlines() or [type(e).__name__])[0][:200]
 
 
 def _fits(shape: list[object], want: tuple[int, ...]) -> bool:
@@ -74,19 +79,15 @@ class OrtNet:
     """The runtime's name, for messages and benchmarks."""
 
     def __init__(self, path: Path, sha256: str | None, hint: str, threads: int) -> None:
-        if not path.is_file():
-            raise ModelError(f"{path}: no such model file ({hint})")
-        if sha256 is not None and sha256_of(path) != sha256:
-            raise ModelError(
-                f"{path}: sha256 mismatch, the file is corrupt or not the shipped one ({hint})"
-            )
+        check_file(path, sha256, hint, "model")
         try:
             self.session = ort.InferenceSession(
                 str(path), _options(threads), providers=["CPUExecutionProvider"]
             )
         except Exception as e:  # ONNX Runtime raises its own types for unreadable graphs
-            first = (str(e).splitlines() or [type(e).__name__])[0][:200]
-            raise ModelError(f"{path}: not a loadable ONNX model ({first}; {hint})") from None
+            raise ModelError(
+                f"{path}: not a loadable ONNX model ({_first_line(e)}; {hint})"
+            ) from None
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         if not (
             len(inputs) == 1
@@ -110,8 +111,7 @@ class OrtNet:
         try:
             (p,) = self.session.run(None, {self.input: x})
         except Exception as e:  # a graph that loads but cannot run this input
-            first = (str(e).splitlines() or [type(e).__name__])[0][:200]
-            raise ModelError(f"the ONNX model failed on a map image ({first})") from None
+            raise ModelError(f"the ONNX model failed on a map image ({_first_line(e)})") from None
         if np.shape(p) != HEATMAP_SHAPE:
             raise ModelError(f"the ONNX model gave shape {np.shape(p)}, not {HEATMAP_SHAPE}")
         return np.asarray(p[0, 0], dtype=np.float32)

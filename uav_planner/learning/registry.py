@@ -112,3 +112,30 @@ def sha256_of(path: Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def check_file(path: Path, sha256: str | None, hint: str, kind: str) -> None:
+    """Refuse a model file that is missing or, where ``sha256`` is given, not the expected one.
+
+    Parameters
+    ----------
+    path
+        The file.
+    sha256
+        Its expected hex digest (a shipped file), or ``None`` (a file of your own: not checked).
+    hint
+        What to do about it, for the message.
+    kind
+        What the file is called in the message (``"weights"``, ``"model"``).
+
+    Raises
+    ------
+    ModelError
+        ``"{path}: no such {kind} file ({hint})"`` or a sha256 mismatch.
+    """
+    if not path.is_file():
+        raise ModelError(f"{path}: no such {kind} file ({hint})")
+    if sha256 is not None and sha256_of(path) != sha256:
+        raise ModelError(
+            f"{path}: sha256 mismatch, the file is corrupt or not the shipped one ({hint})"
+        )

@@ -22,7 +22,7 @@ import torch
 
 from ..errors import ModelError
 from ..io.atomic import write_bytes
-from .registry import MAKE_HINT, SHIPPED_HINT, Weights, sha256_of
+from .registry import MAKE_HINT, SHIPPED_HINT, Weights, check_file
 from .unet import ENCODERS, UNet
 
 log = logging.getLogger(__name__)
@@ -79,12 +79,7 @@ def read_weights(path: Path, sha256: str | None = None) -> dict[str, Any]:
         and the command that makes one.
     """
     hint = (MAKE_HINT if sha256 is None else SHIPPED_HINT).format(path=path)
-    if not path.is_file():
-        raise ModelError(f"{path}: no such weights file ({hint})")
-    if sha256 is not None and sha256_of(path) != sha256:
-        raise ModelError(
-            f"{path}: sha256 mismatch, the file is corrupt or not the shipped one ({hint})"
-        )
+    check_file(path, sha256, hint, "weights")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # torch raises many types (pickle, zip, runtime) for a damaged file
