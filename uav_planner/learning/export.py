@@ -47,8 +47,8 @@ class _Probabilities(nn.Module):
         return torch.sigmoid(self.net(x))
 
 
-def onnx_bytes(net: UNet) -> bytes:
-    """The ONNX graph of a network (batch norms folded, sigmoid appended), serialised.
+def _export_graph(net: UNet, path: Path) -> None:
+    """Write the ONNX graph of a network (batch norms folded, sigmoid appended) to ``path``.
 
     Raises
     ------
@@ -62,21 +62,19 @@ def onnx_bytes(net: UNet) -> bytes:
             'exporting to ONNX needs the onnx package: pip install "uav-planner[export]"'
         ) from None
     model = _Probabilities(fold_batch_norm(net.eval())).eval()
-    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+    with warnings.catch_warnings():
         # torch announces that its TorchScript exporter will give way to the dynamo one, which
         # needs onnxscript as well; this one writes the same small graph.
         warnings.simplefilter("ignore")
-        graph = Path(tmp) / "model.onnx"
         torch.onnx.export(
             model,
             (torch.zeros(1, 3, GRID_SIZE, GRID_SIZE),),
-            graph,
+            path,
             dynamo=False,
             opset_version=OPSET,
             input_names=["image"],
             output_names=["heatmap"],
         )
-        return graph.read_bytes()
 
 
 def bundled_images() -> list[np.ndarray]:
@@ -114,18 +112,17 @@ def export_onnx(net: UNet, out: Path, images: list[np.ndarray] | None = None) ->
     ModelError
         ``onnx`` missing, or the runtimes disagree by more than :data:`AGREEMENT`.
     """
-    data = onnx_bytes(net)
     images = bundled_images() if images is None else images
-    reference = TorchNet(net, threads=torch.get_num_threads())
     with tempfile.TemporaryDirectory() as tmp:
         trial = Path(tmp) / out.name
-        trial.write_bytes(data)
+        _export_graph(net, trial)
+        reference = TorchNet(net, threads=torch.get_num_threads())
         exported = OrtNet(trial, None, "report this as a bug", threads=1)
         worst = max(float(np.abs(exported(x) - reference(x)).max()) for x in images)
-    if not worst <= AGREEMENT:
-        raise ModelError(
-            f"{out}: the exported graph's heatmaps differ from torch's by {worst:.3g} "
-            f"(over {AGREEMENT:g}); not written"
-        )
-    write_bytes(out, data)
+        if not worst <= AGREEMENT:
+            raise ModelError(
+                f"{out}: the exported graph's heatmaps differ from torch's by {worst:.3g} "
+                f"(over {AGREEMENT:g}); not written"
+            )
+        write_bytes(out, trial.read_bytes())
     return worst
