@@ -23,7 +23,7 @@ from ..errors import MavlinkError, MavlinkResult, UavPlannerError
 from ..mavlink.readback import verify_readback
 from ..mavlink.safety import fence_zones
 from ..mavlink.upload import held_after_failure
-from ..mavlink.wire import item_from_msg, result_name
+from ..mavlink.wire import item_from_msg, mission_result, result_name
 from ..mission import Flavour, GeoCircle, LatLon, Mission, MissionItem, deg_e7
 from ..planning.replan import NoRoute, Replan
 from ..vocabulary import Command, Frame, MissionType
@@ -51,14 +51,6 @@ def _signature(loader: Any) -> tuple[tuple[int, int, int, int, float], ...]:
     """What a MAVProxy item loader holds, as comparable values (command, frame, x, y, param1)."""
     items = [item_from_msg(loader.wp(i)) for i in range(loader.count())]
     return tuple((it.command, it.frame, it.x, it.y, it.param1) for it in items)
-
-
-def _result(value: int) -> MavlinkResult:
-    """The MAV_MISSION_RESULT of an ACK; one this package does not know counts as an error."""
-    try:
-        return MavlinkResult(value)
-    except ValueError:
-        return MavlinkResult.MAV_MISSION_ERROR
 
 
 @dataclass
@@ -409,7 +401,7 @@ class UavPlanModule(mp_module.MPModule):
                 return
             if m.type != mavutil.mavlink.MAV_MISSION_ACCEPTED:
                 why = f"the vehicle refused the mission: {result_name(m.type)}"
-                self._upload_failed(why, _result(m.type))
+                self._upload_failed(why, mission_result(m.type))
             elif up.current is not None:
                 self.module("wp").cmd_set([str(up.current)])
                 self._next_phase(up, "current")
