@@ -23,6 +23,11 @@ Ring = tuple[LatLon, ...]
 DEFAULT_ALTITUDE_M = 30.0
 """Flight altitude above home when a mission or file gives none, metres."""
 
+DEFAULT_CLEARANCE_M = 5.0
+"""Clearance from every zone and the fence's edge when neither the file nor the caller gives one,
+metres: ArduPilot's ``OA_MARGIN_MAX`` default (``AP_OAPathPlanner``), so that no route touches a
+zone by default."""
+
 
 @dataclass(frozen=True)
 class GeoCircle:
@@ -38,6 +43,91 @@ class GeoCircle:
 
     center: LatLon
     radius_m: float
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One item of the user's mission, as the file gave it.
+
+    Attributes
+    ----------
+    item
+        The item as it is uploaded (MISSION_ITEM_INT content). A DO_JUMP's ``param1`` is the
+        0-based index of its target in :attr:`Mission.entries` (each format's numbering is
+        converted on reading and writing).
+    label
+        Where the file holds it, for messages (``"mission.items[3]"``, ``"line 5"``); ``""`` for
+        a waypoint the planner inserted.
+    raw
+        The file's own text of the item (the JSON of a ``.plan`` SimpleItem, a WPL row), written
+        back as it was when the item is kept; ``None`` when there is none.
+    altitude_mode
+        QGroundControl's ``AltitudeMode`` (1 relative, 2 AMSL, 3 calculated above terrain,
+        4 terrain frame), where a ``.plan`` gave it.
+    altitude
+        QGroundControl's ``Altitude``: the height in that mode, metres (with mode 3 the item's
+        ``z`` may be unset: QGC computes it from terrain data).
+    group
+        Index into :attr:`Mission.complex_items` of the survey or scan the item was generated
+        by; ``None`` for a simple item.
+    """
+
+    item: MissionItem
+    label: str = ""
+    raw: str | None = None
+    altitude_mode: int | None = None
+    altitude: float | None = None
+    group: int | None = None
+
+
+@dataclass(frozen=True)
+class ComplexItem:
+    """A QGroundControl complex item (survey, corridor scan, structure scan, landing pattern).
+
+    Attributes
+    ----------
+    kind
+        Its ``complexItemType`` (``"survey"``, ``"CorridorScan"``, ``"StructureScan"``,
+        ``"fwLandingPattern"``, ``"vtolLandingPattern"``).
+    label
+        Where the file holds it (``"mission.items[4]"``).
+    raw
+        Its JSON text, written back as it was while none of its items changed.
+    """
+
+    kind: str
+    label: str
+    raw: str
+
+
+@dataclass(frozen=True)
+class MissionInfo:
+    """What a mission file says of the vehicle and of itself.
+
+    Attributes
+    ----------
+    format
+        ``"plan"``, ``"wpl"``, ``"geojson"``, ``"local"`` (``""``: made in code).
+    firmware_type
+        MAV_AUTOPILOT the file was made for (``.plan`` ``firmwareType``: 3 ArduPilot, 12 PX4).
+    vehicle_type
+        MAV_TYPE (``.plan`` ``vehicleType``: 1 fixed wing, 2 quadrotor, 19–22 VTOL …).
+    cruise_speed_m_s, hover_speed_m_s
+        The file's cruise and hover speeds, metres per second.
+    doc
+        The input ``.plan``'s JSON text, so that a written plan keeps the keys this package does
+        not use; ``None`` for other formats.
+    home_row
+        A WPL file's home row (row 0) as written, ``None`` when it had none.
+    """
+
+    format: str = ""
+    firmware_type: int | None = None
+    vehicle_type: int | None = None
+    cruise_speed_m_s: float | None = None
+    hover_speed_m_s: float | None = None
+    doc: str | None = None
+    home_row: str | None = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +165,18 @@ class Mission:
     local_frame
         Whether the mission came in local metres (a local map): messages then name points in
         metres rather than latitude/longitude.
+    entries
+        The user's mission items in order (home is :attr:`home`, never an entry). Empty for a
+        start-and-goal request (a local map, GeoJSON, a ``.plan`` with this package's
+        ``uavPlanner`` key, or ``--goal``): that is a two-position mission from home to
+        :attr:`goal`.
+    complex_items
+        The complex items that :attr:`entries` name by ``group``.
+    info
+        The file's format, firmware and vehicle type and speeds.
+    clearance_source
+        Where :attr:`clearance_m` came from: ``"file"``, ``"caller"`` or ``"default"`` (the
+        :data:`DEFAULT_CLEARANCE_M`).
     """
 
     name: str
@@ -91,6 +193,15 @@ class Mission:
     rally: tuple[tuple[float, float, float], ...] = field(default=())
     category: str = ""
     local_frame: bool = False
+    entries: tuple[Entry, ...] = ()
+    complex_items: tuple[ComplexItem, ...] = ()
+    info: MissionInfo = field(default=MissionInfo())
+    clearance_source: str = "file"
+
+    @property
+    def items(self) -> tuple[MissionItem, ...]:
+        """The mission items of :attr:`entries`, in order."""
+        return tuple(e.item for e in self.entries)
 
     @property
     def frame_origin(self) -> tuple[float, float, float]:

@@ -1,0 +1,127 @@
+"""The track a mission's item list flies: its legs, and waypoints inserted into it.
+
+A *leg* runs from one position the vehicle is at (home, or a positioned item: take-off,
+waypoint, loiter, landing …) to the next one it flies to. Three kinds:
+
+- ``"leg"``: to the next positioned item in the list;
+- ``"rtl"``: from the last position to home, for a RETURN_TO_LAUNCH (the mission ends there);
+- ``"jump"``: from the last position before a DO_JUMP to the first positioned item at or after
+  its target.
+
+DO and condition items are no legs: they stay where they are relative to the positioned items
+around them. Waypoints inserted to reroute a leg go just before the item the leg ends at (after
+the DO items that follow its start, so that a speed or camera change made there holds on the
+detour), and every DO_JUMP target is renumbered so that a jump still lands on the same item.
+
+A DO_JUMP's ``param1`` in :attr:`~uav_planner.mission.Mission.entries` is the 0-based index of
+its target entry (:class:`~uav_planner.mission.Entry`); each reader and writer converts its
+format's numbering to and from that.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from .mission import Entry, LatLon, Mission
+from .vocabulary import Command
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a mission's track.
+
+    Attributes
+    ----------
+    kind
+        ``"leg"``, ``"rtl"`` or ``"jump"`` (see the module's text).
+    start, end
+        Indices into the mission's entries of the positioned items the leg starts and ends at;
+        ``None`` is home.
+    via
+        The RETURN_TO_LAUNCH or DO_JUMP entry that makes the leg (``None`` for a plain leg).
+    a, b
+        Its ends ``(lat, lon)``, degrees.
+    """
+
+    kind: str
+    start: int | None
+    end: int | None
+    via: int | None
+    a: LatLon
+    b: LatLon
+
+
+def jump_target(entry: Entry, count: int) -> int | None:
+    """The entry index a DO_JUMP entry jumps to, or None if it is no jump or lands outside."""
+    item = entry.item
+    if item.command != Command.DO_JUMP:
+        return None
+    target = item.param1
+    if not (target == target and target == int(target)) or not 0 <= int(target) < count:
+        return None
+    return int(target)
+
+
+def legs(mission: Mission) -> list[Leg]:
+    """Every leg ``mission``'s entries fly, in order (plain legs, the RTL, the jumps).
+
+    The track starts at home. Items after a RETURN_TO_LAUNCH are never flown: the list of legs
+    ends there.
+    """
+    entries = mission.entries
+    out: list[Leg] = []
+    start: int | None = None
+    here: LatLon = mission.home
+    for i, entry in enumerate(entries):
+        item = entry.item
+        if item.has_position:
+            there = (item.lat, item.lon)
+            out.append(Leg("leg", start, i, None, here, there))
+            start, here = i, there
+        elif item.command == Command.NAV_RETURN_TO_LAUNCH:
+            out.append(Leg("rtl", start, None, i, here, mission.home))
+            break
+        elif (target := jump_target(entry, len(entries))) is not None:
+            land = next(
+                (k for k in range(target, len(entries)) if entries[k].item.has_position), None
+            )
+            if land is not None and land != start:
+                dest = entries[land].item
+                out.append(Leg("jump", start, land, i, here, (dest.lat, dest.lon)))
+    return out
+
+
+def insert_entries(
+    entries: Sequence[Entry], before: Mapping[int, Sequence[Entry]]
+) -> tuple[Entry, ...]:
+    """``entries`` with ``before[i]`` inserted just before entry ``i``, jumps renumbered.
+
+    Parameters
+    ----------
+    entries
+        A mission's entries.
+    before
+        Entries to insert, keyed by the index of the entry they go before (``len(entries)``:
+        at the end).
+
+    Returns
+    -------
+    tuple of Entry
+        The new list. Every DO_JUMP's target (``param1``) names the same original entry as
+        before, at its new index.
+    """
+    new_index: list[int] = []
+    shift = 0
+    for i in range(len(entries)):
+        shift += len(before.get(i, ()))
+        new_index.append(i + shift)
+    out: list[Entry] = []
+    for i, entry in enumerate(entries):
+        out.extend(before.get(i, ()))
+        target = jump_target(entry, len(entries))
+        if target is not None and new_index[target] != target:
+            entry = replace(entry, item=replace(entry.item, param1=float(new_index[target])))
+        out.append(entry)
+    out.extend(before.get(len(entries), ()))
+    return tuple(out)
