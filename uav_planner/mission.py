@@ -119,6 +119,9 @@ class MissionInfo:
         not use; ``None`` for other formats.
     home_row
         A WPL file's home row (row 0) as written, ``None`` when it had none.
+    notes
+        What the reader changed in reading, one line each (items read in file order despite
+        their numbers, a home row added …): reported with the plan, never silent.
     """
 
     format: str = ""
@@ -128,6 +131,7 @@ class MissionInfo:
     hover_speed_m_s: float | None = None
     doc: str | None = None
     home_row: str | None = None
+    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
