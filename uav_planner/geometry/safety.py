@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 from shapely.geometry import LineString, Point
 
 from ..errors import MissionError, PlanningError
-from ..mission import GeoCircle, LatLon, Mission, MissionItem, Ring
-from ..vocabulary import Command
+from ..mission import Entry, GeoCircle, LatLon, Mission, MissionItem, Ring, deg_e7
+from ..vocabulary import Command, Frame
 from .frames import FRAME_RANGE_M, MAX_DISTANCE_M, LocalFrame
 from .workspace import RouteError, Workspace
 
@@ -149,6 +149,11 @@ def check_items(
         name="check",
         home=(float(home[0]), float(home[1])),
         goal=(float(track[-1, 0]), float(track[-1, 1])),
+        # Without a fence, the area that bounds the check covers every point of the track.
+        entries=tuple(
+            Entry(MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL_INT, deg_e7(lat), deg_e7(lon)))
+            for lat, lon in track
+        ),
         clearance_m=clearance_m,
         fence=tuple(inside),
         no_fly=tuple(outside) + tuple(rings),

@@ -218,8 +218,7 @@ class Workspace:
         if fence_parts:
             fence = shapely.union_all(fence_parts)
         elif zones:
-            ends = [frame.point_to_local(mission.home), frame.point_to_local(mission.goal)]
-            fence = _default_area(ends, _zone_polygons(zones, frame))
+            fence, _ = default_area(_mission_points(mission, frame), _zone_polygons(zones, frame))
         else:
             raise MissionError(
                 "fence",
@@ -760,8 +759,28 @@ def _prepared(geom: BaseGeometry) -> BaseGeometry:
     return geom
 
 
-def _default_area(points: list[LatLon], zones: list[Polygon]) -> Polygon:
-    """Without a fence: the bounding box of start, goal and zones with a 25 % (≥ 50 m) margin."""
+DEFAULT_AREA_MARGIN = 0.25
+"""Without a fence, the planning area is the bounding box of the mission and its zones grown by
+this share of its larger side on every side (at least :data:`DEFAULT_AREA_MIN_MARGIN_M`)."""
+DEFAULT_AREA_MIN_MARGIN_M = 50.0
+"""The least margin of the planning area without a fence, metres."""
+
+
+def default_area(points: Sequence[LatLon], zones: Sequence[Polygon]) -> tuple[Polygon, float]:
+    """Without a fence: the area to plan in, and its margin in metres.
+
+    The bounding box of ``points`` (local metres: home, goal and every position of the mission)
+    and ``zones``, grown by :data:`DEFAULT_AREA_MARGIN` of its larger side (at least
+    :data:`DEFAULT_AREA_MIN_MARGIN_M`) on every side.
+    """
     xmin, ymin, xmax, ymax = shapely.union_all([*zones, *(Point(p) for p in points)]).bounds
-    margin = max(50.0, 0.25 * max(xmax - xmin, ymax - ymin))
-    return shapely.box(xmin - margin, ymin - margin, xmax + margin, ymax + margin)
+    margin = max(DEFAULT_AREA_MIN_MARGIN_M, DEFAULT_AREA_MARGIN * max(xmax - xmin, ymax - ymin))
+    return shapely.box(xmin - margin, ymin - margin, xmax + margin, ymax + margin), margin
+
+
+def _mission_points(mission: Mission, frame: LocalFrame) -> list[LatLon]:
+    """Home, the goal and every positioned item of ``mission``, in ``frame``'s metres."""
+    geo = [mission.home, mission.goal]
+    geo += [(e.item.lat, e.item.lon) for e in mission.entries if e.item.has_position]
+    xy = frame.to_local(np.asarray(geo, dtype=np.float64))
+    return [(float(x), float(y)) for x, y in xy]

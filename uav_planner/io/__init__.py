@@ -15,7 +15,7 @@ from ..mission import LatLon, Mission
 from . import checks
 from .geojson import is_geojson, parse_geojson, write_geojson
 from .localmap import is_local_map, local_map_doc, parse_local_map, write_local_map
-from .qgc_plan import is_plan, not_a_plan, parse_plan, read_plan_items, write_plan
+from .qgc_plan import EXTENSION_KEY, is_plan, not_a_plan, parse_plan, read_plan_items, write_plan
 from .zones import load_zones
 
 
@@ -78,35 +78,143 @@ def load_checked(
         As :func:`load_mission`.
     """
     path = Path(path)
-    doc = checks.read_json(path)
+    mission = read_mission(path, goal=goal, clearance_m=clearance_m, altitude_m=altitude_m)
+    return mission, check_start_goal(path, mission, goal_given=goal is not None)
+
+
+def read_mission(
+    path: str | Path,
+    *,
+    goal: LatLon | None = None,
+    clearance_m: float | None = None,
+    altitude_m: float | None = None,
+) -> Mission:
+    """Read a mission file of any format, told by its content; the user's items are kept.
+
+    Unlike :func:`load_mission`, the mission is not checked against its zones here: a whole
+    mission (:attr:`~uav_planner.mission.Mission.entries`) is checked leg by leg when it is
+    routed (:func:`~uav_planner.planning.missions.route_mission`).
+
+    Parameters
+    ----------
+    path
+        A QGroundControl ``.plan``, a QGC WPL 110 ``.waypoints`` file (Mission Planner,
+        MAVProxy), a GeoJSON FeatureCollection or a local map.
+    goal
+        ``(lat, lon)`` degrees: plan from home to this goal only (a start-and-goal mission).
+    clearance_m
+        Clearance from no-fly zones and the fence, metres, overriding the file's.
+    altitude_m
+        Flight altitude above home, metres, overriding the file's.
+
+    Raises
+    ------
+    MissionFileError
+        The file is missing, empty, malformed, of no known format, or a fence or rally file
+        rather than a mission; the one-line message names the file, the field and what is wrong.
+    """
+    path = Path(path)
+    text = checks.read_text(path)
     if goal is not None:
         goal = checks.latlon(path, "--goal", goal[0], goal[1])
-    if is_plan(doc):
-        mission = parse_plan(path, doc, goal=goal)
-    elif is_geojson(doc):
-        mission = parse_geojson(path, doc, goal=goal)
-    elif is_local_map(doc):
-        mission = parse_local_map(path, doc)
+    if _looks_like_wpl(text):
+        from .wpl import read_wpl_mission
+
+        mission = read_wpl_mission(path)
         if goal is not None:
-            mission = replace(mission, goal=goal)
+            mission = replace(mission, goal=goal, entries=())
+    elif text.lstrip().startswith(("{", "[")) or not text.strip():
+        mission = _read_json_mission(path, goal)
     else:
-        raise _unknown_format(path, doc)
+        raise MissionFileError(path, "", f"not a mission file: {_text_kind(text)}; {FORMATS}")
     if clearance_m is not None:
-        mission = replace(mission, clearance_m=checks.clearance(path, "--clearance", clearance_m))
+        mission = replace(
+            mission,
+            clearance_m=checks.clearance(path, "--clearance", clearance_m),
+            clearance_source="caller",
+        )
     if altitude_m is not None:
         mission = replace(
             mission, altitude_m=checks.flight_altitude(path, "--altitude", altitude_m)
         )
     checks.span(path, mission)
+    if mission.entries:  # a start and goal are checked in their workspace first
+        checks.reach(path, mission)
+    return mission
+
+
+def check_start_goal(path: Path, mission: Mission, *, goal_given: bool = False) -> Workspace:
+    """The workspace of a start-and-goal ``mission``, its start and goal checked to be free.
+
+    Raises
+    ------
+    MissionFileError
+        The zones make no workspace, or the start or goal is not in its free space.
+    """
     try:
         ws = Workspace.from_mission(mission)
-        if goal is not None:  # named as the user gave it: latitude/longitude, even on a local map
+        if goal_given:  # named as the user gave it: latitude/longitude, even on a local map
             ws.check_point("goal", ws.frame.point_to_local(mission.goal), geographic=True)
         ws.mission_query(mission)
     except MissionError as e:
         raise MissionFileError.wrap(path, e) from None
     checks.reach(path, mission)
-    return mission, ws
+    return ws
+
+
+def _read_json_mission(path: Path, goal: LatLon | None) -> Mission:
+    doc = checks.read_json(path)
+    if is_plan(doc):
+        mission = parse_plan(path, doc, goal=goal)
+        ext = doc.get(EXTENSION_KEY)
+        if goal is not None or (isinstance(ext, dict) and ext.get("goal") is not None):
+            mission = replace(mission, entries=(), complex_items=())
+        return mission
+    if is_geojson(doc):
+        return parse_geojson(path, doc, goal=goal)
+    if is_local_map(doc):
+        mission = parse_local_map(path, doc)
+        return mission if goal is None else replace(mission, goal=goal)
+    raise _unknown_format(path, doc)
+
+
+FORMATS = (
+    'mission files read: a QGC .plan (JSON with "fileType": "Plan"), a QGC WPL 110 '
+    ".waypoints file (Mission Planner, MAVProxy), a GeoJSON FeatureCollection or a local map "
+    '(JSON with "frame": "local")'
+)
+"""The formats a mission is read from, as the error for any other file says."""
+
+
+def _text_kind(text: str) -> str:
+    """What a text file that is no mission looks like, for the error."""
+    rows = [r.split() for r in text.splitlines() if r.strip() and not r.lstrip().startswith("#")]
+    if rows and all(r[0].upper() == "RALLY" for r in rows):
+        return "this looks like a MAVProxy rally file (RALLY rows), not a mission"
+    numeric = all(len(r) == 2 and all(_is_number(v) for v in r) for r in rows)
+    if rows and numeric:
+        return (
+            "this looks like a MAVProxy fence point list (lat lon rows), not a mission: "
+            "give it with --no-fly"
+        )
+    return "not JSON and not QGC WPL text"
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _looks_like_wpl(text: str) -> bool:
+    """Whether ``text`` is a QGC WPL file: its first line that is no ``#`` comment says so."""
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped and not stripped.startswith("#"):
+            return stripped.startswith("QGC WPL")
+    return False
 
 
 _GEOJSON_TYPES = frozenset(
@@ -124,15 +232,11 @@ def _unknown_format(path: Path, doc: Any) -> MissionFileError:
             "type",
             f"is {checks.shown(doc['type'])}; a GeoJSON mission is a FeatureCollection of its features",
         )
-    return MissionFileError(
-        path,
-        "",
-        'not a mission file: expected a QGC .plan ("fileType": "Plan"), a GeoJSON '
-        'FeatureCollection or a local map ("frame": "local")',
-    )
+    return MissionFileError(path, "", f"not a mission file: JSON of no known mission format; {FORMATS}")
 
 
 __all__ = [
+    "check_start_goal",
     "is_geojson",
     "is_local_map",
     "is_plan",
@@ -143,6 +247,7 @@ __all__ = [
     "parse_geojson",
     "parse_local_map",
     "parse_plan",
+    "read_mission",
     "read_plan_items",
     "write_geojson",
     "write_local_map",

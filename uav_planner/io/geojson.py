@@ -31,7 +31,15 @@ from shapely.geometry import Polygon
 
 from ..errors import MissionFileError
 from ..geometry.workspace import Workspace
-from ..mission import DEFAULT_ALTITUDE_M, GeoCircle, LatLon, Mission, Ring
+from ..mission import (
+    DEFAULT_ALTITUDE_M,
+    DEFAULT_CLEARANCE_M,
+    GeoCircle,
+    LatLon,
+    Mission,
+    MissionInfo,
+    Ring,
+)
 from . import checks
 from .atomic import write_text
 
@@ -84,7 +92,11 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
         altitude_m=checks.flight_altitude(
             path, "properties.altitude_m", props.get("altitude_m", DEFAULT_ALTITUDE_M)
         ),
-        clearance_m=checks.clearance(path, "properties.clearance_m", props.get("clearance_m", 0.0)),
+        clearance_m=checks.clearance(
+            path, "properties.clearance_m", props.get("clearance_m", DEFAULT_CLEARANCE_M)
+        ),
+        clearance_source="file" if props.get("clearance_m") is not None else "default",
+        info=MissionInfo(format="geojson"),
         fence=tuple(parts.fence),
         no_fly=tuple(parts.no_fly),
         fence_circles=tuple(parts.circles["fence"]),

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import MissionError, MissionFileError
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
-from ..mission import DEFAULT_ALTITUDE_M, Mission
+from ..mission import DEFAULT_ALTITUDE_M, DEFAULT_CLEARANCE_M, Mission, MissionInfo
 from . import checks
 from .atomic import write_text
 
@@ -56,7 +56,7 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
     goal = xy("goal", doc["goal"])
     name = checks.name(path, "name", doc.get("name", path.stem[:256]))
     altitude = checks.flight_altitude(path, "altitude_m", doc.get("altitude_m", DEFAULT_ALTITUDE_M))
-    clearance = checks.clearance(path, "clearance_m", doc.get("clearance_m", 0.0))
+    clearance = checks.clearance(path, "clearance_m", doc.get("clearance_m", DEFAULT_CLEARANCE_M))
     named = [vertices("fence", doc["fence"])]
     named += [vertices(f"no_fly[{i}]", z) for i, z in enumerate(no_fly)]
     rings = checks.rings(path, named)
@@ -76,6 +76,8 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
         origin=LOCAL_MAP_ORIGIN,
         category=checks.name(path, "category", doc.get("category", "")),
         local_frame=True,
+        info=MissionInfo(format="local"),
+        clearance_source="file" if doc.get("clearance_m") is not None else "default",
     )
 
 

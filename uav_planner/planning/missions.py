@@ -1,0 +1,634 @@
+"""Whole missions: route every leg of the user's item list around the zones, keep the rest.
+
+The data flow (DESIGN.md): the mission's entries give its legs (:func:`uav_planner.track.legs`);
+a leg that keeps the clearance from every zone and stays inside the fence is left exactly as it
+was; one that does not gets waypoints, planned by the chosen planner in the one workspace of the
+mission, inserted before the item it ends at. The items stay the user's: commands, frames,
+params and order; jumps are renumbered (:func:`uav_planner.track.insert_entries`).
+
+A user's waypoint within the clearance of a zone (but outside it) is kept where it is, with a
+warning: the legs at it leave it by the shortest way into the clear (a straight piece within the
+clearance, never touching the zone), and the clearance holds on the rest of them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import LineString, Point
+from shapely.ops import nearest_points
+
+from ..errors import MissionError, PlanningError
+from ..geometry.workspace import PLANNING_MARGIN_M, Workspace, default_area
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
+from ..mission import Entry, Mission, MissionItem, deg_e7
+from ..track import Leg, insert_entries, legs
+from ..vocabulary import Command, Frame
+from .planners import Planner
+
+TOUCH_GAP_M = 0.01
+"""The least distance a route keeps from a zone when the clearance is 0, metres: no output route
+touches a zone or the fence (PX4's mission checks count touching as a breach)."""
+
+ESCAPE_STEP_M = 0.05
+"""How far past the edge of the clearance an escape from a waypoint within it ends, metres."""
+
+_FLOAT_FRAMES: dict[int, int] = {
+    Frame.GLOBAL: Frame.GLOBAL_INT,
+    Frame.GLOBAL_RELATIVE_ALT: Frame.GLOBAL_RELATIVE_ALT_INT,
+    Frame.GLOBAL_TERRAIN_ALT: Frame.GLOBAL_TERRAIN_ALT_INT,
+}
+
+
+@dataclass(frozen=True)
+class LegReport:
+    """What became of one leg.
+
+    Attributes
+    ----------
+    kind
+        ``"leg"``, ``"rtl"`` or ``"jump"`` (:class:`uav_planner.track.Leg`).
+    start, end
+        Where it starts and ends, in the file's terms (``"home"``, ``"mission.items[3]"``, …).
+    status
+        ``"kept"``, ``"rerouted"`` or ``"impossible"``.
+    length_m
+        Its length as the file had it, metres.
+    new_length_m
+        Its length as it is now flown, metres (``length_m`` when kept; NaN when impossible).
+    inserted
+        How many waypoints were inserted into it.
+    reason
+        Why it could not be kept (the zone it crosses), or why it is impossible; ``""`` when kept.
+    """
+
+    kind: str
+    start: str
+    end: str
+    status: str
+    length_m: float
+    new_length_m: float
+    inserted: int = 0
+    reason: str = ""
+
+    @property
+    def added_m(self) -> float:
+        """Metres the reroute adds."""
+        return self.new_length_m - self.length_m
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values (``docs/json.md``)."""
+        ok = math.isfinite(self.new_length_m)
+        return {
+            "kind": self.kind,
+            "from": self.start,
+            "to": self.end,
+            "status": self.status,
+            "length_m": round(self.length_m, 3),
+            "new_length_m": round(self.new_length_m, 3) if ok else None,
+            "added_m": round(self.added_m, 3) if ok else None,
+            "added_percent": round(100 * self.added_m / self.length_m, 2)
+            if ok and self.length_m > 0
+            else None,
+            "inserted": self.inserted,
+            "reason": self.reason,
+        }
+
+    def line(self) -> str:
+        """One line of the text report."""
+        what = {"leg": "leg", "rtl": "return home", "jump": "jump"}[self.kind]
+        head = f"{what} {self.start} → {self.end}: "
+        if self.status == "kept":
+            return head + f"kept ({self.length_m:.1f} m)"
+        if self.status == "rerouted":
+            pct = f", +{100 * self.added_m / self.length_m:.1f} %" if self.length_m > 0 else ""
+            return head + (
+                f"rerouted, {self.inserted} waypoints inserted ({self.length_m:.1f} → "
+                f"{self.new_length_m:.1f} m, +{self.added_m:.1f} m{pct}); {self.reason}"
+            )
+        return head + f"impossible: {self.reason}"
+
+
+@dataclass(frozen=True)
+class MissionRoute:
+    """A whole mission, routed.
+
+    Attributes
+    ----------
+    original, mission
+        The mission as given and as routed (the same entries, with waypoints inserted).
+    legs
+        What became of each leg, in the order flown.
+    warnings
+        Waypoints kept within the clearance, the readers' notes, and anything else the user
+        should know, one line each.
+    clearance_m, clearance_source
+        The clearance used, metres, and where it came from (``"file"``, ``"caller"``,
+        ``"default"``).
+    area_margin_m
+        Without a fence: the margin around the mission and its zones that bounds the planning
+        area, metres; ``None`` with a fence, or with nothing to avoid.
+    nothing_to_avoid
+        True when the mission has no zone and no fence: it is written back unchanged.
+    planner
+        The planner's name.
+    planning_time_s
+        Seconds spent planning the rerouted legs.
+    """
+
+    original: Mission
+    mission: Mission
+    legs: tuple[LegReport, ...]
+    warnings: tuple[str, ...]
+    clearance_m: float
+    clearance_source: str
+    area_margin_m: float | None
+    nothing_to_avoid: bool
+    planner: str
+    planning_time_s: float = 0.0
+
+    @property
+    def rerouted(self) -> int:
+        """How many legs were rerouted."""
+        return sum(leg.status == "rerouted" for leg in self.legs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report as JSON-ready values (``plan --json``; shape in ``docs/json.md``)."""
+        return {
+            "planner": self.planner,
+            "success": True,
+            "nothing_to_avoid": self.nothing_to_avoid,
+            "clearance_m": self.clearance_m,
+            "clearance_source": self.clearance_source,
+            "area_margin_m": None if self.area_margin_m is None else round(self.area_margin_m, 3),
+            "items_in": len(self.original.entries),
+            "items_out": len(self.mission.entries),
+            "legs": [leg.to_dict() for leg in self.legs],
+            "rerouted": self.rerouted,
+            "length_m": round(sum(leg.length_m for leg in self.legs), 3),
+            "new_length_m": round(sum(leg.new_length_m for leg in self.legs), 3),
+            "planning_time_s": round(self.planning_time_s, 6),
+            "warnings": list(self.warnings),
+        }
+
+    def lines(self) -> list[str]:
+        """The text report: one line per leg that changed, then a summary."""
+        out = list(self.warnings)
+        if self.nothing_to_avoid:
+            out.append(
+                f"nothing to avoid: the mission has no no-fly zone and no fence; its "
+                f"{len(self.mission.entries)} items are written back unchanged"
+            )
+            return out
+        out += [leg.line() for leg in self.legs if leg.status != "kept"]
+        kept = sum(leg.status == "kept" for leg in self.legs)
+        area = (
+            ""
+            if self.area_margin_m is None
+            else f"; no fence: the area is the mission's bounds + {self.area_margin_m:.0f} m"
+        )
+        out.append(
+            f"{self.planner}: {len(self.legs)} legs, {kept} kept, {self.rerouted} rerouted; "
+            f"{len(self.original.entries)} items in, {len(self.mission.entries)} out; "
+            f"clearance {self.clearance_m:g} m ({_SOURCE[self.clearance_source]}){area}"
+        )
+        return out
+
+
+_SOURCE = {
+    "file": "from the file",
+    "caller": "given",
+    "default": "default: ArduPilot's OA_MARGIN_MAX",
+}
+
+
+def has_zones(mission: Mission) -> bool:
+    """Whether ``mission`` has anything to avoid: a fence or a no-fly zone."""
+    return bool(mission.fence or mission.fence_circles or mission.no_fly or mission.no_fly_circles)
+
+
+def route_mission(
+    mission: Mission, planner: Planner, *, workspace: Workspace | None = None
+) -> MissionRoute:
+    """Route every leg of ``mission`` around its zones (the module's text says how).
+
+    Parameters
+    ----------
+    mission
+        The user's mission, with its entries (a reader's) and zones.
+    planner
+        Plans the legs that are not free.
+    workspace
+        ``mission``'s workspace when one is built already; else it is built here.
+
+    Returns
+    -------
+    MissionRoute
+        The routed mission and what became of each leg.
+
+    Raises
+    ------
+    MissionError
+        A positioned item is inside a zone or outside the fence (named by its place in the
+        file); exit code 2.
+    PlanningError
+        A leg cannot be made free (named by its items, and why); exit code 1.
+    """
+    warnings = list(mission.info.notes)
+    lengths_frame = _frame_for(mission)
+    if not has_zones(mission):
+        reports = tuple(
+            LegReport(leg.kind, *_ends(mission, leg), "kept", _geo_length(lengths_frame, leg),
+                      _geo_length(lengths_frame, leg))
+            for leg in legs(mission)
+        )  # fmt: skip
+        return MissionRoute(
+            mission, mission, reports, tuple(warnings), mission.clearance_m,
+            mission.clearance_source, None, True, planner.name,
+        )  # fmt: skip
+    clearance = max(mission.clearance_m, TOUCH_GAP_M)
+    if clearance != mission.clearance_m:
+        warnings.append(
+            f"clearance {mission.clearance_m:g} m: routes keep {TOUCH_GAP_M:g} m from every zone "
+            "so that none touches one"
+        )
+        mission = replace(mission, clearance_m=clearance)
+        workspace = None
+    try:
+        ws = workspace or Workspace.from_mission(mission)
+    except MissionError:
+        raise
+    margin = None
+    if not (mission.fence or mission.fence_circles):
+        _, margin = default_area(
+            [tuple(p) for p in ws.frame.to_local(_positions(mission))],
+            list(ws.zones.values()),
+        )
+    router = _Router(mission, ws, planner)
+    near = router.check_points(warnings)
+    before: dict[int, list[Entry]] = {}
+    reports: list[LegReport] = []
+    problems: list[str] = []
+    for leg in legs(mission):
+        report, inserted = router.route(leg, near)
+        reports.append(report)
+        if report.status == "impossible":
+            problems.append(report.line())
+        elif inserted:
+            at = len(mission.entries) if leg.end is None else leg.end
+            if leg.kind == "rtl":
+                at = leg.via if leg.via is not None else at
+            before.setdefault(at, []).extend(inserted)
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise PlanningError(f"{problems[0]}{more}; nothing was written")
+    routed = replace(mission, entries=insert_entries(mission.entries, before))
+    router.final_check(routed, near)
+    return MissionRoute(
+        mission, routed, tuple(reports), tuple(warnings), clearance,
+        mission.clearance_source, margin, False, planner.name, router.planning_time_s,
+    )  # fmt: skip
+
+
+def _positions(mission: Mission) -> NDArray[np.float64]:
+    geo = [mission.home] + [
+        (e.item.lat, e.item.lon) for e in mission.entries if e.item.has_position
+    ]
+    return np.asarray(geo, dtype=np.float64)
+
+
+def _frame_for(mission: Mission) -> Any:
+    from ..geometry.frames import LocalFrame
+
+    return LocalFrame(*mission.frame_origin)
+
+
+def _geo_length(frame: Any, leg: Leg) -> float:
+    a, b = frame.to_local(np.asarray([leg.a, leg.b], dtype=np.float64))
+    return float(np.hypot(*(b - a)))
+
+
+def _label(mission: Mission, index: int | None) -> str:
+    if index is None:
+        return "home"
+    return mission.entries[index].label or f"item {index}"
+
+
+def _ends(mission: Mission, leg: Leg) -> tuple[str, str]:
+    return _label(mission, leg.start), _label(mission, leg.end)
+
+
+class _Router:
+    """The per-mission state of :func:`route_mission`: zones, near points, the planner."""
+
+    def __init__(self, mission: Mission, ws: Workspace, planner: Planner) -> None:
+        self.mission = mission
+        self.ws = ws
+        self.planner = planner
+        self.planning_time_s = 0.0
+        self.zone_list = list(ws.zones.values())
+        self.tree = shapely.STRtree(self.zone_list)
+        self.fence_edge = ws.fence.boundary
+
+    def _gap(self, p: NDArray[np.float64]) -> tuple[float, str]:
+        """Distance from ``p`` (metres) to the nearest zone or the fence's edge, and which."""
+        pt = Point(p)
+        best, what = math.inf, ""
+        if self.zone_list:
+            i = int(self.tree.nearest(pt))
+            best, what = (
+                float(self.zone_list[i].distance(pt)),
+                f"no-fly zone {list(self.ws.zones)[i]}",
+            )
+            if self.zone_list[i].covers(pt):
+                return -1.0, what
+        if not self.ws.fence.covers(pt):
+            return -1.0, "the fence"
+        edge = float(self.fence_edge.distance(pt))
+        if edge < best:
+            best, what = edge, "the fence"
+        return best, what
+
+    def check_points(self, warnings: list[str]) -> dict[int, float]:
+        """Refuse positioned items in a zone or outside the fence; warn of those within the
+        clearance. Returns ``{entry index: its distance to the nearest zone or edge}`` of those."""
+        near: dict[int, float] = {}
+        c = self.ws.clearance_m
+        points = [(None, self.mission.home)] + [
+            (i, (e.item.lat, e.item.lon))
+            for i, e in enumerate(self.mission.entries)
+            if e.item.has_position
+        ]
+        for i, ll in points:
+            xy = self.ws.frame.point_to_local(ll)
+            gap, what = self._gap(np.asarray(xy))
+            name = _label(self.mission, i)
+            if gap <= 0:
+                where = "outside" if what == "the fence" else "inside"
+                raise MissionError(
+                    name,
+                    f"{name} ({ll[0]:.7f}, {ll[1]:.7f}) is {where} {what}",
+                    "move it, or that zone",
+                )
+            if gap < c + PLANNING_MARGIN_M and i is not None:
+                near[i] = gap
+                warnings.append(
+                    f"{name} ({ll[0]:.7f}, {ll[1]:.7f}) is {gap:.2f} m from {what}, within the "
+                    f"{c:g} m clearance: kept where it is, the clearance holds on the rest of its legs"
+                )
+            elif gap < c + PLANNING_MARGIN_M:
+                near[-1] = gap  # home
+                warnings.append(
+                    f"home is {gap:.2f} m from {what}, within the {c:g} m clearance: the legs "
+                    "from it leave by the shortest way"
+                )
+        return near
+
+    def _radius(self) -> float:
+        return self.ws.clearance_m + PLANNING_MARGIN_M + 2 * ESCAPE_STEP_M
+
+    def _key(self, index: int | None) -> int:
+        return -1 if index is None else index
+
+    def leg_free(
+        self, a: NDArray[np.float64], b: NDArray[np.float64], discs: Sequence[NDArray[np.float64]]
+    ) -> bool:
+        """Whether the straight leg ``a → b`` keeps the clearance (except inside ``discs`` around
+        waypoints within it, where it must only not touch a zone)."""
+        seg = LineString([a, b]) if not np.array_equal(a, b) else Point(a)
+        if not discs:
+            return not self.ws.path_violations(np.array([a, b]))
+        around = shapely.union_all([Point(d).buffer(self._radius(), 64) for d in discs])
+        outer = seg.difference(around)
+        for part in getattr(outer, "geoms", [outer]):
+            if part.is_empty:
+                continue
+            coords = np.asarray(part.coords)
+            if self.ws.path_violations(coords):
+                return False
+        return self._untouched(seg.intersection(around))
+
+    def _untouched(self, geom: Any) -> bool:
+        """Whether ``geom`` is inside the fence and at a positive distance from every zone."""
+        if geom.is_empty:
+            return True
+        if not self.ws.fence.contains(geom):
+            return False
+        hits = self.tree.query(geom, predicate="dwithin", distance=TOUCH_GAP_M)
+        return len(hits) == 0
+
+    def _escape(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The nearest point to ``p`` in the planning free space, a little inside it."""
+        q = np.asarray(nearest_points(self.ws.planning_free, Point(p))[0].coords[0])
+        d = q - p
+        n = float(np.hypot(*d))
+        for step in (ESCAPE_STEP_M, 4 * ESCAPE_STEP_M, 16 * ESCAPE_STEP_M):
+            cand = q + (d / n) * step if n > 0 else q
+            if self.ws.points_free(cand[None])[0]:
+                return cand
+        return q
+
+    def route(self, leg: Leg, near: dict[int, float]) -> tuple[LegReport, list[Entry]]:
+        """The report of one leg and the entries to insert before its end."""
+        mission = self.mission
+        start, end = _ends(mission, leg)
+        frame = self.ws.frame
+        a, b = (np.asarray(frame.point_to_local(p), dtype=np.float64) for p in (leg.a, leg.b))
+        length = float(np.hypot(*(b - a)))
+        k_start = self._key(leg.start)
+        k_end = -1 if leg.end is None else leg.end
+        discs = [p for k, p in ((k_start, a), (k_end, b)) if k in near]
+        if self.leg_free(a, b, discs):
+            return LegReport(leg.kind, start, end, "kept", length, length), []
+        blocked = self._blocker(a, b)
+        if leg.kind == "jump":
+            return LegReport(
+                leg.kind, start, end, "impossible", length, math.nan,
+                reason=f"the jump of {_label(mission, leg.via)} crosses {blocked}, and waypoints "
+                "inserted for it would be flown on every pass; move the items it joins",
+            ), []  # fmt: skip
+        pa = self._escape(a) if k_start in near else a
+        pb = self._escape(b) if k_end in near else b
+        try:
+            result = self.planner.plan(self.ws, start=pa, goal=pb)
+        except MissionError as e:
+            return LegReport(
+                leg.kind, start, end, "impossible", length, math.nan, reason=str(e)
+            ), []
+        self.planning_time_s += result.total_time_s or result.planning_time_s
+        if not result.success:
+            why = (
+                f"no way around {blocked} in the free space (clearance {self.ws.clearance_m:g} m)"
+                if self.planner.recipe.solve is not None or result.floor is not None
+                else f"{result.planner} found no path around {blocked} in {result.search.iterations} iterations"
+            )
+            return LegReport(leg.kind, start, end, "impossible", length, math.nan, reason=why), []
+        path = np.asarray(result.smoothed_path, dtype=np.float64)
+        inner = path[1:-1]
+        points = [p for p in (pa,) if not np.array_equal(pa, a)] + list(inner)
+        points += [p for p in (pb,) if not np.array_equal(pb, b)]
+        stops = {k - 1 + (0 if np.array_equal(pa, a) else 1) for k in result.stops}
+        full = np.vstack([a, *points, b]) if points else np.vstack([a, b])
+        new_length = float(np.hypot(*np.diff(full, axis=0).T).sum())
+        entries = self._waypoints(
+            leg, np.asarray(points).reshape(-1, 2), full, stops, result.acceptance_radius_m
+        )
+        report = LegReport(
+            leg.kind, start, end, "rerouted", length, new_length, len(entries),
+            reason=f"the straight leg crosses {blocked}",
+        )  # fmt: skip
+        return report, entries
+
+    def _blocker(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> str:
+        seg = LineString([a, b])
+        hits = self.tree.query(seg, predicate="dwithin", distance=self.ws.clearance_m)
+        ids = list(self.ws.zones)
+        if len(hits):
+            names = sorted(ids[int(h)] for h in hits)
+            shown = ", ".join(str(n) for n in names[:3]) + (" …" if len(names) > 3 else "")
+            return f"no-fly zone{'s' if len(names) > 1 else ''} {shown} (or their clearance)"
+        return "the fence's edge (or its clearance)"
+
+    def _waypoints(
+        self,
+        leg: Leg,
+        points: NDArray[np.float64],
+        full: NDArray[np.float64],
+        stops: set[int],
+        acceptance_m: float,
+    ) -> list[Entry]:
+        """Waypoint entries at ``points`` (metres): the leg's frame, altitude and radius."""
+        entries = self.mission.entries
+        target = entries[leg.end].item if leg.end is not None else None
+        source = entries[leg.start].item if leg.start is not None else None
+        ref = target if target is not None and target.frame in _GLOBAL_ALT else source
+        frame = (
+            _FLOAT_FRAMES.get(ref.frame, ref.frame)
+            if ref is not None
+            else Frame.GLOBAL_RELATIVE_ALT_INT
+        )
+        za = _altitude_at(self.mission, leg.start, leg.end, frame)
+        zb = (
+            target.z
+            if target is not None and _FLOAT_FRAMES.get(target.frame, target.frame) == frame
+            else za
+        )
+        if not math.isfinite(zb):
+            zb = za
+        if not math.isfinite(za):
+            za = zb
+        radius = acceptance_m
+        if (
+            target is not None
+            and target.command == Command.NAV_WAYPOINT
+            and math.isfinite(target.param2)
+            and target.param2 > 0
+        ):
+            radius = target.param2
+        if not math.isfinite(radius):
+            radius = DEFAULT_ACCEPTANCE_RADIUS_M
+        seg = np.hypot(*np.diff(full, axis=0).T)
+        total = float(seg.sum()) or 1.0
+        along = np.cumsum(seg)[:-1] / total
+        tgt_entry = entries[leg.end] if leg.end is not None else None
+        src_entry = entries[leg.start] if leg.start is not None else None
+        group = (
+            tgt_entry.group
+            if tgt_entry is not None
+            and src_entry is not None
+            and tgt_entry.group == src_entry.group
+            else None
+        )
+        mode = tgt_entry.altitude_mode if tgt_entry is not None else None
+        alt_a = _mode_altitude(self.mission, leg.start)
+        alt_b = tgt_entry.altitude if tgt_entry is not None else None
+        geo = self.ws.frame.to_geo(points) if len(points) else np.zeros((0, 2))
+        out: list[Entry] = []
+        for k, ((lat, lon), f) in enumerate(zip(geo, along, strict=True)):
+            z = za + (zb - za) * float(f) if math.isfinite(za) else math.nan
+            altitude = None
+            if mode is not None and alt_b is not None:
+                altitude = alt_b if alt_a is None else alt_a + (alt_b - alt_a) * float(f)
+            item = MissionItem(
+                Command.NAV_WAYPOINT, frame, deg_e7(float(lat)), deg_e7(float(lon)),
+                round(z, 3) if math.isfinite(z) else math.nan,
+                param1=STOP_HOLD_S if k in stops else 0.0, param2=radius, param3=0.0,
+                param4=math.nan,
+            )  # fmt: skip
+            out.append(Entry(item, altitude_mode=mode, altitude=altitude, group=group))
+        return out
+
+    def final_check(self, routed: Mission, near: dict[int, float]) -> None:
+        """The last check of every leg of ``routed`` before it leaves: raise on any violation."""
+        from ..geometry.safety import check_items
+        from ..items import fence_items, home_item
+
+        shifted = _near_positions(routed, self.mission, near)
+        items = [home_item(routed), *routed.items]
+        least = min([self.ws.clearance_m, *(0.5 * g for g in near.values())])
+        # The independent checker: its own frame and workspace, every leg and the RTL home; no
+        # leg may come within ``least`` (> 0) of a zone.
+        check_items(
+            items, fence_items(routed), clearance_m=least, consequence="nothing was written"
+        )
+        for leg in legs(routed):
+            a, b = (
+                np.asarray(self.ws.frame.point_to_local(p), dtype=np.float64)
+                for p in (leg.a, leg.b)
+            )
+            discs = [p for p in (a, b) if any(np.allclose(p, s, atol=0.02) for s in shifted)]
+            if not self.leg_free(a, b, discs):
+                raise PlanningError(
+                    f"safety check failed: the leg {_label(routed, leg.start)} → "
+                    f"{_label(routed, leg.end)} comes within the {self.ws.clearance_m:g} m "
+                    "clearance of a zone; nothing was written"
+                )
+
+
+_GLOBAL_ALT = frozenset(
+    {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_INT,
+     Frame.GLOBAL_RELATIVE_ALT_INT, Frame.GLOBAL_TERRAIN_ALT_INT}
+)  # fmt: skip
+
+
+def _near_positions(
+    routed: Mission, original: Mission, near: dict[int, float]
+) -> list[NDArray[np.float64]]:
+    """Local positions of the waypoints (and home) that lie within the clearance."""
+    frame = _frame_for(original)
+    out = []
+    for k in near:
+        ll = (
+            original.home
+            if k == -1
+            else (original.entries[k].item.lat, original.entries[k].item.lon)
+        )
+        out.append(np.asarray(frame.point_to_local(ll), dtype=np.float64))
+    return out
+
+
+def _altitude_at(mission: Mission, start: int | None, end: int | None, frame: int) -> float:
+    """The altitude in ``frame`` the vehicle holds as it leaves ``start`` for ``end``.
+
+    The last altitude in that frame set up to ``start`` (from home: by the items before ``end``,
+    such as a take-off without a position); NaN if none is.
+    """
+    upto = start + 1 if start is not None else (len(mission.entries) if end is None else end)
+    for e in reversed(mission.entries[:upto]):
+        it = e.item
+        if _FLOAT_FRAMES.get(it.frame, it.frame) == frame and math.isfinite(it.z):
+            if it.has_position or it.command == Command.NAV_TAKEOFF:
+                return float(it.z)
+    return math.nan
+
+
+def _mode_altitude(mission: Mission, index: int | None) -> float | None:
+    if index is None:
+        return None
+    return mission.entries[index].altitude
