@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from . import __version__
 from .errors import UavPlannerError
 from .geometry.workspace import Workspace
-from .io import load_checked, load_mission
+from .io import add_no_fly, check_start_goal, load_checked, load_mission, read_mission
 from .io.checks import file_name
 from .mission import DEFAULT_FLAVOUR, FinalAction, Flavour
 from .options import (
@@ -253,12 +253,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     # Before anything is read or planned, so that a bad output costs nothing and writes nothing.
     _check_outputs(
         {"the mission file": args.mission, "--weights": args.weights}
-        | {f"--zones {z}": z for z in args.zones or ()},
+        | {f"--zones {z}": z for z in args.zones or ()}
+        | {f"--no-fly {z}": z for z in args.no_fly or ()},
         {"--out": args.out, "--record": args.record, "--plot": args.plot},
     )
-    mission, ws = load_checked(
+    mission = read_mission(
         args.mission, goal=args.goal, clearance_m=args.clearance, altitude_m=args.altitude
     )
+    for path in args.no_fly or ():
+        mission = add_no_fly(mission, path)
     # The parser has range-checked every option, so these cannot refuse them.
     options = PlannerOptions(
         iterations=args.iterations,
@@ -276,6 +279,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     )
     weights = Path(args.weights) if args.weights else None
     planner = Planner(args.planner, options, seed=args.seed, weights=weights)
+    if mission.entries:
+        return _plan_whole(args, planner, mission)
+    ws = check_start_goal(Path(args.mission), mission, goal_given=args.goal is not None)
     result, report = _plan_drawn(args, planner, mission, ws)
     summary = result.to_dict()
     _add_report(summary, report)
@@ -293,7 +299,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "try more --iterations, a --time-budget, or a smaller --clearance"
         )
     final = FinalAction(args.final_action)
-    flavour = Flavour(args.flavour)
+    flavour = Flavour(args.flavour or DEFAULT_FLAVOUR.value)
     written = []
     uploaded = ""
     if args.out:
@@ -355,6 +361,60 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             + (f"; plotted {args.plot}" if args.plot else "")
             + uploaded
         )
+    return 0
+
+
+def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) -> int:
+    """``plan`` for a whole mission: route every leg, write the same format, upload, report."""
+    from .io.export import write_routed
+    from .planning.missions import route_mission
+
+    report = None
+    if zones := _read_zones(args):
+        from .airspace import assess
+
+        report = assess(zones, mission, _flight(args, mission))
+        mission = report.mission()
+    route = route_mission(mission, planner)
+    flavour = Flavour(args.flavour) if args.flavour else None
+    written = []
+    if args.out:
+        written.append(write_routed(route.mission, args.out, flavour=flavour))
+    summary = route.to_dict()
+    _add_report(summary, report)
+    summary["outputs"] = [str(p) for p in written]
+    summary["upload"] = None
+    uploaded = ""
+    if args.connection:
+        import time
+
+        from .mavlink.upload import upload_mission
+
+        started = time.monotonic()
+        with _connect(args) as vehicle, _progress_bar(args, "upload") as bar:
+            sent = upload_mission(
+                vehicle,
+                route.mission,
+                fence=not args.no_fence,
+                fence_near_route_m=args.fence_near_route,
+                progress=_transfer_callback(bar),
+                timeout_s=_time_left(args),
+                notify=_note_printer(args),
+            )
+        summary["upload"] = _upload_report(
+            args.connection, sent, seconds=time.monotonic() - started
+        )
+        uploaded = (
+            f"; uploaded to {args.connection} ("
+            + ", ".join(f"{n} {k}" for k, n in sent.counts.items())
+            + f" items, {sent.flavour}, verified)"
+        )
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    if report is not None:
+        print("\n".join(report.lines()))
+    print("\n".join(route.lines()) + "".join(f"; wrote {file_name(p)}" for p in written) + uploaded)
     return 0
 
 
@@ -1028,8 +1088,17 @@ def _add_zone_options(p: argparse.ArgumentParser) -> None:
 def _add_plan(sub: _Commands) -> None:
     from .io.export import OUTPUT_SUFFIXES
 
-    p = _command(sub, "plan", "plan a route for a mission and write it", _cmd_plan)
-    p.add_argument("mission", help="a .plan, .geojson or local-map .json file")
+    p = _command(sub, "plan", "route a mission around its no-fly zones and write it", _cmd_plan)
+    p.add_argument(
+        "mission", help="a .plan, .waypoints (QGC WPL 110), .geojson or local-map .json file"
+    )
+    p.add_argument(
+        "--no-fly",
+        action="append",
+        metavar="FILE",
+        help="more no-fly zones (and a fence) from a .plan, GeoJSON, WPL fence or MAVProxy "
+        "fence file; may be repeated",
+    )
     PLANNING["--planner"].add_to(p)
     p.add_argument("--iterations", type=ITERATIONS, default=1000, help="RRT* iterations")
     p.add_argument(
@@ -1073,8 +1142,8 @@ def _add_plan(sub: _Commands) -> None:
     p.add_argument(
         "--flavour",
         choices=[f.value for f in Flavour],
-        default=DEFAULT_FLAVOUR.value,
-        help="autopilot conventions of the written file (uploads follow the vehicle's heartbeat)",
+        help="autopilot conventions of the written file (default: the input file's, else "
+        f"{DEFAULT_FLAVOUR.value}; uploads follow the vehicle's heartbeat)",
     )
     p.add_argument("--no-fence", action="store_true", help="leave the geofence out of a .plan")
     _add_fence_near_route(p)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -253,3 +254,34 @@ def rally_items(mission: Mission) -> list[MissionItem]:
         )
         for lat, lon, alt in mission.rally
     ]
+
+
+def wire_items(mission: Mission, flavour: Flavour) -> list[MissionItem]:
+    """``mission``'s entries as the vehicle takes them, in ``flavour``'s layout.
+
+    ArduPilot's item 0 is home (:func:`home_item`), so its sequence numbers are one more than
+    the entries' indices; PX4 has no home item. Each DO_JUMP's target (an entry index in
+    :attr:`~uav_planner.mission.Mission.entries`) becomes the sequence number of that item.
+
+    Raises
+    ------
+    MissionError
+        An item with a position has no altitude (a ``.plan`` item QGroundControl computes above
+        terrain, saved without its AMSL height): it cannot be uploaded as it is.
+    """
+    offset = 1 if flavour is Flavour.ARDUPILOT else 0
+    items: list[MissionItem] = [home_item(mission)] if offset else []
+    for k, entry in enumerate(mission.entries):
+        item = entry.item
+        if item.has_position and not math.isfinite(item.z):
+            where = entry.label or f"item {k}"
+            raise MissionError(
+                where,
+                "its altitude is unset: QGroundControl calculates it above terrain (AltitudeMode"
+                " 3) and the file holds no AMSL height",
+                "open the plan in QGroundControl with terrain data and save it again",
+            )
+        if item.command == Command.DO_JUMP and math.isfinite(item.param1):
+            item = replace(item, param1=float(int(item.param1) + offset))
+        items.append(item)
+    return items

@@ -101,6 +101,7 @@ def check_items(
     start: LatLon | None = None,
     current: int = 0,
     consequence: str = "nothing was uploaded",
+    near_items: bool = False,
 ) -> None:
     """Raise unless every leg ``items`` fly stays inside ``fence`` and out of ``zones``.
 
@@ -129,6 +130,12 @@ def check_items(
         Where the vehicle is, ``(lat, lon)`` degrees, and the item it flies to from there.
     consequence
         The end of the error's line (what did not happen).
+    near_items
+        A user's mission (:func:`~uav_planner.planning.missions.route_mission`) may keep a
+        waypoint within the clearance (outside every zone): then the clearance checked is the
+        least of ``clearance_m`` and half the gap of any positioned item to a zone or the
+        fence's edge, so that no leg touches a zone (the planner keeps the full clearance on
+        the rest of such a leg, and checks that).
 
     Raises
     ------
@@ -175,6 +182,8 @@ def check_items(
         geofence = _near_track(geofence, frame, frame.to_local(track), no_fly, centres)
     try:
         ws = Workspace.from_mission(geofence)
+        if near_items:
+            ws = _within_items(ws, frame, items, geofence)
     except MissionError as e:
         raise PlanningError(f"safety check failed: {e}; {consequence}") from None
     try:
@@ -226,3 +235,19 @@ def _near_track(
         gap = shapely.distance(shapely.points(frame.to_local(centres)), line) - radii
         keep_circles = [c for c, g in zip(geofence.no_fly_circles, gap, strict=True) if g <= reach]
     return replace(geofence, no_fly=tuple(keep_rings), no_fly_circles=tuple(keep_circles))
+
+
+def _within_items(
+    ws: Workspace, frame: LocalFrame, items: Sequence[MissionItem], geofence: Mission
+) -> Workspace:
+    """``ws``, or one at a clearance that half the closest positioned item's gap allows."""
+    points = [(it.lat, it.lon) for it in items if it.has_position]
+    if not points:
+        return ws
+    xy = shapely.points(frame.to_local(np.asarray(points, dtype=np.float64)))
+    gaps = [shapely.distance(ws.fence.boundary, xy)]
+    gaps += [shapely.distance(zone, xy) for zone in ws.zones.values()]
+    least = float(np.min(np.concatenate([np.atleast_1d(g) for g in gaps])))
+    if least >= ws.clearance_m or least <= 0:  # in a zone: the full check names the leg
+        return ws
+    return Workspace.from_mission(replace(geofence, clearance_m=0.5 * least))

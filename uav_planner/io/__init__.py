@@ -143,6 +143,31 @@ def read_mission(
     return mission
 
 
+def add_no_fly(mission: Mission, path: str | Path) -> Mission:
+    """``mission`` with the zones of a ``--no-fly`` file added to its own.
+
+    Exclusion zones join the mission's no-fly zones; inclusion zones (a fence) join its fence.
+
+    Raises
+    ------
+    MissionFileError
+        The file is of no zone format, or holds no zone (:func:`~.nofly.load_no_fly`).
+    """
+    from .nofly import load_no_fly
+
+    path = Path(path)
+    zones = load_no_fly(path)
+    mission = replace(
+        mission,
+        fence=mission.fence + zones.fence,
+        no_fly=mission.no_fly + zones.no_fly,
+        fence_circles=mission.fence_circles + zones.fence_circles,
+        no_fly_circles=mission.no_fly_circles + zones.no_fly_circles,
+    )
+    checks.span(path, mission)
+    return mission
+
+
 def check_start_goal(path: Path, mission: Mission, *, goal_given: bool = False) -> Workspace:
     """The workspace of a start-and-goal ``mission``, its start and goal checked to be free.
 
@@ -232,10 +257,13 @@ def _unknown_format(path: Path, doc: Any) -> MissionFileError:
             "type",
             f"is {checks.shown(doc['type'])}; a GeoJSON mission is a FeatureCollection of its features",
         )
-    return MissionFileError(path, "", f"not a mission file: JSON of no known mission format; {FORMATS}")
+    return MissionFileError(
+        path, "", f"not a mission file: JSON of no known mission format; {FORMATS}"
+    )
 
 
 __all__ = [
+    "add_no_fly",
     "check_start_goal",
     "is_geojson",
     "is_local_map",

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import MissionFileError, UavPlannerError
 from ..geometry.safety import check_items
-from ..items import fence_items
+from ..items import fence_items, home_item
 from ..mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem
 from . import load_mission
 from .atomic import write_bytes
@@ -96,6 +96,63 @@ def write_mission(
     else:
         write_wpl(out, items)
     return out
+
+
+ROUTED_SUFFIXES = (".plan", ".waypoints", ".txt")
+"""File types :func:`write_routed` writes: a whole mission goes out as a ``.plan`` or WPL 110."""
+
+
+def write_routed(mission: Mission, path: str | Path, *, flavour: Flavour | None = None) -> Path:
+    """Write a whole mission (a routed one's items) to ``path``: ``.plan`` or WPL 110 by suffix.
+
+    Every leg the items fly, the return home included, is checked again first
+    (:func:`~uav_planner.geometry.safety.check_items`): none may touch a zone or leave the fence.
+
+    Parameters
+    ----------
+    mission
+        The mission, with its entries.
+    path
+        ``.plan`` (QGroundControl), ``.waypoints`` or ``.txt`` (QGC WPL 110).
+    flavour
+        The autopilot conventions of a ``.plan`` (its ``firmwareType``); default: the input
+        file's. A WPL 110 file is always in ArduPilot's layout (home at row 0).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    PlanningError
+        A leg fails the check; nothing is written.
+    MissionFileError
+        The suffix is not one of :data:`ROUTED_SUFFIXES`.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in ROUTED_SUFFIXES:
+        raise MissionFileError(
+            path, "", "a whole mission is written as a .plan or .waypoints file", "change --out"
+        )
+    items = [home_item(mission), *mission.items]
+    check_items(
+        items,
+        fence_items(mission),
+        clearance_m=mission.clearance_m,
+        consequence="nothing was written",
+        near_items=True,
+    )
+    if suffix == ".plan":
+        from .qgc_plan import write_plan_mission
+
+        write_plan_mission(path, mission, flavour=flavour)
+    else:
+        from .wpl import write_wpl_mission
+
+        write_wpl_mission(path, mission)
+    return path
 
 
 def write_held(

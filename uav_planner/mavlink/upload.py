@@ -12,7 +12,7 @@ from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
 from ..geometry.safety import check_items, route_track
-from ..items import fence_items, rally_items, starts_with_takeoff
+from ..items import fence_items, home_item, rally_items, starts_with_takeoff, wire_items
 from ..mission import FinalAction, Flavour, Mission, MissionItem
 from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
@@ -166,6 +166,49 @@ def upload_plan(
     if fence:
         extra, notes = fence_sets(
             result.mission, items, vehicle.flavour, fence_near_route_m=fence_near_route_m
+        )
+        sets += extra
+    return upload_checked(
+        vehicle, sets, notes, verify=verify, progress=progress, timeout_s=timeout_s, notify=notify
+    )
+
+
+def upload_mission(
+    vehicle: Vehicle,
+    mission: Mission,
+    *,
+    fence: bool = True,
+    verify: bool = True,
+    fence_near_route_m: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    timeout_s: float | None = None,
+    notify: Callable[[str], None] | None = None,
+) -> UploadReport:
+    """Upload a whole mission's items (a routed one's), then its geofence and rally points.
+
+    The items go in the vehicle's layout (:func:`~uav_planner.items.wire_items`: home first for
+    ArduPilot, DO_JUMP targets as its sequence numbers). Every leg they fly, the return home
+    included, is checked again against the fence and zones first. The other parameters are as
+    for :func:`upload_plan`.
+
+    Raises
+    ------
+    MissionError
+        An item cannot be uploaded as it is (an unset altitude).
+    PlanningError
+        A leg fails the safety check (nothing is sent).
+    MavlinkError
+        As :func:`upload_sets`.
+    """
+    items = wire_items(mission, vehicle.flavour)
+    # The check's track starts at home, which only ArduPilot's layout holds.
+    check = items if vehicle.flavour is Flavour.ARDUPILOT else [home_item(mission), *items]
+    check_items(check, fence_items(mission), clearance_m=mission.clearance_m, near_items=True)
+    sets: list[tuple[int, list[MissionItem]]] = [(MissionType.MISSION, items)]
+    notes: list[str] = []
+    if fence:
+        extra, notes = fence_sets(
+            mission, items, vehicle.flavour, fence_near_route_m=fence_near_route_m
         )
         sets += extra
     return upload_checked(

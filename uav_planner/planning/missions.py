@@ -243,13 +243,13 @@ def route_mission(
     warnings = list(mission.info.notes)
     lengths_frame = _frame_for(mission)
     if not has_zones(mission):
-        reports = tuple(
+        kept = tuple(
             LegReport(leg.kind, *_ends(mission, leg), "kept", _geo_length(lengths_frame, leg),
                       _geo_length(lengths_frame, leg))
             for leg in legs(mission)
         )  # fmt: skip
         return MissionRoute(
-            mission, mission, reports, tuple(warnings), mission.clearance_m,
+            mission, mission, kept, tuple(warnings), mission.clearance_m,
             mission.clearance_source, None, True, planner.name,
         )  # fmt: skip
     clearance = max(mission.clearance_m, TOUCH_GAP_M)
@@ -260,10 +260,7 @@ def route_mission(
         )
         mission = replace(mission, clearance_m=clearance)
         workspace = None
-    try:
-        ws = workspace or Workspace.from_mission(mission)
-    except MissionError:
-        raise
+    ws = workspace or Workspace.from_mission(mission)
     margin = None
     if not (mission.fence or mission.fence_circles):
         _, margin = default_area(
@@ -356,8 +353,10 @@ class _Router:
         return best, what
 
     def check_points(self, warnings: list[str]) -> dict[int, float]:
-        """Refuse positioned items in a zone or outside the fence; warn of those within the
-        clearance. Returns ``{entry index: its distance to the nearest zone or edge}`` of those."""
+        """Refuse positioned items in a zone or outside the fence; warn of those in the clearance.
+
+        Returns ``{entry index (-1: home): its distance to the nearest zone or edge}`` of those.
+        """
         near: dict[int, float] = {}
         c = self.ws.clearance_m
         points = [(None, self.mission.home)] + [
@@ -399,8 +398,10 @@ class _Router:
     def leg_free(
         self, a: NDArray[np.float64], b: NDArray[np.float64], discs: Sequence[NDArray[np.float64]]
     ) -> bool:
-        """Whether the straight leg ``a → b`` keeps the clearance (except inside ``discs`` around
-        waypoints within it, where it must only not touch a zone)."""
+        """Whether the straight leg ``a → b`` keeps the clearance.
+
+        Inside ``discs`` around waypoints within the clearance it must only not touch a zone.
+        """
         seg = LineString([a, b]) if not np.array_equal(a, b) else Point(a)
         if not discs:
             return not self.ws.path_violations(np.array([a, b]))
@@ -571,11 +572,14 @@ class _Router:
 
         shifted = _near_positions(routed, self.mission, near)
         items = [home_item(routed), *routed.items]
-        least = min([self.ws.clearance_m, *(0.5 * g for g in near.values())])
         # The independent checker: its own frame and workspace, every leg and the RTL home; no
-        # leg may come within ``least`` (> 0) of a zone.
+        # leg may touch a zone, and the clearance holds but near the user's own waypoints.
         check_items(
-            items, fence_items(routed), clearance_m=least, consequence="nothing was written"
+            items,
+            fence_items(routed),
+            clearance_m=self.ws.clearance_m,
+            consequence="nothing was written",
+            near_items=bool(near),
         )
         for leg in legs(routed):
             a, b = (
@@ -622,9 +626,9 @@ def _altitude_at(mission: Mission, start: int | None, end: int | None, frame: in
     upto = start + 1 if start is not None else (len(mission.entries) if end is None else end)
     for e in reversed(mission.entries[:upto]):
         it = e.item
-        if _FLOAT_FRAMES.get(it.frame, it.frame) == frame and math.isfinite(it.z):
-            if it.has_position or it.command == Command.NAV_TAKEOFF:
-                return float(it.z)
+        same = _FLOAT_FRAMES.get(it.frame, it.frame) == frame and math.isfinite(it.z)
+        if same and (it.has_position or it.command == Command.NAV_TAKEOFF):
+            return float(it.z)
     return math.nan
 
 

@@ -1,0 +1,200 @@
+"""Whole missions: every leg routed around the zones, every item of the user's list kept."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Polygon
+
+from uav_planner.errors import MissionError, PlanningError
+from uav_planner.geometry.frames import LocalFrame
+from uav_planner.mission import Entry, Mission, MissionItem, deg_e7
+from uav_planner.planning.missions import TOUCH_GAP_M, route_mission
+from uav_planner.planning.planners import Planner
+from uav_planner.track import jump_target, legs
+from uav_planner.vocabulary import Command, Frame
+
+HOME = (47.0, 8.0)
+FRAME = LocalFrame(HOME[0], HOME[1], 0.0)
+REL = Frame.GLOBAL_RELATIVE_ALT_INT
+
+
+def _ll(x: float, y: float) -> tuple[float, float]:
+    lat, lon = FRAME.to_geo(np.array([[x, y]]))[0]
+    return float(lat), float(lon)
+
+
+def _wp(x: float, y: float, z: float = 40.0, radius: float = 2.0) -> MissionItem:
+    lat, lon = _ll(x, y)
+    return MissionItem(
+        Command.NAV_WAYPOINT, REL, deg_e7(lat), deg_e7(lon), z, 0.0, radius, 0.0, math.nan
+    )
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> tuple[tuple[float, float], ...]:
+    return tuple(_ll(x, y) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+
+
+CAMERA = MissionItem(206, Frame.MISSION, param1=25.0)  # DO_SET_CAM_TRIGG_DIST
+SPEED = MissionItem(Command.DO_CHANGE_SPEED, Frame.MISSION, param1=1.0, param2=7.0, param3=-1.0)
+
+
+def _mission(
+    items: list[MissionItem], *zones: tuple[tuple[float, float], ...], **kw: object
+) -> Mission:
+    entries = tuple(Entry(it, label=f"mission.items[{i}]") for i, it in enumerate(items))
+    last = next(it for it in reversed(items) if it.has_position)
+    return Mission(
+        "t", HOME, (last.lat, last.lon), entries=entries, no_fly=tuple(zones),
+        clearance_m=kw.pop("clearance_m", 5.0), **kw,  # type: ignore[arg-type]
+    )  # fmt: skip
+
+
+def _survey() -> list[MissionItem]:
+    return [
+        MissionItem(Command.NAV_TAKEOFF, REL, 0, 0, 30.0),
+        _wp(0, 200, 30),
+        SPEED,
+        CAMERA,
+        _wp(400, 200, 50, radius=3.0),
+        _wp(400, 0),
+        MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION),
+    ]
+
+
+def _local(item: MissionItem) -> np.ndarray:
+    return np.asarray(FRAME.point_to_local((item.lat, item.lon)))
+
+
+def _kept_in_order(before: Mission, after: Mission) -> None:
+    """Every input item is in the output, in order and unchanged; the rest are waypoints."""
+    labels = [e.label for e in after.entries if e.label]
+    assert labels == [e.label for e in before.entries]
+    originals = {e.label: e.item for e in before.entries}
+    for e in after.entries:
+        if e.label:
+            if e.item.command != Command.DO_JUMP:
+                assert e.item == originals[e.label]
+        else:
+            assert e.item.command == Command.NAV_WAYPOINT
+
+
+def _gaps(mission: Mission, zones: list[Polygon]) -> list[float]:
+    """The distance of each leg the routed items fly from the nearest zone, metres."""
+    out = []
+    for leg in legs(mission):
+        a, b = (FRAME.point_to_local(p) for p in (leg.a, leg.b))
+        line = LineString([a, b])
+        out.append(min(z.distance(line) for z in zones))
+    return out
+
+
+def test_free_mission_is_kept_exactly() -> None:
+    far = _box(1000, 1000, 1100, 1100)
+    m = _mission(_survey(), far)
+    r = route_mission(m, Planner("shortest"))
+    assert r.mission.entries == m.entries
+    assert all(leg.status == "kept" for leg in r.legs) and len(r.legs) == 4
+
+
+def test_no_zone_is_nothing_to_avoid() -> None:
+    m = _mission(_survey())
+    r = route_mission(m, Planner("shortest"))
+    assert r.nothing_to_avoid and r.mission.entries == m.entries
+    assert any("nothing to avoid" in line for line in r.lines())
+    assert r.to_dict()["nothing_to_avoid"] is True
+
+
+@pytest.mark.parametrize("planner", ["shortest", "rrt-star"])
+def test_crossing_legs_are_rerouted_and_items_kept(planner: str) -> None:
+    zone, home_zone = _box(150, 150, 250, 260), _box(150, -50, 250, 50)
+    m = _mission(_survey(), zone, home_zone)
+    r = route_mission(m, Planner(planner, seed=3))
+    _kept_in_order(m, r.mission)
+    status = [(leg.kind, leg.status) for leg in r.legs]
+    assert status == [("leg", "kept"), ("leg", "rerouted"), ("leg", "kept"), ("rtl", "rerouted")]
+    polys = [Polygon(FRAME.to_local(np.asarray(z))) for z in (zone, home_zone)]
+    assert min(_gaps(r.mission, polys)) >= 5.0 - 0.02
+    # The detour inherits the leg: after the speed and camera items, the target's radius, its
+    # frame, and altitudes between the two ends.
+    labels = [e.label for e in r.mission.entries]
+    first = labels.index("mission.items[3]") + 1
+    target = labels.index("mission.items[4]")
+    inserted = [e.item for e in r.mission.entries[first:target]]
+    assert inserted and all(it.param2 == 3.0 and it.frame == REL for it in inserted)
+    assert all(30.0 <= it.z <= 50.0 for it in inserted)
+    assert [it.z for it in inserted] == sorted(it.z for it in inserted)
+    # The return home: waypoints before the RTL, which stays the last item.
+    assert r.mission.entries[-1].item.command == Command.NAV_RETURN_TO_LAUNCH
+    assert r.mission.entries[-2].label == ""
+    d = r.to_dict()
+    assert d["rerouted"] == 2 and d["items_in"] == 7 and d["items_out"] == len(r.mission.entries)
+    assert d["legs"][1]["added_m"] > 0 and d["clearance_source"] == "file"
+
+
+def test_jumps_are_renumbered_to_the_same_item() -> None:
+    items = _survey()
+    items.insert(6, MissionItem(Command.DO_JUMP, Frame.MISSION, param1=4.0, param2=2.0))
+    zone = _box(150, 150, 250, 260)
+    m = _mission(items, zone)
+    r = route_mission(m, Planner("shortest"))
+    entries = r.mission.entries
+    jump = next(e for e in entries if e.item.command == Command.DO_JUMP)
+    target = jump_target(jump, len(entries))
+    assert target is not None and entries[target].label == "mission.items[4]"
+
+
+def test_a_jump_across_a_zone_is_refused() -> None:
+    items = [
+        MissionItem(Command.NAV_TAKEOFF, REL, 0, 0, 30.0),
+        _wp(0, 200),
+        _wp(400, 200),
+        MissionItem(Command.DO_JUMP, Frame.MISSION, param1=1.0, param2=3.0),
+        MissionItem(Command.NAV_LAND, REL, 0, 0, 0.0),
+    ]
+    m = _mission(items, _box(150, 150, 250, 260))
+    with pytest.raises(PlanningError, match=r"mission.items\[3\]") as info:
+        route_mission(m, Planner("shortest"))
+    assert info.value.exit_code == 1
+
+
+def test_a_waypoint_inside_a_zone_is_named() -> None:
+    items = [MissionItem(Command.NAV_TAKEOFF, REL, 0, 0, 30.0), _wp(0, 200), _wp(200, 200)]
+    m = _mission(items, _box(150, 150, 250, 260))
+    with pytest.raises(MissionError, match=r"mission.items\[2\].*inside no-fly zone 0") as info:
+        route_mission(m, Planner("shortest"))
+    assert info.value.exit_code == 2
+
+
+def test_a_waypoint_within_the_clearance_is_kept_with_a_warning() -> None:
+    items = [
+        MissionItem(Command.NAV_TAKEOFF, REL, 0, 0, 30.0),
+        _wp(0, 200),
+        _wp(147, 200),  # 3 m from the zone, inside the 5 m clearance
+        _wp(400, 200),
+    ]
+    zone = _box(150, 150, 250, 260)
+    m = _mission(items, zone)
+    r = route_mission(m, Planner("shortest"))
+    _kept_in_order(m, r.mission)
+    assert any("mission.items[2]" in w and "within the 5 m clearance" in w for w in r.warnings)
+    poly = Polygon(FRAME.to_local(np.asarray(zone)))
+    gaps = _gaps(r.mission, [poly])
+    assert min(gaps) > 0  # never touches
+    # Away from the kept waypoint the clearance holds: every routed vertex but it keeps 5 m.
+    kept = _local(items[2])
+    for e in r.mission.entries:
+        if e.item.has_position and not np.allclose(_local(e.item), kept, atol=0.01):
+            near = np.linalg.norm(_local(e.item) - kept) < 5.2
+            assert near or poly.distance(LineString([_local(e.item)] * 2)) >= 5.0 - 0.02
+
+
+def test_a_zero_clearance_still_never_touches() -> None:
+    zone = _box(150, 150, 250, 260)
+    m = _mission(_survey(), zone, clearance_m=0.0)
+    r = route_mission(m, Planner("shortest"))
+    poly = Polygon(FRAME.to_local(np.asarray(zone)))
+    assert min(_gaps(r.mission, [poly])) >= TOUCH_GAP_M - 1e-3
+    assert r.clearance_m == TOUCH_GAP_M and any("touches" in w for w in r.warnings)
