@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from . import __version__
 from .errors import UavPlannerError
 from .geometry.workspace import Workspace
-from .io import add_no_fly, check_start_goal, load_checked, load_mission, read_mission
+from .io import add_no_fly, check_start_goal, load_mission, read_mission
 from .io.checks import file_name
 from .mission import DEFAULT_FLAVOUR, FinalAction, Flavour
 from .options import (
@@ -64,7 +64,12 @@ def _validate_one(
     With ``zones``, the zone report comes first and the summary is of the mission with the
     applied zones in it.
     """
-    mission, ws = load_checked(path, goal=args.goal)
+    mission = read_mission(path, goal=args.goal)
+    for extra in args.no_fly or ():
+        mission = add_no_fly(mission, extra)
+    if mission.entries:
+        return _validate_whole(path, mission, zones, args)
+    ws = check_start_goal(Path(path), mission, goal_given=args.goal is not None)
     report = None
     lines: list[str] = []
     if zones:
@@ -87,6 +92,54 @@ def _validate_one(
         f"{facts.no_fly_zones} no-fly zones, free {100 * facts.free_fraction:.1f} %, "
         f"clearance {facts.clearance_m:g} m, start→goal {facts.straight_line_m:.1f} m "
         f"({'in sight' if facts.start_sees_goal else 'blocked'})"
+    )
+    return summary, lines
+
+
+def _validate_whole(
+    path: str, mission: Mission, zones: tuple[UasZone, ...], args: argparse.Namespace
+) -> tuple[dict[str, Any], list[str]]:
+    """:func:`_validate_one` for a whole mission: its items and which legs cross a zone."""
+    from .errors import MissionError, MissionFileError
+    from .planning.missions import check_legs
+
+    report = None
+    if zones:
+        from .airspace import assess
+
+        report = assess(zones, mission, _flight(args, mission))
+        mission = report.mission()
+    try:
+        reports, warnings = check_legs(mission)
+    except MissionError as e:
+        raise MissionFileError.wrap(Path(path), e) from None
+    crossing = [r for r in reports if r.status != "kept"]
+    summary: dict[str, Any] = {
+        "file": path,
+        "mission": mission.name,
+        "format": mission.info.format,
+        "items": len(mission.entries),
+        "complex_items": [c.kind for c in mission.complex_items],
+        "firmware_type": mission.info.firmware_type,
+        "vehicle_type": mission.info.vehicle_type,
+        "no_fly_zones": len(mission.no_fly) + len(mission.no_fly_circles),
+        "clearance_m": mission.clearance_m,
+        "clearance_source": mission.clearance_source,
+        "legs": [r.to_dict() for r in reports],
+        "crossing": len(crossing),
+        "warnings": warnings,
+    }
+    _add_report(summary, report)
+    lines = [*(report.lines() if report is not None else []), *warnings]
+    lines += [f"{file_name(path)}: {r.line()}" for r in crossing]
+    complex_text = (
+        f" ({', '.join(c.kind for c in mission.complex_items)})" if mission.complex_items else ""
+    )
+    lines.append(
+        f"{file_name(path)}: {mission.name}: {len(mission.entries)} items{complex_text}, "
+        f"{len(reports)} legs, {len(crossing)} crossing a zone; "
+        f"{summary['no_fly_zones']} no-fly zones, clearance {mission.clearance_m:g} m "
+        f"({mission.clearance_source})"
     )
     return summary, lines
 
@@ -656,56 +709,23 @@ def _upload_sets(
 ) -> Callable[[Flavour], tuple[list[tuple[int, list[Any]]], list[str]]]:
     """Read and check ``args.file`` now; the result builds its sets for a vehicle's flavour.
 
+    The file is read by content, as ``plan`` reads it: a mission (``.plan`` or WPL 110) with
+    its fence and rally points, or a fence or rally file alone (WPL 110 or MAVProxy's lists).
     Items follow the vehicle's flavour (its heartbeat), whatever the file's layout. Every leg
     that leaves is checked against the geofence that goes with it, from home, before sending.
     """
     from .errors import MissionFileError, OptionsError
     from .geometry.safety import check_items
-    from .io.wpl import read_wpl
-    from .items import for_flavour, is_home_item
+    from .io import read_item_file
+    from .items import fence_items, home_item, rally_items, wire_items
+    from .mavlink.upload import fence_sets
     from .vocabulary import mission_type_name
 
     path = Path(args.file)
-    suffix = path.suffix.lower()
     parts = args.only or (_UPLOAD_PARTS if args.fence else ("mission",))
-    if suffix == ".plan":
-        from .io.qgc_plan import read_plan_items
-        from .mavlink.upload import fence_sets
-
-        near = args.fence_near_route if "fence" in parts else None
-        if near is not None and "mission" not in parts:
-            raise OptionsError(
-                "--fence-near-route fits the fence to the mission's route: add mission to --only"
-            )
-        # A .plan keeps home apart (plannedHomePosition): ArduPilot gets it back as item 0, and
-        # the check starts there, where the vehicle takes off from. A mission not sent is not
-        # checked (the fence and rally points still are, as the file is read).
-        sending = "mission" in parts
-        from_home, fence, rally = read_plan_items(
-            path, flavour=Flavour.ARDUPILOT, check_mission=sending
-        )
-        if sending:
-            check_items(from_home, fence)
-        mission = load_mission(path) if near is not None else None
-
-        def plan_sets(flavour: Flavour) -> tuple[list[tuple[int, list[Any]]], list[str]]:
-            items = from_home if flavour is Flavour.ARDUPILOT else from_home[1:]
-            notes: list[str] = []
-            extra: list[tuple[int, list[Any]]] = [
-                (MissionType.FENCE, fence),
-                (MissionType.RALLY, rally),
-            ]
-            if mission is not None:
-                extra, notes = fence_sets(mission, from_home, flavour, fence_near_route_m=near)
-            every: dict[str, tuple[int, list[Any]]] = {"mission": (MissionType.MISSION, items)}
-            every.update(zip(("fence", "rally"), extra, strict=True))
-            return [every[name] for name in parts], notes
-
-        return plan_sets
-    if suffix in (".waypoints", ".txt"):
-        items = read_wpl(path)
-        mt = items[0].mission_type if items else MissionType.MISSION
-        home = bool(items) and mt == MissionType.MISSION and is_home_item(items[0])
+    alone = read_item_file(path)
+    if alone is not None:
+        mt, items = alone
         if args.only is not None and args.only != (mission_type_name(mt),):
             raise MissionFileError(
                 path,
@@ -714,14 +734,32 @@ def _upload_sets(
                 "cannot be sent from it",
                 f"give --only {mission_type_name(mt)}, or a .plan",
             )
+        return lambda flavour: ([(mt, items)], [])
+    near = args.fence_near_route if "fence" in parts else None
+    if near is not None and "mission" not in parts:
+        raise OptionsError(
+            "--fence-near-route fits the fence to the mission's route: add mission to --only"
+        )
+    mission = read_mission(path, start_goal=False)
+    fence = fence_items(mission)
+    if "mission" in parts:  # a mission not sent is not checked (its fence still makes a space)
+        route = [home_item(mission), *wire_items(mission, Flavour.PX4)]
+        check_items(route, fence, clearance_m=mission.clearance_m, near_items=True)
 
-        def file_sets(flavour: Flavour) -> tuple[list[tuple[int, list[Any]]], list[str]]:
-            if mt != MissionType.MISSION:
-                return [(mt, items)], []
-            return [(mt, for_flavour(items, flavour, has_home=home))], []
+    def plan_sets(flavour: Flavour) -> tuple[list[tuple[int, list[Any]]], list[str]]:
+        items = wire_items(mission, flavour)
+        notes: list[str] = []
+        extra: list[tuple[int, list[Any]]] = [
+            (MissionType.FENCE, fence),
+            (MissionType.RALLY, rally_items(mission)),
+        ]
+        if near is not None:
+            extra, notes = fence_sets(mission, items, flavour, fence_near_route_m=near)
+        every: dict[str, tuple[int, list[Any]]] = {"mission": (MissionType.MISSION, items)}
+        every.update(zip(("fence", "rally"), extra, strict=True))
+        return [every[name] for name in parts], notes
 
-        return file_sets
-    raise MissionFileError(path, "", "expected a .plan or .waypoints (QGC WPL 110) file")
+    return plan_sets
 
 
 def _cmd_upload(args: argparse.Namespace) -> int:
@@ -994,7 +1032,18 @@ def _add_validate(sub: _Commands) -> None:
         "--goal", type=latlon, help="LAT,LON, degrees, for every file (default: each file's goal)"
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_no_fly_option(p)
     _add_zone_options(p)
+
+
+def _add_no_fly_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-fly",
+        action="append",
+        metavar="FILE",
+        help="more no-fly zones (and a fence) from a .plan, GeoJSON, WPL fence or MAVProxy "
+        "fence file; may be repeated",
+    )
 
 
 def _instant(text: str) -> datetime:
@@ -1092,13 +1141,7 @@ def _add_plan(sub: _Commands) -> None:
     p.add_argument(
         "mission", help="a .plan, .waypoints (QGC WPL 110), .geojson or local-map .json file"
     )
-    p.add_argument(
-        "--no-fly",
-        action="append",
-        metavar="FILE",
-        help="more no-fly zones (and a fence) from a .plan, GeoJSON, WPL fence or MAVProxy "
-        "fence file; may be repeated",
-    )
+    _add_no_fly_option(p)
     PLANNING["--planner"].add_to(p)
     p.add_argument("--iterations", type=ITERATIONS, default=1000, help="RRT* iterations")
     p.add_argument(

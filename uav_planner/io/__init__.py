@@ -11,7 +11,8 @@ from typing import Any
 
 from ..errors import MissionError, MissionFileError
 from ..geometry.workspace import Workspace
-from ..mission import LatLon, Mission
+from ..mission import LatLon, Mission, MissionItem
+from ..vocabulary import MissionType
 from . import checks
 from .geojson import is_geojson, parse_geojson, write_geojson
 from .localmap import is_local_map, local_map_doc, parse_local_map, write_local_map
@@ -88,6 +89,7 @@ def read_mission(
     goal: LatLon | None = None,
     clearance_m: float | None = None,
     altitude_m: float | None = None,
+    start_goal: bool = True,
 ) -> Mission:
     """Read a mission file of any format, told by its content; the user's items are kept.
 
@@ -106,6 +108,10 @@ def read_mission(
         Clearance from no-fly zones and the fence, metres, overriding the file's.
     altitude_m
         Flight altitude above home, metres, overriding the file's.
+    start_goal
+        Whether a ``.plan`` with this package's ``uavPlanner`` goal is a start-and-goal request
+        (its items are then the route to plan again, not kept); False keeps its items, as an
+        upload sends them.
 
     Raises
     ------
@@ -124,7 +130,7 @@ def read_mission(
         if goal is not None:
             mission = replace(mission, goal=goal, entries=())
     elif text.lstrip().startswith(("{", "[")) or not text.strip():
-        mission = _read_json_mission(path, goal)
+        mission = _read_json_mission(path, goal, start_goal=start_goal)
     else:
         raise MissionFileError(path, "", f"not a mission file: {_text_kind(text)}; {FORMATS}")
     if clearance_m is not None:
@@ -141,6 +147,31 @@ def read_mission(
     if mission.entries:  # a start and goal are checked in their workspace first
         checks.reach(path, mission)
     return mission
+
+
+def read_item_file(path: str | Path) -> tuple[int, list[MissionItem]] | None:
+    """A fence or rally file's items and their mission type; None for a mission file.
+
+    Fence and rally files are QGC WPL 110 files of fence or rally items only (Mission Planner,
+    MAVProxy's ``fence save``) and MAVProxy's point-list fence and ``RALLY`` files.
+
+    Raises
+    ------
+    MissionFileError
+        The file cannot be read, or is a malformed WPL file.
+    """
+    path = Path(path)
+    text = checks.read_text(path)
+    if _looks_like_wpl(text):
+        from .wpl import read_wpl
+
+        items = read_wpl(path)
+        if items and items[0].mission_type != MissionType.MISSION:
+            return int(items[0].mission_type), items
+        return None
+    from .mavproxy_files import read_mavproxy_items
+
+    return read_mavproxy_items(path, text)
 
 
 def add_no_fly(mission: Mission, path: str | Path) -> Mission:
@@ -187,12 +218,13 @@ def check_start_goal(path: Path, mission: Mission, *, goal_given: bool = False) 
     return ws
 
 
-def _read_json_mission(path: Path, goal: LatLon | None) -> Mission:
+def _read_json_mission(path: Path, goal: LatLon | None, *, start_goal: bool) -> Mission:
     doc = checks.read_json(path)
     if is_plan(doc):
         mission = parse_plan(path, doc, goal=goal)
         ext = doc.get(EXTENSION_KEY)
-        if goal is not None or (isinstance(ext, dict) and ext.get("goal") is not None):
+        ours = isinstance(ext, dict) and ext.get("goal") is not None
+        if goal is not None or (start_goal and ours):
             mission = replace(mission, entries=(), complex_items=())
         return mission
     if is_geojson(doc):
@@ -275,6 +307,7 @@ __all__ = [
     "parse_geojson",
     "parse_local_map",
     "parse_plan",
+    "read_item_file",
     "read_mission",
     "read_plan_items",
     "write_geojson",

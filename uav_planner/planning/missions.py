@@ -140,6 +140,8 @@ class MissionRoute:
         The planner's name.
     planning_time_s
         Seconds spent planning the rerouted legs.
+    workspace
+        The workspace the legs were planned in (local metres); ``None`` with nothing to avoid.
     """
 
     original: Mission
@@ -152,6 +154,11 @@ class MissionRoute:
     nothing_to_avoid: bool
     planner: str
     planning_time_s: float = 0.0
+    workspace: Workspace | None = None
+
+    def tracks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The original and the routed track, ``(N, 2)`` ``(lat, lon)`` degrees each."""
+        return _track(self.original), _track(self.mission)
 
     @property
     def rerouted(self) -> int:
@@ -289,8 +296,60 @@ def route_mission(
     router.final_check(routed, near)
     return MissionRoute(
         mission, routed, tuple(reports), tuple(warnings), clearance,
-        mission.clearance_source, margin, False, planner.name, router.planning_time_s,
+        mission.clearance_source, margin, False, planner.name, router.planning_time_s, ws,
     )  # fmt: skip
+
+
+def check_legs(
+    mission: Mission, *, workspace: Workspace | None = None
+) -> tuple[list[LegReport], list[str]]:
+    """Which of ``mission``'s legs are free, without planning any (what ``validate`` says).
+
+    Returns
+    -------
+    tuple
+        One report per leg (status ``"kept"`` when free, ``"crosses"`` when a plan would
+        reroute it), and the warnings of :func:`route_mission` (waypoints within the clearance).
+
+    Raises
+    ------
+    MissionError
+        As :func:`route_mission`: a positioned item in a zone or outside the fence.
+    """
+    warnings = list(mission.info.notes)
+    frame = _frame_for(mission)
+    if not has_zones(mission):
+        return [
+            LegReport(leg.kind, *_ends(mission, leg), "kept", _geo_length(frame, leg),
+                      _geo_length(frame, leg))
+            for leg in legs(mission)
+        ], warnings  # fmt: skip
+    mission = replace(mission, clearance_m=max(mission.clearance_m, TOUCH_GAP_M))
+    router = _Router(mission, workspace or Workspace.from_mission(mission), None)
+    near = router.check_points(warnings)
+    out = []
+    for leg in legs(mission):
+        a, b = (
+            np.asarray(router.ws.frame.point_to_local(p), dtype=np.float64) for p in (leg.a, leg.b)
+        )
+        ends = (
+            (-1 if leg.start is None else leg.start, a),
+            (-1 if leg.end is None else leg.end, b),
+        )
+        free = router.leg_free(a, b, [p for k, p in ends if k in near])
+        length = float(np.hypot(*(b - a)))
+        status, reason = ("kept", "") if free else ("crosses", f"crosses {router._blocker(a, b)}")
+        out.append(LegReport(leg.kind, *_ends(mission, leg), status, length, length, reason=reason))
+    return out, warnings
+
+
+def _track(mission: Mission) -> NDArray[np.float64]:
+    """The positions ``mission`` flies in order, home first, and home again after an RTL."""
+    out = [mission.home]
+    for leg in legs(mission):
+        if leg.kind != "jump":
+            out.append(leg.b)
+    return np.asarray(out, dtype=np.float64)
 
 
 def _positions(mission: Mission) -> NDArray[np.float64]:
@@ -324,7 +383,7 @@ def _ends(mission: Mission, leg: Leg) -> tuple[str, str]:
 class _Router:
     """The per-mission state of :func:`route_mission`: zones, near points, the planner."""
 
-    def __init__(self, mission: Mission, ws: Workspace, planner: Planner) -> None:
+    def __init__(self, mission: Mission, ws: Workspace, planner: Planner | None) -> None:
         self.mission = mission
         self.ws = ws
         self.planner = planner
@@ -456,6 +515,7 @@ class _Router:
             ), []  # fmt: skip
         pa = self._escape(a) if k_start in near else a
         pb = self._escape(b) if k_end in near else b
+        assert self.planner is not None, "a route needs a planner"
         try:
             result = self.planner.plan(self.ws, start=pa, goal=pb)
         except MissionError as e:

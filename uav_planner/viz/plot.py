@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike
 from ..airspace.rules import AirspaceReport
 from ..geometry.workspace import Query, Workspace
 from ..io.atomic import write_bytes
+from ..planning.missions import MissionRoute
 from ..planning.planners import PlanResult
 
 PLANNER_COLOURS = {
@@ -186,6 +187,43 @@ def plot_plan(result: PlanResult, out: str | Path, airspace: AirspaceReport | No
     ax.set_title(
         f"{result.mission.name}\n{result.planner}: {ok}, {1000 * result.planning_time_s:.1f} ms",
         fontsize=10,
+    )
+    fig.tight_layout()
+    save(fig, out)
+
+
+def plot_route(route: MissionRoute, out: str | Path) -> None:
+    """A whole mission's PNG: its zones, the legs as the file had them and as routed.
+
+    The original track is dashed grey, the routed one green; the user's positioned items are
+    numbered by their place in the file, inserted waypoints are small green dots.
+    """
+    fig, ax = plt.subplots(figsize=(8, 8))
+    if route.workspace is not None:
+        draw_workspace(ax, route.workspace)
+        frame = route.workspace.frame
+    else:
+        from ..geometry.frames import LocalFrame
+
+        frame = LocalFrame(*route.mission.frame_origin)
+        ax.set_aspect("equal")
+    before, after = (frame.to_local(t) for t in route.tracks())
+    draw_path(ax, before, "as in the file", "0.45", ls="--")
+    draw_path(ax, after, "routed", "tab:green")
+    ax.plot(*after[0], "o", color="red", ms=7, zorder=5, label="home")
+    for k, entry in enumerate(route.mission.entries):
+        if not entry.item.has_position:
+            continue
+        x, y = frame.point_to_local((entry.item.lat, entry.item.lon))
+        if entry.label:
+            ax.plot(x, y, "o", color="tab:blue", ms=4, zorder=4)
+            ax.annotate(str(k), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        else:
+            ax.plot(x, y, ".", color="tab:green", ms=5, zorder=4)
+    legend(ax)
+    ax.set_title(
+        f"{route.mission.name}: {len(route.legs)} legs, {route.rerouted} rerouted "
+        f"({route.planner}, clearance {route.clearance_m:g} m)"
     )
     fig.tight_layout()
     save(fig, out)

@@ -34,6 +34,7 @@ from ..geometry.frames import LocalFrame
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Query, Workspace
 from ..io import atomic
+from ..planning.missions import MissionRoute
 from ..planning.planners import PlanResult
 from ..planning.samplers import Ellipse, Source
 from ..planning.search import Observer, SearchResult
@@ -283,3 +284,62 @@ class RerunRecorder(Observer):
     def _close(self) -> None:
         self.rec.flush()
         self.rec.disconnect()
+
+
+def record_route(route: MissionRoute, path: str | Path) -> None:
+    """Write a whole mission's recording: zones, the original legs beside the routed ones.
+
+    Entities: ``world/zones``, ``world/fence``, ``world/mission/original`` (grey),
+    ``world/mission/routed`` (green), ``world/mission/items`` (the user's positioned items) and
+    ``world/mission/inserted``, all in local metres, and one text line per leg that changed.
+    The file is written atomically.
+    """
+    from ..geometry.frames import LocalFrame
+
+    path = Path(path)
+    tmp = atomic.temporary(path)
+    rec = rr.RecordingStream("uav-planner-mission")
+    rec.save(str(tmp))
+    try:
+        ws = route.workspace
+        frame = ws.frame if ws is not None else LocalFrame(*route.mission.frame_origin)
+        if ws is not None:
+            zones = [r for z in ws.no_fly for r in _rings(z)]
+            if zones:
+                rec.log("world/zones", rr.LineStrips2D(zones, colors=[(90, 90, 90)]), static=True)
+            rec.log(
+                "world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True
+            )
+        before, after = (frame.to_local(t) for t in route.tracks())
+        rec.log(
+            "world/mission/original",
+            rr.LineStrips2D([before], radii=0.5, colors=[(150, 150, 150)]),
+            static=True,
+        )
+        rec.log(
+            "world/mission/routed",
+            rr.LineStrips2D([after], radii=0.8, colors=[(0, 160, 0)]),
+            static=True,
+        )
+        for name, keep in (("items", True), ("inserted", False)):
+            pts = [
+                frame.point_to_local((e.item.lat, e.item.lon))
+                for e in route.mission.entries
+                if e.item.has_position and bool(e.label) == keep
+            ]
+            if pts:
+                colour = (30, 90, 200) if keep else (0, 120, 0)
+                rec.log(
+                    f"world/mission/{name}",
+                    rr.Points2D(np.asarray(pts), radii=1.2, colors=[colour]),
+                    static=True,
+                )
+        for line in route.lines():
+            rec.log("log", rr.TextLog(line, level=rr.TextLogLevel.INFO), static=True)
+        rec.flush()
+        rec.disconnect()
+        atomic.commit(tmp, path)
+    except BaseException:
+        rec.disconnect()
+        atomic.discard(tmp)
+        raise
