@@ -75,15 +75,7 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
     MissionFileError
         A feature or field is missing or malformed; the message names it.
     """
-    features = doc.get("features")
-    if not isinstance(features, list):
-        raise MissionFileError(path, "features", "missing or not a list")
-    props = doc.get("properties") or {}
-    if not isinstance(props, dict):
-        raise MissionFileError(path, "properties", "must be an object")
-    parts = _Parts(checks.Budget(path))
-    for i, feature in enumerate(features):
-        _read_feature(path, f"features[{i}]", feature, parts)
+    props, parts = _read(path, doc)
     start, goal = _start_goal(path, parts.points, goal)
     return Mission(
         name=checks.name(path, "properties.name", props.get("name", path.stem[:256])),
@@ -104,6 +96,46 @@ def parse_geojson(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None
         origin=(start[0], start[1], 0.0),
         rally=tuple(parts.rally),
     )
+
+
+def geojson_zones(
+    path: Path, doc: dict[str, Any]
+) -> tuple[tuple[Ring, ...], tuple[Ring, ...], tuple[GeoCircle, ...], tuple[GeoCircle, ...]]:
+    """The zones of a parsed GeoJSON FeatureCollection, read as :func:`parse_geojson` reads them.
+
+    Returns
+    -------
+    tuple
+        Inclusion polygons (``"fence"``), exclusion polygons (``"no-fly"``, and a fence
+        polygon's holes), inclusion circles and exclusion circles. Start, goal and rally
+        points are read (and checked) but not returned; the file needs none of them.
+
+    Raises
+    ------
+    MissionFileError
+        As :func:`parse_geojson`, but for a missing start or goal.
+    """
+    _, parts = _read(path, doc)
+    return (
+        tuple(parts.fence),
+        tuple(parts.no_fly),
+        tuple(parts.circles["fence"]),
+        tuple(parts.circles["no-fly"]),
+    )
+
+
+def _read(path: Path, doc: dict[str, Any]) -> tuple[dict[str, Any], _Parts]:
+    """The collection's ``properties`` and what its features add up to."""
+    features = doc.get("features")
+    if not isinstance(features, list):
+        raise MissionFileError(path, "features", "missing or not a list")
+    props = doc.get("properties") or {}
+    if not isinstance(props, dict):
+        raise MissionFileError(path, "properties", "must be an object")
+    parts = _Parts(checks.Budget(path))
+    for i, feature in enumerate(features):
+        _read_feature(path, f"features[{i}]", feature, parts)
+    return props, parts
 
 
 @dataclass
