@@ -23,7 +23,7 @@ from ..vocabulary import Autopilot, Command, MissionType
 from . import checks
 from .atomic import write_text
 from .qgc_plan import _FILE_FRAME, _ITEM_FRAME, _altitude
-from .wpl import HEADER, field_spans, parse_row, read_wpl_file, wpl_row
+from .wpl import HEADER, WplRow, field_spans, parse_row, read_wpl_file, wpl_row
 
 
 def read_wpl_mission(path: str | Path) -> Mission:
@@ -115,11 +115,18 @@ def read_wpl_mission(path: str | Path) -> Mission:
         info=MissionInfo(
             format="wpl",
             firmware_type=Autopilot.ARDUPILOTMEGA,
-            home_row=home_row.text if home_row is not None else None,
+            home_row=_home_text(home_row),
             notes=tuple(notes),
         ),
         clearance_source="default",
     )
+
+
+def _home_text(row: WplRow | None) -> str | None:
+    """A home row's text: as written, or (a WPL 100 row) as a WPL 110 row."""
+    if row is None:
+        return None
+    return row.text if row.text is not None else wpl_row(0, row.item)
 
 
 def _splice(text: str, values: dict[int, str]) -> str:
