@@ -66,7 +66,7 @@ def test_every_real_file_is_read(path: Path) -> None:
         return
     mission = read_wpl_mission(path)
     rows = wf.rows[1:] if wf.home else wf.rows
-    assert [e.label for e in mission.entries] == [f"line {r.line}" for r in rows]
+    assert [e.label for e in mission.entries] == [f"item {r.seq} (line {r.line})" for r in rows]
     assert mission.info.format == "wpl" and mission.info.firmware_type == 3
     assert mission.clearance_m == DEFAULT_CLEARANCE_M and mission.clearance_source == "default"
     assert (mission.info.home_row is not None) == wf.home
@@ -178,7 +178,9 @@ def test_numbered_from_one_without_home(tmp_path: Path) -> None:
 def test_duplicated_numbers_are_read_in_file_order_with_a_note(tmp_path: Path) -> None:
     dup = ROWS.replace("3\t0\t3\t16", "2\t0\t3\t16", 1)
     m = read_wpl_mission(_write(tmp_path, "QGC WPL 110\n" + HOME + dup))
-    assert [e.label for e in m.entries] == [f"line {n}" for n in range(3, 8)]
+    assert [e.label for e in m.entries] == [
+        f"item {s} (line {n})" for s, n in zip((1, 2, 2, 4, 5), range(3, 8), strict=True)
+    ]
     assert [e.item.command for e in m.entries] == [22, 16, 16, 177, 20]
     assert any("line 5: numbered 2 where 3 follows" in n for n in m.info.notes)
 
@@ -255,6 +257,6 @@ def test_writer_refuses_a_jump_outside(tmp_path: Path) -> None:
     bad = Entry(MissionItem(Command.DO_JUMP, 0, param1=7.0), label=jump.label, raw=jump.raw)
     broken = Mission(**{**m.__dict__, "entries": (*m.entries[:3], bad, *m.entries[4:])})
     out = tmp_path / "out.waypoints"
-    with pytest.raises(MissionFileError, match="line 6: a DO_JUMP to entry 7"):
+    with pytest.raises(MissionFileError, match=r"\(line 6\): a DO_JUMP to entry 7"):
         write_wpl_mission(out, broken)
     assert not out.exists()

@@ -431,11 +431,19 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
     route = route_mission(mission, planner)
     flavour = Flavour(args.flavour) if args.flavour else None
     written = []
+    if args.plot:
+        from .viz.plot import plot_route
+
+        plot_route(route, args.plot)
+    if args.record:
+        from .viz.record import record_route
+
+        record_route(route, args.record)
     if args.out:
         written.append(write_routed(route.mission, args.out, flavour=flavour))
     summary = route.to_dict()
     _add_report(summary, report)
-    summary["outputs"] = [str(p) for p in written]
+    summary["outputs"] = [str(p) for p in (*written, args.record, args.plot) if p]
     summary["upload"] = None
     uploaded = ""
     if args.connection:
@@ -467,7 +475,13 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         return 0
     if report is not None:
         print("\n".join(report.lines()))
-    print("\n".join(route.lines()) + "".join(f"; wrote {file_name(p)}" for p in written) + uploaded)
+    print(
+        "\n".join(route.lines())
+        + "".join(f"; wrote {file_name(p)}" for p in written)
+        + (f"; recorded {args.record}" if args.record else "")
+        + (f"; plotted {args.plot}" if args.plot else "")
+        + uploaded
+    )
     return 0
 
 

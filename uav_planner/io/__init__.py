@@ -124,7 +124,7 @@ def read_mission(
     if goal is not None:
         goal = checks.latlon(path, "--goal", goal[0], goal[1])
     if _looks_like_wpl(text):
-        from .wpl import read_wpl_mission
+        from .wpl_mission import read_wpl_mission
 
         mission = read_wpl_mission(path)
         if goal is not None:
@@ -169,9 +169,13 @@ def read_item_file(path: str | Path) -> tuple[int, list[MissionItem]] | None:
         if items and items[0].mission_type != MissionType.MISSION:
             return int(items[0].mission_type), items
         return None
-    from .mavproxy_files import read_mavproxy_items
+    from .mavproxy_files import is_point_fence, is_rally_list, read_point_fence, read_rally_list
 
-    return read_mavproxy_items(path, text)
+    if is_point_fence(text):
+        return int(MissionType.FENCE), read_point_fence(path)
+    if is_rally_list(text):
+        return int(MissionType.RALLY), read_rally_list(path)
+    return None
 
 
 def add_no_fly(mission: Mission, path: str | Path) -> Mission:
@@ -187,7 +191,7 @@ def add_no_fly(mission: Mission, path: str | Path) -> Mission:
     from .nofly import load_no_fly
 
     path = Path(path)
-    zones = load_no_fly(path)
+    zones = load_no_fly(path, home=mission.home)
     mission = replace(
         mission,
         fence=mission.fence + zones.fence,
@@ -245,24 +249,16 @@ FORMATS = (
 
 def _text_kind(text: str) -> str:
     """What a text file that is no mission looks like, for the error."""
-    rows = [r.split() for r in text.splitlines() if r.strip() and not r.lstrip().startswith("#")]
-    if rows and all(r[0].upper() == "RALLY" for r in rows):
+    from .mavproxy_files import is_point_fence, is_rally_list
+
+    if is_rally_list(text):
         return "this looks like a MAVProxy rally file (RALLY rows), not a mission"
-    numeric = all(len(r) == 2 and all(_is_number(v) for v in r) for r in rows)
-    if rows and numeric:
+    if is_point_fence(text):
         return (
             "this looks like a MAVProxy fence point list (lat lon rows), not a mission: "
             "give it with --no-fly"
         )
     return "not JSON and not QGC WPL text"
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _looks_like_wpl(text: str) -> bool:

@@ -149,7 +149,7 @@ def write_routed(mission: Mission, path: str | Path, *, flavour: Flavour | None 
 
         write_plan_mission(path, mission, flavour=flavour)
     else:
-        from .wpl import write_wpl_mission
+        from .wpl_mission import write_wpl_mission
 
         write_wpl_mission(path, mission)
     return path

@@ -11,7 +11,7 @@ A mission is a ``FeatureCollection`` whose features carry a ``"role"`` property:
 - ``"rally"``: a Point, optional ``"alt_m"`` (metres above home).
 
 The collection's ``properties`` may give ``name``, ``altitude_m`` (above home, default 30) and
-``clearance_m`` (default 0). Other features (e.g. the ``"route"`` LineString that
+``clearance_m`` (default :data:`~uav_planner.mission.DEFAULT_CLEARANCE_M`, 5 m). Other features (e.g. the ``"route"`` LineString that
 :func:`write_geojson` adds) are ignored by the reader. A polygon without a role is an error, as it
 might be a no-fly zone.
 """

@@ -3,7 +3,7 @@
 Row 0 of an ArduPilot file is home (:attr:`~uav_planner.io.wpl.WplFile.home`): it sets
 :attr:`Mission.home <uav_planner.mission.Mission.home>` and is kept as
 :attr:`MissionInfo.home_row <uav_planner.mission.MissionInfo.home_row>`, never as an entry. Every
-other row is an :class:`~uav_planner.mission.Entry` in file order, labelled ``"line N"``, its raw
+other row is an :class:`~uav_planner.mission.Entry` in file order, labelled ``"item S (line N)"`` (its number and line in the file), its raw
 text kept. Frames 0/3/10 become the MISSION_ITEM_INT frames 5/6/11, as for a ``.plan``. A
 DO_JUMP's target is converted from the file's numbering (rows in file order, numbered from the
 first row's number, home included) to the index of the entry, and back on writing.
@@ -79,7 +79,7 @@ def read_wpl_mission(path: str | Path) -> Mission:
                     "make it jump to one of the file's items",
                 )
             item = replace(item, param1=float(index))
-        entries.append(Entry(item, label=where, raw=row.text))
+        entries.append(Entry(item, label=f"item {row.seq} ({where})", raw=row.text))
     positioned = [(i, e.item) for i, e in enumerate(entries) if e.item.has_position]
     home_row = wf.rows[0] if wf.home else None
     if home_row is not None and (home_row.item.x, home_row.item.y) != (0, 0):
@@ -154,6 +154,21 @@ def _file_item(item: MissionItem) -> MissionItem:
     return replace(item, frame=_FILE_FRAME.get(item.frame, item.frame))
 
 
+def _renumbered(raw: str, seq: int, jump_seq: int | None) -> str:
+    """``raw`` at ``seq`` (and jumping to ``jump_seq``), every field that stays written as it was.
+
+    The ``current`` flag is kept as the file had it (Mission Planner marks home, MAVProxy
+    none): a mission written back unchanged is the same text.
+    """
+    fields = raw.split()
+    values: dict[int, str] = {}
+    if int(fields[0]) != seq:
+        values[0] = str(seq)
+    if jump_seq is not None and float(fields[4]) != jump_seq:
+        values[4] = str(jump_seq)
+    return _splice(raw, values) if values else raw
+
+
 def _row(path: Path, seq: int, entry: Entry, item: MissionItem, jump_seq: int | None) -> str:
     """The row of ``entry`` at ``seq``: its raw text while ``item`` is what it says, else new."""
     if entry.raw is not None:
@@ -162,10 +177,7 @@ def _row(path: Path, seq: int, entry: Entry, item: MissionItem, jump_seq: int | 
         if jump_seq is not None:
             kept = replace(kept, param1=item.param1)
         if _same(kept, item):
-            values = {0: str(seq), 1: "1" if seq == 0 else "0"}
-            if jump_seq is not None:
-                values[4] = str(jump_seq)
-            return _splice(entry.raw, values)
+            return _renumbered(entry.raw, seq, jump_seq)
     if jump_seq is not None:
         item = replace(item, param1=float(jump_seq))
     return wpl_row(seq, _file_item(item))
@@ -197,7 +209,7 @@ def write_wpl_mission(path: str | Path, mission: Mission) -> None:
     home = mission.info.home_row
     lines = [
         HEADER,
-        _splice(home, {0: "0", 1: "1"})
+        _renumbered(home, 0, None)
         if home is not None
         else wpl_row(0, _file_item(home_item(mission))),
     ]

@@ -196,7 +196,8 @@ def plot_route(route: MissionRoute, out: str | Path) -> None:
     """A whole mission's PNG: its zones, the legs as the file had them and as routed.
 
     The original track is dashed grey, the routed one green; the user's positioned items are
-    numbered by their place in the file, inserted waypoints are small green dots.
+    numbered as ground stations number them (1 for the first item after home), inserted
+    waypoints are small green dots.
     """
     fig, ax = plt.subplots(figsize=(8, 8))
     if route.workspace is not None:
@@ -217,13 +218,14 @@ def plot_route(route: MissionRoute, out: str | Path) -> None:
         x, y = frame.point_to_local((entry.item.lat, entry.item.lon))
         if entry.label:
             ax.plot(x, y, "o", color="tab:blue", ms=4, zorder=4)
-            ax.annotate(str(k), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(str(k + 1), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
         else:
             ax.plot(x, y, ".", color="tab:green", ms=5, zorder=4)
     legend(ax)
     ax.set_title(
-        f"{route.mission.name}: {len(route.legs)} legs, {route.rerouted} rerouted "
-        f"({route.planner}, clearance {route.clearance_m:g} m)"
+        f"{route.mission.name}\n{len(route.legs)} legs, {route.rerouted} rerouted "
+        f"({route.planner}, clearance {route.clearance_m:g} m)",
+        fontsize=10,
     )
     fig.tight_layout()
     save(fig, out)
