@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Polygon
 
+from uav_planner.bench.corpus import lost_items
 from uav_planner.errors import MissionError, PlanningError
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.mission import Entry, Mission, MissionItem, deg_e7
@@ -146,16 +147,39 @@ def test_jumps_are_renumbered_to_the_same_item() -> None:
     assert target is not None and entries[target].label == "mission.items[4]"
 
 
-def test_a_jump_across_a_zone_is_refused() -> None:
-    items = [
+def _loop(last: MissionItem) -> list[MissionItem]:
+    return [
         MissionItem(Command.NAV_TAKEOFF, REL, 0, 0, 30.0),
         _wp(0, 200),
         _wp(400, 200),
         MissionItem(Command.DO_JUMP, Frame.MISSION, param1=1.0, param2=3.0),
-        MissionItem(Command.NAV_LAND, REL, 0, 0, 0.0),
+        last,
     ]
+
+
+def test_a_jump_across_a_zone_flies_a_detour_its_last_pass_skips() -> None:
+    zone = _box(150, 150, 250, 260)
+    m = _mission(_loop(_wp(400, 0)), zone)
+    r = route_mission(m, Planner("shortest"))
+    assert [leg.status for leg in r.legs if leg.kind == "jump"] == ["rerouted"]
+    assert not lost_items(m, r.mission)
+    entries = r.mission.entries
+    at = next(i for i, e in enumerate(entries) if e.label == "mission.items[3]")
+    skip, back = entries[at + 1], next(e for e in entries[at + 2 :] if e.item.command == 177)
+    # The user's jump lands on the detour; the last pass skips it to the item after it; the
+    # detour ends with a jump to the user's own target.
+    assert jump_target(entries[at], len(entries)) == at + 2
+    assert entries[jump_target(skip, len(entries))].label == "mission.items[4]"
+    assert entries[jump_target(back, len(entries))].label == "mission.items[1]"
+    assert skip.item.param2 == back.item.param2 == -1  # forever, ArduPilot's way
+    poly = Polygon(FRAME.to_local(np.asarray(zone)))
+    assert min(_gaps(r.mission, [poly])) >= 5.0 - 0.02
+
+
+def test_a_last_jump_across_a_zone_is_refused() -> None:
+    items = _loop(_wp(400, 0))[:4]
     m = _mission(items, _box(150, 150, 250, 260))
-    with pytest.raises(PlanningError, match=r"mission.items\[3\]") as info:
+    with pytest.raises(PlanningError, match=r"mission.items\[3\].*add an item after it") as info:
         route_mission(m, Planner("shortest"))
     assert info.value.exit_code == 1
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from .mission import Entry, LatLon, Mission
+from .mission import Entry, LatLon, Mission, MissionItem
 from .vocabulary import Command
 
 
@@ -63,32 +63,62 @@ def jump_target(entry: Entry, count: int) -> int | None:
     return int(target)
 
 
+def repeats_forever(item: MissionItem) -> bool:
+    """Whether a DO_JUMP repeats forever: ArduPilot's repeat count -1 (PX4's largest, 65535).
+
+    The items after such a jump are never reached in sequence, only by another jump (or by a
+    landing sequence, DO_LAND_START, that an RTL starts).
+    """
+    return item.command == Command.DO_JUMP and (
+        item.param2 == -1 or item.param2 >= PX4_MOST_REPEATS
+    )
+
+
+PX4_MOST_REPEATS = 65535
+"""The largest DO_JUMP repeat count PX4 stores (a ``uint16``): its "forever"."""
+
+
 def legs(mission: Mission) -> list[Leg]:
     """Every leg ``mission``'s entries fly, in order (plain legs, the RTL, the jumps).
 
     The track starts at home. Items after a RETURN_TO_LAUNCH are never flown: the list of legs
-    ends there.
+    ends there. After a DO_JUMP that repeats forever the next item is reached only by jumps:
+    no plain leg leads into it.
     """
     entries = mission.entries
     out: list[Leg] = []
     start: int | None = None
-    here: LatLon = mission.home
+    here: LatLon | None = mission.home
     for i, entry in enumerate(entries):
         item = entry.item
         if item.has_position:
             there = (item.lat, item.lon)
-            out.append(Leg("leg", start, i, None, here, there))
+            if here is not None:
+                out.append(Leg("leg", start, i, None, here, there))
             start, here = i, there
         elif item.command == Command.NAV_RETURN_TO_LAUNCH:
-            out.append(Leg("rtl", start, None, i, here, mission.home))
+            if here is not None:
+                out.append(Leg("rtl", start, None, i, here, mission.home))
             break
         elif (target := jump_target(entry, len(entries))) is not None:
             land = next(
                 (k for k in range(target, len(entries)) if entries[k].item.has_position), None
             )
-            if land is not None and land != start:
+            if land is not None and land != start and here is not None:
                 dest = entries[land].item
                 out.append(Leg("jump", start, land, i, here, (dest.lat, dest.lon)))
+            if repeats_forever(item):
+                here = None
+    return out
+
+
+def new_indices(count: int, before: Mapping[int, Sequence[Entry]]) -> list[int]:
+    """Where each of ``count`` entries goes when :func:`insert_entries` inserts ``before``."""
+    out: list[int] = []
+    shift = 0
+    for i in range(count):
+        shift += len(before.get(i, ()))
+        out.append(i + shift)
     return out
 
 
@@ -103,25 +133,25 @@ def insert_entries(
         A mission's entries.
     before
         Entries to insert, keyed by the index of the entry they go before (``len(entries)``:
-        at the end).
+        at the end). A DO_JUMP among them names its target by its index in ``entries`` too.
 
     Returns
     -------
     tuple of Entry
-        The new list. Every DO_JUMP's target (``param1``) names the same original entry as
-        before, at its new index.
+        The new list. Every DO_JUMP's target (``param1``) names the same entry of ``entries``
+        as before, at its new index.
     """
-    new_index: list[int] = []
-    shift = 0
-    for i in range(len(entries)):
-        shift += len(before.get(i, ()))
-        new_index.append(i + shift)
+    index = new_indices(len(entries), before)
+
+    def moved(entry: Entry) -> Entry:
+        target = jump_target(entry, len(entries))
+        if target is None or index[target] == target:
+            return entry
+        return replace(entry, item=replace(entry.item, param1=float(index[target])))
+
     out: list[Entry] = []
     for i, entry in enumerate(entries):
-        out.extend(before.get(i, ()))
-        target = jump_target(entry, len(entries))
-        if target is not None and new_index[target] != target:
-            entry = replace(entry, item=replace(entry.item, param1=float(new_index[target])))
-        out.append(entry)
-    out.extend(before.get(len(entries), ()))
+        out.extend(moved(e) for e in before.get(i, ()))
+        out.append(moved(entry))
+    out.extend(moved(e) for e in before.get(len(entries), ()))
     return tuple(out)

@@ -16,10 +16,12 @@ from dataclasses import replace
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from shapely.geometry import LineString, Point
+from shapely.geometry import Point
 
 from ..errors import MissionError, PlanningError
+from ..items import is_home_item
 from ..mission import Entry, GeoCircle, LatLon, Mission, MissionItem, Ring, deg_e7
+from ..track import Leg, legs
 from ..vocabulary import Command, Frame
 from .frames import FRAME_RANGE_M, MAX_DISTANCE_M, LocalFrame
 from .workspace import RouteError, Workspace
@@ -76,19 +78,102 @@ def fence_zones(
     )
 
 
+def item_legs(
+    items: Sequence[MissionItem],
+    *,
+    start: LatLon | None = None,
+    current: int = 0,
+    home_first: bool | None = None,
+) -> list[Leg]:
+    """The legs ``items`` fly, as :func:`uav_planner.track.legs` finds them.
+
+    Parameters
+    ----------
+    items
+        Mission items as the vehicle takes them: sequence numbers are list positions, and a
+        DO_JUMP's ``param1`` is its target's sequence number.
+    start, current
+        Where the vehicle is, ``(lat, lon)`` degrees, and the item it flies to from there: the
+        legs are then those still to fly (from ``start`` to the first positioned item from
+        ``current`` on, the legs after it, and the legs a jump from there flies again).
+    home_first
+        Whether ``items[0]`` is ArduPilot's home item (None: whether it looks like one,
+        :func:`~uav_planner.items.is_home_item`). Without one, home is the first positioned item.
+
+    Returns
+    -------
+    list of Leg
+        Their ``start``/``end``/``via`` are sequence numbers in ``items``.
+    """
+    if not items:
+        return []
+    if home_first is None:
+        home_first = bool(is_home_item(items[0]) and items[0].has_position)
+    offset = 1 if home_first else 0
+    home_item = items[0] if home_first else next((it for it in items if it.has_position), None)
+    if home_item is None or not home_item.has_position:
+        return []
+    entries = tuple(
+        Entry(replace(it, param1=it.param1 - offset) if it.command == Command.DO_JUMP else it)
+        for it in items[offset:]
+    )
+    home = (home_item.lat, home_item.lon)
+    found = legs(Mission("track", home, home, entries=entries))
+
+    def seq(i: int | None) -> int | None:
+        return None if i is None else i + offset
+
+    out = [
+        Leg(leg.kind, seq(leg.start), seq(leg.end), seq(leg.via), leg.a, leg.b)
+        for leg in found
+        if home_first or leg.start is not None or leg.a != leg.b  # home is that first item
+    ]
+    if start is None and current == 0:
+        return out
+    first = next((k for k in range(current, len(items)) if items[k].has_position), None)
+    if first is None:
+        rtl = next((leg for leg in out if leg.kind == "rtl"), None)
+        if rtl is None or start is None:
+            return [] if rtl is None else [rtl]
+        return [replace(rtl, start=None, a=(float(start[0]), float(start[1])))]
+    low = first
+    while True:  # a jump still to come may fly earlier legs again
+        again = [
+            leg.end
+            for leg in out
+            if leg.kind == "jump" and leg.via is not None and leg.via >= low and leg.end is not None
+        ]
+        lower = min([low, *again])
+        if lower == low:
+            break
+        low = lower
+    target = items[first]
+    ahead = []
+    if start is not None:
+        here = (float(start[0]), float(start[1]))
+        ahead.append(Leg("leg", None, first, None, here, (target.lat, target.lon)))
+    for leg in out:
+        if leg.kind == "jump":
+            if leg.via is not None and leg.via >= low:
+                ahead.append(leg)
+        elif leg.start is not None and leg.start >= low:
+            ahead.append(leg)
+    return ahead
+
+
 def route_track(
     items: Sequence[MissionItem], *, start: LatLon | None = None, current: int = 0
 ) -> NDArray[np.float64]:
-    """The horizontal track ``(N, 2)`` (lat, lon degrees) the items fly.
+    """The horizontal track ``(N, 2)`` (lat, lon degrees) of :func:`item_legs`, end to end.
 
-    ``start`` (where the vehicle is), then each positioned NAV item from index ``current`` on,
-    and back to the first positioned item of all (home) for RETURN_TO_LAUNCH.
+    Each leg's ends in turn (a leg that does not start where the last one ended adds its own
+    start): a line near which the zones that matter lie (fence fitting), not a flight log.
     """
-    positioned = [(it.lat, it.lon) for it in items if it.has_position]
-    track = [] if start is None else [(float(start[0]), float(start[1]))]
-    track += [(it.lat, it.lon) for it in items[current:] if it.has_position]
-    if track and positioned and any(it.command == Command.NAV_RETURN_TO_LAUNCH for it in items):
-        track.append(positioned[0])
+    track: list[LatLon] = []
+    for leg in item_legs(items, start=start, current=current):
+        if not track or track[-1] != leg.a:
+            track.append(leg.a)
+        track.append(leg.b)
     return np.array(track, dtype=np.float64).reshape(-1, 2)
 
 
@@ -102,6 +187,7 @@ def check_items(
     current: int = 0,
     consequence: str = "nothing was uploaded",
     near_items: bool = False,
+    home_first: bool | None = None,
 ) -> None:
     """Raise unless every leg ``items`` fly stays inside ``fence`` and out of ``zones``.
 
@@ -130,6 +216,8 @@ def check_items(
         Where the vehicle is, ``(lat, lon)`` degrees, and the item it flies to from there.
     consequence
         The end of the error's line (what did not happen).
+    home_first
+        Whether ``items[0]`` is ArduPilot's home item (:func:`item_legs`).
     near_items
         A user's mission (:func:`~uav_planner.planning.missions.route_mission`) may keep a
         waypoint within the clearance (outside every zone): then the clearance checked is the
@@ -143,15 +231,20 @@ def check_items(
         Naming the first leg that leaves the free space, or why the zones cannot hold the
         route (a point further than the check's frame converts); ``consequence`` ends it.
     """
-    track = route_track(items, start=start, current=current)
-    if not len(track) or not (fence or zones):
+    flown = item_legs(items, start=start, current=current, home_first=home_first)
+    if not flown or not (fence or zones):
         return
+    track = np.array([p for leg in flown for p in (leg.a, leg.b)], dtype=np.float64)
     inside, outside, inside_c, outside_c = fence_zones(fence)
     rings = [z for z in zones if not isinstance(z, GeoCircle)]
     circles = [z for z in zones if isinstance(z, GeoCircle)]
     # Home (where the take-off is) is the frame's origin, and, without a fence, bounds the area
     # with the goal and the zones as it did for the planner.
-    home = next(((it.lat, it.lon) for it in items if it.has_position), track[0])
+    home = (
+        flown[0].a
+        if start is None
+        else next(((it.lat, it.lon) for it in items if it.has_position), flown[0].a)
+    )
     geofence = Mission(
         name="check",
         home=(float(home[0]), float(home[1])),
@@ -178,26 +271,28 @@ def check_items(
             f"safety check failed: the items and zones lie up to {far / 1000:.0f} km apart, "
             f"more than the {FRAME_RANGE_M / 1000:g} km it checks; {consequence}"
         )
+    local = frame.to_local(track).reshape(-1, 2, 2)
     if inside or inside_c:  # a fence bounds the area: far zones cannot touch the track
-        geofence = _near_track(geofence, frame, frame.to_local(track), no_fly, centres)
+        geofence = _near_track(geofence, frame, local, no_fly, centres)
     try:
         ws = Workspace.from_mission(geofence)
         if near_items:
             ws = _within_items(ws, frame, items, geofence)
     except MissionError as e:
         raise PlanningError(f"safety check failed: {e}; {consequence}") from None
-    try:
-        ws.check_route(frame.to_local(track), consequence=consequence)
-    except RouteError as e:
-        home_leg = any(it.command == Command.NAV_RETURN_TO_LAUNCH for it in items)
-        if home_leg and e.leg == e.legs - 1:  # the return home, straight from the last item
-            raise RouteError(
-                f"{e} (this leg is the return to launch, flown straight home from the last "
-                "waypoint: end with another final action (--final-action land or loiter))",
-                e.leg,
-                e.legs,
-            ) from None
-        raise
+    for i, (leg, ab) in enumerate(zip(flown, local, strict=True)):
+        if not ws.path_violations(ab):
+            continue
+        what = {"rtl": " (the return to launch, flown straight home from the last waypoint: "
+                "end with another final action (--final-action land or loiter))",
+                "jump": f" (the jump of item {leg.via})"}.get(leg.kind, "")  # fmt: skip
+        raise RouteError(
+            f"safety check failed: leg {i} of {len(flown)} {ws.describe(ab[0])} → "
+            f"{ws.describe(ab[1])} leaves the free space (clearance {ws.clearance_m:g} m){what}; "
+            f"{consequence}",
+            i,
+            len(flown),
+        )
 
 
 NEAR_TRACK_SPARE_M = 1.0
@@ -219,7 +314,7 @@ def _near_track(
     track is the same with or without it). On a 4 km city of 4 000 zones this is the difference
     between building the check's workspace for every zone and for the few along the route.
     """
-    line = LineString(track) if len(track) > 1 else Point(track[0])
+    line = shapely.multilinestrings(list(track)) if len(track) else Point(0.0, 0.0)
     reach = geofence.clearance_m + NEAR_TRACK_SPARE_M
     keep_rings: list[Ring] = []
     if no_fly:

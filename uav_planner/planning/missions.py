@@ -28,8 +28,8 @@ from ..errors import MissionError, PlanningError
 from ..geometry.workspace import PLANNING_MARGIN_M, Workspace, default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs
-from ..vocabulary import Command, Frame
+from ..track import PX4_MOST_REPEATS, Leg, insert_entries, legs, new_indices
+from ..vocabulary import Autopilot, Command, Frame
 from .planners import Planner
 
 TOUCH_GAP_M = 0.01
@@ -279,11 +279,14 @@ def route_mission(
     before: dict[int, list[Entry]] = {}
     reports: list[LegReport] = []
     problems: list[str] = []
+    detours: list[tuple[int, list[Entry]]] = []
     for leg in legs(mission):
         report, inserted = router.route(leg, near)
         reports.append(report)
         if report.status == "impossible":
             problems.append(report.line())
+        elif inserted and leg.kind == "jump" and leg.via is not None:
+            detours.append((leg.via, inserted))
         elif inserted:
             at = len(mission.entries) if leg.end is None else leg.end
             if leg.kind == "rtl":
@@ -292,7 +295,12 @@ def route_mission(
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise PlanningError(f"{problems[0]}{more}; nothing was written")
-    routed = replace(mission, entries=insert_entries(mission.entries, before))
+    entries = insert_entries(mission.entries, before)
+    where = new_indices(len(mission.entries), before)
+    forever = -1.0 if mission.info.firmware_type != Autopilot.PX4 else float(PX4_MOST_REPEATS)
+    for via, waypoints in sorted(detours, key=lambda d: -d[0]):
+        entries = _jump_block(entries, where[via], waypoints, forever)
+    routed = replace(mission, entries=entries)
     router.final_check(routed, near)
     return MissionRoute(
         mission, routed, tuple(reports), tuple(warnings), clearance,
@@ -350,6 +358,27 @@ def _track(mission: Mission) -> NDArray[np.float64]:
         if leg.kind != "jump":
             out.append(leg.b)
     return np.asarray(out, dtype=np.float64)
+
+
+def _jump_block(
+    entries: tuple[Entry, ...], at: int, waypoints: list[Entry], forever: float
+) -> tuple[Entry, ...]:
+    """Reroute the DO_JUMP at ``at`` through ``waypoints``, leaving its last pass as it was.
+
+    Just after the jump come: a DO_JUMP that repeats forever to the item after this block (what
+    the vehicle reaches once the user's jump has run its repeats, as before), the detour's
+    waypoints, and a DO_JUMP that repeats forever to the user's jump's own target. The user's
+    jump then lands on the first waypoint of the detour: every pass it makes flies the detour,
+    and the pass after it flies on as it did.
+    """
+    jump = entries[at]
+    target = int(jump.item.param1)
+    skip = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(at + 1), param2=forever))
+    back = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(target), param2=forever))
+    out = list(insert_entries(entries, {at + 1: [skip, *waypoints, back]}))
+    user = out[at]
+    out[at] = replace(user, item=replace(user.item, param1=float(at + 2)))
+    return tuple(out)
 
 
 def _positions(mission: Mission) -> NDArray[np.float64]:
@@ -507,11 +536,12 @@ class _Router:
         if self.leg_free(a, b, discs):
             return LegReport(leg.kind, start, end, "kept", length, length), []
         blocked = self._blocker(a, b)
-        if leg.kind == "jump":
+        if leg.kind == "jump" and (leg.via is None or leg.via + 1 >= len(mission.entries)):
             return LegReport(
                 leg.kind, start, end, "impossible", length, math.nan,
-                reason=f"the jump of {_label(mission, leg.via)} crosses {blocked}, and waypoints "
-                "inserted for it would be flown on every pass; move the items it joins",
+                reason=f"the jump of {_label(mission, leg.via)} crosses {blocked}, and as the last "
+                "item it leaves no room for a detour the last pass would skip; add an item "
+                "after it",
             ), []  # fmt: skip
         pa = self._escape(a) if k_start in near else a
         pb = self._escape(b) if k_end in near else b

@@ -1,0 +1,185 @@
+"""Real users' missions as a test bed: zones laid across their legs, and what must hold after.
+
+Used by ``benchmarks/real_corpus.py`` (the figures) and ``tests/test_real_missions.py`` (the
+assertions) alike, so that both measure one thing:
+
+- :func:`zones_across` adds square no-fly zones across a mission's longest legs, each clear of
+  every position of the mission, so that a plan must reroute those legs;
+- :func:`lost_items` lists what of the user's item list is not in the routed one, in order and
+  unchanged (the documented changes aside: inserted waypoints, renumbered jumps);
+- :func:`closest_approach` measures, independently of the planner's workspace and of the item
+  check, how close any leg the routed items fly comes to a zone (a circle's edge included).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from shapely.geometry import LineString, Point, Polygon
+
+from ..geometry.frames import LocalFrame
+from ..mission import Entry, GeoCircle, Mission, Ring
+from ..track import jump_target, legs
+from ..vocabulary import Command
+
+MIN_LEG_M = 40.0
+"""Legs shorter than this get no zone across them, metres."""
+INSERTED_COMMANDS = frozenset({Command.NAV_WAYPOINT, Command.DO_JUMP})
+"""What a route may insert: waypoints, and the DO_JUMPs of a jump's detour."""
+MAX_SIDE_M = 120.0
+"""The largest zone side, metres."""
+
+
+def zones_across(mission: Mission, count: int = 2, *, spare_m: float = 2.0) -> Mission:
+    """``mission`` with up to ``count`` square no-fly zones across its longest legs.
+
+    Each square is centred on a leg's midpoint, its side a third of the leg (at most
+    :data:`MAX_SIDE_M`), and shrunk until every position of the mission (home, each positioned
+    item) lies at least ``clearance + spare_m`` metres from it, so that the mission stays
+    valid. Legs shorter than :data:`MIN_LEG_M`, and zones that would shrink below a quarter of
+    their side, are skipped.
+    """
+    frame = LocalFrame(*mission.frame_origin)
+    points = [mission.home] + [
+        (e.item.lat, e.item.lon) for e in mission.entries if e.item.has_position
+    ]
+    xy = frame.to_local(np.asarray(points, dtype=np.float64))
+    keep = mission.clearance_m + spare_m
+    plain = [leg for leg in legs(mission) if leg.kind == "leg"]
+    ranked = sorted(
+        plain,
+        key=lambda leg: -float(np.hypot(*np.subtract(*frame.to_local(np.asarray([leg.b, leg.a]))))),
+    )
+    zones: list[Ring] = []
+    placed: list[Polygon] = []
+    for leg in ranked:
+        if len(zones) >= count:
+            break
+        a, b = frame.to_local(np.asarray([leg.a, leg.b], dtype=np.float64))
+        length = float(np.hypot(*(b - a)))
+        if length < MIN_LEG_M:
+            continue
+        mid = (a + b) / 2
+        side = min(length / 3, MAX_SIDE_M)
+        square = None
+        for half in np.linspace(side / 2, side / 8, 8):
+            box = Polygon(
+                [mid + (sx * half, sy * half) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+            )
+            gap = min(
+                box.exterior.distance(Point(p)) if not box.covers(Point(p)) else -1.0 for p in xy
+            )
+            if gap >= keep and not any(box.distance(z) < keep for z in placed):
+                square = box
+                break
+        if square is None:
+            continue
+        placed.append(square)
+        ring = frame.to_geo(np.asarray(square.exterior.coords[:-1]))
+        zones.append(tuple((float(la), float(lo)) for la, lo in ring))
+    return replace(mission, no_fly=mission.no_fly + tuple(zones))
+
+
+def lost_items(before: Mission, after: Mission) -> list[str]:
+    """What of ``before``'s items ``after`` does not hold, in order and unchanged; ``[]`` if all.
+
+    Every entry of ``before`` must appear in ``after`` in the same order with the same item
+    (command, frame, position, altitude, the four params, autocontinue); a DO_JUMP may change
+    its target number only if it still lands on the same item, or on a detour that ends there.
+    Every other entry of ``after`` must be an inserted NAV_WAYPOINT or DO_JUMP (a jump's
+    detour, :func:`~uav_planner.planning.missions.route_mission`).
+    """
+    problems: list[str] = []
+    k = 0
+    placed: dict[int, int] = {}
+    for i, entry in enumerate(after.entries):
+        if k < len(before.entries) and _same_entry(before.entries[k], entry):
+            placed[k] = i
+            k += 1
+        elif entry.item.command not in INSERTED_COMMANDS or entry.label:
+            problems.append(f"output entry {i} ({entry.label or 'unlabelled'}) is no input item")
+    if k < len(before.entries):
+        problems.append(f"input item {before.entries[k].label or k} is missing from the output")
+        return problems
+    for k, entry in enumerate(before.entries):
+        target = jump_target(entry, len(before.entries))
+        if target is None:
+            continue
+        moved = jump_target(after.entries[placed[k]], len(after.entries))
+        if moved is not None and moved != placed[target]:  # a detour: it must end in a jump there
+            ends = next(
+                (e for e in after.entries[moved:] if e.item.command == Command.DO_JUMP), None
+            )
+            moved = None if ends is None else jump_target(ends, len(after.entries))
+        if moved != placed[target]:
+            problems.append(f"the DO_JUMP {entry.label or k} no longer lands on its item")
+    return problems
+
+
+def _same_entry(a: Entry, b: Entry) -> bool:
+    ia, ib = a.item, b.item
+    if ia.command == Command.DO_JUMP and ib.command == Command.DO_JUMP:
+        ia = replace(ia, param1=0.0)
+        ib = replace(ib, param1=0.0)
+    fa = (
+        ia.command,
+        ia.frame,
+        ia.x,
+        ia.y,
+        ia.z,
+        ia.param1,
+        ia.param2,
+        ia.param3,
+        ia.param4,
+        ia.autocontinue,
+    )
+    fb = (
+        ib.command,
+        ib.frame,
+        ib.x,
+        ib.y,
+        ib.z,
+        ib.param1,
+        ib.param2,
+        ib.param3,
+        ib.param4,
+        ib.autocontinue,
+    )
+    return all(u == v or (u != u and v != v) for u, v in zip(fa, fb, strict=True))
+
+
+def closest_approach(mission: Mission) -> float:
+    """The least distance of any leg ``mission``'s items fly to any of its no-fly zones, metres.
+
+    Measured in a local frame at the zones' and legs' mean position (not the planner's), on the
+    items' 1e-7° positions; ``inf`` without zones. A leg inside a zone gives a negative value
+    (minus how deep it goes, at least ``-0``).
+    """
+    pieces = [(leg.a, leg.b) for leg in legs(mission)]
+    if not pieces or not (mission.no_fly or mission.no_fly_circles):
+        return math.inf
+    pts = np.asarray([p for ab in pieces for p in ab], dtype=np.float64)
+    centre = pts.mean(axis=0)
+    frame = LocalFrame(float(centre[0]), float(centre[1]), 0.0)
+    lines = [
+        LineString(frame.to_local(np.asarray(ab, dtype=np.float64)))
+        if ab[0] != ab[1]
+        else Point(frame.point_to_local(ab[0]))
+        for ab in pieces
+    ]
+    best = math.inf
+    for ring in mission.no_fly:
+        poly = Polygon(frame.to_local(np.asarray(ring, dtype=np.float64)))
+        for line in lines:
+            d = poly.distance(line)
+            best = min(best, -0.0 if d == 0 and poly.intersects(line) else d)
+    for circle in mission.no_fly_circles:
+        best = min(best, _circle_gap(frame, circle, lines))
+    return best
+
+
+def _circle_gap(frame: LocalFrame, circle: GeoCircle, lines: list[LineString | Point]) -> float:
+    centre = Point(frame.point_to_local(circle.center))
+    return min(centre.distance(line) - circle.radius_m for line in lines)
