@@ -4,7 +4,7 @@
                                     [--cli-blocks 64] [--cli-runs 3] [--root DIR ...]
 
 For each scale-set city of ``--blocks`` blocks per side (64: the 3.84 km city), the free space's
-vertex count and the medians over ``--runs`` of :func:`~uav_planner.planning.shortest.build_mesh`
+vertex count and the medians over ``--runs`` of :func:`~uav_planner.geometry.navmesh.build_mesh`
 on the planners' free space (wall and CPU seconds), with the time per 1000 vertices, so that its
 growth shows; ``--shapely`` adds shapely's constrained Delaunay triangulation alone, as before.
 Then ``python -m uav_planner plan CITY.json --planner shortest --out TMP/x.plan`` on the city of
@@ -32,8 +32,8 @@ from child_time import timed_run
 
 from uav_planner.bench.scale import BLOCK_PITCH_M, scale_set
 from uav_planner.bench.scale import city as make_city
+from uav_planner.geometry.navmesh import build_mesh
 from uav_planner.geometry.workspace import Workspace
-from uav_planner.planning.shortest import build_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -14,18 +14,13 @@ from shapely.geometry.polygon import orient
 
 from uav_planner.bench import scale
 from uav_planner.cli import main
+from uav_planner.geometry.navmesh import NavMesh, _triangulate, build_mesh
 from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.io import load_mission
 from uav_planner.planning.optimal import shortest_path as visibility_optimum
 from uav_planner.planning.planners import Planner
 from uav_planner.planning.search import Status
-from uav_planner.planning.shortest import (
-    NavMesh,
-    _triangulate,
-    build_mesh,
-    navigation_mesh,
-    shortest_path,
-)
+from uav_planner.planning.shortest import navigation_mesh, shortest_path
 from uav_planner.planning.smoothing import SmoothingOptions
 
 BENCH = sorted((Path(__file__).resolve().parents[1] / "missions" / "bench").glob("*.json"))

@@ -63,6 +63,11 @@ class EdgeGrid(NamedTuple):
 
 
 @njit(cache=True, inline="always")
+def _dist(ax: float, ay: float, bx: float, by: float) -> float:
+    return math.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
+
+
+@njit(cache=True, inline="always")
 def _orient(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 

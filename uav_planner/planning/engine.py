@@ -31,7 +31,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ..errors import OptionsError
-from ..geometry.kernels import EdgeGrid, segment_free
+from ..geometry.kernels import EdgeGrid, _dist, segment_free
 from ..geometry.workspace import Query, Workspace
 from .samplers import Sampler
 from .search import EngineOptions, Observer, SearchResult, Status, Termination, Tree
@@ -39,11 +39,6 @@ from .search import EngineOptions, Observer, SearchResult, Status, Termination, 
 _EPS = 1e-9
 _IMPROVED = 1
 _LOG_FULL = 2
-
-
-@njit(cache=True, inline="always")
-def _dist(ax: float, ay: float, bx: float, by: float) -> float:
-    return math.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
 
 
 @njit(cache=True)
