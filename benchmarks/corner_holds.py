@@ -9,7 +9,7 @@ seed, and prints:
 
 - holds: the held interior waypoints over all interior waypoints, in %;
 - breaches: routes whose legs, or whose modelled cut track
-  (:func:`~uav_planner.planning.smoothing.flown_path` with the holds), leave the free space;
+  (:func:`~uav_planner.planning.waypoints.flown_path` with the holds), leave the free space;
 - length: the smoothed route over the taut route (the raw path shortcut and pulled taut), median
   and worst;
 - short legs: consecutive waypoints closer than the acceptance radius.
@@ -34,7 +34,9 @@ from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
 from uav_planner.planning.metrics import path_length
 from uav_planner.planning.planners import Planner, PlannerOptions
-from uav_planner.planning.smoothing import SmoothingOptions, flown_path, shortcut, tauten
+from uav_planner.planning.smoothing import SmoothingOptions
+from uav_planner.planning.taut import shortcut, tauten
+from uav_planner.planning.waypoints import flown_path
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = sorted((ROOT / "missions").glob("*.plan")) + sorted(

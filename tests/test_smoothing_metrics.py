@@ -21,16 +21,9 @@ from uav_planner.planning.optimal import shortest_path
 from uav_planner.planning.planners import Planner
 from uav_planner.planning.samplers import UniformSampler
 from uav_planner.planning.search import Termination, Tree
-from uav_planner.planning.smoothing import (
-    SmoothingOptions,
-    corner_stops,
-    densify,
-    flown_path,
-    merge_short_legs,
-    shortcut,
-    smooth,
-    tauten,
-)
+from uav_planner.planning.smoothing import SmoothingOptions, densify, smooth
+from uav_planner.planning.taut import shortcut, tauten
+from uav_planner.planning.waypoints import corner_stops, flown_path, merge_short_legs
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = sorted((ROOT / "missions" / "bench").glob("*.json"))

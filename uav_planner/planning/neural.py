@@ -40,7 +40,8 @@ from ..geometry.raster import Raster, mean_free_width, obstacle_mask, partly_fre
 from ..geometry.workspace import Query, Workspace
 from .recipes import PlanContext, Recipe, register
 from .samplers import Ellipse, FreeSpace, PixelWeights, Reserve, Samples, Source, draw_points
-from .smoothing import densify, tauten
+from .smoothing import densify
+from .taut import tauten
 
 _LEVELS = 4096
 """Quantisation levels of the focal sum (pixels are ordered by level)."""
@@ -292,7 +293,7 @@ CORRIDOR_CELLS = 4.0
 city's coarse route)."""
 
 SEED_PASSES = 2
-"""Passes of :func:`~.smoothing.tauten` on the seed path (on a 3.8 km city 1.0025 × the length
+"""Passes of :func:`~.taut.tauten` on the seed path (on a 3.8 km city 1.0025 × the length
 after 200 passes, in an eighth of the time; the smoothing after the search pulls it taut)."""
 
 SEED_CELLS = 4.5

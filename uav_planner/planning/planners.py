@@ -33,7 +33,8 @@ from .metrics import PathMetrics, score
 from .recipes import RECIPES, ConstantHeatmap, HeatmapPredictor, PlanContext, Recipe, register
 from .samplers import InformedSampler, UniformSampler
 from .search import EngineOptions, Observer, SearchResult, Status, Termination, no_search
-from .smoothing import SmoothingOptions, corner_stops, smooth
+from .smoothing import SmoothingOptions, smooth
+from .waypoints import corner_stops
 
 STEP_CELLS = 10.0
 """Most default step in U-Net grid cells (the paper's 10 on 224 × 224 maps: 10 m on a 224 m map)."""

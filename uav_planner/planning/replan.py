@@ -52,7 +52,7 @@ from ..mission import (
     Ring,
 )
 from .planners import Planner, PlanResult
-from .smoothing import corner_stops
+from .waypoints import corner_stops
 
 FENCE_EDGE = -1
 """The id :class:`ExitLeg` gives the fence's edge when it is what the vehicle is too close to."""
