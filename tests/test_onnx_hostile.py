@@ -18,7 +18,7 @@ from onnx import TensorProto, helper, numpy_helper
 
 from uav_planner.cli import main
 from uav_planner.errors import ModelError
-from uav_planner.heatmap import onnx_graph
+from uav_planner.heatmap import onnx_graph, onnx_limits
 from uav_planner.heatmap.infer import HeatmapModel
 from uav_planner.heatmap.registry import Weights
 
@@ -175,7 +175,7 @@ def _hostile(tmp_path: Path) -> dict[str, tuple[Path, str]]:
 
 def test_the_shipped_models_pass_the_graph_check() -> None:
     _, cost = onnx_graph.read_model(Weights.DEFAULT.onnx_path)
-    assert cost.nodes == 89 and cost.conv_macs < onnx_graph.MAX_CONV_MACS // 100
+    assert cost.nodes == 89 and cost.conv_macs < onnx_limits.MAX_CONV_MACS // 100
     assert cost.constant_bytes == 5_783_844
 
 

@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 
 from ..errors import ModelError
 from ..io.checks import file_name, printable
-from .onnx_graph import OUTPUT_SHAPE, GraphCost, read_model
+from .onnx_graph import GraphCost, read_model
+from .onnx_limits import OUTPUT_SHAPE
 from .registry import check_file
 
 
