@@ -1,0 +1,193 @@
+"""The simulated vehicle's kinematic flight: legs from the stored mission, flown at a set speed.
+
+The vehicle flies straight at each positional item at :attr:`~.vehicle.SimConfig.speed_m_s`
+(climbing at :attr:`~.vehicle.SimConfig.climb_m_s`), turns for the next WAYPOINT within its
+acceptance radius as a real autopilot does, and reports its position and mission state. A mixin
+of :class:`~.vehicle.SimVehicle`, whose loop calls :meth:`KinematicFlight._fly`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..geometry.frames import LocalFrame
+from ..mavlink.wire import mavlink
+from ..mission import Flavour, MissionItem, deg_e7
+from ..vocabulary import Command, Frame, MissionType
+
+if TYPE_CHECKING:
+    from .vehicle import SimConfig
+
+_AMSL_FRAMES = frozenset({Frame.GLOBAL, Frame.GLOBAL_INT})
+
+
+@dataclass
+class _Leg:
+    seq: int
+    target: np.ndarray | None  # (x, y, z) local metres, z above home; None: reached at once
+    then_land: bool = False
+    hold: bool = False  # stay at the target when reached (loiter, land)
+
+
+class KinematicFlight:
+    """Flight and telemetry of :class:`~.vehicle.SimVehicle`: a mixin; the vehicle has the state."""
+
+    config: SimConfig
+    armed: bool
+    _link: Any
+    _frame: LocalFrame
+    _stored: dict[int, list[MissionItem]]
+    _current: int
+    _legs: list[_Leg]
+    _flying: bool
+    _complete: bool
+    _pos: np.ndarray
+    _t0: float
+    _last_step: float
+
+    @property
+    def position(self) -> tuple[float, float, float]:
+        """Current ``(lat, lon, altitude above home)``: degrees, degrees, metres."""
+        lat, lon = self._frame.to_geo(self._pos[:2])
+        return float(lat), float(lon), float(self._pos[2])
+
+    @property
+    def _mission(self) -> list[MissionItem]:
+        """The stored mission items (what the vehicle flies)."""
+        return self._stored[MissionType.MISSION]
+
+    def _target(self, item: MissionItem, here: np.ndarray) -> np.ndarray:
+        z = item.z - self.config.home[2] if item.frame in _AMSL_FRAMES else item.z
+        if item.x == 0 and item.y == 0:
+            return np.array([here[0], here[1], z])
+        x, y = self._frame.to_local(np.array([item.lat, item.lon]))
+        return np.array([float(x), float(y), z])
+
+    def _plan_legs(self) -> None:
+        self._complete = False
+        legs: list[_Leg] = []
+        here = self._pos.copy()
+        for seq in range(self._current, len(self._mission)):
+            item = self._mission[seq]
+            cmd = item.command
+            if cmd == Command.NAV_TAKEOFF:
+                target = np.array([here[0], here[1], self._target(item, here)[2]])
+            elif cmd in (Command.NAV_WAYPOINT, Command.NAV_LOITER_UNLIM):
+                target = self._target(item, here)
+            elif cmd == Command.NAV_LAND:
+                t = self._target(item, here)
+                target = np.array([t[0], t[1], here[2]])
+            elif cmd == Command.NAV_RETURN_TO_LAUNCH:
+                target = np.array([0.0, 0.0, here[2]])
+            else:
+                legs.append(_Leg(seq, None))
+                continue
+            land = cmd in (Command.NAV_LAND, Command.NAV_RETURN_TO_LAUNCH)
+            hold = land or cmd == Command.NAV_LOITER_UNLIM
+            legs.append(_Leg(seq, target, then_land=land, hold=hold))
+            here = target
+            if hold:
+                break
+        self._legs = legs
+
+    def _hold(self, *, home: bool) -> None:
+        """Leave the mission: hold here (loiter), or fly home at this altitude and land (RTL)."""
+        target = np.array([0.0, 0.0, self._pos[2]]) if home else self._pos.copy()
+        self._legs = [_Leg(self._current, target, then_land=home, hold=True)]
+
+    def _fly(self, now: float) -> None:
+        cfg = self.config
+        budget = (now - self._last_step) * cfg.time_scale  # simulated seconds to spend
+        while budget > 0 and self._legs:
+            leg = self._legs[0]
+            self._current = leg.seq
+            if leg.target is None:
+                self._reached(leg)
+                continue
+            delta = leg.target - self._pos
+            horizontal = float(np.hypot(delta[0], delta[1]))
+            radius = self._turn_radius(leg, float(delta[2]))
+            if radius > 0 and horizontal <= radius:  # within the acceptance radius: move on
+                self._reached(leg)
+                continue
+            if radius > 0:  # fly only to the edge of the acceptance radius
+                delta = delta * (1.0 - radius / horizontal)
+                horizontal -= radius
+            need = max(horizontal / cfg.speed_m_s, abs(delta[2]) / cfg.climb_m_s)
+            if need <= budget:
+                self._pos = self._pos + delta if radius > 0 else leg.target.copy()
+                budget -= need
+                if leg.then_land:
+                    leg.target = np.array([self._pos[0], self._pos[1], 0.0])
+                    leg.then_land = False
+                    continue
+                self._reached(leg)
+            else:
+                self._pos = self._pos + delta * (budget / need)
+                budget = 0.0
+        if not self._legs:
+            self._flying = False
+            self._complete = True
+            if self._pos[2] <= 0.0:
+                self.armed = False
+
+    def _turn_radius(self, leg: _Leg, vertical: float) -> float:
+        """How near a leg's WAYPOINT counts as reached (its acceptance radius), metres; else 0.
+
+        Only a level WAYPOINT with a positional leg after it has one: the vehicle then turns for
+        the next item there, cutting the corner as a real autopilot does.
+        """
+        if leg.seq >= len(self._mission):  # flown out after the list was cut (ArduPilot)
+            return 0.0
+        item = self._mission[leg.seq]
+        if item.command != Command.NAV_WAYPOINT or leg.hold or abs(vertical) > 0.5:
+            return 0.0
+        if item.param1 > 0:  # a hold time: the vehicle flies to the waypoint itself
+            return 0.0
+        if not any(other.target is not None for other in self._legs[1:]):
+            return 0.0
+        if self.config.flavour is Flavour.PX4 and item.param2 > 0:
+            return float(item.param2)
+        return self.config.acceptance_radius_m
+
+    def _reached(self, leg: _Leg) -> None:
+        # Send the position at the waypoint itself, so that the streamed track has the corners.
+        self._send_position()
+        self._link.mav.mission_item_reached_send(leg.seq)
+        self._legs.pop(0)
+        if leg.hold:
+            self._legs.clear()
+        elif self._legs:
+            self._current = self._legs[0].seq
+        self._send_current()
+
+    def _send_position(self) -> None:
+        lat, lon, rel = self.position
+        amsl = self.config.home[2] + rel
+        self._link.mav.global_position_int_send(
+            int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF,
+            deg_e7(lat),
+            deg_e7(lon),
+            round(amsl * 1000),
+            round(rel * 1000),
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def _send_current(self) -> None:
+        n = len(self._mission)
+        if n == 0:
+            state = mavlink.MISSION_STATE_NO_MISSION
+        elif self._flying:
+            state = mavlink.MISSION_STATE_ACTIVE
+        elif self._complete:
+            state = mavlink.MISSION_STATE_COMPLETE
+        else:
+            state = mavlink.MISSION_STATE_NOT_STARTED
+        self._link.mav.mission_current_send(self._current, n, state, int(self._flying))
