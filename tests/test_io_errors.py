@@ -153,12 +153,6 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         ("mission.plannedHomePosition", "missing"),
     ),
     (
-        "missing_goal",
-        "x.plan",
-        _edit(_plan, lambda d: _set(d, ("mission", "items"), [])),
-        ("mission.items", "no goal"),
-    ),
-    (
         "geojson_missing_start",
         "x.geojson",
         _edit(_geojson, lambda d: d["features"].pop(2)),
@@ -357,7 +351,8 @@ def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
 def test_the_valid_bases_are_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # The bad files above are these bases with one thing broken, so the bases must read as the
     # mission they describe, and validate cleanly.
-    for name, make, clearance_m in (("ok.plan", _plan, 0.0), ("ok.geojson", _geojson, 5.0)):
+    # A plan without the uavPlanner key gets the stated default clearance (5 m), never 0 m.
+    for name, make, clearance_m in (("ok.plan", _plan, 5.0), ("ok.geojson", _geojson, 5.0)):
         path = tmp_path / name
         path.write_text(json.dumps(make()))
         m = load_mission(path)

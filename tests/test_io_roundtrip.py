@@ -25,7 +25,15 @@ from uav_planner.io import (
 )
 from uav_planner.io.export import OUTPUT_SUFFIXES, write_mission
 from uav_planner.items import fence_items, rally_items, route_items
-from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission, MissionItem, Ring
+from uav_planner.mission import (
+    DEFAULT_CLEARANCE_M,
+    FinalAction,
+    Flavour,
+    GeoCircle,
+    Mission,
+    MissionItem,
+    Ring,
+)
 from uav_planner.planning.planners import Planner
 from uav_planner.vocabulary import Command, Frame, MissionType
 
@@ -186,7 +194,8 @@ def test_plan_without_extension_key_reads_goal_and_altitude_from_items(tmp_path:
     back = load_mission(out)
     assert math.dist(back.goal, mission.goal) < TOL_DEG  # the LAND item
     assert back.altitude_m == mission.altitude_m  # the last item above 0 m
-    assert back.clearance_m == 0.0
+    # Without the key the file gives no clearance: the stated default, never 0 m.
+    assert (back.clearance_m, back.clearance_source) == (DEFAULT_CLEARANCE_M, "default")
 
 
 def test_ardupilot_plan_leaves_home_to_planned_home_position(tmp_path: Path) -> None:
@@ -246,19 +255,22 @@ def test_plan_reader_refuses_to_upload_a_route_through_a_zone(tmp_path: Path) ->
     # Drop the detour: the takeoff now goes straight for the goal.
     doc["mission"]["items"] = [doc["mission"]["items"][0], *doc["mission"]["items"][4:]]
     out.write_text(json.dumps(doc))
-    with pytest.raises(MissionFileError, match=r"mission.items\[1\]: the leg from item 0"):
+    with pytest.raises(MissionFileError, match=r"mission.items\[1\]: the leg from mission.items\[0\]"):
         read_plan_items(out)
 
 
-def test_complex_items_are_refused_naming_the_item(tmp_path: Path) -> None:
+def test_complex_items_without_their_items_are_refused_naming_the_kind(tmp_path: Path) -> None:
     mission = _site()
     out = tmp_path / "site.plan"
     write_plan(out, mission, route_items(_route(mission), mission))
     doc = json.loads(out.read_text())
-    doc["mission"]["items"].insert(1, {"type": "ComplexItem", "complexItemType": "survey"})
+    scan = {"type": "ComplexItem", "complexItemType": "StructureScan", "version": 3}
+    doc["mission"]["items"].insert(1, scan)
     out.write_text(json.dumps(doc))
     with pytest.raises(
-        MissionFileError, match=r"site.plan: mission.items\[1\]: .*survey.*in QGroundControl"
+        MissionFileError,
+        match=r"site.plan: mission.items\[1\]: a structure scan \(StructureScan\): "
+        r"QGroundControl generates its items",
     ):
         read_plan_items(out)
     with pytest.raises(MissionFileError, match=r"mission.items\[1\]"):

@@ -9,9 +9,9 @@ ignore keys they do not know)::
     "uavPlanner": {"version": 1, "name": str, "goal": [lat, lon], "altitude_m": m, "clearance_m": m}
 
 so that a file this package wrote reads back as the same mission (exact goal, altitude and
-clearance). ``ComplexItem`` entries (surveys, corridor scans) are refused: the file names the item
-and says to convert it to waypoints in QGroundControl, so that no part of a mission is silently
-left out of an upload.
+clearance). Every mission item is kept, in order, as an :class:`~uav_planner.mission.Entry`
+(:mod:`.qgc_items` reads every item form QGroundControl loads, and the items of its surveys and
+corridor scans); a file QGroundControl would refuse is refused with one line.
 
 The writer follows QGroundControl's format (``fileType`` Plan, version 1; mission version 2 of
 ``SimpleItem`` entries; geoFence version 2 with polygon version 1; rallyPoints version 2), which is
@@ -35,38 +35,24 @@ from ..geometry.workspace import RouteError, Workspace
 from ..items import fence_items, home_item, rally_items
 from ..mission import (
     DEFAULT_ALTITUDE_M,
+    DEFAULT_CLEARANCE_M,
     DEFAULT_FLAVOUR,
+    Entry,
     Flavour,
     GeoCircle,
     LatLon,
     Mission,
+    MissionInfo,
     MissionItem,
     Ring,
-    deg_e7,
 )
 from ..vocabulary import Command, Frame, MissionType
 from . import checks
 from .atomic import write_text
+from .qgc_items import PlanItems, read_items, simple_item, write_items
 
 EXTENSION_KEY = "uavPlanner"
 """Top-level key of the uav-planner additions in a ``.plan`` file."""
-
-_FILE_FRAME: dict[int, int] = {
-    Frame.GLOBAL_INT: Frame.GLOBAL,
-    Frame.GLOBAL_RELATIVE_ALT_INT: Frame.GLOBAL_RELATIVE_ALT,
-    Frame.GLOBAL_TERRAIN_ALT_INT: Frame.GLOBAL_TERRAIN_ALT,
-}
-"""MISSION_ITEM_INT frame → the frame QGroundControl writes in a ``.plan``."""
-
-_ITEM_FRAME: dict[int, int] = {v: k for k, v in _FILE_FRAME.items()}
-"""``.plan`` frame → the MISSION_ITEM_INT frame it is uploaded with."""
-
-_ALTITUDE_MODE: dict[int, int] = {
-    Frame.GLOBAL: 2,  # Absolute
-    Frame.GLOBAL_RELATIVE_ALT: 1,  # Relative
-    Frame.GLOBAL_TERRAIN_ALT: 4,  # TerrainFrame
-}
-"""``.plan`` frame → QGroundControl's ``AltitudeMode`` for items with a position."""
 
 _MAV_TYPE_QUADROTOR = 2
 
@@ -77,7 +63,7 @@ def is_plan(doc: Any) -> bool:
 
 
 def parse_plan(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None) -> Mission:
-    """Turn a parsed ``.plan`` into a :class:`Mission`.
+    """Turn a parsed ``.plan`` into a :class:`Mission` that holds every item of the file.
 
     Parameters
     ----------
@@ -86,38 +72,66 @@ def parse_plan(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None) -
     doc
         The parsed JSON; :func:`is_plan` is true for it.
     goal
-        ``(lat, lon)`` degrees overriding the file's goal (then the file needs none).
+        ``(lat, lon)`` degrees overriding the file's goal.
 
     Returns
     -------
     Mission
-        Origin at home (``(home lat, home lon, 0)``). The goal is ``goal``, else
-        ``uavPlanner.goal``, else the last mission item with a position. The altitude is
-        ``uavPlanner.altitude_m``, else that of the last item with a position above 0 m
-        (relative to home), else 30 m. The clearance is ``uavPlanner.clearance_m``, else 0.
+        Origin at home (``(home lat, home lon, 0)``). :attr:`~Mission.entries` holds every
+        mission item in file order (those of surveys and corridor scans in their group), DO_JUMP
+        targets as entry indices; :attr:`~Mission.info` the firmware and vehicle type, speeds
+        and the document (``json.dumps(doc)``, so that :func:`write_plan_mission` keeps every
+        other key). The goal is ``goal``, else ``uavPlanner.goal``, else the last item with a
+        position, else home. The altitude is ``uavPlanner.altitude_m``, else that of the last
+        item with a position above 0 m (relative to home), else 30 m. The clearance is
+        ``uavPlanner.clearance_m`` (source ``"file"``), else
+        :data:`~uav_planner.mission.DEFAULT_CLEARANCE_M` (source ``"default"``).
 
     Raises
     ------
     MissionFileError
-        A field is missing or malformed; the message names it.
+        A field is missing or malformed, or QGroundControl would not load the file; the message
+        names it.
     """
     base, ext, items = _read(path, doc)
-    positioned = [(i, it) for i, it in items if it.has_position]
+    positioned = [e.item for e in items.entries if e.item.has_position]
     if goal is None:
         goal = ext.get("goal")
     if goal is None:
-        if not positioned:
-            raise MissionFileError(
-                path,
-                "mission.items",
-                "no mission item with a position, so there is no goal",
-                "add a waypoint at the goal or give --goal LAT,LON",
-            )
-        goal = (positioned[-1][1].lat, positioned[-1][1].lon)
+        goal = (positioned[-1].lat, positioned[-1].lon) if positioned else base.home
     altitude = ext.get("altitude_m")
     if altitude is None:
         altitude = _altitude(positioned, base.home_amsl_m)
-    return replace(base, goal=goal, altitude_m=altitude)
+    section = doc["mission"]
+    info = replace(
+        base.info,
+        firmware_type=_optional_int(path, "mission.firmwareType", section.get("firmwareType")),
+        vehicle_type=_optional_int(path, "mission.vehicleType", section.get("vehicleType")),
+        cruise_speed_m_s=_optional_speed(path, "mission.cruiseSpeed", section.get("cruiseSpeed")),
+        hover_speed_m_s=_optional_speed(path, "mission.hoverSpeed", section.get("hoverSpeed")),
+        doc=json.dumps(doc),
+    )
+    from_file = "clearance_m" in ext
+    return replace(
+        base,
+        goal=goal,
+        altitude_m=altitude,
+        clearance_m=ext["clearance_m"] if from_file else DEFAULT_CLEARANCE_M,
+        clearance_source="file" if from_file else "default",
+        entries=items.entries,
+        complex_items=items.complex_items,
+        info=info,
+    )
+
+
+def _optional_int(path: Path, where: str, value: Any) -> int | None:
+    if value is None:
+        return None
+    return checks.integer(path, where, value, range(256), "MAV_AUTOPILOT/MAV_TYPE id (0-255)")
+
+
+def _optional_speed(path: Path, where: str, value: Any) -> float | None:
+    return None if value is None else checks.non_negative(path, where, value)
 
 
 def read_plan_items(
@@ -128,7 +142,8 @@ def read_plan_items(
     Each leg between consecutive mission items with a position is checked, exactly, against the
     file's geofence and no-fly zones (with ``uavPlanner.clearance_m`` when the file has it, else
     none) before anything is returned. A route written by this package starts with a TAKEOFF at
-    home, so every leg it flies is covered.
+    home, so every leg it flies is covered. The items of surveys and corridor scans are sent in
+    their place; a DO_JUMP's ``param1`` is its target's sequence number on the wire.
 
     Parameters
     ----------
@@ -151,22 +166,25 @@ def read_plan_items(
     ------
     MissionFileError
         The file is not a valid ``.plan``, its geofence and no-fly zones make no workspace, or
-        (``check_mission``) a leg of its route leaves the free space.
+        (``check_mission``) a leg of its route leaves the free space, or an item's altitude is
+        left to QGroundControl to compute from terrain data (``AltitudeMode`` 3 without one).
     """
     path = Path(path)
     doc = checks.read_json(path)
     if not is_plan(doc):
         raise not_a_plan(path, doc)
-    geometry, _, items = _read(path, doc)
+    geometry, ext, items = _read(path, doc)
+    geometry = replace(geometry, clearance_m=ext.get("clearance_m", 0.0))
     checks.span(path, geometry)
     if check_mission:
-        _check_route(path, geometry, items)
+        _check_route(path, geometry, items.entries)
     else:
         try:
             Workspace.from_mission(geometry)
         except MissionError as e:
             raise MissionFileError.wrap(path, e) from None
-    mission_items = [it for _, it in items]
+    first = 1 if flavour is Flavour.ARDUPILOT else 0
+    mission_items = [_wire(path, e, first) for e in items.entries]
     if flavour is Flavour.ARDUPILOT:
         mission_items.insert(0, home_item(geometry))
     sets = (mission_items, fence_items(geometry), rally_items(geometry))
@@ -180,6 +198,22 @@ def read_plan_items(
                 "simplify the polygons or split the mission",
             )
     return sets
+
+
+def _wire(path: Path, entry: Entry, first: int) -> MissionItem:
+    """An entry as it is uploaded: a DO_JUMP's target index becomes its sequence number."""
+    item = entry.item
+    if item.has_position and math.isnan(item.z):
+        raise MissionFileError(
+            path,
+            entry.label,
+            "its altitude is to be calculated above terrain (AltitudeMode 3) and the file holds "
+            "none yet",
+            "open the plan in QGroundControl with terrain data available and save it again",
+        )
+    if item.command == Command.DO_JUMP:
+        item = replace(item, param1=item.param1 + first)
+    return item
 
 
 def write_plan(
@@ -239,19 +273,105 @@ def write_plan(
     if len(route) >= 2 and zones:  # without any zone there is no free space to check against
         ws = workspace or Workspace.from_mission(mission)
         ws.check_route(ws.frame.to_local(route))
-    doc = {
+    doc = _fresh_doc(
+        mission,
+        [simple_item(i, it) for i, it in enumerate(items)],
+        fence=fence,
+        firmware_type=flavour.autopilot,
+    )
+    write_text(Path(path), json.dumps(doc, indent=4, allow_nan=False) + "\n")
+
+
+def write_plan_mission(
+    path: str | Path, mission: Mission, *, flavour: Flavour | None = None
+) -> list[str]:
+    """Write a mission's entries as a ``.plan``, keeping what the input plan held.
+
+    With :attr:`MissionInfo.doc` (a mission read from a ``.plan``) the file is that document
+    with only ``mission.items`` replaced (and ``mission.firmwareType`` when ``flavour`` is
+    given): ``groundStation``, the geofence, rally points and every key this package does not
+    use stay as they were. A survey or corridor scan whose items are all kept unchanged is
+    written back as its own complex item; one whose items changed (a leg inside it rerouted) is
+    written as its simple items, and a note says so. Kept simple items are written as the file
+    had them, with ``doJumpId`` renumbered 1..N in QGroundControl's sequence and each DO_JUMP's
+    target rewritten to match; new entries carry their ``AltitudeMode``/``Altitude``.
+
+    Without a document (a mission from another format) a new plan is written as
+    :func:`write_plan` writes one, with the firmware and vehicle type and speeds of
+    :attr:`Mission.info` where it has them. The route is not checked here: that is the
+    planner's part.
+
+    Parameters
+    ----------
+    path
+        Output file; written atomically.
+    mission
+        The mission; its :attr:`~Mission.entries` are the items written.
+    flavour
+        Overrides the file's ``firmwareType`` (PX4 12, ArduPilot 3); ``None`` keeps
+        :attr:`MissionInfo.firmware_type`.
+
+    Returns
+    -------
+    list of str
+        One line for each complex item written as simple items, naming it and why; empty when
+        every item was written as it was read.
+
+    Raises
+    ------
+    ValueError
+        A DO_JUMP entry's target is no entry of the mission.
+    """
+    items, notes = write_items(mission.entries, mission.complex_items)
+    info = mission.info
+    if info.doc is not None:
+        doc = json.loads(info.doc)
+        doc["mission"]["items"] = items
+        if flavour is not None:
+            doc["mission"]["firmwareType"] = flavour.autopilot
+    else:
+        firmware = flavour or DEFAULT_FLAVOUR
+        doc = _fresh_doc(
+            mission,
+            items,
+            fence=True,
+            firmware_type=(
+                info.firmware_type
+                if flavour is None and info.firmware_type is not None
+                else firmware.autopilot
+            ),
+            vehicle_type=info.vehicle_type,
+            cruise_speed=info.cruise_speed_m_s,
+            hover_speed=info.hover_speed_m_s,
+        )
+    write_text(Path(path), json.dumps(doc, indent=4, allow_nan=False) + "\n")
+    return notes
+
+
+def _fresh_doc(
+    mission: Mission,
+    items: list[dict[str, Any]],
+    *,
+    fence: bool,
+    firmware_type: int,
+    vehicle_type: int | None = None,
+    cruise_speed: float | None = None,
+    hover_speed: float | None = None,
+) -> dict[str, Any]:
+    """A new ``.plan`` document (QGroundControl's format, with this package's key)."""
+    return {
         "fileType": "Plan",
         "version": 1,
         "groundStation": "uav-planner",
         "mission": {
             "version": 2,
-            "firmwareType": flavour.autopilot,
-            "vehicleType": _MAV_TYPE_QUADROTOR,
+            "firmwareType": firmware_type,
+            "vehicleType": _MAV_TYPE_QUADROTOR if vehicle_type is None else vehicle_type,
             "globalPlanAltitudeMode": 1,
-            "cruiseSpeed": 15,
-            "hoverSpeed": 5,
+            "cruiseSpeed": 15 if cruise_speed is None else cruise_speed,
+            "hoverSpeed": 5 if hover_speed is None else hover_speed,
             "plannedHomePosition": [mission.home[0], mission.home[1], mission.home_amsl_m],
-            "items": [_simple_item(i, it) for i, it in enumerate(items)],
+            "items": items,
         },
         "geoFence": _geofence_doc(mission) if fence else _geofence_doc(None),
         "rallyPoints": {"version": 2, "points": [list(p) for p in mission.rally]},
@@ -263,20 +383,29 @@ def write_plan(
             "clearance_m": mission.clearance_m,
         },
     }
-    write_text(Path(path), json.dumps(doc, indent=4, allow_nan=False) + "\n")
 
 
 # --- reading -------------------------------------------------------------------------------------
 
 
-def _read(
-    path: Path, doc: dict[str, Any]
-) -> tuple[Mission, dict[str, Any], list[tuple[int, MissionItem]]]:
+def _read(path: Path, doc: dict[str, Any]) -> tuple[Mission, dict[str, Any], PlanItems]:
     """The file's mission with the goal at home, its ``uavPlanner`` values and its items."""
+    version = doc.get("version")
+    if version is not None and version != 1:
+        raise MissionFileError(
+            path,
+            "version",
+            f"is {checks.shown(version)}: QGroundControl loads .plan files of version 1 only",
+            "save the plan from QGroundControl",
+        )
     section = _section(path, doc, "mission")
     home_lat, home_lon, home_amsl = _home(path, section)
+    notes: tuple[str, ...] = ()
+    if home_amsl is None:
+        home_amsl = 0.0
+        notes = ("mission.plannedHomePosition has no altitude (null): home is taken at 0 m AMSL",)
     ext = _extension(path, doc)
-    items = _items(path, section)
+    items = read_items(path, section)
     fence, no_fly, fence_circles, no_fly_circles = _geofence(path, doc)
     base = Mission(
         name=ext.get("name", checks.printable(path.stem, checks.MAX_NAME_CHARS)),
@@ -291,6 +420,7 @@ def _read(
         origin=(home_lat, home_lon, 0.0),
         home_amsl_m=home_amsl,
         rally=_rally(path, doc),
+        info=MissionInfo(format="plan", notes=notes),
     )
     return base, ext, items
 
@@ -312,7 +442,8 @@ def _section(path: Path, doc: dict[str, Any], key: str) -> dict[str, Any]:
     return value
 
 
-def _home(path: Path, mission: dict[str, Any]) -> tuple[float, float, float]:
+def _home(path: Path, mission: dict[str, Any]) -> tuple[float, float, float | None]:
+    """Home ``(lat, lon, AMSL altitude)``; the altitude is ``None`` where the file has null."""
     where = "mission.plannedHomePosition"
     home = mission.get("plannedHomePosition")
     if home is None:
@@ -322,6 +453,8 @@ def _home(path: Path, mission: dict[str, Any]) -> tuple[float, float, float]:
     if not isinstance(home, list) or len(home) < 2:
         raise MissionFileError(path, where, "expected [lat, lon, altitude AMSL]")
     lat, lon = checks.latlon(path, where, home[0], home[1])
+    if len(home) > 2 and home[2] is None:  # QGC reads a null altitude as unknown (NaN)
+        return lat, lon, None
     amsl = checks.altitude(path, f"{where}[2]", home[2]) if len(home) > 2 else 0.0
     return lat, lon, amsl
 
@@ -350,84 +483,9 @@ def _extension(path: Path, doc: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _param(path: Path, where: str, value: Any) -> float:
-    """A parameter: ``null`` and NaN mean "unset" (NaN); infinities are errors."""
-    if value is None:
-        return math.nan
-    if isinstance(value, float) and math.isnan(value):
-        return math.nan
-    return checks.float32(path, where, checks.number(path, where, value))
-
-
-def _items(path: Path, mission: dict[str, Any]) -> list[tuple[int, MissionItem]]:
-    """``(index in mission.items, item)`` for every SimpleItem."""
-    out: list[tuple[int, MissionItem]] = []
-    raws = checks.array(path, "mission.items", mission.get("items", []), checks.MAX_ITEMS)
-    for i, raw in enumerate(raws):
-        where = f"mission.items[{i}]"
-        if not isinstance(raw, dict):
-            raise MissionFileError(path, where, "must be an object")
-        kind = raw.get("type")
-        if kind == "ComplexItem":
-            sub = checks.printable(str(raw.get("complexItemType", "survey")))
-            raise MissionFileError(
-                path,
-                where,
-                f"a ComplexItem ({sub}) cannot be read",
-                "convert the survey to waypoints (simple items) in QGroundControl "
-                "and save the plan again",
-            )
-        if kind != "SimpleItem":
-            raise MissionFileError(
-                path,
-                f"{where}.type",
-                f"expected SimpleItem, got {checks.printable(str(kind))}",
-            )
-        out.append((i, _simple(path, where, raw)))
-    return out
-
-
-def _simple(path: Path, where: str, raw: dict[str, Any]) -> MissionItem:
-    command = checks.integer(
-        path, f"{where}.command", raw.get("command"), checks.COMMAND_RANGE, "MAV_CMD id"
-    )
-    frame = checks.integer(
-        path, f"{where}.frame", raw.get("frame"), checks.FRAME_RANGE, "MAV_FRAME id"
-    )
-    params = raw.get("params")
-    if not isinstance(params, list) or len(params) != 7:
-        raise MissionFileError(path, f"{where}.params", "expected a list of 7 values")
-    p = [_param(path, f"{where}.params[{k}]", v) for k, v in enumerate(params)]
-    auto = raw.get("autoContinue", True)
-    if not isinstance(auto, bool):
-        raise MissionFileError(path, f"{where}.autoContinue", "expected true or false")
-    if frame in _ITEM_FRAME or frame in _FILE_FRAME:
-        x = y = 0
-        if not (math.isnan(p[4]) or math.isnan(p[5]) or (p[4] == 0 and p[5] == 0)):
-            lat, lon = checks.latlon(path, f"{where}.params", p[4], p[5])
-            x, y = deg_e7(lat), deg_e7(lon)
-        frame = _ITEM_FRAME.get(frame, frame)
-        if not math.isnan(p[6]):
-            checks.altitude(path, f"{where}.params[6]", p[6])
-    elif frame == Frame.MISSION:
-        # x/y are plain integers here, as MAVSDK reads them.
-        x, y = (
-            0 if math.isnan(v) else checks.integer(path, w, int(v), checks.INT32_RANGE, "int32")
-            for v, w in ((p[4], f"{where}.params[4]"), (p[5], f"{where}.params[5]"))
-        )
-    else:
-        raise MissionFileError(
-            path, f"{where}.frame", f"frame {frame} is not supported (global or mission frames)"
-        )
-    item = MissionItem(command, frame, x, y, p[6], p[0], p[1], p[2], p[3], auto)
-    if item.has_position and math.isnan(item.z):
-        raise MissionFileError(path, f"{where}.params[6]", "the altitude of a position is unset")
-    return item
-
-
-def _altitude(positioned: list[tuple[int, MissionItem]], home_amsl: float) -> float:
+def _altitude(positioned: list[MissionItem], home_amsl: float) -> float:
     """The altitude above home of the last item with a position above home, else the default."""
-    for _, it in reversed(positioned):
+    for it in reversed(positioned):
         if it.frame == Frame.GLOBAL_RELATIVE_ALT_INT:
             alt = it.z
         elif it.frame == Frame.GLOBAL_INT:
@@ -501,60 +559,30 @@ def _rally(path: Path, doc: dict[str, Any]) -> tuple[tuple[float, float, float],
     return tuple(out)
 
 
-def _check_route(path: Path, geometry: Mission, items: list[tuple[int, MissionItem]]) -> None:
+def _check_route(path: Path, geometry: Mission, entries: tuple[Entry, ...]) -> None:
     """Raise unless each leg between consecutive positioned items stays in the free space."""
-    positioned = [(i, it) for i, it in items if it.has_position]
+    positioned = [e for e in entries if e.item.has_position]
     zones = (geometry.fence, geometry.no_fly, geometry.fence_circles, geometry.no_fly_circles)
     if len(positioned) < 2 or not any(zones):
         return
     try:
         ws = Workspace.from_mission(geometry)
-        route = ws.frame.to_local(np.array([(it.lat, it.lon) for _, it in positioned]))
+        route = ws.frame.to_local(np.array([(e.item.lat, e.item.lon) for e in positioned]))
         ws.check_route(route)
     except MissionError as e:
         raise MissionFileError.wrap(path, e) from None
     except RouteError as e:
-        a, b = positioned[e.leg][0], positioned[min(e.leg + 1, len(positioned) - 1)][0]
+        a, b = positioned[e.leg], positioned[min(e.leg + 1, len(positioned) - 1)]
         raise MissionFileError(
             path,
-            f"mission.items[{b}]",
-            f"the leg from item {a} to item {b} leaves the free space of the file's geofence "
+            b.label,
+            f"the leg from {a.label} to {b.label} leaves the free space of the file's geofence "
             f"and no-fly zones (clearance {geometry.clearance_m:g} m)",
             "plan the route with uav-planner instead of uploading it as it is",
         ) from None
 
 
 # --- writing -------------------------------------------------------------------------------------
-
-
-def _json_number(value: float) -> float | None:
-    return None if math.isnan(value) else value
-
-
-def _simple_item(index: int, item: MissionItem) -> dict[str, Any]:
-    """One ``SimpleItem``; ``doJumpId`` is the 1-based index (what DO_JUMP refers to).
-
-    Items in the file frames (0, 3, 10), as ArduPilot reads them back, are written as they are.
-    """
-    positioned = item.frame in _FILE_FRAME or item.frame in _ITEM_FRAME
-    frame = _FILE_FRAME.get(item.frame, item.frame)
-    scale = 1e7 if positioned else 1.0
-    params = [item.param1, item.param2, item.param3, item.param4]
-    out: dict[str, Any] = {
-        "type": "SimpleItem",
-        "command": item.command,
-        "frame": frame,
-        "params": [_json_number(v) for v in params]
-        + [item.x / scale, item.y / scale, _json_number(item.z)],
-        "autoContinue": item.autocontinue,
-        "doJumpId": index + 1,
-    }
-    if positioned and frame in _ALTITUDE_MODE:
-        out["AltitudeMode"] = _ALTITUDE_MODE[frame]
-        out["Altitude"] = _json_number(item.z)
-        # Only QGC's "calculated above terrain" mode uses this; QGC itself writes null otherwise.
-        out["AMSLAltAboveTerrain"] = None
-    return out
 
 
 def _geofence_doc(mission: Mission | None) -> dict[str, Any]:
