@@ -104,9 +104,10 @@ def test_a_bad_option_exits_2_with_one_line(
 def test_bad_files_exit_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     survey = tmp_path / "survey.plan"
     doc = json.loads((ROOT / "missions" / "default.plan").read_text())
-    doc["mission"]["items"].insert(1, {"type": "ComplexItem", "complexItemType": "survey"})
+    scan = {"type": "ComplexItem", "complexItemType": "StructureScan", "version": 3}
+    doc["mission"]["items"].insert(1, scan)
     survey.write_text(json.dumps(doc))
-    in_qgc = "survey.plan: mission.items[1]: a ComplexItem (survey) cannot be read (convert"
+    in_qgc = "survey.plan: mission.items[1]: a structure scan (StructureScan): QGroundControl"
     cases = [
         (["validate", str(survey)], in_qgc),
         (["upload", str(survey), *LINK], in_qgc),
