@@ -228,3 +228,21 @@ def test_a_mission_from_another_format_is_written_as_a_new_plan(tmp_path: Path) 
     doc = json.loads(out.read_text())
     assert (doc["mission"]["firmwareType"], doc["mission"]["vehicleType"]) == (3, 1)
     assert same_item(_parse(doc).entries[0].item, item)
+
+
+def test_a_nan_parameter_is_written_back_as_null(tmp_path: Path) -> None:
+    src = tmp_path / "nan.plan"
+    src.write_text(json.dumps(_plan([_wp(0, params=[0, 0, float("nan"), 0, LAT, LON, 20])])))
+    mission = parse_plan(src, json.loads(src.read_text()))
+    out = tmp_path / "out.plan"
+    write_plan_mission(out, mission)
+    doc = json.loads(out.read_text())  # strict JSON: no NaN token
+    assert doc["mission"]["items"][0]["params"][2] is None
+    assert same_item(_parse(doc).entries[0].item, mission.entries[0].item)
+
+
+def test_whole_numbers_written_as_floats_are_read_as_qgc_reads_them() -> None:
+    doc = _plan([_wp(0, AltitudeMode=1.0, Altitude=20, AMSLAltAboveTerrain=None)])
+    doc["mission"]["firmwareType"] = 12.0
+    mission = _parse(doc)
+    assert (mission.info.firmware_type, mission.entries[0].altitude_mode) == (12, 1)

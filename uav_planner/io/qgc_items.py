@@ -252,7 +252,7 @@ def _altitude_keys(
     """``AltitudeMode``, ``Altitude`` and ``AMSLAltAboveTerrain`` (``None`` where absent/null)."""
     mode = raw.get("AltitudeMode")
     if mode is not None:
-        mode = checks.integer(path, f"{where}.AltitudeMode", mode, range(6), "AltitudeMode 0-5")
+        mode = int(checks.number(path, f"{where}.AltitudeMode", mode, 0, 5))  # QGC's toInt()
     values: list[float | None] = []
     for key in ("Altitude", "AMSLAltAboveTerrain"):
         value = raw.get(key)
@@ -332,6 +332,11 @@ def _with_param1(entry: Entry, value: float) -> Entry:
 # --- writing -------------------------------------------------------------------------------------
 
 
+def load_json(text: str) -> Any:
+    """Parse JSON this package stored (``raw``, ``doc``), a NaN read as ``null`` (QGC's NaN)."""
+    return json.loads(text, parse_constant=lambda _: None)
+
+
 def json_number(value: float) -> float | None:
     """A float for JSON: NaN is ``null``."""
     return None if math.isnan(value) else value
@@ -404,7 +409,7 @@ def write_items(
         if group is not None and group in kept:
             if group not in written:
                 written.add(group)
-                out.append(json.loads(complex_items[group].raw))
+                out.append(load_json(complex_items[group].raw))
             continue
         out.append(_entry_item(n, entry, len(entries)))
     return out, notes
@@ -421,7 +426,7 @@ def _entry_item(n: int, entry: Entry, count: int) -> dict[str, Any]:
             raise ValueError(f"entry {n} ({entry.label or 'new'}): its DO_JUMP target is no entry")
         item = replace(item, param1=item.param1 + 1)
     if entry.raw is not None:
-        doc = json.loads(entry.raw)
+        doc = load_json(entry.raw)
         if _holds(doc, item):
             doc["doJumpId"] = n + 1
             if item.command == Command.DO_JUMP:
@@ -465,7 +470,7 @@ def _kept_groups(
     notes: list[str] = []
     for group, where in sorted(at.items()):
         complex_item = complex_items[group]
-        saved = json.loads(complex_item.raw)["TransectStyleComplexItem"]["Items"]
+        saved = load_json(complex_item.raw)["TransectStyleComplexItem"]["Items"]
         reason = ""
         if where != list(range(where[0], where[0] + len(where))):
             reason = "waypoints were inserted among its items"
@@ -479,7 +484,7 @@ def _kept_groups(
                 if entry.raw is None:
                     reason = "waypoints were inserted among its items"
                     break
-                if json.loads(entry.raw) != sub or not _holds(sub, entry.item):
+                if load_json(entry.raw) != sub or not _holds(sub, entry.item):
                     reason = "an item inside it was changed"
                     break
         if reason:

@@ -49,7 +49,7 @@ from ..mission import (
 from ..vocabulary import Command, Frame, MissionType
 from . import checks
 from .atomic import write_text
-from .qgc_items import PlanItems, read_items, simple_item, write_items
+from .qgc_items import PlanItems, load_json, read_items, simple_item, write_items
 
 EXTENSION_KEY = "uavPlanner"
 """Top-level key of the uav-planner additions in a ``.plan`` file."""
@@ -125,9 +125,8 @@ def parse_plan(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None) -
 
 
 def _optional_int(path: Path, where: str, value: Any) -> int | None:
-    if value is None:
-        return None
-    return checks.integer(path, where, value, range(256), "MAV_AUTOPILOT/MAV_TYPE id (0-255)")
+    """A MAV_AUTOPILOT or MAV_TYPE id, read as QGroundControl reads it (``toInt()``)."""
+    return None if value is None else int(checks.number(path, where, value, 0, 255))
 
 
 def _optional_speed(path: Path, where: str, value: Any) -> float | None:
@@ -325,7 +324,7 @@ def write_plan_mission(
     items, notes = write_items(mission.entries, mission.complex_items)
     info = mission.info
     if info.doc is not None:
-        doc = json.loads(info.doc)
+        doc = load_json(info.doc)
         doc["mission"]["items"] = items
         if flavour is not None:
             doc["mission"]["firmwareType"] = flavour.autopilot
