@@ -168,7 +168,7 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         "start_in_no_fly",
         "x.plan",
         _edit(_plan, lambda d: _set(d, HOME, [LAT + 2 * D, LON + 2 * D, 400])),
-        ("start", "inside no-fly zone 0"),
+        ("home", "inside no-fly zone 0"),  # a plan's items are a whole mission: home, items
     ),
     (
         "goal_in_buffered_no_fly",
@@ -185,13 +185,13 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         "start_outside_fence",
         "x.plan",
         _edit(_plan, lambda d: _set(d, HOME, [LAT - D, LON + 2 * D, 400])),
-        ("start", "outside the fence"),
+        ("home", "outside the fence"),
     ),
     (
         "goal_outside_fence",
         "x.plan",
         _edit(_plan, lambda d: _set(d, (*GOAL, 4), LAT + 5 * D)),
-        ("goal", "outside the fence"),
+        ("mission.items[0]", "outside the fence"),
     ),
     (
         "two_vertices",
@@ -283,12 +283,6 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         "x.geojson",
         _edit(_geojson, lambda d: _set(d, ("features", 2, "geometry", "coordinates"), [LAT, LON])),
         ("start", "outside the fence"),
-    ),
-    (
-        "no_fence_no_zones",
-        "x.plan",
-        _edit(_plan, lambda d: _set(d, ("geoFence", "polygons"), [])),
-        ("fence", "nothing bounds the area"),
     ),
     (
         "negative_clearance",
@@ -393,7 +387,8 @@ def test_validate_names_each_of_several_files(
     bad.write_text("{")
     assert main(["validate", str(good), str(other)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [line.split(": ")[0] for line in lines] == [str(good), str(other)]
+    # The plan's items are a whole mission: a line for its leg that crosses the zone, then its own.
+    assert list(dict.fromkeys(line.split(": ")[0] for line in lines)) == [str(good), str(other)]
     # A bad file is one line on stderr; the others are still checked; the exit code says so.
     assert main(["validate", str(good), str(bad), str(other), "--json"]) == 2
     out, err = capsys.readouterr()

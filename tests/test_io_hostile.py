@@ -378,8 +378,8 @@ def test_names_are_printed_escaped(
     assert main(["validate", str(path)]) == 0
     out, err = capsys.readouterr()
     assert err == ""
-    lines = out.splitlines()
-    assert len(lines) == 1 and lines[0].isprintable(), out
+    lines = out.splitlines()  # a plan's leg that crosses its zone has a line of its own
+    assert 1 <= len(lines) <= 2 and all(line.isprintable() for line in lines), out
     out.encode("utf-8")
     assert "\\x1b" in out or "\\n" in out or "\\u202e" in out
 

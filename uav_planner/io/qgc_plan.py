@@ -94,11 +94,11 @@ def parse_plan(path: Path, doc: dict[str, Any], *, goal: LatLon | None = None) -
         names it.
     """
     base, ext, items = _read(path, doc)
-    positioned = [e.item for e in items.entries if e.item.has_position]
+    positioned = [(i, e.item) for i, e in enumerate(items.entries) if e.item.has_position]
     if goal is None:
         goal = ext.get("goal")
     if goal is None:
-        goal = (positioned[-1].lat, positioned[-1].lon) if positioned else base.home
+        goal = (positioned[-1][1].lat, positioned[-1][1].lon) if positioned else base.home
     altitude = ext.get("altitude_m")
     if altitude is None:
         altitude = _altitude(positioned, base.home_amsl_m)
@@ -482,9 +482,9 @@ def _extension(path: Path, doc: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _altitude(positioned: list[MissionItem], home_amsl: float) -> float:
+def _altitude(positioned: list[tuple[int, MissionItem]], home_amsl: float) -> float:
     """The altitude above home of the last item with a position above home, else the default."""
-    for it in reversed(positioned):
+    for _, it in reversed(positioned):
         if it.frame == Frame.GLOBAL_RELATIVE_ALT_INT:
             alt = it.z
         elif it.frame == Frame.GLOBAL_INT:

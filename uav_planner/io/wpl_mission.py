@@ -22,7 +22,9 @@ from ..track import jump_target
 from ..vocabulary import Autopilot, Command, MissionType
 from . import checks
 from .atomic import write_text
-from .qgc_plan import _FILE_FRAME, _ITEM_FRAME, _altitude
+from .qgc_items import FILE_FRAME as _FILE_FRAME
+from .qgc_items import ITEM_FRAME as _ITEM_FRAME
+from .qgc_plan import _altitude
 from .wpl import HEADER, WplRow, field_spans, parse_row, read_wpl_file, wpl_row
 
 
