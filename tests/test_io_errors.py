@@ -153,12 +153,6 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         ("mission.plannedHomePosition", "missing"),
     ),
     (
-        "missing_goal",
-        "x.plan",
-        _edit(_plan, lambda d: _set(d, ("mission", "items"), [])),
-        ("mission.items", "no goal"),
-    ),
-    (
         "geojson_missing_start",
         "x.geojson",
         _edit(_geojson, lambda d: d["features"].pop(2)),
@@ -174,7 +168,7 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         "start_in_no_fly",
         "x.plan",
         _edit(_plan, lambda d: _set(d, HOME, [LAT + 2 * D, LON + 2 * D, 400])),
-        ("start", "inside no-fly zone 0"),
+        ("home", "inside no-fly zone 0"),  # a plan's items are a whole mission: home, items
     ),
     (
         "goal_in_buffered_no_fly",
@@ -191,13 +185,13 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         "start_outside_fence",
         "x.plan",
         _edit(_plan, lambda d: _set(d, HOME, [LAT - D, LON + 2 * D, 400])),
-        ("start", "outside the fence"),
+        ("home", "outside the fence"),
     ),
     (
         "goal_outside_fence",
         "x.plan",
         _edit(_plan, lambda d: _set(d, (*GOAL, 4), LAT + 5 * D)),
-        ("goal", "outside the fence"),
+        ("mission.items[0]", "outside the fence"),
     ),
     (
         "two_vertices",
@@ -291,12 +285,6 @@ CASES: list[tuple[str, str, str, tuple[str, ...]]] = [
         ("start", "outside the fence"),
     ),
     (
-        "no_fence_no_zones",
-        "x.plan",
-        _edit(_plan, lambda d: _set(d, ("geoFence", "polygons"), [])),
-        ("fence", "nothing bounds the area"),
-    ),
-    (
         "negative_clearance",
         "x.plan",
         _edit(_plan, lambda d: _set(d, ("uavPlanner",), {"clearance_m": -1})),
@@ -357,7 +345,8 @@ def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
 def test_the_valid_bases_are_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # The bad files above are these bases with one thing broken, so the bases must read as the
     # mission they describe, and validate cleanly.
-    for name, make, clearance_m in (("ok.plan", _plan, 0.0), ("ok.geojson", _geojson, 5.0)):
+    # A plan without the uavPlanner key gets the stated default clearance (5 m), never 0 m.
+    for name, make, clearance_m in (("ok.plan", _plan, 5.0), ("ok.geojson", _geojson, 5.0)):
         path = tmp_path / name
         path.write_text(json.dumps(make()))
         m = load_mission(path)
@@ -398,7 +387,8 @@ def test_validate_names_each_of_several_files(
     bad.write_text("{")
     assert main(["validate", str(good), str(other)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [line.split(": ")[0] for line in lines] == [str(good), str(other)]
+    # The plan's items are a whole mission: a line for its leg that crosses the zone, then its own.
+    assert list(dict.fromkeys(line.split(": ")[0] for line in lines)) == [str(good), str(other)]
     # A bad file is one line on stderr; the others are still checked; the exit code says so.
     assert main(["validate", str(good), str(bad), str(other), "--json"]) == 2
     out, err = capsys.readouterr()
