@@ -169,8 +169,9 @@ def test_a_jump_across_a_zone_flies_a_detour_its_last_pass_skips() -> None:
     # The user's jump lands on the detour; the last pass skips it to the item after it; the
     # detour ends with a jump to the user's own target.
     assert jump_target(entries[at], len(entries)) == at + 2
-    assert entries[jump_target(skip, len(entries))].label == "mission.items[4]"
-    assert entries[jump_target(back, len(entries))].label == "mission.items[1]"
+    to_skip, to_back = jump_target(skip, len(entries)), jump_target(back, len(entries))
+    assert to_skip is not None and entries[to_skip].label == "mission.items[4]"
+    assert to_back is not None and entries[to_back].label == "mission.items[1]"
     assert skip.item.param2 == back.item.param2 == -1  # forever, ArduPilot's way
     poly = Polygon(FRAME.to_local(np.asarray(zone)))
     assert min(_gaps(r.mission, [poly])) >= 5.0 - 0.02

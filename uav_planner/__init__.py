@@ -29,11 +29,21 @@ from .errors import (
     UavPlannerError,
 )
 from .geometry.workspace import Query, Workspace
-from .io import load_mission
-from .io.export import write_mission
+from .io import add_no_fly, load_mission, read_mission
+from .io.export import write_mission, write_routed
 from .io.zones import load_zones
 from .items import fence_items, rally_items, route_items
-from .mission import FinalAction, Flavour, GeoCircle, Mission, MissionItem
+from .mission import (
+    ComplexItem,
+    Entry,
+    FinalAction,
+    Flavour,
+    GeoCircle,
+    Mission,
+    MissionInfo,
+    MissionItem,
+)
+from .planning.missions import LegReport, MissionRoute, check_legs, route_mission
 from .planning.planners import (
     Planner,
     PlannerOptions,
@@ -45,6 +55,7 @@ from .planning.recipes import Recipe
 from .planning.replan import NoRoute, Replan, Replanner
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
+from .track import Leg, legs
 from .vocabulary import Autopilot, Command, Frame, MissionType
 
 if TYPE_CHECKING:
@@ -62,16 +73,22 @@ __all__ = [
     "ActionResult",
     "Autopilot",
     "Command",
+    "ComplexItem",
+    "Entry",
     "FinalAction",
     "Flavour",
     "Frame",
     "GeoCircle",
+    "Leg",
+    "LegReport",
     "MavlinkError",
     "MavlinkResult",
     "Mission",
     "MissionError",
     "MissionFileError",
+    "MissionInfo",
     "MissionItem",
+    "MissionRoute",
     "MissionType",
     "ModelError",
     "NoRoute",
@@ -91,15 +108,21 @@ __all__ = [
     "Vehicle",
     "Workspace",
     "__version__",
+    "add_no_fly",
+    "check_legs",
     "connect",
     "fence_items",
     "get_recipe",
+    "legs",
     "list_planners",
     "load_mission",
     "load_zones",
     "rally_items",
+    "read_mission",
     "route_items",
+    "route_mission",
     "write_mission",
+    "write_routed",
 ]
 
 _LAZY_MODULES = {"record": ".viz.record", "plot": ".viz.plot"}

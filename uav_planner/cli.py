@@ -439,9 +439,12 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         from .viz.record import record_route
 
         record_route(route, args.record)
+    notes: list[str] = []
     if args.out:
-        written.append(write_routed(route.mission, args.out, flavour=flavour))
+        out, notes = write_routed(route.mission, args.out, flavour=flavour)
+        written.append(out)
     summary = route.to_dict()
+    summary["warnings"] += notes
     _add_report(summary, report)
     summary["outputs"] = [str(p) for p in (*written, args.record, args.plot) if p]
     summary["upload"] = None
@@ -476,7 +479,7 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
     if report is not None:
         print("\n".join(report.lines()))
     print(
-        "\n".join(route.lines())
+        "\n".join([*notes, *route.lines()])
         + "".join(f"; wrote {file_name(p)}" for p in written)
         + (f"; recorded {args.record}" if args.record else "")
         + (f"; plotted {args.plot}" if args.plot else "")

@@ -66,7 +66,10 @@ def zones_across(mission: Mission, count: int = 2, *, spare_m: float = 2.0) -> M
         square = None
         for half in np.linspace(side / 2, side / 8, 8):
             box = Polygon(
-                [mid + (sx * half, sy * half) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+                [
+                    mid + np.array([sx * half, sy * half])
+                    for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+                ]
             )
             gap = min(
                 box.exterior.distance(Point(p)) if not box.covers(Point(p)) else -1.0 for p in xy

@@ -102,7 +102,9 @@ ROUTED_SUFFIXES = (".plan", ".waypoints", ".txt")
 """File types :func:`write_routed` writes: a whole mission goes out as a ``.plan`` or WPL 110."""
 
 
-def write_routed(mission: Mission, path: str | Path, *, flavour: Flavour | None = None) -> Path:
+def write_routed(
+    mission: Mission, path: str | Path, *, flavour: Flavour | None = None
+) -> tuple[Path, list[str]]:
     """Write a whole mission (a routed one's items) to ``path``: ``.plan`` or WPL 110 by suffix.
 
     Every leg the items fly, the return home included, is checked again first
@@ -120,8 +122,9 @@ def write_routed(mission: Mission, path: str | Path, *, flavour: Flavour | None 
 
     Returns
     -------
-    Path
-        The file written.
+    tuple
+        The file written, and what the writer had to change (a survey written as its simple
+        items, as a leg inside it was rerouted), one line each.
 
     Raises
     ------
@@ -147,12 +150,11 @@ def write_routed(mission: Mission, path: str | Path, *, flavour: Flavour | None 
     if suffix == ".plan":
         from .qgc_plan import write_plan_mission
 
-        write_plan_mission(path, mission, flavour=flavour)
-    else:
-        from .wpl_mission import write_wpl_mission
+        return path, write_plan_mission(path, mission, flavour=flavour)
+    from .wpl_mission import write_wpl_mission
 
-        write_wpl_mission(path, mission)
-    return path
+    write_wpl_mission(path, mission)
+    return path, []
 
 
 def write_held(
