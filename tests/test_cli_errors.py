@@ -108,6 +108,8 @@ def test_bad_files_exit_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFi
     doc["mission"]["items"].insert(1, scan)
     survey.write_text(json.dumps(doc))
     in_qgc = "survey.plan: mission.items[1]: a structure scan (StructureScan): QGroundControl"
+    kml = tmp_path / "x.kml"
+    kml.write_text('<?xml version="1.0"?><kml><Placemark/></kml>\n')
     cases = [
         (["validate", str(survey)], in_qgc),
         (["upload", str(survey), *LINK], in_qgc),
@@ -118,7 +120,7 @@ def test_bad_files_exit_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFi
         ),
         (["validate", str(tmp_path / "nope.plan")], "no such file"),
         (["bench", "--maps", str(tmp_path), "--out", str(tmp_path / "b")], "no *.json maps"),
-        (["upload", str(tmp_path / "x.kml"), *LINK], "expected a .plan or .waypoints"),
+        (["upload", str(kml), *LINK], "x.kml: not a mission file: not JSON and not QGC WPL"),
         (["download", "--out", str(tmp_path / "x.kml"), *LINK], "written as .plan (mission"),
         (["download", "--out", str(tmp_path / "x.plan"), "--type", "fence", *LINK], "--type is"),
         (["train", "--data", str(tmp_path / "none"), "--out", str(tmp_path / "m.pt")], "none"),

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -223,3 +225,27 @@ def test_a_zero_clearance_still_never_touches() -> None:
     poly = Polygon(FRAME.to_local(np.asarray(zone)))
     assert min(_gaps(r.mission, [poly])) >= TOUCH_GAP_M - 1e-3
     assert r.clearance_m == TOUCH_GAP_M and any("touches" in w for w in r.warnings)
+
+
+def test_the_readme_example_routes_the_real_sample(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """README's worked example: MAVSDK's sample survey around three obstacles, every item kept."""
+    from uav_planner.cli import main
+    from uav_planner.io import read_mission
+
+    examples = Path(__file__).resolve().parents[1] / "missions" / "examples"
+    out = tmp_path / "routed.plan"
+    argv = ["plan", str(examples / "mavsdk_survey.plan"), "--no-fly",
+            str(examples / "mavsdk_survey_obstacles.geojson"), "--clearance", "1.5",
+            "--out", str(out), "--json"]  # fmt: skip
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rerouted"] == 4 and report["items_in"] == 44
+    assert {leg["kind"] for leg in report["legs"] if leg["status"] == "rerouted"} == {"leg", "rtl"}
+    before = read_mission(examples / "mavsdk_survey.plan")
+    after = read_mission(out)
+    assert not lost_items(before, after)
+    assert after.info.firmware_type == 12 and after.info.vehicle_type == 2
+    zones = read_mission(out).no_fly  # the written plan keeps the input's (empty) geofence
+    assert zones == ()

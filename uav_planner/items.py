@@ -275,11 +275,16 @@ def wire_items(mission: Mission, flavour: Flavour) -> list[MissionItem]:
         item = entry.item
         if item.has_position and not math.isfinite(item.z):
             where = entry.label or f"item {k}"
+            why = (
+                "QGroundControl calculates it above terrain (AltitudeMode 3) and the file holds "
+                "no AMSL height"
+                if entry.altitude_mode == 3
+                else "the file gives none (null)"
+            )
             raise MissionError(
                 where,
-                "its altitude is unset: QGroundControl calculates it above terrain (AltitudeMode"
-                " 3) and the file holds no AMSL height",
-                "open the plan in QGroundControl with terrain data and save it again",
+                f"its altitude is unset: {why}",
+                "open the plan in QGroundControl (with terrain data) and save it again",
             )
         if item.command == Command.DO_JUMP and math.isfinite(item.param1):
             item = replace(item, param1=float(int(item.param1) + offset))

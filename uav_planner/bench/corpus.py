@@ -101,8 +101,8 @@ def lost_items(before: Mission, after: Mission) -> list[str]:
         if k < len(before.entries) and _same_entry(before.entries[k], entry):
             placed[k] = i
             k += 1
-        elif entry.item.command not in INSERTED_COMMANDS or entry.label:
-            problems.append(f"output entry {i} ({entry.label or 'unlabelled'}) is no input item")
+        elif entry.item.command not in INSERTED_COMMANDS:
+            problems.append(f"output entry {i} ({entry.label or 'inserted'}) is no input item")
     if k < len(before.entries):
         problems.append(f"input item {before.entries[k].label or k} is missing from the output")
         return problems

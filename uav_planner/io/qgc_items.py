@@ -205,9 +205,9 @@ def simple(
         raise MissionFileError(
             path, f"{where}.frame", f"frame {frame} is not supported (global or mission frames)"
         )
+    # A position with no altitude (null, as QGC saves some generated survey items) is kept: it
+    # is routed on its latitude and longitude, and refused only where it would be uploaded.
     item = MissionItem(command, frame, x, y, p[6], p[0], p[1], p[2], p[3], auto)
-    if item.has_position and math.isnan(item.z) and mode != CALC_ABOVE_TERRAIN:
-        raise MissionFileError(path, f"{where}.params[6]", "the altitude of a position is unset")
     return item, mode, alt, jump_id
 
 
@@ -472,7 +472,8 @@ def _kept_groups(
         complex_item = complex_items[group]
         saved = load_json(complex_item.raw)["TransectStyleComplexItem"]["Items"]
         reason = ""
-        if where != list(range(where[0], where[0] + len(where))):
+        inserted = any(entries[n].raw is None for n in where)
+        if inserted or where != list(range(where[0], where[0] + len(where))):
             reason = "waypoints were inserted among its items"
         elif len(where) != len(saved):
             reason = "items of it were removed"

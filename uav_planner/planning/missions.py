@@ -109,7 +109,8 @@ class LegReport:
         if self.status == "rerouted":
             pct = f", +{100 * self.added_m / self.length_m:.1f} %" if self.length_m > 0 else ""
             return head + (
-                f"rerouted, {self.inserted} waypoints inserted ({self.length_m:.1f} → "
+                f"rerouted, {self.inserted} waypoint{'s' if self.inserted != 1 else ''} "
+                f"inserted ({self.length_m:.1f} → "
                 f"{self.new_length_m:.1f} m, +{self.added_m:.1f} m{pct}); {self.reason}"
             )
         return head + f"impossible: {self.reason}"

@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import shapely
 from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
 
@@ -221,6 +222,18 @@ def plot_route(route: MissionRoute, out: str | Path) -> None:
             ax.annotate(str(k + 1), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
         else:
             ax.plot(x, y, ".", color="tab:green", ms=5, zorder=4)
+    # The view: the mission and the zones near it (the planning area may be far larger).
+    seen = np.vstack([before, after])
+    lo, hi = seen.min(axis=0), seen.max(axis=0)
+    if route.workspace is not None:
+        grow = 0.3 * float(max(hi - lo)) + 10.0
+        box = shapely.box(*(lo - grow), *(hi + grow))
+        near = [np.asarray(z.exterior.coords) for z in route.workspace.no_fly if z.intersects(box)]
+        seen = np.vstack([seen, *near])
+        lo, hi = seen.min(axis=0), seen.max(axis=0)
+    pad = 0.08 * float(max(hi - lo)) + 5.0
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
     legend(ax)
     ax.set_title(
         f"{route.mission.name}\n{len(route.legs)} legs, {route.rerouted} rerouted "
