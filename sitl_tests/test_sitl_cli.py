@@ -93,7 +93,7 @@ def test_refusal_is_one_line_naming_the_result(
         (["upload", "missing.waypoints", "--connection", "udpout:127.0.0.1:9"], "no such file"),
         (
             ["upload", "route.kml", "--connection", "udpout:127.0.0.1:9"],
-            "expected a .plan or .waypoints",
+            "route.kml: not a mission file",
         ),
         (
             ["download", "--connection", "udpout:127.0.0.1:9", "--out", "x.kml"],

@@ -43,7 +43,9 @@ def test_bad_vertex_run_is_named(mission: Mission) -> None:
 def test_route_around_the_zone_passes(mission: Mission) -> None:
     wp = [mission.home, (47.3987, 8.5450), (47.3987, 8.5470), mission.goal]
     items = route_items(wp, mission, flavour=Flavour.ARDUPILOT)
-    assert len(route_track(items)) == 1 + 1 + 3 + 1  # home, takeoff, waypoints, land
+    # Home, three waypoints, the landing: ArduPilot takes off where it is (the take-off's
+    # position is no leg's end).
+    assert len(route_track(items)) == 1 + 3 + 1
     check_items(items, fence_items(mission))
 
 
@@ -51,7 +53,7 @@ def test_return_to_launch_is_a_leg_too(mission: Mission) -> None:
     """RTL flies straight home from the goal, here through the zone."""
     wp = [mission.home, (47.3987, 8.5450), (47.3987, 8.5470), mission.goal]
     items = route_items(wp, mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.RTL)
-    with pytest.raises(PlanningError, match=r"leg 4 of 5 .*the return to launch, flown straight"):
+    with pytest.raises(PlanningError, match=r"leg 3 of 4 .*the return to launch, flown straight"):
         check_items(items, fence_items(mission))
 
 

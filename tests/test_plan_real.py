@@ -37,10 +37,9 @@ REFUSED = {
     "MAVSDK__qgroundcontrol_sample_wrong_overall_version.plan": "version: is 42",
     "PX4__fw_mission.plan": "not valid JSON",
     "SwarmUAV-UET__plan_obj.json": "plannedHomePosition: missing",
-    # QGroundControl loads these, but there is nothing to fly: a home latitude of 121 (its
-    # latitude and longitude swapped), and survey waypoints without any altitude (null).
+    # QGroundControl loads this, but there is nothing to fly: a home latitude of 121 (its
+    # latitude and longitude swapped).
     "pathplanning__ff.plan": "latitude 121 is out of range",
-    "Icarus-DroneOptimiser__survey3Generated.plan": "the altitude of a position is unset",
 }
 
 

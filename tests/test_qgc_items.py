@@ -108,10 +108,10 @@ def test_calculated_above_terrain_with_a_null_altitude_is_kept() -> None:
     assert math.isnan(a.item.z) and (a.altitude_mode, a.altitude) == (3, 35.0)
     assert a.item.frame == Frame.GLOBAL_INT and a.item.has_position
     assert b.item.z == 512.5  # the AMSL altitude QGC computed
-    # Another mode with a null altitude has no height at all: refused, naming the item.
-    assert "mission.items[0].params[6]: the altitude of a position is unset" in _error(
-        _plan([calc | {"AltitudeMode": 1}])
-    )
+    # Another mode with a null altitude has no height at all: kept, to be routed on its
+    # position; it is refused only where it would be uploaded (items.wire_items).
+    c = _parse(_plan([calc | {"AltitudeMode": 1}])).entries[0]
+    assert math.isnan(c.item.z) and c.altitude_mode == 1
 
 
 @pytest.mark.parametrize(

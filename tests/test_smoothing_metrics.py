@@ -200,12 +200,13 @@ def test_benchmark_routes_at_2_m_hold_nowhere_and_stay_within_1_percent() -> Non
 
 
 def test_a_plan_without_our_key_has_no_waypoints_cm_apart(tmp_path: Path) -> None:
-    # Without the uavPlanner key the clearance is 0; the exact path bent at three points 2 cm
-    # apart round each zone corner's 5 cm planning margin, and each was a waypoint.
+    # With a clearance of 0 (once the default for a plan without the uavPlanner key) the exact
+    # path bent at three points 2 cm apart round each zone corner's 5 cm planning margin, and
+    # each was a waypoint.
     plan = json.loads((ROOT / "missions" / "default.plan").read_text())
     del plan["uavPlanner"]
     (tmp_path / "bare.plan").write_text(json.dumps(plan))
-    mission = load_mission(tmp_path / "bare.plan")
+    mission = load_mission(tmp_path / "bare.plan", clearance_m=0.0)
     assert mission.clearance_m == 0
     r = Planner("shortest").plan(mission)
     legs = np.hypot(*np.diff(r.smoothed_path, axis=0).T)

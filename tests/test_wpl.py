@@ -104,7 +104,7 @@ def test_text_layout() -> None:
     ("text", "match"),
     [
         ("", "expected the header"),
-        ("QGC WPL 120\n", "expected the header"),
+        ("QGC WPL 130\n", "expected the header"),
         ("QGC WPL 110\n0\t0\t3\t16\n", "expected 12 columns"),
         ("QGC WPL 110\n0,0,3,16,0,0,0,0,47,8,30,1\n", "expected 12 columns, got 1"),
         ("QGC WPL 110\n0\t0\t3\t16\t0\t0\t0\t0\tx\t8\t30\t1\n", "must be numbers"),

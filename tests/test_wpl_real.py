@@ -17,21 +17,16 @@ from uav_planner.vocabulary import Command, Frame, MissionType
 REAL = Path(__file__).parent / "data" / "real"
 WPL = sorted((REAL / "wpl").iterdir())
 
-REFUSED = {
-    # QGC's own "no home" version, and header only: neither Mission Planner nor MAVProxy loads it.
-    "BPLA_fire_smoke_human-in-the-forest__mission.txt": "expected the header .QGC WPL 110., got .QGC WPL 120.",
-    # ArduPilot rover tests flying at 11 km "relative": beyond io.checks' ±10 km altitudes.
-    "ardupilot__DriveMission_rover1.txt": r"z/alt: is 11085.9, out of the range \[-10000, 10000\]",
-    "ardupilot__balancebot1.txt": r"z/alt: is 11085.9, out of the range \[-10000, 10000\]",
-}
+REFUSED = {}
 """Files no reader here takes, and why (one line each)."""
 
 NO_HOME = {
+    "BPLA_fire_smoke_human-in-the-forest__mission.txt": "holds no items",  # QGC WPL 120, empty
     "GroundStation__sample.txt": "holds no items",  # header only
-    "Platform__test.waypoints": "no item has a position",
-    "ardupilot__copter_takeoff.txt": "no item has a position",
+    "Platform__test.waypoints": "gives no position",
+    "ardupilot__copter_takeoff.txt": "gives no position",
 }
-"""Mission files read, whose items fly from wherever the vehicle is: no home to plan from."""
+"""Mission files read, whose items fly from wherever the vehicle is: no leg to route."""
 
 
 def _same(a: MissionItem, b: MissionItem) -> bool:
@@ -61,8 +56,9 @@ def test_every_real_file_is_read(path: Path) -> None:
         assert "\n" not in str(e.value)
         return
     if path.name in NO_HOME:
-        with pytest.raises(MissionFileError, match=NO_HOME[path.name]):
-            read_wpl_mission(path)
+        empty = read_wpl_mission(path)
+        assert any(NO_HOME[path.name] in note for note in empty.info.notes)
+        assert not any(e.item.has_position for e in empty.entries)
         return
     mission = read_wpl_mission(path)
     rows = wf.rows[1:] if wf.home else wf.rows

@@ -734,7 +734,7 @@ def _upload_sets(
     from .errors import MissionFileError, OptionsError
     from .geometry.safety import check_items
     from .io import read_item_file
-    from .items import fence_items, home_item, rally_items, wire_items
+    from .items import fence_items, rally_items, wire_items
     from .mavlink.upload import fence_sets
     from .vocabulary import mission_type_name
 
@@ -760,8 +760,14 @@ def _upload_sets(
     mission = read_mission(path, start_goal=False)
     fence = fence_items(mission)
     if "mission" in parts:  # a mission not sent is not checked (its fence still makes a space)
-        route = [home_item(mission), *wire_items(mission, Flavour.PX4)]
-        check_items(route, fence, clearance_m=mission.clearance_m, near_items=True)
+        route = wire_items(mission, Flavour.ARDUPILOT)  # home first: the track starts there
+        check_items(
+            route,
+            fence,
+            clearance_m=mission.clearance_m,
+            near_items=True,
+            autopilot=mission.info.firmware_type,
+        )
 
     def plan_sets(flavour: Flavour) -> tuple[list[tuple[int, list[Any]]], list[str]]:
         items = wire_items(mission, flavour)
@@ -1059,7 +1065,7 @@ def _add_no_fly_option(p: argparse.ArgumentParser) -> None:
         action="append",
         metavar="FILE",
         help="more no-fly zones (and a fence) from a .plan, GeoJSON, WPL fence or MAVProxy "
-        "fence file; may be repeated",
+        "fence file; may be repeated (default: the mission file's own zones only)",
     )
 
 

@@ -256,24 +256,28 @@ def rally_items(mission: Mission) -> list[MissionItem]:
     ]
 
 
-def wire_items(mission: Mission, flavour: Flavour) -> list[MissionItem]:
+def wire_items(mission: Mission, flavour: Flavour, *, upload: bool = True) -> list[MissionItem]:
     """``mission``'s entries as the vehicle takes them, in ``flavour``'s layout.
 
     ArduPilot's item 0 is home (:func:`home_item`), so its sequence numbers are one more than
     the entries' indices; PX4 has no home item. Each DO_JUMP's target (an entry index in
     :attr:`~uav_planner.mission.Mission.entries`) becomes the sequence number of that item.
 
+    With ``upload`` false the items are for a check of their legs (a file written, not sent):
+    an unset altitude is then no error.
+
     Raises
     ------
     MissionError
-        An item with a position has no altitude (a ``.plan`` item QGroundControl computes above
-        terrain, saved without its AMSL height): it cannot be uploaded as it is.
+        ``upload``, and an item with a position has no altitude (a ``.plan`` item
+        QGroundControl computes above terrain, saved without its AMSL height): it cannot be
+        uploaded as it is.
     """
     offset = 1 if flavour is Flavour.ARDUPILOT else 0
     items: list[MissionItem] = [home_item(mission)] if offset else []
     for k, entry in enumerate(mission.entries):
         item = entry.item
-        if item.has_position and not math.isfinite(item.z):
+        if upload and item.has_position and not math.isfinite(item.z):
             where = entry.label or f"item {k}"
             why = (
                 "QGroundControl calculates it above terrain (AltitudeMode 3) and the file holds "

@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from .mission import Entry, LatLon, Mission, MissionItem
-from .vocabulary import Command
+from .vocabulary import Autopilot, Command
 
 
 @dataclass(frozen=True)
@@ -78,10 +78,17 @@ PX4_MOST_REPEATS = 65535
 """The largest DO_JUMP repeat count PX4 stores (a ``uint16``): its "forever"."""
 
 
+TAKEOFF_COMMANDS = frozenset({Command.NAV_TAKEOFF, Command.NAV_VTOL_TAKEOFF})
+"""Take-offs. ArduPilot climbs (and a quadplane lifts off) where the vehicle is, whatever their
+latitude and longitude (Copter's and Plane's ``do_takeoff``, QuadPlane's ``do_vtol_takeoff``);
+PX4 flies on to a take-off's position once it has climbed."""
+
+
 def legs(mission: Mission) -> list[Leg]:
     """Every leg ``mission``'s entries fly, in order (plain legs, the RTL, the jumps).
 
-    The track starts at home. Items after a RETURN_TO_LAUNCH are never flown: the list of legs
+    The track starts at home. A take-off is a leg's end only for PX4
+    (:data:`TAKEOFF_COMMANDS`); a mission of any other (or no) firmware type climbs in place. Items after a RETURN_TO_LAUNCH are never flown: the list of legs
     ends there. After a DO_JUMP that repeats forever the next item is reached only by jumps:
     no plain leg leads into it.
     """
@@ -89,8 +96,11 @@ def legs(mission: Mission) -> list[Leg]:
     out: list[Leg] = []
     start: int | None = None
     here: LatLon | None = mission.home
+    in_place = mission.info.firmware_type != Autopilot.PX4
     for i, entry in enumerate(entries):
         item = entry.item
+        if in_place and item.command in TAKEOFF_COMMANDS:
+            continue  # ArduPilot climbs where it is: the take-off's position is no leg's end
         if item.has_position:
             there = (item.lat, item.lon)
             if here is not None:

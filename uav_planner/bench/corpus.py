@@ -156,16 +156,15 @@ def _same_entry(a: Entry, b: Entry) -> bool:
 def closest_approach(mission: Mission) -> float:
     """The least distance of any leg ``mission``'s items fly to any of its no-fly zones, metres.
 
-    Measured in a local frame at the zones' and legs' mean position (not the planner's), on the
-    items' 1e-7° positions; ``inf`` without zones. A leg inside a zone gives a negative value
+    Measured with shapely on the items' 1e-7° positions, in a local frame at home as the
+    autopilots fly their legs (straight in a local frame at home or the EKF's origin: over a leg
+    of 11 km a frame 5 km away bends the same leg by about a metre); ``inf`` without zones. A leg inside a zone gives a negative value
     (minus how deep it goes, at least ``-0``).
     """
     pieces = [(leg.a, leg.b) for leg in legs(mission)]
     if not pieces or not (mission.no_fly or mission.no_fly_circles):
         return math.inf
-    pts = np.asarray([p for ab in pieces for p in ab], dtype=np.float64)
-    centre = pts.mean(axis=0)
-    frame = LocalFrame(float(centre[0]), float(centre[1]), 0.0)
+    frame = LocalFrame(*mission.frame_origin)
     lines = [
         LineString(frame.to_local(np.asarray(ab, dtype=np.float64)))
         if ab[0] != ab[1]

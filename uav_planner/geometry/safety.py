@@ -20,9 +20,9 @@ from shapely.geometry import Point
 
 from ..errors import MissionError, PlanningError
 from ..items import is_home_item
-from ..mission import Entry, GeoCircle, LatLon, Mission, MissionItem, Ring, deg_e7
+from ..mission import Entry, GeoCircle, LatLon, Mission, MissionInfo, MissionItem, Ring, deg_e7
 from ..track import Leg, legs
-from ..vocabulary import Command, Frame
+from ..vocabulary import Autopilot, Command, Frame
 from .frames import FRAME_RANGE_M, MAX_DISTANCE_M, LocalFrame
 from .workspace import RouteError, Workspace
 
@@ -84,6 +84,7 @@ def item_legs(
     start: LatLon | None = None,
     current: int = 0,
     home_first: bool | None = None,
+    autopilot: int | None = None,
 ) -> list[Leg]:
     """The legs ``items`` fly, as :func:`uav_planner.track.legs` finds them.
 
@@ -99,6 +100,10 @@ def item_legs(
     home_first
         Whether ``items[0]`` is ArduPilot's home item (None: whether it looks like one,
         :func:`~uav_planner.items.is_home_item`). Without one, home is the first positioned item.
+    autopilot
+        The MAV_AUTOPILOT whose take-off the items fly (:data:`uav_planner.track.TAKEOFF_COMMANDS`:
+        PX4 flies to a take-off's position, ArduPilot climbs in place); default: ArduPilot's
+        with a home item, else PX4's.
 
     Returns
     -------
@@ -118,7 +123,14 @@ def item_legs(
         for it in items[offset:]
     )
     home = (home_item.lat, home_item.lon)
-    found = legs(Mission("track", home, home, entries=entries))
+    firmware = (
+        autopilot
+        if autopilot is not None
+        else (Autopilot.ARDUPILOTMEGA if home_first else Autopilot.PX4)
+    )
+    found = legs(
+        Mission("track", home, home, entries=entries, info=MissionInfo(firmware_type=firmware))
+    )
 
     def seq(i: int | None) -> int | None:
         return None if i is None else i + offset
@@ -188,6 +200,7 @@ def check_items(
     consequence: str = "nothing was uploaded",
     near_items: bool = False,
     home_first: bool | None = None,
+    autopilot: int | None = None,
 ) -> None:
     """Raise unless every leg ``items`` fly stays inside ``fence`` and out of ``zones``.
 
@@ -216,8 +229,8 @@ def check_items(
         Where the vehicle is, ``(lat, lon)`` degrees, and the item it flies to from there.
     consequence
         The end of the error's line (what did not happen).
-    home_first
-        Whether ``items[0]`` is ArduPilot's home item (:func:`item_legs`).
+    home_first, autopilot
+        Whether ``items[0]`` is ArduPilot's home item, and whose take-offs (:func:`item_legs`).
     near_items
         A user's mission (:func:`~uav_planner.planning.missions.route_mission`) may keep a
         waypoint within the clearance (outside every zone): then the clearance checked is the
@@ -231,7 +244,9 @@ def check_items(
         Naming the first leg that leaves the free space, or why the zones cannot hold the
         route (a point further than the check's frame converts); ``consequence`` ends it.
     """
-    flown = item_legs(items, start=start, current=current, home_first=home_first)
+    flown = item_legs(
+        items, start=start, current=current, home_first=home_first, autopilot=autopilot
+    )
     if not flown or not (fence or zones):
         return
     track = np.array([p for leg in flown for p in (leg.a, leg.b)], dtype=np.float64)

@@ -16,6 +16,7 @@ from ..vocabulary import MissionType
 from . import checks
 from .geojson import is_geojson, parse_geojson, write_geojson
 from .localmap import is_local_map, local_map_doc, parse_local_map, write_local_map
+from .qgc_mission import is_qgc_mission
 from .qgc_plan import EXTENSION_KEY, is_plan, not_a_plan, parse_plan, read_plan_items, write_plan
 from .zones import load_zones
 
@@ -144,8 +145,6 @@ def read_mission(
             mission, altitude_m=checks.flight_altitude(path, "--altitude", altitude_m)
         )
     checks.span(path, mission)
-    if mission.entries:  # a start and goal are checked in their workspace first
-        checks.reach(path, mission)
     return mission
 
 
@@ -231,6 +230,11 @@ def _read_json_mission(path: Path, goal: LatLon | None, *, start_goal: bool) -> 
         if goal is not None or (start_goal and ours):
             mission = replace(mission, entries=(), complex_items=())
         return mission
+    if is_qgc_mission(doc):
+        from .qgc_mission import parse_qgc_mission
+
+        mission = parse_qgc_mission(path, doc)
+        return mission if goal is None else replace(mission, goal=goal, entries=())
     if is_geojson(doc):
         return parse_geojson(path, doc, goal=goal)
     if is_local_map(doc):
@@ -240,7 +244,7 @@ def _read_json_mission(path: Path, goal: LatLon | None, *, start_goal: bool) -> 
 
 
 FORMATS = (
-    'mission files read: a QGC .plan (JSON with "fileType": "Plan"), a QGC WPL 110 '
+    'mission files read: a QGC .plan (JSON with "fileType": "Plan") or .mission, a QGC WPL 110 '
     ".waypoints file (Mission Planner, MAVProxy), a GeoJSON FeatureCollection or a local map "
     '(JSON with "frame": "local")'
 )

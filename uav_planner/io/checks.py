@@ -39,7 +39,12 @@ MAX_ITEMS = 65_535
 16-bit)."""
 
 MAX_ALTITUDE_M = 10_000.0
-"""Largest altitude magnitude, metres: flight altitude, home AMSL, item and rally altitudes."""
+"""Largest flight altitude, metres (``--altitude``, a file's ``altitude_m``)."""
+
+MAX_ITEM_ALTITUDE_M = 100_000.0
+"""Largest altitude magnitude a file's items, home and rally points may give, metres. Wider than
+any flight: real files hold odd values where the vehicle ignores them (ArduPilot's rover tests
+give 11 km "relative" heights), and Mission Planner loads them."""
 
 MAX_NAME_CHARS = 256
 """Longest mission name or category, characters."""
@@ -256,8 +261,8 @@ def non_negative(path: Path, where: str, value: Any, high: float = math.inf) -> 
 
 
 def altitude(path: Path, where: str, value: Any) -> float:
-    """An altitude in metres, within ±:data:`MAX_ALTITUDE_M`."""
-    return number(path, where, value, -MAX_ALTITUDE_M, MAX_ALTITUDE_M)
+    """An item's, home's or rally point's altitude in metres, within ±:data:`MAX_ITEM_ALTITUDE_M`."""
+    return number(path, where, value, -MAX_ITEM_ALTITUDE_M, MAX_ITEM_ALTITUDE_M)
 
 
 def clearance(path: Path, where: str, value: Any) -> float:

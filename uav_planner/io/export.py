@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import MissionFileError, UavPlannerError
 from ..geometry.safety import check_items
-from ..items import fence_items, home_item
+from ..items import fence_items, wire_items
 from ..mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem
 from . import load_mission
 from .atomic import write_bytes
@@ -139,13 +139,14 @@ def write_routed(
         raise MissionFileError(
             path, "", "a whole mission is written as a .plan or .waypoints file", "change --out"
         )
-    items = [home_item(mission), *mission.items]
+    items = wire_items(mission, Flavour.ARDUPILOT, upload=False)  # home first, jumps as seq
     check_items(
         items,
         fence_items(mission),
         clearance_m=mission.clearance_m,
         consequence="nothing was written",
         near_items=True,
+        autopilot=mission.info.firmware_type,
     )
     if suffix == ".plan":
         from .qgc_plan import write_plan_mission

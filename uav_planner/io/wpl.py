@@ -32,6 +32,9 @@ from .atomic import write_text
 
 HEADER = "QGC WPL 110"
 _V100 = "QGC WPL 100"
+_V120 = "QGC WPL 120"
+"""QGroundControl's own WPL version: the 110 layout without a home row (QGC reads it; Mission
+Planner and MAVProxy do not)."""
 _GLOBAL_FRAMES = frozenset(
     {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_INT,
      Frame.GLOBAL_RELATIVE_ALT_INT, Frame.GLOBAL_TERRAIN_ALT_INT}
@@ -248,7 +251,7 @@ def _header(path: Path, lines: list[str]) -> tuple[str, int]:
     """The header and the index of the line after it (blank and ``#`` lines may come first)."""
     k = next((k for k, s in enumerate(lines) if s.strip() and not s.lstrip().startswith("#")), 0)
     first = lines[k].strip() if lines else ""
-    if first not in (HEADER, _V100):
+    if first not in (HEADER, _V100, _V120):
         raise MissionFileError(
             path,
             f"line {k + 1}",
@@ -322,7 +325,7 @@ def read_wpl_file(path: str | Path, mission_type: int | None = None) -> WplFile:
     for n, text in texts:
         seq, _current, item = parse_row(path, n, text, version)
         rows.append(WplRow(n, seq, None if version == _V100 else text, item))
-    home = bool(rows) and _is_home(rows[0])
+    home = bool(rows) and version != _V120 and _is_home(rows[0])
     notes: list[str] = []
     if rows and (note := _numbering_note(rows)) is not None:
         notes.append(note)

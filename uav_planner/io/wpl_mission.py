@@ -89,14 +89,10 @@ def read_wpl_mission(path: str | Path) -> Mission:
         home = checks.latlon(path, f"line {home_row.line}", hi.lat, hi.lon)
         home_amsl = hi.z
     else:
-        if not positioned:
-            what = "holds no items" if not rows else "no item has a position"
-            raise MissionFileError(
-                path,
-                "",
-                f"{what} and no home row gives a position, so the mission has no home to plan from",
-                "give row 0 the home position (seq 0, command 16, frame 0)",
-            )
+        if not positioned:  # nothing to route: the mission is written back as it is
+            what = "holds no items" if not rows else "gives no position"
+            notes.append(f"the file {what}: there is no leg to route")
+            return _mission(path, entries, (0.0, 0.0), 0.0, (0.0, 0.0), home_row, notes)
         first = entries[positioned[0][0]]
         home, home_amsl = (first.item.lat, first.item.lon), 0.0
         why = "its home row has no position" if home_row is not None else "it has no home row"
@@ -105,6 +101,19 @@ def read_wpl_mission(path: str | Path) -> Mission:
             "altitude (0 m)"
         )
     goal = (positioned[-1][1].lat, positioned[-1][1].lon) if positioned else home
+    return _mission(path, entries, home, home_amsl, goal, home_row, notes)
+
+
+def _mission(
+    path: Path,
+    entries: list[Entry],
+    home: tuple[float, float],
+    home_amsl: float,
+    goal: tuple[float, float],
+    home_row: WplRow | None,
+    notes: list[str],
+) -> Mission:
+    positioned = [(i, e.item) for i, e in enumerate(entries) if e.item.has_position]
     return Mission(
         name=checks.printable(path.stem, checks.MAX_NAME_CHARS),
         home=home,

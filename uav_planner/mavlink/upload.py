@@ -12,7 +12,7 @@ from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
 from ..geometry.safety import check_items, route_track
-from ..items import fence_items, home_item, rally_items, starts_with_takeoff, wire_items
+from ..items import fence_items, rally_items, starts_with_takeoff, wire_items
 from ..mission import FinalAction, Flavour, Mission, MissionItem
 from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
@@ -201,9 +201,15 @@ def upload_mission(
         As :func:`upload_sets`.
     """
     items = wire_items(mission, vehicle.flavour)
-    # The check's track starts at home, which only ArduPilot's layout holds.
-    check = items if vehicle.flavour is Flavour.ARDUPILOT else [home_item(mission), *items]
-    check_items(check, fence_items(mission), clearance_m=mission.clearance_m, near_items=True)
+    # The check's track starts at home, which ArduPilot's layout holds.
+    check = wire_items(mission, Flavour.ARDUPILOT)
+    check_items(
+        check,
+        fence_items(mission),
+        clearance_m=mission.clearance_m,
+        near_items=True,
+        autopilot=vehicle.flavour.autopilot,
+    )
     sets: list[tuple[int, list[MissionItem]]] = [(MissionType.MISSION, items)]
     notes: list[str] = []
     if fence:

@@ -25,10 +25,11 @@ from shapely.geometry import LineString, Point
 from shapely.ops import nearest_points
 
 from ..errors import MissionError, PlanningError
+from ..geometry.frames import MAX_DISTANCE_M
 from ..geometry.workspace import PLANNING_MARGIN_M, Workspace, default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
-from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..track import PX4_MOST_REPEATS, Leg, insert_entries, legs, new_indices
+from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
+from ..track import PX4_MOST_REPEATS, Leg, insert_entries, legs, new_indices, repeats_forever
 from ..vocabulary import Autopilot, Command, Frame
 from .planners import Planner
 
@@ -250,7 +251,7 @@ def route_mission(
     """
     warnings = list(mission.info.notes)
     lengths_frame = _frame_for(mission)
-    if not has_zones(mission):
+    if not has_zones(mission) or not any(e.item.has_position for e in mission.entries):
         kept = tuple(
             LegReport(leg.kind, *_ends(mission, leg), "kept", _geo_length(lengths_frame, leg),
                       _geo_length(lengths_frame, leg))
@@ -260,6 +261,7 @@ def route_mission(
             mission, mission, kept, tuple(warnings), mission.clearance_m,
             mission.clearance_source, None, True, planner.name,
         )  # fmt: skip
+    _check_reach(mission)
     clearance = max(mission.clearance_m, TOUCH_GAP_M)
     if clearance != mission.clearance_m:
         warnings.append(
@@ -361,6 +363,33 @@ def _track(mission: Mission) -> NDArray[np.float64]:
     return np.asarray(out, dtype=np.float64)
 
 
+def _check_reach(mission: Mission) -> None:
+    """Refuse a positioned item further from home than the local frame holds exactly.
+
+    Without zones nothing is projected (the mission is written back as it is); with them every
+    leg is, in one frame at home.
+
+    Raises
+    ------
+    MissionError
+        Naming the item and its distance.
+    """
+    frame = _frame_for(mission)
+    placed = [(k, e) for k, e in enumerate(mission.entries) if e.item.has_position]
+    if not placed:
+        return
+    far = frame.range_m(np.asarray([(e.item.lat, e.item.lon) for _, e in placed]))
+    worst = int(np.argmax(far))
+    if far[worst] > MAX_DISTANCE_M:
+        k, e = placed[worst]
+        raise MissionError(
+            _label(mission, k),
+            f"({e.item.lat:.7f}, {e.item.lon:.7f}) lies {far[worst] / 1000:.0f} km from home, "
+            f"more than the {MAX_DISTANCE_M / 1000:g} km a mission may span with zones to avoid",
+            "check its coordinates (a latitude or longitude of 0?)",
+        )
+
+
 def _jump_block(
     entries: tuple[Entry, ...], at: int, waypoints: list[Entry], forever: float
 ) -> tuple[Entry, ...]:
@@ -370,15 +399,22 @@ def _jump_block(
     the vehicle reaches once the user's jump has run its repeats, as before), the detour's
     waypoints, and a DO_JUMP that repeats forever to the user's jump's own target. The user's
     jump then lands on the first waypoint of the detour: every pass it makes flies the detour,
-    and the pass after it flies on as it did.
+    and the pass after it flies on as it did. A jump that repeats forever has no pass after it:
+    its block is the detour and the jump back only.
     """
     jump = entries[at]
     target = int(jump.item.param1)
-    skip = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(at + 1), param2=forever))
     back = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(target), param2=forever))
-    out = list(insert_entries(entries, {at + 1: [skip, *waypoints, back]}))
+    block = [*waypoints, back]
+    if not repeats_forever(jump.item):  # a last pass, which flies on past the jump
+        skip = Entry(
+            MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(at + 1), param2=forever)
+        )
+        block.insert(0, skip)
+    out = list(insert_entries(entries, {at + 1: block}))
     user = out[at]
-    out[at] = replace(user, item=replace(user.item, param1=float(at + 2)))
+    first = at + 1 + (len(block) - len(waypoints) - 1)
+    out[at] = replace(user, item=replace(user.item, param1=float(first)))
     return tuple(out)
 
 
@@ -537,7 +573,8 @@ class _Router:
         if self.leg_free(a, b, discs):
             return LegReport(leg.kind, start, end, "kept", length, length), []
         blocked = self._blocker(a, b)
-        if leg.kind == "jump" and (leg.via is None or leg.via + 1 >= len(mission.entries)):
+        last = leg.via is None or leg.via + 1 >= len(mission.entries)
+        if leg.kind == "jump" and last and not repeats_forever(mission.entries[leg.via or 0].item):
             return LegReport(
                 leg.kind, start, end, "impossible", length, math.nan,
                 reason=f"the jump of {_label(mission, leg.via)} crosses {blocked}, and as the last "
@@ -659,10 +696,10 @@ class _Router:
     def final_check(self, routed: Mission, near: dict[int, float]) -> None:
         """The last check of every leg of ``routed`` before it leaves: raise on any violation."""
         from ..geometry.safety import check_items
-        from ..items import fence_items, home_item
+        from ..items import fence_items, wire_items
 
         shifted = _near_positions(routed, self.mission, near)
-        items = [home_item(routed), *routed.items]
+        items = wire_items(routed, Flavour.ARDUPILOT, upload=False)  # home first
         # The independent checker: its own frame and workspace, every leg and the RTL home; no
         # leg may touch a zone, and the clearance holds but near the user's own waypoints.
         check_items(
@@ -671,6 +708,7 @@ class _Router:
             clearance_m=self.ws.clearance_m,
             consequence="nothing was written",
             near_items=bool(near),
+            autopilot=routed.info.firmware_type,
         )
         for leg in legs(routed):
             a, b = (
