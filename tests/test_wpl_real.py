@@ -17,9 +17,6 @@ from uav_planner.vocabulary import Command, Frame, MissionType
 REAL = Path(__file__).parent / "data" / "real"
 WPL = sorted((REAL / "wpl").iterdir())
 
-REFUSED = {}
-"""Files no reader here takes, and why (one line each)."""
-
 NO_HOME = {
     "BPLA_fire_smoke_human-in-the-forest__mission.txt": "holds no items",  # QGC WPL 120, empty
     "GroundStation__sample.txt": "holds no items",  # header only
@@ -42,12 +39,7 @@ def _fields(text: str) -> list[str]:
 
 @pytest.mark.parametrize("path", WPL, ids=lambda p: p.name)
 def test_every_real_file_is_read(path: Path) -> None:
-    if path.name in REFUSED:
-        with pytest.raises(MissionFileError, match=REFUSED[path.name]) as e:
-            read_wpl_file(path)
-        assert "\n" not in str(e.value)
-        return
-    wf = read_wpl_file(path)
+    wf = read_wpl_file(path)  # every one: Mission Planner, MAVProxy or QGC loads each
     if wf.mission_type != MissionType.MISSION:
         kind = "fence" if wf.mission_type == MissionType.FENCE else "rally"
         assert all(it.mission_type == wf.mission_type for it in read_wpl(path))
@@ -72,7 +64,7 @@ def test_every_real_file_is_read(path: Path) -> None:
 def _missions() -> list[Path]:
     out = []
     for p in WPL:
-        if p.name in REFUSED or p.name in NO_HOME:
+        if p.name in NO_HOME:
             continue
         if read_wpl_file(p).mission_type == MissionType.MISSION:
             out.append(p)
