@@ -2,12 +2,17 @@
 
     python benchmarks/real_corpus.py [--corpus tests/data/real] [--planner shortest] [--csv OUT]
 
-Every file is run as a user would: ``uav-planner validate FILE`` and then ``uav-planner plan FILE
---planner P --out OUT`` (in-process, through the CLI's ``main``, each with stderr captured). A
-file counts as *read* when ``validate`` exits 0, *planned* when ``plan`` exits 0 and writes its
-output. The refusals are grouped by the first words of their one-line message. A traceback (an
-exception out of ``main``) is counted apart: it is a bug whatever the file. Prints a Markdown
-summary per format folder and the ten most common refusals.
+Each file is run twice:
+
+- as a user would, through the CLI's ``main`` in-process: ``uav-planner validate FILE`` and
+  ``uav-planner plan FILE --planner P --out OUT`` (with the file's own zones, if any). A
+  traceback (an exception out of ``main``) is counted apart: it is a bug whatever the file;
+- through :func:`uav_planner.bench.corpus.evaluate`: read, routed with nothing to avoid (it must
+  come back unchanged), then routed around two square zones laid across its longest legs; the
+  items lost (must be 0) and the closest approach of any leg to a zone (must keep the clearance)
+  are measured independently of the planner.
+
+Prints a Markdown summary per format folder, the median routing time, and the refusals.
 """
 
 from __future__ import annotations
@@ -17,10 +22,13 @@ import collections
 import contextlib
 import csv
 import io
+import math
 import re
+import statistics
 import tempfile
 from pathlib import Path
 
+from uav_planner.bench.corpus import evaluate
 from uav_planner.cli import main as cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,25 +56,42 @@ def _reason(line: str) -> str:
 
 def main() -> None:
     """Print the summary (and write one row per file with ``--csv``)."""
+    from uav_planner.planning.planners import Planner
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--corpus", type=Path, default=ROOT / "tests" / "data" / "real")
     ap.add_argument("--planner", default="shortest")
     ap.add_argument("--csv", type=Path)
     args = ap.parse_args()
     files = sorted(p for p in args.corpus.rglob("*") if p.is_file() and p.name != "SOURCES.md")
+    planner = Planner(args.planner, seed=0)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for f in files:
             rc_v, why_v = _run(["validate", str(f)])
             out = Path(tmp) / (f.stem + (".waypoints" if f.parent.name == "wpl" else ".plan"))
             rc_p, why_p = _run(["plan", str(f), "--planner", args.planner, "--out", str(out)])
+            o = evaluate(f, planner)
+            touching = o.status == "planned" and not (
+                o.gap_m > 0 and (o.near or o.gap_m >= o.clearance_m - 0.02)
+            )
             rows.append(
                 {
                     "file": str(f.relative_to(args.corpus)),
                     "format": f.parent.name,
                     "validate": rc_v,
                     "plan": rc_p,
-                    "refusal": "" if rc_p == 0 else _reason(why_p or why_v),
+                    "status": o.status,
+                    "items": o.items,
+                    "zones": o.zones,
+                    "rerouted": o.rerouted,
+                    "lost": len(o.lost),
+                    "gap_m": "" if math.isinf(o.gap_m) else round(o.gap_m, 3),
+                    "touching": int(touching),
+                    "seconds": round(o.seconds, 4),
+                    "refusal": _reason(o.message or why_p or why_v)
+                    if o.status in ("refused", "far")
+                    else "",
                 }
             )
     if args.csv:
@@ -74,18 +99,30 @@ def main() -> None:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-    print("| format | files | read (validate 0) | planned (plan 0) | tracebacks |")
-    print("|---|---|---|---|---|")
+    print(
+        "| format | files | missions read | fence/rally files | refused | planned round zones "
+        "| far | items | zones | legs rerouted | items lost | legs touching | CLI tracebacks |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for fmt in sorted({r["format"] for r in rows}):
         sel = [r for r in rows if r["format"] == fmt]
-        read = sum(r["validate"] == 0 for r in sel)
-        planned = sum(r["plan"] == 0 for r in sel)
+        n = collections.Counter(r["status"] for r in sel)
         tb = sum("traceback" in (r["validate"], r["plan"]) for r in sel)
-        print(f"| {fmt} | {len(sel)} | {read} | {planned} | {tb} |")
-    print("\nMost common refusals of `plan`:\n")
-    for reason, n in collections.Counter(r["refusal"] for r in rows if r["refusal"]).most_common(
-        10
-    ):
+        print(
+            f"| {fmt} | {len(sel)} | {n['planned'] + n['far']} | {n['fence'] + n['rally']} "
+            f"| {n['refused']} | {n['planned']} | {n['far']} "
+            f"| {sum(int(r['items']) for r in sel)} | {sum(int(r['zones']) for r in sel)} "
+            f"| {sum(int(r['rerouted']) for r in sel)} | {sum(int(r['lost']) for r in sel)} "
+            f"| {sum(int(r['touching']) for r in sel)} | {tb} |"
+        )
+    planned = [float(r["seconds"]) for r in rows if r["status"] == "planned"]
+    if planned:
+        print(
+            f"\nRouting round the zones ({args.planner}): median {statistics.median(planned):.3f} s, "
+            f"max {max(planned):.2f} s over {len(planned)} missions"
+        )
+    print("\nRefusals (read and refused, or too far apart for zones):\n")
+    for reason, n in collections.Counter(r["refusal"] for r in rows if r["refusal"]).most_common():
         print(f"- {n} × {reason}")
 
 

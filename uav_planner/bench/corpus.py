@@ -8,13 +8,17 @@ assertions) alike, so that both measure one thing:
 - :func:`lost_items` lists what of the user's item list is not in the routed one, in order and
   unchanged (the documented changes aside: inserted waypoints, renumbered jumps);
 - :func:`closest_approach` measures, independently of the planner's workspace and of the item
-  check, how close any leg the routed items fly comes to a zone (a circle's edge included).
+  check, how close any leg the routed items fly comes to a zone (a circle's edge included);
+- :func:`evaluate` runs one file through all of it.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from shapely.geometry import LineString, Point, Polygon
@@ -23,6 +27,9 @@ from ..geometry.frames import LocalFrame
 from ..mission import Entry, GeoCircle, Mission, Ring
 from ..track import jump_target, legs
 from ..vocabulary import Command
+
+if TYPE_CHECKING:
+    from ..planning.planners import Planner
 
 MIN_LEG_M = 40.0
 """Legs shorter than this get no zone across them, metres."""
@@ -185,3 +192,92 @@ def closest_approach(mission: Mission) -> float:
 def _circle_gap(frame: LocalFrame, circle: GeoCircle, lines: list[LineString | Point]) -> float:
     centre = Point(frame.point_to_local(circle.center))
     return min(centre.distance(line) - circle.radius_m for line in lines)
+
+
+@dataclass(frozen=True)
+class FileOutcome:
+    """What became of one real file (:func:`evaluate`).
+
+    Attributes
+    ----------
+    status
+        ``"fence"``/``"rally"`` (a fence or rally file, read as such), ``"refused"`` (one line
+        says why), ``"unchanged"`` (a mission with nothing to avoid: written back as it was),
+        ``"planned"`` (routed around the zones laid across its legs), ``"far"`` (read, but its
+        items lie too far apart for zones: refused with them, exit 2).
+    message
+        The refusal's line, else ``""``.
+    items
+        The mission's item count (0 for other files).
+    zones, rerouted
+        Zones laid across its legs, and legs rerouted round them.
+    lost
+        :func:`lost_items` of the routed mission (``[]``: none).
+    gap_m
+        :func:`closest_approach` of the routed mission, metres (``inf`` without zones).
+    clearance_m
+        The clearance planned with, metres.
+    near
+        Whether a waypoint of the user's lies within the clearance (kept, with a warning).
+    seconds
+        Wall time of the routing, seconds.
+    """
+
+    status: str
+    message: str = ""
+    items: int = 0
+    zones: int = 0
+    rerouted: int = 0
+    lost: tuple[str, ...] = ()
+    gap_m: float = math.inf
+    clearance_m: float = 0.0
+    near: bool = False
+    seconds: float = 0.0
+
+
+def evaluate(path: Path, planner: Planner, *, count: int = 2) -> FileOutcome:
+    """Read ``path`` as a user's tool would, route it as it is, then around zones across it.
+
+    A mission with no zone of its own must come back unchanged ("nothing to avoid"); with
+    ``count`` zones laid across its longest legs (:func:`zones_across`) it is routed, and the
+    outcome holds what must then hold: no item lost, no leg within the clearance.
+    """
+    from ..errors import MissionError, MissionFileError
+    from ..io import read_item_file, read_mission
+    from ..planning.missions import route_mission
+    from ..vocabulary import MissionType
+
+    try:
+        mission = read_mission(path)
+    except MissionFileError as e:
+        try:
+            alone = read_item_file(path)
+        except MissionFileError:
+            alone = None
+        if alone is not None:
+            return FileOutcome("fence" if alone[0] == MissionType.FENCE else "rally", str(e))
+        return FileOutcome("refused", str(e))
+    if not (mission.no_fly or mission.no_fly_circles or mission.fence or mission.fence_circles):
+        plain = route_mission(mission, planner)
+        if plain.mission.entries != mission.entries:
+            return FileOutcome("changed", "nothing to avoid, but the items changed")
+    crossed = None
+    try:
+        crossed = zones_across(mission, count)
+        started = time.perf_counter()
+        route = route_mission(crossed, planner)
+        seconds = time.perf_counter() - started
+    except MissionError as e:
+        added = 0 if crossed is None else len(crossed.no_fly) - len(mission.no_fly)
+        return FileOutcome("far", str(e), len(mission.entries), added)
+    return FileOutcome(
+        "planned",
+        items=len(mission.entries),
+        zones=len(crossed.no_fly) - len(mission.no_fly),
+        rerouted=route.rerouted,
+        lost=tuple(lost_items(mission, route.mission)),
+        gap_m=closest_approach(route.mission),
+        clearance_m=route.clearance_m,
+        near=any("within the" in w for w in route.warnings),
+        seconds=seconds,
+    )

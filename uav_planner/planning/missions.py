@@ -114,6 +114,8 @@ class LegReport:
                 f"inserted ({self.length_m:.1f} → "
                 f"{self.new_length_m:.1f} m, +{self.added_m:.1f} m{pct}); {self.reason}"
             )
+        if self.status == "crosses":
+            return head + f"{self.reason} ({self.length_m:.1f} m): a plan reroutes it"
         return head + f"impossible: {self.reason}"
 
 

@@ -1,0 +1,104 @@
+"""``plan`` and ``validate`` for Mission Planner and QGroundControl users' own files."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uav_planner.bench.corpus import closest_approach, lost_items
+from uav_planner.cli import main
+from uav_planner.geometry.frames import LocalFrame
+from uav_planner.io import read_mission
+from uav_planner.io.wpl import wpl_text
+from uav_planner.mission import MissionItem, deg_e7
+from uav_planner.vocabulary import Command, Frame, MissionType
+
+REAL = Path(__file__).parent / "data" / "real"
+CMAC = REAL / "wpl" / "MAVProxy__cmac-foamy-mission-ccw.txt"
+
+
+def _exclusion_fence(path: Path, mission_file: Path, leg: tuple[int, int], half_m: float) -> Path:
+    """A WPL fence file (home row, then one 5002 square) across the leg between two entries."""
+    m = read_mission(mission_file)
+    frame = LocalFrame(*m.frame_origin)
+    a, b = (frame.point_to_local((m.entries[k].item.lat, m.entries[k].item.lon)) for k in leg)
+    mid = (np.asarray(a) + np.asarray(b)) / 2
+    signs = np.array([(-1, -1), (1, -1), (1, 1), (-1, 1)], dtype=np.float64)
+    corners = mid + half_m * signs
+    geo = frame.to_geo(np.asarray(corners))
+    home = MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL, deg_e7(m.home[0]), deg_e7(m.home[1]))
+    vertex = Command.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+    vertices = [
+        MissionItem(vertex, Frame.GLOBAL, deg_e7(lat), deg_e7(lon), param1=4.0) for lat, lon in geo
+    ]
+    vertices = [replace(v, mission_type=MissionType.FENCE) for v in vertices]
+    path.write_text(wpl_text([home, *vertices]))
+    return path
+
+
+def test_a_mission_planner_user_plans_with_a_fence_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fence = _exclusion_fence(tmp_path / "fence.waypoints", CMAC, (1, 2), 20.0)
+    out = tmp_path / "out.waypoints"
+    assert main(["plan", str(CMAC), "--no-fly", str(fence), "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rerouted"] >= 1 and report["clearance_source"] == "default"
+    assert report["outputs"] == [str(out)]
+    before, after = read_mission(CMAC), read_mission(out)
+    assert lost_items(before, after) == []
+    assert after.info.home_row == before.info.home_row  # the home row as Mission Planner wrote it
+    # The zones do not travel in the mission file: check the legs against them again.
+    zones = read_mission(out, clearance_m=5.0)
+    from uav_planner.io import add_no_fly
+
+    assert closest_approach(add_no_fly(zones, fence)) >= 5.0 - 0.02
+
+
+def test_a_qgc_user_plans_a_plan_with_its_own_geofence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A real .plan with inclusion and exclusion zones of its own: routed, the rest kept."""
+    src = REAL / "plan" / "HKU-UAS-obstacle-avoidance__mission.plan"
+    out = tmp_path / "out.plan"
+    assert main(["plan", str(src), "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["items_in"] == len(read_mission(src).entries)
+    after = read_mission(out)
+    assert lost_items(read_mission(src), after) == []
+    assert after.info.firmware_type == 12  # PX4's, as the file said
+    doc, before = json.loads(out.read_text()), json.loads(src.read_text())
+    assert doc["geoFence"] == before["geoFence"] and doc["rallyPoints"] == before["rallyPoints"]
+
+
+def test_nothing_to_avoid_writes_the_mission_back(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out.waypoints"
+    assert main(["plan", str(CMAC), "--out", str(out)]) == 0
+    assert "nothing to avoid" in capsys.readouterr().out
+    assert out.read_text() == CMAC.read_text().replace("\r\n", "\n")
+
+
+def test_validate_names_the_legs_that_cross(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fence = _exclusion_fence(tmp_path / "fence.waypoints", CMAC, (1, 2), 20.0)
+    assert main(["validate", str(CMAC), "--no-fly", str(fence)]) == 0
+    text = capsys.readouterr().out
+    assert "item 2 (line 4) → item 3 (line 5): crosses no-fly zone 0" in text
+    # ArduPlane takes off where it is; nothing follows its forever loop in sequence.
+    assert "11 items, 8 legs, 1 crossing a zone" in text
+
+
+def test_a_waypoint_inside_a_zone_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    fence = _exclusion_fence(tmp_path / "fence.waypoints", CMAC, (2, 2), 15.0)  # round item 3
+    assert main(["plan", str(CMAC), "--no-fly", str(fence)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "item 3 (line 5)" in err[0] and "inside no-fly zone 0" in err[0]
