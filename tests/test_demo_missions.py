@@ -12,6 +12,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from uav_planner.cli import main
+from uav_planner.errors import MissionFileError
 from uav_planner.io import load_mission, read_plan_items
 from uav_planner.mission import Flavour
 
@@ -44,8 +45,13 @@ def test_demo_mission_is_valid_and_worth_planning(name: str) -> None:
     SCRIPT.check(mission)  # connected, goal out of sight, 5–20 polygons, 0.5–3 km across
     assert mission.clearance_m == SCRIPT.CLEARANCE_M
     assert any(not Polygon(r).equals(Polygon(r).convex_hull) for r in mission.no_fly)
-    mission_items, fence, rally = read_plan_items(MISSIONS / name, flavour=Flavour.PX4)
+    # Its one item is the goal, flown straight from home through the zones: read, not sent.
+    mission_items, fence, rally = read_plan_items(
+        MISSIONS / name, flavour=Flavour.PX4, check_mission=False
+    )
     assert len(mission_items) == 1 and fence and rally
+    with pytest.raises(MissionFileError, match="leaves the free space"):
+        read_plan_items(MISSIONS / name, flavour=Flavour.PX4)
 
 
 @pytest.mark.parametrize("make", SCRIPT.LAYOUTS, ids=FILES)

@@ -50,7 +50,7 @@ def test_a_bom_copy_loads_as_the_original(tmp_path: Path, crlf: bool) -> None:
     for src in ZONES:
         assert load_zones(_copy(src, tmp_path / "win", crlf=crlf)) == load_zones(src)
     wpl = tmp_path / "route.waypoints"
-    write_wpl(wpl, read_plan_items(PLAN, flavour=Flavour.ARDUPILOT)[0])
+    write_wpl(wpl, read_plan_items(PLAN, flavour=Flavour.ARDUPILOT, check_mission=False)[0])
     copy = _copy(wpl, tmp_path / "win", crlf=crlf)
     assert wpl_text(read_wpl(copy)) == wpl_text(read_wpl(wpl)) == wpl.read_text()
 
@@ -102,7 +102,11 @@ def test_a_plan_in_another_encoding_is_one_clean_line(
 @pytest.mark.parametrize("encoding", WIDE)
 def test_waypoints_and_zones_in_utf16_or_utf32_are_refused(tmp_path: Path, encoding: str) -> None:
     wpl = tmp_path / "route.waypoints"
-    wpl.write_bytes(wpl_text(read_plan_items(PLAN, flavour=Flavour.PX4)[0]).encode(encoding))
+    wpl.write_bytes(
+        wpl_text(read_plan_items(PLAN, flavour=Flavour.PX4, check_mission=False)[0]).encode(
+            encoding
+        )
+    )
     with pytest.raises(MissionFileError, match="not UTF-8 text"):
         read_wpl(wpl)
     zone = tmp_path / "zones.json"

@@ -255,8 +255,9 @@ def test_plan_reader_refuses_to_upload_a_route_through_a_zone(tmp_path: Path) ->
     # Drop the detour: the takeoff now goes straight for the goal.
     doc["mission"]["items"] = [doc["mission"]["items"][0], *doc["mission"]["items"][4:]]
     out.write_text(json.dumps(doc))
+    # ArduPilot takes off where it is: the first leg is from home to item 2 (the goal's).
     with pytest.raises(
-        MissionFileError, match=r"mission.items\[1\]: the leg from mission.items\[0\]"
+        MissionFileError, match=r"mission.items: safety check failed: leg 0 of 2 \(home → item 2\)"
     ):
         read_plan_items(out)
 

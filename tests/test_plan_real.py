@@ -164,5 +164,5 @@ def test_calculated_above_terrain_items_keep_their_height_and_mode() -> None:
     calc = [e for e in mission.entries if e.altitude_mode == 3]
     assert len(calc) == 2
     assert all(math.isnan(e.item.z) and e.altitude is not None for e in calc)
-    with pytest.raises(MissionFileError, match="calculated above terrain"):
+    with pytest.raises(MissionFileError, match="calculates it above terrain"):
         read_plan_items(CORPUS / "qgc__PX4SITL-PX4-MultiRotor.plan")

@@ -301,8 +301,9 @@ def check_items(
         what = {"rtl": " (the return to launch, flown straight home from the last waypoint: "
                 "end with another final action (--final-action land or loiter))",
                 "jump": f" (the jump of item {leg.via})"}.get(leg.kind, "")  # fmt: skip
+        ends = " → ".join("home" if k is None else f"item {k}" for k in (leg.start, leg.end))
         raise RouteError(
-            f"safety check failed: leg {i} of {len(flown)} {ws.describe(ab[0])} → "
+            f"safety check failed: leg {i} of {len(flown)} ({ends}) {ws.describe(ab[0])} → "
             f"{ws.describe(ab[1])} leaves the free space (clearance {ws.clearance_m:g} m){what}; "
             f"{consequence}",
             i,

@@ -23,21 +23,20 @@ they carry the frame numbers QGroundControl writes (0, 3, 10), and the reader ma
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import MissionError, MissionFileError
-from ..geometry.workspace import RouteError, Workspace
-from ..items import fence_items, home_item, rally_items
+from ..errors import MissionError, MissionFileError, PlanningError
+from ..geometry.safety import check_items
+from ..geometry.workspace import Workspace
+from ..items import fence_items, rally_items, wire_items
 from ..mission import (
     DEFAULT_ALTITUDE_M,
     DEFAULT_CLEARANCE_M,
     DEFAULT_FLAVOUR,
-    Entry,
     Flavour,
     GeoCircle,
     LatLon,
@@ -172,21 +171,33 @@ def read_plan_items(
     doc = checks.read_json(path)
     if not is_plan(doc):
         raise not_a_plan(path, doc)
-    geometry, ext, items = _read(path, doc)
-    geometry = replace(geometry, clearance_m=ext.get("clearance_m", 0.0))
-    checks.span(path, geometry)
-    if check_mission:
-        _check_route(path, geometry, items.entries)
-    else:
-        try:
-            Workspace.from_mission(geometry)
-        except MissionError as e:
-            raise MissionFileError.wrap(path, e) from None
-    first = 1 if flavour is Flavour.ARDUPILOT else 0
-    mission_items = [_wire(path, e, first) for e in items.entries]
-    if flavour is Flavour.ARDUPILOT:
-        mission_items.insert(0, home_item(geometry))
-    sets = (mission_items, fence_items(geometry), rally_items(geometry))
+    mission = parse_plan(path, doc)
+    checks.span(path, mission)
+    try:
+        if check_mission:
+            # The one item check, on the items as they fly (home first, jumps as sequence
+            # numbers), as every writer and upload makes it.
+            check_items(
+                wire_items(mission, Flavour.ARDUPILOT),
+                fence_items(mission),
+                clearance_m=mission.clearance_m,
+                near_items=True,
+                autopilot=mission.info.firmware_type,
+                consequence="nothing was uploaded",
+            )
+        elif mission.fence or mission.fence_circles or mission.no_fly or mission.no_fly_circles:
+            Workspace.from_mission(mission)
+        mission_items = wire_items(mission, flavour)
+    except MissionError as e:
+        raise MissionFileError.wrap(path, e) from None
+    except PlanningError as e:
+        raise MissionFileError(
+            path,
+            "mission.items",
+            str(e),
+            "plan the route with uav-planner instead of uploading it as it is",
+        ) from None
+    sets = (mission_items, fence_items(mission), rally_items(mission))
     for kind, its in zip(("mission", "fence", "rally"), sets, strict=True):
         if len(its) > checks.MAX_ITEMS:
             raise MissionFileError(
@@ -197,22 +208,6 @@ def read_plan_items(
                 "simplify the polygons or split the mission",
             )
     return sets
-
-
-def _wire(path: Path, entry: Entry, first: int) -> MissionItem:
-    """An entry as it is uploaded: a DO_JUMP's target index becomes its sequence number."""
-    item = entry.item
-    if item.has_position and math.isnan(item.z):
-        raise MissionFileError(
-            path,
-            entry.label,
-            "its altitude is to be calculated above terrain (AltitudeMode 3) and the file holds "
-            "none yet",
-            "open the plan in QGroundControl with terrain data available and save it again",
-        )
-    if item.command == Command.DO_JUMP:
-        item = replace(item, param1=item.param1 + first)
-    return item
 
 
 def write_plan(
@@ -556,29 +551,6 @@ def _rally(path: Path, doc: dict[str, Any]) -> tuple[tuple[float, float, float],
         alt = checks.altitude(path, f"{where}[2]", p[2]) if len(p) > 2 else 0.0
         out.append((lat, lon, alt))
     return tuple(out)
-
-
-def _check_route(path: Path, geometry: Mission, entries: tuple[Entry, ...]) -> None:
-    """Raise unless each leg between consecutive positioned items stays in the free space."""
-    positioned = [e for e in entries if e.item.has_position]
-    zones = (geometry.fence, geometry.no_fly, geometry.fence_circles, geometry.no_fly_circles)
-    if len(positioned) < 2 or not any(zones):
-        return
-    try:
-        ws = Workspace.from_mission(geometry)
-        route = ws.frame.to_local(np.array([(e.item.lat, e.item.lon) for e in positioned]))
-        ws.check_route(route)
-    except MissionError as e:
-        raise MissionFileError.wrap(path, e) from None
-    except RouteError as e:
-        a, b = positioned[e.leg], positioned[min(e.leg + 1, len(positioned) - 1)]
-        raise MissionFileError(
-            path,
-            b.label,
-            f"the leg from {a.label} to {b.label} leaves the free space of the file's geofence "
-            f"and no-fly zones (clearance {geometry.clearance_m:g} m)",
-            "plan the route with uav-planner instead of uploading it as it is",
-        ) from None
 
 
 # --- writing -------------------------------------------------------------------------------------
