@@ -106,7 +106,8 @@ def test_cli_link_errors_are_one_line_exit_2(
 
 
 def test_sim_does_not_take_the_ground_stations_port() -> None:
-    from uav_planner.cli import SIM_LISTEN, build_parser
+    from uav_planner.cli import build_parser
+    from uav_planner.cli.demo import SIM_LISTEN
 
     listen = build_parser().parse_args(["sim"]).listen
     assert listen == SIM_LISTEN and not listen.endswith((":14550", ":14540"))

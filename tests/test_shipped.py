@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from uav_planner.bench.runner import DEFAULT_MAPS
-from uav_planner.cli import DEFAULT_MISSION
+from uav_planner.demo import DEFAULT_MISSION
 from uav_planner.shipped import shipped_path
 
 ROOT = Path(__file__).resolve().parents[1]

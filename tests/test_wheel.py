@@ -87,7 +87,7 @@ def test_the_installed_copy_runs_with_its_own_data(installed: tuple[Path, dict[s
     empty = site.parent / "where"
     empty.mkdir()
     code = (
-        "import uav_planner, uav_planner.cli as c, uav_planner.bench.runner as r, "
+        "import uav_planner, uav_planner.cli, uav_planner.demo as c, uav_planner.bench.runner as r, "
         "uav_planner.heatmap.registry as w; "
         "print(uav_planner.__file__, c.DEFAULT_MISSION, r.DEFAULT_MAPS, w.Weights.DEFAULT.path, "
         "w.Weights.DEFAULT.onnx_path, sep='\\n')"

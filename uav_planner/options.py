@@ -96,6 +96,22 @@ STEP = number(float, MIN_STEP_M)
 SPACING = number(float, MIN_WAYPOINT_SPACING_M)
 
 
+def rewire_radius(text: str) -> float | str:
+    """``--rewire-radius``: metres, at least :data:`MIN_STEP_M`, or ``'auto'``."""
+    if text == "auto":
+        return text
+    try:
+        return STEP(text)
+    except argparse.ArgumentTypeError as e:
+        raise argparse.ArgumentTypeError(f"{e}, or 'auto'") from None
+
+
+MAX_DURATION_MIN = 7 * 24 * 60
+"""Longest ``--duration-min`` (a week)."""
+DURATION_MIN = number(float, 0.0, high=MAX_DURATION_MIN, open_low=True)
+"""A flight duration, minutes: above 0, at most :data:`MAX_DURATION_MIN`."""
+
+
 DEFAULT_PLANNER = "neural-informed-rrt-star"
 """The planner when none is named (``--planner``, ``uavplan set planner``)."""
 

@@ -6,7 +6,7 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
@@ -46,6 +46,22 @@ class UploadReport:
     counts: dict[str, int]
     verified: bool
     notes: tuple[str, ...] = ()
+
+    def to_dict(self, connection: str, *, seconds: float) -> dict[str, Any]:
+        """What ``upload --json`` prints, and ``plan --upload --json`` under ``"upload"``.
+
+        ``connection`` is the link's URL; ``seconds`` how long the uploads took (to 1 ms).
+        """
+        return {
+            "connection": connection,
+            "system": self.system,
+            "flavour": self.flavour,
+            "uploads": [
+                {"type": t, "items": n, "verified": self.verified} for t, n in self.counts.items()
+            ],
+            "notes": list(self.notes),
+            "seconds": round(seconds, 3),
+        }
 
 
 log = logging.getLogger(__name__)
