@@ -45,7 +45,8 @@ from uav_planner.items import fence_items, rally_items
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_plan
 from uav_planner.mission import Flavour, Mission, MissionItem
-from uav_planner.planning.planners import Planner, PlanResult
+from uav_planner.planning.planners import Planner
+from uav_planner.planning.result import PlanResult
 from uav_planner.sim.flight import check_flight
 from uav_planner.sim.personalities import PX4, ArduPilot, Personality
 from uav_planner.sim.vehicle import SimConfig, SimVehicle

@@ -17,7 +17,8 @@ from uav_planner.cli import main
 from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.mission import Mission
 from uav_planner.planning import planners
-from uav_planner.planning.planners import Planner, budget_spent
+from uav_planner.planning.planners import Planner
+from uav_planner.planning.result import budget_spent
 from uav_planner.planning.search import Status, Termination
 
 ROOT = Path(__file__).resolve().parents[1]

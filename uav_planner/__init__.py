@@ -44,15 +44,10 @@ from .mission import (
     MissionItem,
 )
 from .planning.missions import LegReport, MissionRoute, check_legs, route_mission
-from .planning.planners import (
-    Planner,
-    PlannerOptions,
-    PlanResult,
-    get_recipe,
-    list_planners,
-)
+from .planning.planners import Planner, PlannerOptions, get_recipe, list_planners
 from .planning.recipes import Recipe
 from .planning.replan import NoRoute, Replan, Replanner
+from .planning.result import PlanResult
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
 from .track import Leg, legs

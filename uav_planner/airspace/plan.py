@@ -18,7 +18,7 @@ from .model import UasZone
 from .rules import AirspaceReport, Flight, assess, estimate_duration_s
 
 if TYPE_CHECKING:
-    from ..planning.planners import PlanResult
+    from ..planning.result import PlanResult
 
 
 def plan_in_airspace(

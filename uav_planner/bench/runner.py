@@ -28,7 +28,8 @@ from ..io import load_mission
 from ..io.atomic import write_text
 from ..mission import Mission
 from ..planning.metrics import ompl_smoothness, smoothness_rad
-from ..planning.planners import Planner, PlannerOptions, PlanResult, list_planners
+from ..planning.planners import Planner, PlannerOptions, list_planners
+from ..planning.result import PlanResult
 from ..planning.shortest import shortest_path
 from ..shipped import shipped_path
 

@@ -52,7 +52,8 @@ if TYPE_CHECKING:
     from ..airspace import AirspaceReport, UasZone
     from ..mavlink.upload import UploadReport
     from ..mission import Mission
-    from ..planning.planners import Planner, PlanResult
+    from ..planning.planners import Planner
+    from ..planning.result import PlanResult
 
 
 def _validate_one(
@@ -209,7 +210,7 @@ def _plan_drawn(
         else:
             result = plan(mission)
         if result.search.status is Status.BUDGET_SPENT:
-            from ..planning.planners import budget_spent
+            from ..planning.result import budget_spent
 
             raise budget_spent(args.time_budget, result.setup)
         if args.plot and result.success:

@@ -24,7 +24,7 @@ from .qgc_plan import write_plan
 from .wpl import write_wpl
 
 if TYPE_CHECKING:
-    from ..planning.planners import PlanResult
+    from ..planning.result import PlanResult
 
 OUTPUT_SUFFIXES = (".plan", ".waypoints", ".geojson")
 """File types :func:`write_mission` writes."""
@@ -52,7 +52,7 @@ def write_mission(
     fence
         Include the geofence in a ``.plan``.
     final_action, acceptance_radius_m, flavour, speed_m_s
-        As for :meth:`~uav_planner.planning.planners.PlanResult.mission_items`.
+        As for :meth:`~uav_planner.planning.result.PlanResult.mission_items`.
 
     Returns
     -------

@@ -18,7 +18,7 @@ from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
 
 if TYPE_CHECKING:
-    from ..planning.planners import PlanResult
+    from ..planning.result import PlanResult
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ def upload_plan(
 
     The route's legs are checked again against the mission's free space before anything is sent.
     ``acceptance_radius_m`` and ``speed_m_s`` are as for
-    :meth:`~uav_planner.planning.planners.PlanResult.mission_items`. ``fence_near_route_m`` sends
+    :meth:`~uav_planner.planning.result.PlanResult.mission_items`. ``fence_near_route_m`` sends
     only the zones near the route, fitted to the vehicle (:func:`fence_sets`). ``timeout_s``
     bounds all the transfers together, seconds (as in :func:`upload_sets`). ``notify`` gets each
     note as it arises (see :func:`upload_checked`).

@@ -51,7 +51,8 @@ from ..mission import (
     MissionItem,
     Ring,
 )
-from .planners import Planner, PlanResult
+from .planners import Planner
+from .result import PlanResult
 from .waypoints import corner_stops
 
 FENCE_EDGE = -1

@@ -20,7 +20,7 @@ from ..airspace.rules import AirspaceReport
 from ..geometry.workspace import Query, Workspace
 from ..io.atomic import write_bytes
 from ..planning.missions import MissionRoute
-from ..planning.planners import PlanResult
+from ..planning.result import PlanResult
 
 PLANNER_COLOURS = {
     "rrt-star": "tab:blue",

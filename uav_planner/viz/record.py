@@ -35,7 +35,7 @@ from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Query, Workspace
 from ..io import atomic
 from ..planning.missions import MissionRoute
-from ..planning.planners import PlanResult
+from ..planning.result import PlanResult
 from ..planning.samplers import Ellipse, Source
 from ..planning.search import Observer, SearchResult
 
