@@ -40,7 +40,8 @@ from shapely.geometry import Point, Polygon
 
 from uav_planner.autopilots import storage
 from uav_planner.geometry.fence_fit import fit_fence
-from uav_planner.geometry.workspace import Workspace, Zone
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.zones import Zone
 from uav_planner.io import load_mission
 from uav_planner.io.wpl import write_wpl
 from uav_planner.items import fence_items

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from uav_planner.geometry.workspace import Workspace, Zone
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.zones import Zone
 from uav_planner.io import load_mission
 from uav_planner.planning.planners import Planner
 

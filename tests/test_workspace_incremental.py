@@ -15,7 +15,8 @@ from shapely.geometry import LineString, Polygon
 
 from uav_planner.bench import scale
 from uav_planner.errors import MissionError
-from uav_planner.geometry.workspace import Workspace, Zone
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.zones import Zone
 from uav_planner.io import load_mission
 from uav_planner.mission import Mission
 from uav_planner.planning.planners import Planner

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from ..errors import MissionFileError
 from ..geometry.frames import MAX_DISTANCE_M, LocalFrame
-from ..geometry.workspace import ring_problems
+from ..geometry.zones import ring_problems
 from ..mission import Mission
 
 MAX_FILE_BYTES = 64 * 2**20

@@ -22,7 +22,7 @@ from pymavlink import mavutil
 
 from ..errors import MavlinkError, MavlinkResult, UavPlannerError
 from ..geometry.safety import check_items, fence_zones
-from ..geometry.workspace import check_zone
+from ..geometry.zones import check_zone
 from ..io.checks import MAX_PATH_CHARS, printable
 from ..mavlink.readback import verify_readback
 from ..mavlink.upload import held_after_failure

@@ -32,14 +32,8 @@ from shapely.ops import nearest_points
 from ..errors import MissionError, OptionsError
 from ..geometry.frames import MAX_DISTANCE_M
 from ..geometry.safety import check_items
-from ..geometry.workspace import (
-    PLANNING_MARGIN_M,
-    Query,
-    RouteError,
-    Workspace,
-    Zone,
-    check_zone,
-)
+from ..geometry.workspace import PLANNING_MARGIN_M, Query, RouteError, Workspace
+from ..geometry.zones import Zone, check_zone
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, fence_items, route_items
 from ..mission import (
     DEFAULT_FLAVOUR,
@@ -248,7 +242,7 @@ class Replanner:
         Raises
         ------
         MissionError
-            Not a valid polygon or circle (:func:`~uav_planner.geometry.workspace.check_zone`),
+            Not a valid polygon or circle (:func:`~uav_planner.geometry.zones.check_zone`),
             or it leaves no free space.
         """
         check_zone(zone)
