@@ -81,7 +81,7 @@ def add_no_fly_option(p: argparse.ArgumentParser) -> None:
         action="append",
         metavar="FILE",
         help="more no-fly zones (and a fence) from a .plan, GeoJSON, WPL fence or MAVProxy "
-        "fence file; may be repeated",
+        "fence file; may be repeated (default: none)",
     )
 
 
