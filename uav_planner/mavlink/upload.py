@@ -6,7 +6,7 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
@@ -18,7 +18,7 @@ from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
 
 if TYPE_CHECKING:
-    from ..planning.planners import PlanResult
+    from ..planning.result import PlanResult
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,22 @@ class UploadReport:
     counts: dict[str, int]
     verified: bool
     notes: tuple[str, ...] = ()
+
+    def to_dict(self, connection: str, *, seconds: float) -> dict[str, Any]:
+        """What ``upload --json`` prints, and ``plan --upload --json`` under ``"upload"``.
+
+        ``connection`` is the link's URL; ``seconds`` how long the uploads took (to 1 ms).
+        """
+        return {
+            "connection": connection,
+            "system": self.system,
+            "flavour": self.flavour,
+            "uploads": [
+                {"type": t, "items": n, "verified": self.verified} for t, n in self.counts.items()
+            ],
+            "notes": list(self.notes),
+            "seconds": round(seconds, 3),
+        }
 
 
 log = logging.getLogger(__name__)
@@ -138,7 +154,7 @@ def upload_plan(
 
     The route's legs are checked again against the mission's free space before anything is sent.
     ``acceptance_radius_m`` and ``speed_m_s`` are as for
-    :meth:`~uav_planner.planning.planners.PlanResult.mission_items`. ``fence_near_route_m`` sends
+    :meth:`~uav_planner.planning.result.PlanResult.mission_items`. ``fence_near_route_m`` sends
     only the zones near the route, fitted to the vehicle (:func:`fence_sets`). ``timeout_s``
     bounds all the transfers together, seconds (as in :func:`upload_sets`). ``notify`` gets each
     note as it arises (see :func:`upload_checked`).

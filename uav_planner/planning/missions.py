@@ -26,7 +26,8 @@ from shapely.ops import nearest_points
 
 from ..errors import MissionError, PlanningError
 from ..geometry.frames import MAX_DISTANCE_M
-from ..geometry.workspace import PLANNING_MARGIN_M, Workspace, default_area
+from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
+from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
 from ..track import PX4_MOST_REPEATS, Leg, insert_entries, legs, new_indices, repeats_forever
