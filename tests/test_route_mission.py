@@ -249,3 +249,18 @@ def test_the_readme_example_routes_the_real_sample(
     assert after.info.firmware_type == 12 and after.info.vehicle_type == 2
     zones = read_mission(out).no_fly  # the written plan keeps the input's (empty) geofence
     assert zones == ()
+
+
+def test_the_routed_mission_is_plotted_and_recorded(tmp_path: Path) -> None:
+    from uav_planner.viz.plot import plot_route
+    from uav_planner.viz.record import record_route
+
+    m = _mission(_survey(), _box(150, 150, 250, 260))
+    r = route_mission(m, Planner("shortest"))
+    before, after = r.tracks()
+    assert len(after) == len(before) + sum(leg.inserted for leg in r.legs)
+    png, rrd = tmp_path / "r.png", tmp_path / "r.rrd"
+    plot_route(r, png)
+    record_route(r, rrd)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert rrd.stat().st_size > 1000 and not list(tmp_path.glob("*.tmp*"))

@@ -43,11 +43,12 @@ from .mission import (
     MissionInfo,
     MissionItem,
 )
-from .planning.missions import LegReport, MissionRoute, check_legs, route_mission
+from .planning.missions import check_legs, route_mission
 from .planning.planners import Planner, PlannerOptions, get_recipe, list_planners
 from .planning.recipes import Recipe
 from .planning.replan import NoRoute, Replan, Replanner
 from .planning.result import PlanResult
+from .planning.route_report import LegReport, MissionRoute
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
 from .track import Leg, legs

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,7 @@ from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
 from ..track import PX4_MOST_REPEATS, Leg, insert_entries, legs, new_indices, repeats_forever
 from ..vocabulary import Autopilot, Command, Frame
 from .planners import Planner
+from .route_report import LegReport, MissionRoute
 
 TOUCH_GAP_M = 0.01
 """The least distance a route keeps from a zone when the clearance is 0, metres: no output route
@@ -45,178 +46,6 @@ _FLOAT_FRAMES: dict[int, int] = {
     Frame.GLOBAL: Frame.GLOBAL_INT,
     Frame.GLOBAL_RELATIVE_ALT: Frame.GLOBAL_RELATIVE_ALT_INT,
     Frame.GLOBAL_TERRAIN_ALT: Frame.GLOBAL_TERRAIN_ALT_INT,
-}
-
-
-@dataclass(frozen=True)
-class LegReport:
-    """What became of one leg.
-
-    Attributes
-    ----------
-    kind
-        ``"leg"``, ``"rtl"`` or ``"jump"`` (:class:`uav_planner.track.Leg`).
-    start, end
-        Where it starts and ends, in the file's terms (``"home"``, ``"mission.items[3]"``, …).
-    status
-        ``"kept"``, ``"rerouted"`` or ``"impossible"``.
-    length_m
-        Its length as the file had it, metres.
-    new_length_m
-        Its length as it is now flown, metres (``length_m`` when kept; NaN when impossible).
-    inserted
-        How many waypoints were inserted into it.
-    reason
-        Why it could not be kept (the zone it crosses), or why it is impossible; ``""`` when kept.
-    """
-
-    kind: str
-    start: str
-    end: str
-    status: str
-    length_m: float
-    new_length_m: float
-    inserted: int = 0
-    reason: str = ""
-
-    @property
-    def added_m(self) -> float:
-        """Metres the reroute adds."""
-        return self.new_length_m - self.length_m
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready values (``docs/json.md``)."""
-        ok = math.isfinite(self.new_length_m)
-        return {
-            "kind": self.kind,
-            "from": self.start,
-            "to": self.end,
-            "status": self.status,
-            "length_m": round(self.length_m, 3),
-            "new_length_m": round(self.new_length_m, 3) if ok else None,
-            "added_m": round(self.added_m, 3) if ok else None,
-            "added_percent": round(100 * self.added_m / self.length_m, 2)
-            if ok and self.length_m > 0
-            else None,
-            "inserted": self.inserted,
-            "reason": self.reason,
-        }
-
-    def line(self) -> str:
-        """One line of the text report."""
-        what = {"leg": "leg", "rtl": "return home", "jump": "jump"}[self.kind]
-        head = f"{what} {self.start} → {self.end}: "
-        if self.status == "kept":
-            return head + f"kept ({self.length_m:.1f} m)"
-        if self.status == "rerouted":
-            pct = f", +{100 * self.added_m / self.length_m:.1f} %" if self.length_m > 0 else ""
-            return head + (
-                f"rerouted, {self.inserted} waypoint{'s' if self.inserted != 1 else ''} "
-                f"inserted ({self.length_m:.1f} → "
-                f"{self.new_length_m:.1f} m, +{self.added_m:.1f} m{pct}); {self.reason}"
-            )
-        if self.status == "crosses":
-            return head + f"{self.reason} ({self.length_m:.1f} m): a plan reroutes it"
-        return head + f"impossible: {self.reason}"
-
-
-@dataclass(frozen=True)
-class MissionRoute:
-    """A whole mission, routed.
-
-    Attributes
-    ----------
-    original, mission
-        The mission as given and as routed (the same entries, with waypoints inserted).
-    legs
-        What became of each leg, in the order flown.
-    warnings
-        Waypoints kept within the clearance, the readers' notes, and anything else the user
-        should know, one line each.
-    clearance_m, clearance_source
-        The clearance used, metres, and where it came from (``"file"``, ``"caller"``,
-        ``"default"``).
-    area_margin_m
-        Without a fence: the margin around the mission and its zones that bounds the planning
-        area, metres; ``None`` with a fence, or with nothing to avoid.
-    nothing_to_avoid
-        True when the mission has no zone and no fence: it is written back unchanged.
-    planner
-        The planner's name.
-    planning_time_s
-        Seconds spent planning the rerouted legs.
-    workspace
-        The workspace the legs were planned in (local metres); ``None`` with nothing to avoid.
-    """
-
-    original: Mission
-    mission: Mission
-    legs: tuple[LegReport, ...]
-    warnings: tuple[str, ...]
-    clearance_m: float
-    clearance_source: str
-    area_margin_m: float | None
-    nothing_to_avoid: bool
-    planner: str
-    planning_time_s: float = 0.0
-    workspace: Workspace | None = None
-
-    def tracks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The original and the routed track, ``(N, 2)`` ``(lat, lon)`` degrees each."""
-        return _track(self.original), _track(self.mission)
-
-    @property
-    def rerouted(self) -> int:
-        """How many legs were rerouted."""
-        return sum(leg.status == "rerouted" for leg in self.legs)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The report as JSON-ready values (``plan --json``; shape in ``docs/json.md``)."""
-        return {
-            "planner": self.planner,
-            "success": True,
-            "nothing_to_avoid": self.nothing_to_avoid,
-            "clearance_m": self.clearance_m,
-            "clearance_source": self.clearance_source,
-            "area_margin_m": None if self.area_margin_m is None else round(self.area_margin_m, 3),
-            "items_in": len(self.original.entries),
-            "items_out": len(self.mission.entries),
-            "legs": [leg.to_dict() for leg in self.legs],
-            "rerouted": self.rerouted,
-            "length_m": round(sum(leg.length_m for leg in self.legs), 3),
-            "new_length_m": round(sum(leg.new_length_m for leg in self.legs), 3),
-            "planning_time_s": round(self.planning_time_s, 6),
-            "warnings": list(self.warnings),
-        }
-
-    def lines(self) -> list[str]:
-        """The text report: one line per leg that changed, then a summary."""
-        out = list(self.warnings)
-        if self.nothing_to_avoid:
-            out.append(
-                f"nothing to avoid: the mission has no no-fly zone and no fence; its "
-                f"{len(self.mission.entries)} items are written back unchanged"
-            )
-            return out
-        out += [leg.line() for leg in self.legs if leg.status != "kept"]
-        kept = sum(leg.status == "kept" for leg in self.legs)
-        area = (
-            ""
-            if self.area_margin_m is None
-            else f"; no fence: the area is the mission's bounds + {self.area_margin_m:.0f} m"
-        )
-        out.append(
-            f"{self.planner}: {len(self.legs)} legs, {kept} kept, {self.rerouted} rerouted; "
-            f"{len(self.original.entries)} items in, {len(self.mission.entries)} out; "
-            f"clearance {self.clearance_m:g} m ({_SOURCE[self.clearance_source]}){area}"
-        )
-        return out
-
-
-_SOURCE = {
-    "file": "from the file",
-    "caller": "given",
-    "default": "default: ArduPilot's OA_MARGIN_MAX",
 }
 
 
@@ -355,15 +184,6 @@ def check_legs(
         status, reason = ("kept", "") if free else ("crosses", f"crosses {router._blocker(a, b)}")
         out.append(LegReport(leg.kind, *_ends(mission, leg), status, length, length, reason=reason))
     return out, warnings
-
-
-def _track(mission: Mission) -> NDArray[np.float64]:
-    """The positions ``mission`` flies in order, home first, and home again after an RTL."""
-    out = [mission.home]
-    for leg in legs(mission):
-        if leg.kind != "jump":
-            out.append(leg.b)
-    return np.asarray(out, dtype=np.float64)
 
 
 def _check_reach(mission: Mission) -> None:

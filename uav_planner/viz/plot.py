@@ -19,8 +19,8 @@ from numpy.typing import ArrayLike
 from ..airspace.rules import AirspaceReport
 from ..geometry.workspace import Query, Workspace
 from ..io.atomic import write_bytes
-from ..planning.missions import MissionRoute
 from ..planning.result import PlanResult
+from ..planning.route_report import MissionRoute
 
 PLANNER_COLOURS = {
     "rrt-star": "tab:blue",

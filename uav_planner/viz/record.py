@@ -34,8 +34,8 @@ from ..geometry.frames import LocalFrame
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Query, Workspace
 from ..io import atomic
-from ..planning.missions import MissionRoute
 from ..planning.result import PlanResult
+from ..planning.route_report import MissionRoute
 from ..planning.samplers import Ellipse, Source
 from ..planning.search import Observer, SearchResult
 
