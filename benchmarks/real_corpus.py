@@ -106,11 +106,12 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for fmt in sorted({r["format"] for r in rows}):
         sel = [r for r in rows if r["format"] == fmt]
-        n = collections.Counter(r["status"] for r in sel)
+        kinds = collections.Counter(r["status"] for r in sel)
         tb = sum("traceback" in (r["validate"], r["plan"]) for r in sel)
         print(
-            f"| {fmt} | {len(sel)} | {n['planned'] + n['far']} | {n['fence'] + n['rally']} "
-            f"| {n['refused']} | {n['planned']} | {n['far']} "
+            f"| {fmt} | {len(sel)} | {kinds['planned'] + kinds['far']} "
+            f"| {kinds['fence'] + kinds['rally']} | {kinds['refused']} | {kinds['planned']} "
+            f"| {kinds['far']} "
             f"| {sum(int(r['items']) for r in sel)} | {sum(int(r['zones']) for r in sel)} "
             f"| {sum(int(r['rerouted']) for r in sel)} | {sum(int(r['lost']) for r in sel)} "
             f"| {sum(int(r['touching']) for r in sel)} | {tb} |"
@@ -122,8 +123,9 @@ def main() -> None:
             f"max {max(planned):.2f} s over {len(planned)} missions"
         )
     print("\nRefusals (read and refused, or too far apart for zones):\n")
-    for reason, n in collections.Counter(r["refusal"] for r in rows if r["refusal"]).most_common():
-        print(f"- {n} × {reason}")
+    refusals = collections.Counter(r["refusal"] for r in rows if r["refusal"])
+    for reason, count in refusals.most_common():
+        print(f"- {count} × {reason}")
 
 
 if __name__ == "__main__":
