@@ -150,3 +150,46 @@ def test_px4_feasibility_checks_name_their_failure() -> None:
         mavlink.MAV_RESULT_DENIED,
         "Switching to Mission is currently not available",
     )
+
+
+def _jump(target: int, repeats: float) -> MissionItem:
+    return MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(target), param2=repeats)
+
+
+def test_ardupilot_jumps_as_ap_mission_get_next_cmd() -> None:
+    ap = ArduPilot(HOME, ARDUPILOT_SITL)
+    wp = replace(home_item(MISSION), frame=Frame.GLOBAL_RELATIVE_ALT_INT, z=20.0)
+    mission = [home_item(MISSION), wp, wp, _jump(1, 2.0), wp]
+    runs: dict[int, int] = {}
+    # Repeat count 2: jumps twice, then on past it.
+    assert [ap.next_item(mission, 3, runs) for _ in range(3)] == [1, 1, 4]
+    assert runs == {3: 2}
+    for forever in (-1.0, 65535.0):  # an int16: 65535 wraps to -1, forever
+        loop = [*mission[:3], _jump(1, forever), wp]
+        assert all(ap.next_item(loop, 3, {}) == 1 for _ in range(5))
+    assert ap.next_item([*mission[:3], _jump(0, 1.0), wp], 3, {}) is None  # home: it ends
+    assert ap.next_item([*mission[:3], _jump(9, 1.0)], 3, {}) is None  # past the end
+    # 64 jumps in a row are followed, the 65th ends the mission.
+    for jumps, found in ((64, 65), (65, None)):
+        chain = [home_item(MISSION), *(_jump(k + 2, -1.0) for k in range(jumps)), wp]
+        assert ap.next_item(chain, 1, {}) == found
+    # VTOL take-off and landing may carry NaN where ArduPilot allows it; infinity never.
+    vtol = replace(wp, command=mavlink.MAV_CMD_NAV_VTOL_LAND, param3=math.nan, param4=math.nan)
+    assert ap.check(vtol, 0) == mavlink.MAV_MISSION_ACCEPTED
+    assert ap.check(replace(wp, param1=math.inf), 0) == mavlink.MAV_MISSION_INVALID_PARAM1
+    takeoff = replace(wp, command=mavlink.MAV_CMD_NAV_VTOL_TAKEOFF, param4=math.nan)
+    assert ap.start_refusal([home_item(MISSION), takeoff, wp], [], landed=True) is None
+
+
+def test_px4_jumps_as_mission_base_get_non_jump_item() -> None:
+    px4 = PX4(HOME, PX4_SITL)
+    wp = replace(home_item(MISSION), frame=Frame.GLOBAL_RELATIVE_ALT_INT, z=20.0)
+    runs: dict[int, int] = {}
+    mission = [wp, wp, _jump(0, 1.0), wp]
+    assert [px4.next_item(mission, 2, runs) for _ in range(2)] == [0, 3]
+    # No "forever": a uint16, -1 reads as 65535 on SITL's x86-64.
+    assert px4.jump_repeats(_jump(0, -1.0)) == 65535 == px4.jump_repeats(_jump(0, 65535.0))
+    assert px4.next_item([wp, _jump(5, 1.0)], 1, {}) is None  # outside the mission: it ends
+    # After 10 jumps in a row the item reached is made current, unread (here one more jump).
+    chain = [*(_jump(k + 1, 1.0) for k in range(11)), wp]
+    assert px4.next_item(chain, 0, {}) == 10

@@ -1,9 +1,27 @@
 """The simulated vehicle's kinematic flight: legs from the stored mission, flown at a set speed.
 
-The vehicle flies straight at each positional item at :attr:`~.vehicle.SimConfig.speed_m_s`
-(climbing at :attr:`~.vehicle.SimConfig.climb_m_s`), turns for the next WAYPOINT within its
-acceptance radius as a real autopilot does, and reports its position and mission state. A mixin
-of :class:`~.vehicle.SimVehicle`, whose loop calls :meth:`KinematicFlight._fly`.
+The vehicle flies straight at each positioned NAV item in turn at
+:attr:`~.vehicle.SimConfig.speed_m_s` (climbing at :attr:`~.vehicle.SimConfig.climb_m_s`), turns
+for the next WAYPOINT within its acceptance radius as a real autopilot does, and reports its
+position and mission state. What each item flies:
+
+- WAYPOINT, SPLINE_WAYPOINT (straight), the loiters (TURNS, TIME, TO_ALT: their point; an
+  unlimited loiter holds there and ends the flight), CONTINUE_AND_CHANGE_ALT, PAYLOAD_PLACE: to
+  their position (none, ``(0, 0)``: here, at their altitude);
+- TAKEOFF and VTOL_TAKEOFF: a climb. ArduPilot ignores their latitude and longitude (Copter's,
+  Plane's and QuadPlane's take-offs climb where they stand); PX4 climbs there too, then flies to
+  them ("if we just did a normal takeoff navigate to the actual waypoint now"; a VTOL take-off
+  aligns towards its waypoint and transitions): the simulated vehicle flies straight to them,
+  climbing on the way (the same track seen from above);
+- LAND and VTOL_LAND: to their position at the present altitude, then down; RETURN_TO_LAUNCH:
+  home at the present altitude, then down. Either ends the flight;
+- DO and condition items, and NAV items with no location: reached at once, nothing flown;
+- DO_JUMP: followed as the personality's autopilot does (:meth:`~.personalities.Personality.
+  next_item`: ArduPilot's ``AP_Mission::get_next_cmd``, PX4's ``MissionBase::getNonJumpItem``),
+  never reached itself. Legs are planned a few ahead as the flight goes, so that a jump that
+  repeats forever flies for as long as the vehicle does.
+
+A mixin of :class:`~.vehicle.SimVehicle`, whose loop calls :meth:`KinematicFlight._fly`.
 """
 
 from __future__ import annotations
@@ -17,12 +35,17 @@ import numpy as np
 from ..geometry.frames import LocalFrame
 from ..mavlink.wire import mavlink
 from ..mission import Flavour, MissionItem, deg_e7
-from ..vocabulary import Command, Frame, MissionType
+from ..vocabulary import LOCATION_COMMANDS, Command, Frame, MissionType
 
 if TYPE_CHECKING:
+    from .personalities import Personality
     from .vehicle import SimConfig
 
 _AMSL_FRAMES = frozenset({Frame.GLOBAL, Frame.GLOBAL_INT})
+_TAKEOFFS = frozenset({Command.NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF})
+_LANDINGS = frozenset({Command.NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND})
+_FLOWN_TO = LOCATION_COMMANDS - _TAKEOFFS - _LANDINGS
+"""NAV commands flown straight to their location (waypoints, splines, loiters …)."""
 
 
 @dataclass
@@ -40,9 +63,18 @@ class KinematicFlight:
     armed: bool
     _link: Any
     _frame: LocalFrame
+    _rules: Personality
     _stored: dict[int, list[MissionItem]]
     _current: int
     _legs: list[_Leg]
+    _next_seq: int
+    """The item after the last one planned into ``_legs``."""
+    _ended: bool
+    """Whether the last leg of the mission is planned (nothing is to follow ``_legs``)."""
+    _here: np.ndarray
+    """Where the last planned leg ends (local metres)."""
+    _jumps_run: dict[int, int]
+    """How many times each DO_JUMP (by sequence number) has jumped this flight."""
     _flying: bool
     _complete: bool
     _pos: np.ndarray
@@ -68,44 +100,69 @@ class KinematicFlight:
         return np.array([float(x), float(y), z])
 
     def _plan_legs(self) -> None:
+        """Plan the flight on from the current item (a new flight: jump counts start again)."""
         self._complete = False
-        legs: list[_Leg] = []
-        here = self._pos.copy()
-        for seq in range(self._current, len(self._mission)):
-            item = self._mission[seq]
-            cmd = item.command
-            if cmd == Command.NAV_TAKEOFF:
-                target = np.array([here[0], here[1], self._target(item, here)[2]])
-            elif cmd in (Command.NAV_WAYPOINT, Command.NAV_LOITER_UNLIM):
-                target = self._target(item, here)
-            elif cmd == Command.NAV_LAND:
-                t = self._target(item, here)
-                target = np.array([t[0], t[1], here[2]])
-            elif cmd == Command.NAV_RETURN_TO_LAUNCH:
-                target = np.array([0.0, 0.0, here[2]])
-            else:
-                legs.append(_Leg(seq, None))
-                continue
-            land = cmd in (Command.NAV_LAND, Command.NAV_RETURN_TO_LAUNCH)
-            hold = land or cmd == Command.NAV_LOITER_UNLIM
-            legs.append(_Leg(seq, target, then_land=land, hold=hold))
-            here = target
-            if hold:
-                break
-        self._legs = legs
+        if not self._flying:
+            self._jumps_run = {}
+        self._legs = []
+        self._next_seq = self._current
+        self._ended = False
+        self._here = self._pos.copy()
+        self._fill()
+
+    def _fill(self) -> None:
+        """Plan legs until two positioned ones are ahead (for the turn at the first) or the end."""
+        mission = self._mission
+        for _ in range(len(mission) + 1):  # a loop of DO items only: plan more as it flies
+            if self._ended or sum(leg.target is not None for leg in self._legs) >= 2:
+                return
+            seq = self._rules.next_item(mission, self._next_seq, self._jumps_run)
+            if seq is None:
+                self._ended = True
+                return
+            self._next_seq = seq + 1
+            self._legs.append(self._leg_for(seq, mission[seq]))
+
+    def _leg_for(self, seq: int, item: MissionItem) -> _Leg:
+        """The leg item ``seq`` flies from where the last planned leg ends (module text)."""
+        here = self._here
+        cmd = item.command
+        if cmd in _TAKEOFFS:
+            target = self._target(item, here)
+            if not (self._rules.takeoff_flies_to_position and item.has_position):
+                target[:2] = here[:2]
+        elif cmd in _FLOWN_TO:
+            target = self._target(item, here)
+        elif cmd in _LANDINGS:
+            t = self._target(item, here)
+            target = np.array([t[0], t[1], here[2]])
+        elif cmd == Command.NAV_RETURN_TO_LAUNCH:
+            target = np.array([0.0, 0.0, here[2]])
+        else:
+            return _Leg(seq, None)
+        land = cmd in _LANDINGS or cmd == Command.NAV_RETURN_TO_LAUNCH
+        hold = land or cmd == Command.NAV_LOITER_UNLIM
+        self._here = np.array([target[0], target[1], 0.0]) if land else target
+        self._ended = self._ended or hold
+        return _Leg(seq, target, then_land=land, hold=hold)
 
     def _hold(self, *, home: bool) -> None:
         """Leave the mission: hold here (loiter), or fly home at this altitude and land (RTL)."""
         target = np.array([0.0, 0.0, self._pos[2]]) if home else self._pos.copy()
         self._legs = [_Leg(self._current, target, then_land=home, hold=True)]
+        self._ended = True
 
     def _fly(self, now: float) -> None:
         cfg = self.config
         budget = (now - self._last_step) * cfg.time_scale  # simulated seconds to spend
+        instant = 4 * len(self._mission) + 8  # items reached at once, at most, this step
         while budget > 0 and self._legs:
             leg = self._legs[0]
             self._current = leg.seq
             if leg.target is None:
+                instant -= 1
+                if instant < 0:  # a loop of DO items only: go on next step
+                    break
                 self._reached(leg)
                 continue
             delta = leg.target - self._pos
@@ -161,7 +218,9 @@ class KinematicFlight:
         self._legs.pop(0)
         if leg.hold:
             self._legs.clear()
-        elif self._legs:
+            self._ended = True
+        self._fill()
+        if self._legs:
             self._current = self._legs[0].seq
         self._send_current()
 

@@ -13,7 +13,10 @@ ArduPilot (``AP_Mission.cpp``, ``MissionItemProtocol*.cpp``, ``AC_PolyFence_load
     validated when its last item arrives (vertex counts, radii, storage size), each refusal
     told in a STATUSTEXT, and reads back with frame 0 and z 0. Rally altitudes are whole metres.
     AUTO (MISSION_START) while armed and landed is refused with "Auto: Missing Takeoff Cmd" when
-    the first NAV command after home is not a TAKEOFF. Uploads are not atomic
+    the first NAV command after home is not a take-off. A DO_JUMP (``AP_Mission::get_next_cmd``)
+    jumps to its target (a sequence number; 0 or past the end ends the mission) while it has
+    jumped fewer times than its repeat count (an ``int16``; -1 repeats forever), at most 64
+    jumps in a row, the counts of 100 jumps kept. Uploads are not atomic
     (``MissionItemProtocol::handle_mission_count`` / ``handle_mission_item``): a mission or rally
     upload cuts the stored list to the new count and writes each item as it arrives, so one that
     ends early leaves the first items new and the rest from before (the fence is written only
@@ -27,7 +30,11 @@ PX4 (``mavlink_mission.cpp``, ``MissionFeasibility/FeasibilityChecker.cpp``, ``g
     the mission feasibility checks run (take-off first and high enough, ``MIS_DIST_1WP``,
     ``MIS_DIST_WPS``, the 0.05 m gate, every waypoint inside the geofence; legs are not checked,
     PX4 #22255) and a failure is told in a STATUSTEXT; the mission is then refused at
-    MISSION_START. Uploads are atomic: items go to the storage slot not in use
+    MISSION_START. A DO_JUMP (``MissionBase::getNonJumpItem``) jumps while its count is below
+    its repeat count, a ``uint16`` with no "forever" (65535 is the most; -1 reads as 65535 on
+    SITL's x86-64, where the float converts through an ``int``); a target outside the mission
+    ends it; after 10 jumps in a row the last jump is taken as an item. Uploads are atomic:
+    items go to the storage slot not in use
     (``_transfer_dataman_id``), switched to only when the last one is in, so a failed upload
     leaves the old items; a fence whose polygon vertex counts disagree with its vertices is
     refused with MISSION_ACK ERROR. An item with the wrong seq is ignored; OPERATION_CANCELLED
@@ -72,6 +79,14 @@ from ..vocabulary import (
 )
 
 _ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+_AP_NAN_PARAMS: dict[int, tuple[int, ...]] = {
+    Command.NAV_WAYPOINT: (3,),
+    Command.NAV_LAND: (3,),
+    Command.NAV_TAKEOFF: (3,),
+    mavlink.MAV_CMD_NAV_VTOL_TAKEOFF: (3,),
+    mavlink.MAV_CMD_NAV_VTOL_LAND: (2, 3),
+}
+"""The params (0-based) ArduPilot takes as NaN, by command (``sanity_check_params``)."""
 _ABSOLUTE = frozenset({Frame.GLOBAL, Frame.GLOBAL_INT, Frame.MISSION})
 _RELATIVE = frozenset({Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_RELATIVE_ALT_INT})
 _TERRAIN = frozenset({Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_TERRAIN_ALT_INT})
@@ -217,6 +232,60 @@ class Personality:
         """The first mission item flown."""
         return 0
 
+    # -- flying ----------------------------------------------------------------------------
+
+    most_jumps_in_a_row: int
+    """DO_JUMPs followed in a row, looking for the next item, before the autopilot gives up."""
+    takeoff_flies_to_position: bool
+    """Whether a TAKEOFF or VTOL_TAKEOFF flies to its latitude and longitude (else it climbs
+    where the vehicle stands)."""
+
+    def jump_repeats(self, item: MissionItem) -> int | None:
+        """How many times a DO_JUMP jumps, as the autopilot stores its count; None: forever."""
+        raise NotImplementedError
+
+    def jump_target(self, item: MissionItem, count: int) -> int | None:
+        """The sequence number a DO_JUMP lands on, or None where the autopilot ends the mission."""
+        raise NotImplementedError
+
+    def next_item(
+        self, mission: Sequence[MissionItem], seq: int, runs: dict[int, int]
+    ) -> int | None:
+        """The item flown next from ``seq`` on, following DO_JUMPs (None: the mission ends).
+
+        ``runs`` counts each jump's jumps so far (by sequence number); it is updated for the
+        jumps taken.
+        """
+        for _ in range(self.most_jumps_in_a_row):
+            if not 0 <= seq < len(mission):
+                return None
+            item = mission[seq]
+            if item.command != Command.DO_JUMP:
+                return seq
+            target = self.jump_target(item, len(mission))
+            if target is None:
+                return None
+            repeats = self.jump_repeats(item)
+            if repeats is None:
+                seq = target
+            elif self._jumps_left(runs, seq, repeats):
+                runs[seq] = runs.get(seq, 0) + 1
+                seq = target
+            else:
+                seq += 1
+        return self._after_jumps(mission, seq)
+
+    def _jumps_left(self, runs: dict[int, int], seq: int, repeats: int) -> bool:
+        return runs.get(seq, 0) < repeats
+
+    def _after_jumps(self, mission: Sequence[MissionItem], seq: int) -> int | None:
+        """The item after :attr:`most_jumps_in_a_row` jumps in a row, or None.
+
+        ArduPilot takes it unless it is one more jump, which ends the mission.
+        """
+        ok = 0 <= seq < len(mission) and mission[seq].command != Command.DO_JUMP
+        return seq if ok else None
+
     def feasibility(
         self, mission: Sequence[MissionItem], fence: Sequence[MissionItem]
     ) -> tuple[str, ...]:
@@ -264,14 +333,13 @@ class ArduPilot(Personality):
         result = super().check(item, mt)
         if result != _ACCEPTED or mt != MissionType.MISSION:
             return result
-        # AP_Mission::sanity_check_params: NaN only in param4 of a few NAV commands.
-        params = (item.param1, item.param2, item.param3)
+        # AP_Mission::sanity_check_params: NaN only in param4 of a few NAV commands (and in
+        # param3 of VTOL_LAND); infinity nowhere.
+        nan_ok = _AP_NAN_PARAMS.get(item.command, ())
+        params = (item.param1, item.param2, item.param3, item.param4)
         for k, value in enumerate(params):
-            if math.isnan(value):
+            if math.isinf(value) or (math.isnan(value) and k not in nan_ok):
                 return mavlink.MAV_MISSION_INVALID_PARAM1 + k
-        yaw_nan_ok = item.command in (Command.NAV_WAYPOINT, Command.NAV_LAND, Command.NAV_TAKEOFF)
-        if math.isnan(item.param4) and not yaw_nan_ok:
-            return mavlink.MAV_MISSION_INVALID_PARAM4
         if item.command in LOCATION_COMMANDS and abs(item.z * 100) >= 2**31:
             return mavlink.MAV_MISSION_INVALID_PARAM7
         return _ACCEPTED
@@ -338,6 +406,28 @@ class ArduPilot(Personality):
     def first_seq(self, mission: Sequence[MissionItem]) -> int:
         """Item 1: item 0 is home."""
         return 1 if mission else 0
+
+    most_jumps_in_a_row = 64  # get_next_cmd's max_loops
+    takeoff_flies_to_position = False  # Copter's, Plane's, QuadPlane's take-off: from here
+    tracked_jumps = 100
+    """AP_MISSION_MAX_NUM_DO_JUMP_COMMANDS (SITL, HAL_MEM_CLASS_500 and up): jumps counted; a
+    jump beyond them reads as having run the most times (32767), so it is never taken."""
+
+    def jump_repeats(self, item: MissionItem) -> int | None:
+        """``jump.num_times``: param2 as an ``int16`` (65535 wraps to -1); -1 repeats forever."""
+        n = int(_trunc(item.param2)) & 0xFFFF
+        n = n - 0x10000 if n >= 0x8000 else n
+        return None if n == -1 else n
+
+    def jump_target(self, item: MissionItem, count: int) -> int | None:
+        """``jump.target`` (a ``uint16``); 0 (home) or past the end ends the mission."""
+        target = int(_trunc(item.param1)) & 0xFFFF
+        return target if 0 < target < count else None
+
+    def _jumps_left(self, runs: dict[int, int], seq: int, repeats: int) -> bool:
+        if seq not in runs and len(runs) >= self.tracked_jumps:
+            return False
+        return super()._jumps_left(runs, seq, repeats)
 
     def start_refusal(
         self, mission: Sequence[MissionItem], fence: Sequence[MissionItem], *, landed: bool
@@ -462,6 +552,31 @@ class PX4(Personality):
         if yaw and math.isfinite(item.param4):
             return replace(item, param4=_f32(item.param4 % 360.0))
         return item
+
+    most_jumps_in_a_row = 10  # MissionBase::MAX_JUMP_ITERATION
+    takeoff_flies_to_position = True  # climbs, then goes to it as a waypoint (mission.cpp)
+
+    def jump_repeats(self, item: MissionItem) -> int | None:
+        """``do_jump_repeat_count``: param2 as a ``uint16``, as SITL converts it (-1: 65535).
+
+        C++ leaves a negative float's conversion to ``uint16_t`` undefined: x86-64 (SITL) goes
+        through a 32-bit ``int`` and keeps the low 16 bits, so -1 is 65535; an ARM board's
+        ``vcvt`` saturates, so -1 is 0 there (no jump at all). PX4 has no "forever".
+        """
+        return int(_trunc(item.param2)) & 0xFFFF
+
+    def jump_target(self, item: MissionItem, count: int) -> int | None:
+        """``do_jump_mission_index`` (an ``int16``); outside the mission: PX4_ERROR, it ends."""
+        target = int(_trunc(item.param1))
+        return target if 0 <= target < count else None
+
+    def _after_jumps(self, mission: Sequence[MissionItem], seq: int) -> int | None:
+        """PX4's item after 10 jumps in a row: the one reached, unread.
+
+        ``getNonJumpItem`` stops reading there and makes it current; a DO_JUMP there is then
+        an item reached at once.
+        """
+        return seq if 0 <= seq < len(mission) else None
 
     def feasibility(
         self, mission: Sequence[MissionItem], fence: Sequence[MissionItem]

@@ -263,8 +263,12 @@ class SimVehicle(ProtocolHandlers):
         self.armed = False
         self._current = 0
         self._legs = []
+        self._next_seq = 0
+        self._ended = True
+        self._jumps_run = {}
         self._flying = False
         self._pos = np.zeros(3)
+        self._here = self._pos
         self._t0 = time.monotonic()
         self._next_beat = 0.0
         self._next_position = 0.0
