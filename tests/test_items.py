@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from uav_planner.errors import ActionError, ActionResult, MissionError
-from uav_planner.items import fence_items, home_item, rally_items, route_items
-from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission
+from uav_planner.items import (
+    fence_items,
+    home_item,
+    rally_items,
+    route_items,
+    starts_with_takeoff,
+    wire_items,
+)
+from uav_planner.mission import Entry, FinalAction, Flavour, GeoCircle, Mission, MissionItem
 from uav_planner.vocabulary import (
     FENCE_COMMANDS,
     Autopilot,
@@ -117,3 +125,24 @@ def test_route_items_refuse_a_waypoint_that_is_no_position(
         route_items([HOME, waypoint], mission)
     with pytest.raises(MissionError, match="acceptance radius"):
         route_items([HOME], mission, acceptance_radius_m=math.nan)
+
+
+def test_wire_items_give_each_flavour_its_own_forever(mission: Mission) -> None:
+    """A jump that repeats forever: ArduPilot's -1, PX4's 65535 (its uint16 has no -1)."""
+    wp = route_items([HOME, mission.goal], mission)[2]
+    for forever in (-1.0, 65535.0):
+        jump = MissionItem(Command.DO_JUMP, Frame.MISSION, param1=0.0, param2=forever)
+        once = MissionItem(Command.DO_JUMP, Frame.MISSION, param1=0.0, param2=3.0)
+        m = replace(mission, entries=(Entry(wp), Entry(jump), Entry(once)))
+        ap, px4 = wire_items(m, Flavour.ARDUPILOT), wire_items(m, Flavour.PX4)
+        assert [(it.param1, it.param2) for it in ap[2:]] == [(1.0, -1.0), (1.0, 3.0)]
+        assert [(it.param1, it.param2) for it in px4[1:]] == [(0.0, 65535.0), (0.0, 3.0)]
+
+
+def test_a_vtol_takeoff_after_a_delay_starts_an_ardupilot_mission(mission: Mission) -> None:
+    """As AP_Mission::is_takeoff_next: TAKEOFF, TAKEOFF_LOCAL or VTOL_TAKEOFF; NAV_DELAY skipped."""
+    home, takeoff, wp = route_items([HOME, mission.goal], mission, flavour=Flavour.ARDUPILOT)[:3]
+    delay = MissionItem(93, Frame.MISSION)
+    vtol = MissionItem(84, takeoff.frame, takeoff.x, takeoff.y, takeoff.z)
+    assert starts_with_takeoff([home, delay, vtol, wp])
+    assert not starts_with_takeoff([home, wp, takeoff])

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from .errors import MissionError
 from .mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem, deg_e7
+from .track import PX4_MOST_REPEATS, repeats_forever
 from .vocabulary import NAV_LAST, Command, Frame, MissionType
 
 DEFAULT_ACCEPTANCE_RADIUS_M = 2.0
@@ -151,13 +152,21 @@ def route_items(
     return items
 
 
-def starts_with_takeoff(items: list[MissionItem]) -> bool:
-    """Whether the first NAV command after ArduPilot's home item is a TAKEOFF.
+_TAKEOFF_COMMANDS = frozenset({Command.NAV_TAKEOFF, 24, 84})
+"""NAV_TAKEOFF, NAV_TAKEOFF_LOCAL, NAV_VTOL_TAKEOFF: what ``AP_Mission::is_takeoff_next`` takes."""
+_NAV_DELAY = 93
 
-    As ``AP_Mission::starts_with_takeoff_cmd``, which ArduCopter's AUTO needs from the ground.
+
+def starts_with_takeoff(items: list[MissionItem]) -> bool:
+    """Whether the first NAV command after ArduPilot's home item is a take-off.
+
+    As ``AP_Mission::starts_with_takeoff_cmd`` (``is_takeoff_next``), which ArduCopter's AUTO
+    needs from the ground: TAKEOFF, TAKEOFF_LOCAL or VTOL_TAKEOFF, NAV_DELAYs before it skipped.
     """
-    first_nav = next((it for it in items[1:] if it.command <= NAV_LAST), None)
-    return first_nav is not None and first_nav.command == Command.NAV_TAKEOFF
+    first_nav = next(
+        (it for it in items[1:] if it.command <= NAV_LAST and it.command != _NAV_DELAY), None
+    )
+    return first_nav is not None and first_nav.command in _TAKEOFF_COMMANDS
 
 
 def is_home_item(item: MissionItem) -> bool:
@@ -261,7 +270,10 @@ def wire_items(mission: Mission, flavour: Flavour, *, upload: bool = True) -> li
 
     ArduPilot's item 0 is home (:func:`home_item`), so its sequence numbers are one more than
     the entries' indices; PX4 has no home item. Each DO_JUMP's target (an entry index in
-    :attr:`~uav_planner.mission.Mission.entries`) becomes the sequence number of that item.
+    :attr:`~uav_planner.mission.Mission.entries`) becomes the sequence number of that item, and
+    a jump that repeats forever gets the flavour's own count for it: ArduPilot's -1, PX4's
+    65535 (PX4 stores the count as a ``uint16``: -1 there is undefined in C++, 0 on an ARM
+    board, so the jump would not be taken at all).
 
     With ``upload`` false the items are for a check of their legs (a file written, not sent):
     an unset altitude is then no error.
@@ -292,5 +304,7 @@ def wire_items(mission: Mission, flavour: Flavour, *, upload: bool = True) -> li
             )
         if item.command == Command.DO_JUMP and math.isfinite(item.param1):
             item = replace(item, param1=float(int(item.param1) + offset))
+        if repeats_forever(item):
+            item = replace(item, param2=-1.0 if offset else float(PX4_MOST_REPEATS))
         items.append(item)
     return items

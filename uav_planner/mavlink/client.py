@@ -558,7 +558,7 @@ class Vehicle:
         """
         self._command(f"set_current({seq})", Command.DO_SET_MISSION_CURRENT, float(seq))
 
-    def follow(self, last_seq: int, timeout_s: float) -> Flight:
+    def follow(self, last_seq: int, timeout_s: float, *, times: int = 1) -> Flight:
         """Record the streamed positions until MISSION_ITEM_REACHED for ``last_seq``.
 
         Parameters
@@ -567,6 +567,8 @@ class Vehicle:
             The mission item whose arrival ends the recording.
         timeout_s
             Longest wait, seconds.
+        times
+            Arrivals at ``last_seq`` that end it (more than 1: passes of a mission's loop).
 
         Raises
         ------
@@ -592,7 +594,7 @@ class Vehicle:
                 positions.append((msg.lat / 1e7, msg.lon / 1e7, msg.relative_alt / 1e3))
             elif not reached or reached[-1] != msg.seq:
                 reached.append(int(msg.seq))
-                if msg.seq == last_seq:
+                if msg.seq == last_seq and reached.count(last_seq) >= times:
                     return Flight(
                         np.array(positions, dtype=np.float64).reshape(-1, 3), tuple(reached)
                     )
