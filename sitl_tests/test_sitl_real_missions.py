@@ -1,14 +1,15 @@
 """Real users' missions, zones laid across their legs, routed and flown in the simulator: 0 breaches.
 
-Each mission is read from the corpus (``tests/data/real/``), gets square no-fly zones across its
-longest legs (:func:`~uav_planner.bench.corpus.zones_across`), is routed around them with the
-shortest planner, uploaded with :func:`~uav_planner.mavlink.upload.upload_mission` (mission,
-fence, rally, each verified) to a simulated ArduPilot and a simulated PX4 vehicle, and flown to
-its end (or for two passes of a loop that repeats forever). The streamed track must enter no
-zone and stay inside the planning area (the route's workspace at clearance 0, so touching counts
-as a breach only through the strictly positive distance asserted after), keep at least the
-clearance less the acceptance radius the vehicle turns within, and reach the user's items in the
-order their jumps fly them.
+Each mission is read from the corpus (``tests/data/real/``), planned for the vehicle's autopilot
+(its firmware type set to the personality's, as ``--flavour`` does: where a take-off climbs, which
+count repeats a jump forever), gets square no-fly zones across its longest legs
+(:func:`~uav_planner.bench.corpus.zones_across`), is routed around them with the shortest
+planner, uploaded with :func:`~uav_planner.mavlink.upload.upload_mission` (mission, fence,
+rally, each verified) to a simulated ArduPilot or PX4 vehicle, and flown to its end (or for two
+passes of a loop that repeats forever). The streamed track must enter no zone and stay inside
+the planning area (the route's workspace at clearance 0; touching is ruled out by the strictly
+positive distance asserted after), keep at least the clearance less the acceptance radius the
+vehicle turns within, and reach the user's items in the order their jumps fly them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from sitl_helpers import ROOT, MakeSim
 
 from uav_planner.bench.corpus import zones_across
 from uav_planner.geometry.frames import LocalFrame
-from uav_planner.geometry.workspace import Workspace
+from uav_planner.geometry.workspace import RouteError, Workspace
 from uav_planner.io import read_mission
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_mission
@@ -65,12 +66,16 @@ _ENDS = frozenset(
 )
 
 
+def for_autopilot(mission: Mission, flavour: Flavour) -> Mission:
+    """``mission`` as planned for ``flavour``'s vehicle (its firmware type, as ``--flavour``)."""
+    return replace(mission, info=replace(mission.info, firmware_type=flavour.autopilot))
+
+
 @cache
-def routed(name: str) -> MissionRoute:
-    """The mission ``name`` with zones across its legs, routed around them (once per session)."""
-    return route_mission(
-        zones_across(read_mission(REAL / MISSIONS[name]), ZONES), Planner("shortest")
-    )
+def routed(name: str, flavour: Flavour) -> MissionRoute:
+    """Mission ``name`` for ``flavour``, zones across its legs, routed (once per session)."""
+    user = for_autopilot(read_mission(REAL / MISSIONS[name]), flavour)
+    return route_mission(zones_across(user, ZONES), Planner("shortest"))
 
 
 def flown_order(entries: tuple[Entry, ...]) -> list[int]:
@@ -114,7 +119,7 @@ def _clearances(route: MissionRoute, track: LineString) -> float:
 def test_real_mission_flies_around_its_zones(
     name: str, flavour: Flavour, make_sim: MakeSim
 ) -> None:
-    route = routed(name)
+    route = routed(name, flavour)
     user: Mission = route.original
     mission = route.mission
     ws = route.workspace
@@ -156,35 +161,46 @@ def test_real_mission_flies_around_its_zones(
     assert [k for k in reached if user.entries[k].item.command <= NAV_LAST] == expected
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="track.legs flies home → take-off position → next item; ArduPilot takes off where it "
-    "stands (NAV_TAKEOFF/VTOL_TAKEOFF latitude and longitude ignored) and flies home → next item",
-)
-def test_ardupilot_takeoff_away_from_home_flies_the_checked_track(make_sim: MakeSim) -> None:
-    """A zone on the line home → first waypoint, clear of home → take-off → first waypoint."""
-    user = read_mission(REAL / MISSIONS["px4-vtol"])  # VTOL_TAKEOFF 155 m from home
-    frame = LocalFrame(*user.frame_origin)
-    centre, half = np.array([148.0, -23.6]), 8.0  # on the chord, 26 m from the planned legs
-    square = centre + half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
-    ring = tuple((float(la), float(lo)) for la, lo in frame.to_geo(square))
-    route = route_mission(replace(user, no_fly=(ring,)), Planner("shortest"))
-    assert all(leg.status == "kept" for leg in route.legs)  # the planned track is free
-    mission, ws = route.mission, route.workspace
-    assert ws is not None
+def _fly(make_sim: MakeSim, mission: Mission, flavour: Flavour) -> tuple[int, ...]:
+    """Upload ``mission`` to a ``flavour`` vehicle and fly it to its last item: legs that breach.
+
+    Breaches are against the mission's own zones and area at clearance 0.
+    """
+    ws = Workspace.from_mission(replace(mission, clearance_m=0.0))
     sim = make_sim(
-        flavour=Flavour.ARDUPILOT,
+        flavour=flavour,
         home=(*mission.home, mission.home_amsl_m),
         speed_m_s=15.0,
         climb_m_s=5.0,
         time_scale=1000.0,
         position_rate_hz=50.0,
     )
+    offset = 1 if flavour is Flavour.ARDUPILOT else 0
     with connect(sim.client_url, timeout=5, target_system=1) as vehicle:
         upload_mission(vehicle, mission, timeout_s=30.0)
         vehicle.arm()
         vehicle.start_mission()
-        flight = vehicle.follow(len(mission.entries), timeout_s=30.0)
-    strict = Workspace.from_local(ws.fence, ws.no_fly, clearance_m=0.0, frame=ws.frame)
-    check = check_flight(flight, strict)
-    assert check.ok, f"legs {check.violations} of the flown track breach"
+        flight = vehicle.follow(len(mission.entries) - 1 + offset, timeout_s=30.0)
+    return check_flight(flight, ws).violations
+
+
+def test_takeoff_away_from_home_is_planned_as_each_autopilot_flies_it(make_sim: MakeSim) -> None:
+    """A zone on the line home → first waypoint, clear of home → take-off → first waypoint.
+
+    ArduPilot climbs where it stands, so its route reroutes the line home → first waypoint; PX4
+    flies to the take-off first, so its route keeps every leg. Each flies clear; the PX4 route
+    uploaded to ArduPilot is refused by the upload's own check (it would cross the zone).
+    """
+    user = read_mission(REAL / MISSIONS["px4-vtol"])  # VTOL_TAKEOFF 155 m from home
+    frame = LocalFrame(*user.frame_origin)
+    centre, half = np.array([148.0, -23.6]), 8.0  # on the chord, 26 m from the PX4 legs
+    square = centre + half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+    ring = tuple((float(la), float(lo)) for la, lo in frame.to_geo(square))
+    zoned = replace(user, no_fly=(ring,))
+    for flavour, rerouted in ((Flavour.ARDUPILOT, 1), (Flavour.PX4, 0)):
+        route = route_mission(for_autopilot(zoned, flavour), Planner("shortest"))
+        assert sum(leg.status == "rerouted" for leg in route.legs) == rerouted
+        assert _fly(make_sim, route.mission, flavour) == ()
+    px4_route = route_mission(for_autopilot(zoned, Flavour.PX4), Planner("shortest"))
+    with pytest.raises(RouteError, match=r"leg 0 of \d+ \(home → item 2\)"):
+        _fly(make_sim, px4_route.mission, Flavour.ARDUPILOT)

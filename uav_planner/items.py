@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from .errors import MissionError
 from .mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem, deg_e7
-from .track import PX4_MOST_REPEATS, repeats_forever
+from .track import PX4_MOST_REPEATS, TAKEOFF_COMMANDS, repeats_forever
 from .vocabulary import NAV_LAST, Command, Frame, MissionType
 
 DEFAULT_ACCEPTANCE_RADIUS_M = 2.0
@@ -152,8 +152,8 @@ def route_items(
     return items
 
 
-_TAKEOFF_COMMANDS = frozenset({Command.NAV_TAKEOFF, 24, 84})
-"""NAV_TAKEOFF, NAV_TAKEOFF_LOCAL, NAV_VTOL_TAKEOFF: what ``AP_Mission::is_takeoff_next`` takes."""
+_TAKEOFF_COMMANDS = TAKEOFF_COMMANDS | {24}
+"""With NAV_TAKEOFF_LOCAL (24): what ``AP_Mission::is_takeoff_next`` takes for a take-off."""
 _NAV_DELAY = 93
 
 

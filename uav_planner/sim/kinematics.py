@@ -35,6 +35,7 @@ import numpy as np
 from ..geometry.frames import LocalFrame
 from ..mavlink.wire import mavlink
 from ..mission import Flavour, MissionItem, deg_e7
+from ..track import TAKEOFF_COMMANDS
 from ..vocabulary import LOCATION_COMMANDS, Command, Frame, MissionType
 
 if TYPE_CHECKING:
@@ -42,9 +43,8 @@ if TYPE_CHECKING:
     from .vehicle import SimConfig
 
 _AMSL_FRAMES = frozenset({Frame.GLOBAL, Frame.GLOBAL_INT})
-_TAKEOFFS = frozenset({Command.NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF})
 _LANDINGS = frozenset({Command.NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND})
-_FLOWN_TO = LOCATION_COMMANDS - _TAKEOFFS - _LANDINGS
+_FLOWN_TO = LOCATION_COMMANDS - TAKEOFF_COMMANDS - _LANDINGS
 """NAV commands flown straight to their location (waypoints, splines, loiters …)."""
 
 
@@ -127,7 +127,7 @@ class KinematicFlight:
         """The leg item ``seq`` flies from where the last planned leg ends (module text)."""
         here = self._here
         cmd = item.command
-        if cmd in _TAKEOFFS:
+        if cmd in TAKEOFF_COMMANDS:
             target = self._target(item, here)
             if not (self._rules.takeoff_flies_to_position and item.has_position):
                 target[:2] = here[:2]
