@@ -84,7 +84,7 @@ def test_open_ring_and_comments(tmp_path: Path) -> None:
         ("-35.36 149.16\n95 149.15\n1 1\n2 2\n", read_point_fence, "line 2: latitude 95"),
         ("RALLY 1 2 3 4 5\n", read_rally_list, "line 1: expected 'RALLY lat lon"),
         ("RALLY 1 2 x 4 5 6\n", read_rally_list, "line 1: values must be numbers"),
-        ("RALLY 1 2 20000 4 5 6\n", read_rally_list, "line 1 alt: is 20000"),
+        ("RALLY 1 2 200000 4 5 6\n", read_rally_list, "line 1 alt: is 200000"),
     ],
 )
 def test_bad_lines_are_named(tmp_path: Path, text: str, reader: object, match: str) -> None:
