@@ -161,7 +161,11 @@ class MissionRoute:
         }
 
     def lines(self) -> list[str]:
-        """The text report: one line per leg that changed, then a summary."""
+        """The text report: every leg in order, then a summary.
+
+        A leg that changed has a line of its own; a run of kept legs shares one
+        (``kept: 5 legs, mission.items[2] → mission.items[7], 432.1 m``).
+        """
         out = list(self.warnings)
         if self.nothing_to_avoid:
             out.append(
@@ -169,7 +173,21 @@ class MissionRoute:
                 f"{len(self.mission.entries)} items are written back unchanged"
             )
             return out
-        out += [leg.line() for leg in self.legs if leg.status != "kept"]
+        run: list[LegReport] = []
+        for leg in [*self.legs, None]:
+            if leg is not None and leg.status == "kept":
+                run.append(leg)
+                continue
+            if len(run) == 1:
+                out.append(run[0].line())
+            elif run:
+                metres = sum(r.length_m for r in run)
+                out.append(
+                    f"kept: {len(run)} legs, {run[0].start} → {run[-1].end}, {metres:.1f} m"
+                )
+            run = []
+            if leg is not None:
+                out.append(leg.line())
         kept = sum(leg.status == "kept" for leg in self.legs)
         area = (
             ""
