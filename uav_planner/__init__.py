@@ -17,6 +17,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 from ._jit_cache import drop_stale_cache
+from .autopilots import Conventions
 from .errors import (
     ActionError,
     ActionResult,
@@ -69,6 +70,7 @@ __all__ = [
     "Autopilot",
     "Command",
     "ComplexItem",
+    "Conventions",
     "Entry",
     "FinalAction",
     "Flavour",

@@ -63,7 +63,6 @@ def run_demo(
     """
     import time
 
-    from .autopilots import storage
     from .errors import PlanningError
     from .io import load_mission
     from .io.export import write_mission
@@ -110,7 +109,7 @@ def run_demo(
         with connect(sim.client_url, timeout=10) as vehicle:
             # The default mission's 68 fence items overflow ArduPilot SITL's fence storage:
             # send the zones near the route, fitted (--fence-near-route in plan and upload).
-            fits = storage(vehicle.flavour).fence_room(fence_items(mission)) is None
+            fits = vehicle.flavour.conventions.storage.fence_room(fence_items(mission)) is None
             sent = upload_plan(
                 vehicle,
                 result,

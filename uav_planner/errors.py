@@ -160,7 +160,7 @@ class MavlinkError(UavPlannerError):
         for the one after each), 0 when it asked only for the first; None when it asked for none
         (the count was refused or went unanswered) or for other operations. ArduPilot keeps the
         items it took in its mission or rally points (see
-        :func:`~uav_planner.autopilots.stored_as_received`); PX4 drops them.
+        :meth:`~uav_planner.autopilots.Conventions.stored_as_received`); PX4 drops them.
     """
 
     def __init__(

@@ -118,7 +118,8 @@ def route_items(
     rel = Frame.GLOBAL_RELATIVE_ALT_INT
     home_lat, home_lon = deg_e7(mission.home[0]), deg_e7(mission.home[1])
     items: list[MissionItem] = []
-    if flavour is Flavour.ARDUPILOT:
+    autopilot = flavour.conventions
+    if autopilot.home_item:
         items.append(home_item(mission))
     items.append(MissionItem(Command.NAV_TAKEOFF, rel, home_lat, home_lon, alt, param4=math.nan))
     if speed_m_s is not None:
@@ -143,10 +144,10 @@ def route_items(
     elif final_action is FinalAction.RTL:
         items.append(MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION))
     else:
-        # ArduPilot refuses NaN in LOITER_UNLIM's param4 (AP_Mission::sanity_check_params).
-        yaw = 0.0 if flavour is Flavour.ARDUPILOT else math.nan
         items.append(
-            MissionItem(Command.NAV_LOITER_UNLIM, rel, goal_lat, goal_lon, alt, param4=yaw)
+            MissionItem(
+                Command.NAV_LOITER_UNLIM, rel, goal_lat, goal_lon, alt, param4=autopilot.loiter_yaw
+            )
         )
     return items
 
@@ -188,7 +189,7 @@ def for_flavour(items: list[MissionItem], flavour: Flavour, *, has_home: bool) -
         position, AMSL altitude 0; the vehicle answers item 0 with its own home anyway). PX4 has
         no home item: a leading home row is dropped.
     """
-    if flavour is Flavour.PX4:
+    if not flavour.conventions.home_item:
         return items[1:] if has_home else list(items)
     if has_home or not items:
         return list(items)
@@ -273,7 +274,7 @@ def wire_items(mission: Mission, flavour: Flavour, *, upload: bool = True) -> li
         QGroundControl computes above terrain, saved without its AMSL height): it cannot be
         uploaded as it is.
     """
-    offset = 1 if flavour is Flavour.ARDUPILOT else 0
+    offset = flavour.conventions.first_seq
     items: list[MissionItem] = [home_item(mission)] if offset else []
     for k, entry in enumerate(mission.entries):
         item = entry.item

@@ -11,8 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 from .vocabulary import GLOBAL_FRAMES, LOCATION_COMMANDS, Autopilot, MissionType
+
+if TYPE_CHECKING:
+    from .autopilots import Conventions
 
 LatLon = tuple[float, float]
 """A ``(latitude, longitude)`` pair in degrees."""
@@ -216,20 +220,27 @@ class Mission:
 
 
 class Flavour(Enum):
-    """Autopilot conventions: ArduPilot reserves mission item 0 for home; PX4 does not."""
+    """An autopilot, by its conventions (:attr:`conventions`): ArduPilot or PX4."""
 
     PX4 = "px4"
     ARDUPILOT = "ardupilot"
 
     @property
+    def conventions(self) -> Conventions:
+        """The autopilot's item layout, storage, read-back rules and failed-upload state."""
+        from .autopilots import conventions
+
+        return conventions(self)
+
+    @property
     def autopilot(self) -> Autopilot:
         """The MAV_AUTOPILOT a vehicle of this flavour sends in its heartbeat."""
-        return Autopilot.ARDUPILOTMEGA if self is Flavour.ARDUPILOT else Autopilot.PX4
+        return self.conventions.autopilot
 
     @classmethod
     def of_autopilot(cls, autopilot: int) -> Flavour:
         """The flavour of a heartbeat's MAV_AUTOPILOT: ArduPilot, else PX4's conventions."""
-        return cls.ARDUPILOT if autopilot == Autopilot.ARDUPILOTMEGA else cls.PX4
+        return cls.ARDUPILOT if autopilot == cls.ARDUPILOT.autopilot else cls.PX4
 
 
 DEFAULT_FLAVOUR = Flavour.ARDUPILOT

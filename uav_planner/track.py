@@ -23,8 +23,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
+from .autopilots import PX4_MOST_REPEATS, firmware_conventions
 from .mission import Entry, LatLon, Mission, MissionItem
-from .vocabulary import Autopilot, Command
+from .vocabulary import Command
 
 
 @dataclass(frozen=True)
@@ -74,10 +75,6 @@ def repeats_forever(item: MissionItem) -> bool:
     )
 
 
-PX4_MOST_REPEATS = 65535
-"""The largest DO_JUMP repeat count PX4 stores (a ``uint16``): its "forever"."""
-
-
 TAKEOFF_COMMANDS = frozenset({Command.NAV_TAKEOFF, Command.NAV_VTOL_TAKEOFF})
 """Take-offs. ArduPilot climbs (and a quadplane lifts off) where the vehicle is, whatever their
 latitude and longitude (Copter's and Plane's ``do_takeoff``, QuadPlane's ``do_vtol_takeoff``);
@@ -87,16 +84,17 @@ PX4 flies on to a take-off's position once it has climbed."""
 def legs(mission: Mission) -> list[Leg]:
     """Every leg ``mission``'s entries fly, in order (plain legs, the RTL, the jumps).
 
-    The track starts at home. A take-off is a leg's end only for PX4
-    (:data:`TAKEOFF_COMMANDS`); a mission of any other (or no) firmware type climbs in place. Items after a RETURN_TO_LAUNCH are never flown: the list of legs
-    ends there. After a DO_JUMP that repeats forever the next item is reached only by jumps:
+    The track starts at home. A take-off is a leg's end only where the mission's firmware flies
+    to it (:data:`TAKEOFF_COMMANDS`, :func:`~uav_planner.autopilots.firmware_conventions`: PX4);
+    a mission of any other (or no) firmware type climbs in place. Items after a
+    RETURN_TO_LAUNCH are never flown: the list of legs ends there. After a DO_JUMP that repeats forever the next item is reached only by jumps:
     no plain leg leads into it.
     """
     entries = mission.entries
     out: list[Leg] = []
     start: int | None = None
     here: LatLon | None = mission.home
-    in_place = mission.info.firmware_type != Autopilot.PX4
+    in_place = firmware_conventions(mission.info.firmware_type).takeoff_in_place
     for i, entry in enumerate(entries):
         item = entry.item
         if in_place and item.command in TAKEOFF_COMMANDS:

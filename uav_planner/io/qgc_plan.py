@@ -254,7 +254,7 @@ def write_plan(
     """
     if any(it.mission_type != MissionType.MISSION for it in items):
         raise ValueError("write_plan takes mission items only (mission_type 0)")
-    if flavour is Flavour.ARDUPILOT:
+    if flavour.conventions.home_item:
         if (
             not items
             or items[0].frame != Frame.GLOBAL_INT

@@ -491,7 +491,7 @@ class Vehicle:
             else (mission_type,)
         )
         for mt in kinds:
-            home = 1 if mt == MissionType.MISSION and self.flavour is Flavour.ARDUPILOT else 0
+            home = self.flavour.conventions.first_seq if mt == MissionType.MISSION else 0
             try:
                 held = len(self.download(mt, timeout_s=max(end - time.monotonic(), 1e-3)))
             except MavlinkError as e:

@@ -53,7 +53,8 @@ def vehicle_mission(
     """
     positioned = [it for it in mission if it.has_position]
     amsl = 0.0
-    if flavour is Flavour.ARDUPILOT and mission:
+    home_first = flavour.conventions.home_item
+    if home_first and mission:
         home = (mission[0].lat, mission[0].lon)
         amsl = mission[0].z
     elif positioned:
@@ -76,7 +77,7 @@ def vehicle_mission(
         rally=tuple((it.lat, it.lon, it.z) for it in rally),
     )
     items = list(mission)
-    if flavour is Flavour.ARDUPILOT:
+    if home_first:
         items = [home_item(result), *items[1:]] if items else [home_item(result)]
     return result, items
 

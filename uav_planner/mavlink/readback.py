@@ -14,7 +14,8 @@ normalisation (REFERENCE.md §7; ArduPilot's ``AP_Mission::mission_cmd_to_mavlin
   a Copter WAYPOINT's param1, and only param1 of WAYPOINT and TAKEOFF; PX4 keeps yaw modulo 360°);
 - ArduPilot's item 0 is its home: only its command is compared.
 
-Anything else that differs is a real difference and fails the verification.
+The tolerances are each autopilot's :class:`~uav_planner.autopilots.Readback`. Anything else that
+differs is a real difference and fails the verification.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..autopilots import Readback
 from ..errors import MavlinkError, MavlinkResult
 from ..mission import Flavour, MissionItem
 from ..vocabulary import (
@@ -32,7 +34,6 @@ from ..vocabulary import (
     GLOBAL_FRAMES,
     LOCATION_COMMANDS,
     POLYGON_FENCE_COMMANDS,
-    Command,
     Frame,
     MissionType,
 )
@@ -46,19 +47,6 @@ _FAMILY: dict[int, str] = {
     Frame.GLOBAL_TERRAIN_ALT_INT: "terrain",
 }
 _CM = 0.01
-_DO_CHANGE_SPEED = 178
-# ArduPilot (Copter): which of param1..4 each command keeps, and how. None: not kept.
-_AP_KEPT: dict[int, tuple[str | None, str | None, str | None, str | None]] = {
-    Command.NAV_WAYPOINT: ("whole", None, None, None),
-    Command.NAV_TAKEOFF: ("whole", None, None, None),
-    Command.NAV_LAND: ("whole", None, None, "sign"),
-    Command.NAV_LOITER_UNLIM: (None, None, "whole", None),
-    Command.NAV_RETURN_TO_LAUNCH: (None, None, None, None),
-    _DO_CHANGE_SPEED: ("whole", "float", "whole", None),
-}
-_PX4_YAW = frozenset(
-    {Command.NAV_WAYPOINT, Command.NAV_TAKEOFF, Command.NAV_LAND, Command.NAV_LOITER_UNLIM}
-)
 
 
 def _close(a: float, b: float, abs_tol: float = 1e-4) -> bool:
@@ -86,12 +74,12 @@ def _position(sent: MissionItem, got: MissionItem) -> list[str]:
     return diffs
 
 
-def _altitude(sent: MissionItem, got: MissionItem, flavour: Flavour) -> list[str]:
+def _altitude(sent: MissionItem, got: MissionItem, rules: Readback) -> list[str]:
     want, have = _FAMILY.get(sent.frame), _FAMILY.get(got.frame)
     if want != have:
         return [f"frame {sent.frame} ({want}) != {got.frame} ({have})"]
     ok = _close(sent.z, got.z)
-    if not ok and flavour is Flavour.ARDUPILOT:
+    if not ok and rules.altitude_cm:
         stored = math.trunc(float(np.float32(sent.z) * np.float32(100.0))) * _CM
         ok = abs(stored - got.z) <= 1e-3
     return [] if ok else [f"altitude {sent.z:g} m != {got.z:g} m ({want})"]
@@ -106,25 +94,20 @@ def _fence(sent: MissionItem, got: MissionItem) -> list[str]:
     return diffs
 
 
-def _rally(sent: MissionItem, got: MissionItem, flavour: Flavour) -> list[str]:
+def _rally(sent: MissionItem, got: MissionItem, rules: Readback) -> list[str]:
     diffs = _position(sent, got)
     want, have = _FAMILY.get(sent.frame), _FAMILY.get(got.frame)
     if want != have:
         diffs.append(f"frame {sent.frame} ({want}) != {got.frame} ({have})")
-    # ArduPilot's RallyLocation keeps the altitude as whole metres.
-    tolerance = 1.0 if flavour is Flavour.ARDUPILOT else 1e-3
-    if not abs(sent.z - got.z) < tolerance:
+    if not abs(sent.z - got.z) < rules.rally_altitude_tol_m:
         diffs.append(f"altitude {sent.z:g} m != {got.z:g} m")
     return diffs
 
 
-def _params(sent: MissionItem, got: MissionItem, flavour: Flavour) -> list[str]:
+def _params(sent: MissionItem, got: MissionItem, rules: Readback) -> list[str]:
     s = (sent.param1, sent.param2, sent.param3, sent.param4)
     g = (got.param1, got.param2, got.param3, got.param4)
-    if flavour is Flavour.ARDUPILOT:
-        kinds = _AP_KEPT.get(sent.command, ("float", "float", "float", "float"))
-    else:
-        kinds = ("float", "float", "float", "yaw" if sent.command in _PX4_YAW else "float")
+    kinds = rules.param_kinds(sent.command)
     diffs = []
     for k, (kind, a, b) in enumerate(zip(kinds, s, g, strict=True)):
         if kind == "yaw" and math.isfinite(a):
@@ -157,22 +140,23 @@ def readback_differences(
         return [f"command {sent.command} != {got.command}"]
     if sent.mission_type != got.mission_type:
         return [f"mission_type {sent.mission_type} != {got.mission_type}"]
-    ardupilot = flavour is Flavour.ARDUPILOT
+    autopilot = flavour.conventions
+    rules = autopilot.readback
     if sent.mission_type == MissionType.FENCE or sent.command in FENCE_COMMANDS:
         return _fence(sent, got)
     if sent.mission_type == MissionType.RALLY:
-        return _rally(sent, got, flavour)
-    if ardupilot and seq == 0:
+        return _rally(sent, got, rules)
+    if autopilot.home_item and seq == 0:
         return []  # home: the vehicle answers with its own
     diffs: list[str] = []
     if sent.command in LOCATION_COMMANDS and (
         sent.frame in GLOBAL_FRAMES or got.frame in GLOBAL_FRAMES
     ):
-        diffs += _position(sent, got) + _altitude(sent, got, flavour)
-    elif not ardupilot and (sent.frame, sent.x, sent.y) != (got.frame, got.x, got.y):
+        diffs += _position(sent, got) + _altitude(sent, got, rules)
+    elif rules.keeps_frame and (sent.frame, sent.x, sent.y) != (got.frame, got.x, got.y):
         diffs.append(f"frame/x/y {sent.frame}/{sent.x}/{sent.y} != {got.frame}/{got.x}/{got.y}")
-    diffs += _params(sent, got, flavour)
-    if not ardupilot and sent.autocontinue != got.autocontinue:
+    diffs += _params(sent, got, rules)
+    if rules.keeps_autocontinue and sent.autocontinue != got.autocontinue:
         diffs.append(f"autocontinue {sent.autocontinue} != {got.autocontinue}")
     return diffs
 

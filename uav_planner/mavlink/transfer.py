@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MavlinkError, MavlinkResult
-from ..mission import Flavour, MissionItem
+from ..mission import MissionItem
 from ..vocabulary import mission_type_name, position_scale
 
 if TYPE_CHECKING:
@@ -160,7 +160,8 @@ class Upload(Transfer):
     def _on_ack(self, msg: Any) -> bool:
         """Handle a MISSION_ACK; True when it accepts the whole upload."""
         wrong_seq = msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
-        if wrong_seq and self.vehicle.flavour is Flavour.ARDUPILOT and self.highest >= 0:
+        unasked = self.vehicle.flavour.conventions.refuses_unasked_item
+        if wrong_seq and unasked and self.highest >= 0:
             # ArduPilot answers an item it did not ask for (a duplicate, or a resend that crossed
             # its request) this way and goes on asking (MissionItemProtocol::handle_mission_item).
             self._no_progress("INVALID_SEQUENCE ACKs", "MISSION_ACKs of INVALID_SEQUENCE")

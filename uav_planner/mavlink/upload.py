@@ -8,7 +8,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
 from ..geometry.safety import check_items, route_track
@@ -66,16 +65,16 @@ class UploadReport:
 
 log = logging.getLogger(__name__)
 
-_A_VEHICLE = {Flavour.ARDUPILOT: "an ArduPilot vehicle", Flavour.PX4: "a PX4 vehicle"}
-
 
 def flavour_notes(sets: Sequence[tuple[int, Sequence[MissionItem]]], flavour: Flavour) -> list[str]:
     """Warnings, one line each, about what will not fit or fly on a vehicle of ``flavour``.
 
-    Limits are those of the flavour's SITL (:func:`~uav_planner.autopilots.storage`); a real
-    board may hold more, so these warn rather than refuse, and the vehicle's answer decides.
+    Limits are those of the flavour's SITL (:attr:`~uav_planner.autopilots.Conventions.storage`);
+    a real board may hold more, so these warn rather than refuse, and the vehicle's answer
+    decides.
     """
-    room = storage(flavour)
+    autopilot = flavour.conventions
+    room = autopilot.storage
     notes = []
     for mt, items in sets:
         name = mission_type_name(mt)
@@ -84,11 +83,10 @@ def flavour_notes(sets: Sequence[tuple[int, Sequence[MissionItem]]], flavour: Fl
             why = f"{len(items)} {name} items, more than the {room.items(mt)} it stores"
         if why is not None:
             hint = "; send less with --fence-near-route M" if mt == MissionType.FENCE else ""
-            notes.append(f"the {name} may not fit {_A_VEHICLE[flavour]}: {why}{hint}")
-        ardupilot = flavour is Flavour.ARDUPILOT
+            notes.append(f"the {name} may not fit {autopilot.vehicle}: {why}{hint}")
         if (
             mt == MissionType.MISSION
-            and ardupilot
+            and autopilot.needs_takeoff
             and items
             and not starts_with_takeoff(list(items))
         ):
@@ -121,7 +119,7 @@ def fence_sets(
     notes = []
     sent = mission
     if fence_near_route_m is not None:
-        room = storage(flavour)
+        room = flavour.conventions.storage
         fit = fit_fence(
             mission,
             route_track(items),
@@ -288,7 +286,7 @@ def upload_sets(
     which were not. Within one upload the autopilots differ (:func:`held_after_failure`): PX4
     takes a new mission, fence or rally set only once whole, so a failed one leaves the
     previous one unchanged; ArduPilot overwrites its mission and rally points item by item as
-    they arrive (:func:`~uav_planner.autopilots.stored_as_received`), so a failed one leaves
+    they arrive (:meth:`~uav_planner.autopilots.Conventions.stored_as_received`), so a failed one leaves
     them incomplete, and the error says not to fly before uploading again or clearing.
 
     Parameters
@@ -352,7 +350,7 @@ def _held(
 def held_after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
     """What a vehicle of ``flavour`` holds of ``mt`` after an upload of ``n`` items failed.
 
-    Read from the autopilots' sources (:func:`~uav_planner.autopilots.stored_as_received`):
+    Read from the autopilots' sources (:meth:`~uav_planner.autopilots.Conventions.stored_as_received`):
     ArduPilot checks the count (NO_SPACE, busy) before it cuts its list to it, then stores each
     item it asks past; it ignores a cancel, so after a ground-station timeout it refuses a clear
     until its own 8 s upload timeout. PX4 and ArduPilot's fence keep the previous set whole.
@@ -364,7 +362,7 @@ def held_after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> st
         return f"the {name} was accepted but did not verify"
     refused = e.result < MavlinkResult.TIMEOUT
     k = e.stored
-    if not stored_as_received(flavour, mt):
+    if not flavour.conventions.stored_as_received(mt):
         if refused:
             return f"the {name} was refused: the vehicle's previous {name} is unchanged"
         if k == n - 1:  # the last item went; its answer did not come

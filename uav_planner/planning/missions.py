@@ -24,14 +24,15 @@ from numpy.typing import NDArray
 from shapely.geometry import LineString, Point
 from shapely.ops import nearest_points
 
+from ..autopilots import firmware_conventions
 from ..errors import MissionError, PlanningError
 from ..geometry.frames import MAX_DISTANCE_M
 from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
-from ..track import PX4_MOST_REPEATS, Leg, insert_entries, legs, new_indices, repeats_forever
-from ..vocabulary import Autopilot, Command, Frame
+from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
+from ..vocabulary import Command, Frame
 from .planners import Planner
 
 TOUCH_GAP_M = 0.01
@@ -303,7 +304,7 @@ def route_mission(
         raise PlanningError(f"{problems[0]}{more}; nothing was written")
     entries = insert_entries(mission.entries, before)
     where = new_indices(len(mission.entries), before)
-    forever = -1.0 if mission.info.firmware_type != Autopilot.PX4 else float(PX4_MOST_REPEATS)
+    forever = firmware_conventions(mission.info.firmware_type).forever
     for via, waypoints in sorted(detours, key=lambda d: -d[0]):
         entries = _jump_block(entries, where[via], waypoints, forever)
     routed = replace(mission, entries=entries)

@@ -372,7 +372,7 @@ class Replanner:
             # The corners that turning within the acceptance radius would cut into a zone.
             stops=corner_stops(ws, path, self.acceptance_radius_m),
         )
-        first = 1 if flavour is Flavour.ARDUPILOT else 0  # the take-off
+        first = flavour.conventions.first_seq  # the take-off
         current = first + 1 if airborne else first
         if airborne and current_seq is not None and 0 < current_seq - current <= MAX_PAD:
             items[current:current] = [items[current]] * (current_seq - current)
