@@ -41,7 +41,7 @@ from uav_planner.autopilots import ARDUPILOT_SITL, PX4_SITL, storage
 from uav_planner.bench.mapgen import generate_map
 from uav_planner.errors import MavlinkError, MavlinkResult, UavPlannerError
 from uav_planner.io.localmap import parse_local_map
-from uav_planner.items import fence_items, rally_items
+from uav_planner.items import RouteStyle, fence_items, rally_items
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_plan
 from uav_planner.mission import Flavour, Mission, MissionItem
@@ -159,7 +159,9 @@ def _fly(result: PlanResult, flavour: Flavour, counts: Counter[str]) -> None:
     ):
         sent = upload_plan(vehicle, result, fence_near_route_m=near)
         counts["fence fitted"] += near is not None
-        wrong = _held_differs(sim.items(0), result.mission_items(flavour=flavour), flavour)
+        wrong = _held_differs(
+            sim.items(0), result.mission_items(style=RouteStyle(flavour=flavour)), flavour
+        )
         if wrong is not None:
             counts["false verified"] += 1
             print(f"  FALSE VERIFIED: the vehicle holds another {wrong}")
@@ -179,7 +181,7 @@ def _corrupted_upload(
     """Upload to a vehicle that stores one item wrongly: the verification must fail."""
     mission = result.mission
     room = storage(flavour)
-    sets = [(MissionType.MISSION, result.mission_items(flavour=flavour))]
+    sets = [(MissionType.MISSION, result.mission_items(style=RouteStyle(flavour=flavour)))]
     if room.fence_room(fence_items(mission)) is None:
         sets.append((MissionType.FENCE, fence_items(mission)))
     sets.append((MissionType.RALLY, rally_items(mission)))

@@ -43,7 +43,7 @@ from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items, route_track
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io.localmap import parse_local_map
-from uav_planner.items import fence_items
+from uav_planner.items import RouteStyle, fence_items
 from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.planning.planners import Planner
 
@@ -111,7 +111,7 @@ def main() -> int:
                     continue
                 for flavour in flavours:
                     row = tally[(flavour.value, k)]
-                    items = result.mission_items(flavour=flavour)
+                    items = result.mission_items(style=RouteStyle(flavour=flavour))
                     room = storage(flavour)
                     t0, c0 = time.perf_counter(), time.process_time()
                     try:

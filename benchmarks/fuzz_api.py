@@ -137,14 +137,16 @@ def _api_case(rng: random.Random) -> Callable[[], object]:
             up.Planner("rrt-star", iterations=200),
             lookahead_s=lookahead,
             altitude_m=altitude,
-            acceptance_radius_m=radius,
+            style=up.RouteStyle(acceptance_radius_m=radius),
         )
     if kind == 5:
         wp = [(_num(rng, 47.398, 0.001), _num(rng, 8.546, 0.001)) for _ in range(3)]
         mission = up.Mission(
             "m", (47.398, 8.546), (47.399, 8.547), altitude_m=_num(rng, 30.0, 10.0)
         )
-        return lambda: up.route_items(wp, mission, acceptance_radius_m=_num(rng, 2.0, 1.0))
+        return lambda: up.route_items(
+            wp, mission, style=up.RouteStyle(acceptance_radius_m=_num(rng, 2.0, 1.0))
+        )
     frame = LocalFrame(_num(rng, 47.0, 40.0), _num(rng, 8.0, 170.0), _num(rng, 400, 300))
     pts = np.array([[_num(rng, 0, 1e6), _num(rng, 0, 1e6)] for _ in range(4)])
     return lambda: (frame.to_geo(pts), frame.to_local(pts))

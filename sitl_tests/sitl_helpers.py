@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_planner.items import route_items
+from uav_planner.items import RouteStyle, route_items
 from uav_planner.mavlink.readback import readback_differences
 from uav_planner.mavlink.wire import item_differences
 from uav_planner.mission import Flavour, Mission, MissionItem
@@ -45,4 +45,4 @@ def straight_route(mission: Mission, n_waypoints: int, flavour: Flavour) -> list
     """
     lat = np.linspace(mission.home[0], mission.goal[0], n_waypoints + 1)
     lon = np.linspace(mission.home[1], mission.goal[1], n_waypoints + 1)
-    return route_items(np.c_[lat, lon], mission, flavour=flavour)
+    return route_items(np.c_[lat, lon], mission, style=RouteStyle(flavour=flavour))

@@ -18,7 +18,7 @@ from uav_planner.cli import main
 from uav_planner.errors import ActionError, MavlinkError, MavlinkResult
 from uav_planner.io import load_mission
 from uav_planner.io.export import write_mission
-from uav_planner.items import fence_items, home_item
+from uav_planner.items import RouteStyle, fence_items, home_item
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_checked, upload_plan
 from uav_planner.mavlink.wire import open_link
@@ -68,14 +68,14 @@ def test_ardupilot_gets_home_and_takeoff_from_a_px4_plan_file(
 ) -> None:
     """The issue's case: a .plan written for PX4, uploaded to an ArduPilot vehicle."""
     result = Planner("rrt-star", iterations=2000, seed=0).plan(sparse_mission)
-    src = write_mission(result, tmp_path / "route.plan", flavour=Flavour.PX4)
+    src = write_mission(result, tmp_path / "route.plan", style=RouteStyle(flavour=Flavour.PX4))
     sim = make_sim(flavour=Flavour.ARDUPILOT, home=_home(sparse_mission))
     assert main(["upload", str(src), "--fence", "--connection", sim.client_url, "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["flavour"] == "ardupilot"
     held = sim.items(MissionType.MISSION)
     assert held[0].command == Command.NAV_WAYPOINT and held[1].command == Command.NAV_TAKEOFF
-    assert len(held) == len(result.mission_items(flavour=Flavour.ARDUPILOT))
+    assert len(held) == len(result.mission_items(style=RouteStyle(flavour=Flavour.ARDUPILOT)))
     with connect(sim.client_url, timeout=3) as vehicle:
         vehicle.arm()
         vehicle.start_mission()  # AUTO accepted: the take-off is there

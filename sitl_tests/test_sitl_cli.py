@@ -17,7 +17,7 @@ from uav_planner.io import load_mission
 from uav_planner.io.export import write_mission
 from uav_planner.io.qgc_plan import read_plan_items
 from uav_planner.io.wpl import read_wpl, write_wpl
-from uav_planner.items import fence_items, rally_items
+from uav_planner.items import RouteStyle, fence_items, rally_items
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_plan
 from uav_planner.mavlink.wire import signing_key
@@ -167,7 +167,7 @@ def test_upload_plan_file_checks_its_route(
     """
     mission = replace(sparse_mission, rally=((*sparse_mission.home, 20.0),))
     result = Planner("rrt-star", iterations=3000, seed=0).plan(mission)
-    src = write_mission(result, tmp_path / "site.plan", flavour=Flavour.ARDUPILOT)
+    src = write_mission(result, tmp_path / "site.plan", style=RouteStyle(flavour=Flavour.ARDUPILOT))
     sim = make_sim()
     argv = [
         "upload",

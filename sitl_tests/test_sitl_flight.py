@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from sitl_helpers import MakeSim, held_as_sent
 
 from uav_planner.geometry.workspace import Query, Workspace
-from uav_planner.items import fence_items, route_items
+from uav_planner.items import RouteStyle, fence_items, route_items
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mission import FinalAction, Flavour, Mission
 
@@ -61,7 +61,9 @@ def test_flight_stays_in_free_space(make_sim: MakeSim, sparse_mission: Mission) 
     ws.check_route(route)
     waypoints = ws.frame.to_geo(route)
     items = route_items(
-        waypoints, sparse_mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.LAND
+        waypoints,
+        sparse_mission,
+        style=RouteStyle(final_action=FinalAction.LAND, flavour=Flavour.ARDUPILOT),
     )
     home = (*sparse_mission.home, sparse_mission.home_amsl_m)
     # Acceptance radius 0: the vehicle flies through each via point instead of turning early.
@@ -98,7 +100,9 @@ def test_the_check_catches_a_route_through_a_zone(
     """The same check on a flight of the blocked straight line finds the violation."""
     ws = Workspace.from_mission(sparse_mission)
     items = route_items(
-        [sparse_mission.home, sparse_mission.goal], sparse_mission, flavour=Flavour.PX4
+        [sparse_mission.home, sparse_mission.goal],
+        sparse_mission,
+        style=RouteStyle(flavour=Flavour.PX4),
     )
     home = (*sparse_mission.home, sparse_mission.home_amsl_m)
     sim = make_sim(

@@ -12,7 +12,7 @@ from sitl_helpers import MakeSim, held_as_sent
 from uav_planner.cli import main
 from uav_planner.io.export import write_mission
 from uav_planner.io.wpl import write_wpl
-from uav_planner.items import fence_items, rally_items
+from uav_planner.items import RouteStyle, fence_items, rally_items
 from uav_planner.mission import Flavour, Mission
 from uav_planner.planning.planners import Planner
 from uav_planner.vocabulary import MissionType
@@ -23,7 +23,9 @@ def plans(sparse_mission: Mission, tmp_path: Path) -> tuple[Mission, Path, Path]
     """A planned .plan with a rally point, and the same with its route cut through a zone."""
     mission = replace(sparse_mission, rally=((*sparse_mission.home, 20.0),))
     result = Planner("rrt-star", iterations=3000, seed=0).plan(mission)
-    good = write_mission(result, tmp_path / "site.plan", flavour=Flavour.ARDUPILOT)
+    good = write_mission(
+        result, tmp_path / "site.plan", style=RouteStyle(flavour=Flavour.ARDUPILOT)
+    )
     doc = json.loads(good.read_text())
     items = doc["mission"]["items"]
     doc["mission"]["items"] = [items[0], items[-1]]  # home to goal straight, through a zone

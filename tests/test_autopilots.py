@@ -56,7 +56,9 @@ def test_a_mission_of_no_firmware_flies_by_ardupilots_take_off() -> None:
 @pytest.mark.parametrize("flavour", list(Flavour))
 def test_route_items_follow_the_layout(flavour: Flavour) -> None:
     c = flavour.conventions
-    items = route_items(WAYPOINTS, MISSION, final_action=FinalAction.LOITER, flavour=flavour)
+    items = route_items(
+        WAYPOINTS, MISSION, style=up.RouteStyle(final_action=FinalAction.LOITER, flavour=flavour)
+    )
     assert items[c.first_seq].command == Command.NAV_TAKEOFF
     assert (items[0].frame == Frame.GLOBAL_INT) is c.home_item
     loiter = items[-1]

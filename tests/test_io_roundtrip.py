@@ -24,7 +24,7 @@ from uav_planner.io import (
     write_plan,
 )
 from uav_planner.io.export import OUTPUT_SUFFIXES, write_mission
-from uav_planner.items import fence_items, rally_items, route_items
+from uav_planner.items import RouteStyle, fence_items, rally_items, route_items
 from uav_planner.mission import (
     DEFAULT_CLEARANCE_M,
     FinalAction,
@@ -123,7 +123,7 @@ def _same_mission(a: Mission, b: Mission) -> None:
 
 def test_plan_round_trip_keeps_mission_and_items(tmp_path: Path) -> None:
     mission = _site()
-    items = route_items(_route(mission), mission, final_action=FinalAction.LAND)
+    items = route_items(_route(mission), mission, style=RouteStyle(FinalAction.LAND))
     out = tmp_path / "site.plan"
     write_plan(out, mission, items)
     back = load_mission(out)
@@ -155,7 +155,11 @@ def test_plan_round_trip_keeps_mission_and_items(tmp_path: Path) -> None:
 def test_plan_file_has_what_qgc_and_mavsdk_require(tmp_path: Path) -> None:
     mission = _site()
     out = tmp_path / "site.plan"
-    items = route_items(_route(mission), mission, flavour=Flavour.PX4, final_action=FinalAction.RTL)
+    items = route_items(
+        _route(mission),
+        mission,
+        style=RouteStyle(final_action=FinalAction.RTL, flavour=Flavour.PX4),
+    )
     write_plan(out, mission, items, flavour=Flavour.PX4)
     doc = json.loads(out.read_text())  # strict JSON: no NaN tokens
     assert "NaN" not in out.read_text()
@@ -187,7 +191,9 @@ def test_plan_file_has_what_qgc_and_mavsdk_require(tmp_path: Path) -> None:
 def test_plan_without_extension_key_reads_goal_and_altitude_from_items(tmp_path: Path) -> None:
     mission = _site()
     out = tmp_path / "site.plan"
-    write_plan(out, mission, route_items(_route(mission), mission, final_action=FinalAction.LAND))
+    write_plan(
+        out, mission, route_items(_route(mission), mission, style=RouteStyle(FinalAction.LAND))
+    )
     doc = json.loads(out.read_text())
     del doc["uavPlanner"]  # what is left after QGroundControl saves the file again
     out.write_text(json.dumps(doc))
@@ -200,7 +206,7 @@ def test_plan_without_extension_key_reads_goal_and_altitude_from_items(tmp_path:
 
 def test_ardupilot_plan_leaves_home_to_planned_home_position(tmp_path: Path) -> None:
     mission = _site()
-    items = route_items(_route(mission), mission, flavour=Flavour.ARDUPILOT)
+    items = route_items(_route(mission), mission, style=RouteStyle(flavour=Flavour.ARDUPILOT))
     out = tmp_path / "apm.plan"
     write_plan(out, mission, items, flavour=Flavour.ARDUPILOT)
     doc = json.loads(out.read_text())

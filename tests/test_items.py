@@ -7,8 +7,8 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from uav_planner.errors import ActionError, ActionResult, MissionError
-from uav_planner.items import fence_items, home_item, rally_items, route_items
+from uav_planner.errors import ActionError, ActionResult, MissionError, OptionsError
+from uav_planner.items import RouteStyle, fence_items, home_item, rally_items, route_items
 from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission
 from uav_planner.vocabulary import (
     FENCE_COMMANDS,
@@ -42,11 +42,13 @@ def mission() -> Mission:
 
 def test_route_items_px4_and_ardupilot(mission: Mission) -> None:
     wp = [HOME, (47.3980, 8.5445), (47.3985, 8.5465)]
-    px4 = route_items(wp, mission, flavour=Flavour.PX4, acceptance_radius_m=3.0)
+    px4 = route_items(wp, mission, style=RouteStyle(acceptance_radius_m=3.0, flavour=Flavour.PX4))
     assert [it.command for it in px4] == [22, 16, 16, 21]
     assert px4[1].x == 473980000 and px4[1].y == 85445000 and px4[1].param2 == 3.0
     assert all(it.z == 25.0 for it in px4[:3]) and px4[-1].z == 0.0
-    ardu = route_items(wp, mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.RTL)
+    ardu = route_items(
+        wp, mission, style=RouteStyle(final_action=FinalAction.RTL, flavour=Flavour.ARDUPILOT)
+    )
     assert ardu[0].frame == Frame.GLOBAL_INT and ardu[0].z == 488.0
     assert ardu[-1].command == Command.NAV_RETURN_TO_LAUNCH and len(ardu) == len(px4) + 1
 
@@ -68,7 +70,7 @@ def test_position_scale() -> None:
 
 
 def test_home_item_is_ardupilot_item_0(mission: Mission) -> None:
-    ardu = route_items([HOME, mission.goal], mission, flavour=Flavour.ARDUPILOT)
+    ardu = route_items([HOME, mission.goal], mission, style=RouteStyle(flavour=Flavour.ARDUPILOT))
     assert ardu[0] == home_item(mission)
     assert (ardu[0].command, ardu[0].frame, ardu[0].z) == (Command.NAV_WAYPOINT, 5, 488.0)
 
@@ -115,5 +117,7 @@ def test_route_items_refuse_a_waypoint_that_is_no_position(
     # Found by benchmarks/fuzz_api.py: an infinite latitude was an OverflowError.
     with pytest.raises(MissionError, match=r"waypoint 1: .* is not a latitude and longitude"):
         route_items([HOME, waypoint], mission)
-    with pytest.raises(MissionError, match="acceptance radius"):
-        route_items([HOME], mission, acceptance_radius_m=math.nan)
+    with pytest.raises(OptionsError, match="acceptance radius"):
+        RouteStyle(acceptance_radius_m=math.nan)
+    with pytest.raises(OptionsError, match="speed"):
+        RouteStyle(speed_m_s=-1.0)

@@ -146,7 +146,7 @@ def test_what_the_writers_write_is_inside_the_fence_and_out_of_every_zone(
     for suffix in (".waypoints", ".plan"):
         path = out / f"route{suffix}"
         try:
-            up.write_mission(result, path, final_action=final, flavour=flavour)
+            up.write_mission(result, path, style=up.RouteStyle(final_action=final, flavour=flavour))
         except PlanningError:
             # Refused, and nothing written: only an RTL whose straight way home crosses a zone.
             assert final is FinalAction.RTL and not path.exists()
@@ -180,7 +180,7 @@ def test_what_the_api_uploads_is_inside_the_fence_and_out_of_every_zone(
     result = _plan(mission)
     vehicle = _Recorder(flavour)
     try:
-        upload_plan(vehicle, result, final_action=final)  # type: ignore[arg-type]
+        upload_plan(vehicle, result, style=up.RouteStyle(final))  # type: ignore[arg-type]
     except PlanningError:
         assert final is FinalAction.RTL and not vehicle.sent
         event("upload refused: RTL through a zone")
@@ -202,7 +202,7 @@ def test_what_the_replanner_sends_is_inside_the_fence_and_out_of_every_zone(
 ) -> None:
     # In flight, `along` of the way along its route, the vehicle meets a new zone `ahead`
     # further on: the replanner's items (what the MAVProxy module uploads) must avoid it too.
-    r = up.Replanner(mission, PLANNER, final_action=FinalAction.LAND)
+    r = up.Replanner(mission, PLANNER, style=up.RouteStyle(FinalAction.LAND))
     first = r.replan(mission.home, airborne=False, flavour=flavour)
     assume(isinstance(first, up.Replan))
     assert isinstance(first, up.Replan)
@@ -235,7 +235,9 @@ def test_the_oracle_sees_a_leg_through_a_zone() -> None:
     fence = ((47.3970, 8.5440), (47.3970, 8.5480), (47.3990, 8.5480), (47.3990, 8.5440))
     zone = GeoCircle((47.3980, 8.5460), 20.0)
     mission = Mission("m", (47.3980, 8.5445), (47.3980, 8.5475), fence=(fence,))
-    straight = up.route_items([mission.home, mission.goal], mission, flavour=up.Flavour.PX4)
+    straight = up.route_items(
+        [mission.home, mission.goal], mission, style=up.RouteStyle(flavour=up.Flavour.PX4)
+    )
     _oracle(mission, straight)
     with pytest.raises(AssertionError, match="leg 0: a circle"):
         _oracle(mission, straight, zones=[zone])

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from uav_planner.io.qgc_plan import read_plan_items
-from uav_planner.items import route_items
+from uav_planner.items import RouteStyle, route_items
 from uav_planner.mavlink.download import vehicle_mission
 from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.vocabulary import Command, Frame, MissionType
@@ -17,7 +17,9 @@ def test_a_vehicle_without_a_fence_still_makes_a_plan(tmp_path: Path) -> None:
     from uav_planner.io.qgc_plan import write_plan
 
     site = Mission("site", HOME, (47.3985, 8.5465), altitude_m=25.0, home_amsl_m=488.0)
-    items = route_items([HOME, (47.3980, 8.5460), site.goal], site, flavour=Flavour.ARDUPILOT)
+    items = route_items(
+        [HOME, (47.3980, 8.5460), site.goal], site, style=RouteStyle(flavour=Flavour.ARDUPILOT)
+    )
     # As ArduPilot reads them back: home in frame 0, the rest in frame 3.
     held = [
         MissionItem(

@@ -8,7 +8,7 @@ import pytest
 
 from uav_planner.errors import MissionError, PlanningError
 from uav_planner.geometry.safety import check_items, fence_zones, route_track
-from uav_planner.items import fence_items, route_items
+from uav_planner.items import RouteStyle, fence_items, route_items
 from uav_planner.mission import FinalAction, Flavour, GeoCircle, Mission
 
 FENCE = ((47.3970, 8.5440), (47.3970, 8.5480), (47.3990, 8.5480), (47.3990, 8.5440))
@@ -42,7 +42,7 @@ def test_bad_vertex_run_is_named(mission: Mission) -> None:
 
 def test_route_around_the_zone_passes(mission: Mission) -> None:
     wp = [mission.home, (47.3987, 8.5450), (47.3987, 8.5470), mission.goal]
-    items = route_items(wp, mission, flavour=Flavour.ARDUPILOT)
+    items = route_items(wp, mission, style=RouteStyle(flavour=Flavour.ARDUPILOT))
     # Home, three waypoints, the landing: ArduPilot takes off where it is (the take-off's
     # position is no leg's end).
     assert len(route_track(items)) == 1 + 3 + 1
@@ -52,13 +52,17 @@ def test_route_around_the_zone_passes(mission: Mission) -> None:
 def test_return_to_launch_is_a_leg_too(mission: Mission) -> None:
     """RTL flies straight home from the goal, here through the zone."""
     wp = [mission.home, (47.3987, 8.5450), (47.3987, 8.5470), mission.goal]
-    items = route_items(wp, mission, flavour=Flavour.ARDUPILOT, final_action=FinalAction.RTL)
+    items = route_items(
+        wp, mission, style=RouteStyle(final_action=FinalAction.RTL, flavour=Flavour.ARDUPILOT)
+    )
     with pytest.raises(PlanningError, match=r"leg 3 of 4 .*the return to launch, flown straight"):
         check_items(items, fence_items(mission))
 
 
 def test_route_through_the_zone_is_stopped(mission: Mission) -> None:
-    items = route_items([mission.home, mission.goal], mission, flavour=Flavour.PX4)
+    items = route_items(
+        [mission.home, mission.goal], mission, style=RouteStyle(flavour=Flavour.PX4)
+    )
     with pytest.raises(PlanningError, match=r"leg 0 of 2 .* nothing was uploaded"):
         check_items(items, fence_items(mission))
     check_items(items, [])  # nothing to check against
@@ -74,7 +78,7 @@ AROUND = [(47.3980, 8.5445), (47.3987, 8.5450), (47.3987, 8.5470), (47.3980, 8.5
 
 
 def test_more_zones_are_checked_too(mission: Mission) -> None:
-    items = route_items(AROUND, mission, flavour=Flavour.PX4)
+    items = route_items(AROUND, mission, style=RouteStyle(flavour=Flavour.PX4))
     check_items(items, fence_items(mission))
     console = GeoCircle((47.3987, 8.5460), 5.0)  # on the leg between the two waypoints
     with pytest.raises(PlanningError, match="leg 1 of 4"):
@@ -85,7 +89,8 @@ def test_more_zones_are_checked_too(mission: Mission) -> None:
 
 
 def test_in_flight_the_legs_start_where_the_vehicle_is(mission: Mission) -> None:
-    items = route_items(AROUND, mission, flavour=Flavour.PX4)  # takeoff 0, waypoints 1-3, land 4
+    # Take-off 0, waypoints 1-3, land 4.
+    items = route_items(AROUND, mission, style=RouteStyle(flavour=Flavour.PX4))
     # From a vehicle south of the zone, straight to waypoint 2: through the zone.
     with pytest.raises(PlanningError, match="leg 0 of 3"):
         check_items(items, fence_items(mission), start=(47.3972, 8.5460), current=2)
@@ -102,7 +107,7 @@ def test_items_120_km_off_are_refused(mission: Mission) -> None:
 
 
 def test_a_fence_further_than_the_check_converts_is_refused(mission: Mission) -> None:
-    items = route_items(AROUND, mission, flavour=Flavour.PX4)
+    items = route_items(AROUND, mission, style=RouteStyle(flavour=Flavour.PX4))
     far = Mission("far", (0.0, 0.0), (0.0, 0.0), fence=(((0.0, 0.0), (0.0, 0.01), (0.01, 0.0)),))
     with pytest.raises(PlanningError, match=r"up to 5[0-9]{3} km apart"):
         check_items(items, fence_items(far))

@@ -9,7 +9,9 @@ import pytest
 
 from uav_planner.cli import build_parser
 from uav_planner.errors import OptionsError
+from uav_planner.items import RouteStyle
 from uav_planner.mavproxy.options import PlanSettings
+from uav_planner.mission import FinalAction
 
 
 def _plan_option(flag: str) -> argparse.Action:
@@ -23,6 +25,9 @@ def test_defaults_are_the_cli_defaults_and_keys_are_its_option_names() -> None:
     assert s.planner == _plan_option("--planner").default
     assert s.turn_radius == _plan_option("--turn-radius").default
     assert s.final_action == _plan_option("--final-action").default
+    assert s.set("final-action", "rtl").set("acceptance-radius", "3").style == RouteStyle(
+        FinalAction.RTL, 3.0
+    )
     for key in PlanSettings.names():
         if key not in ("fallback", "acceptance-radius"):
             assert _plan_option(f"--{key}").option_strings == [f"--{key}"]

@@ -142,6 +142,21 @@ def test_options_are_checked(mission: Mission, planner: up.Planner) -> None:
         up.Replanner(mission, planner, fallback=FinalAction.LAND)
     with pytest.raises(OptionsError, match="lookahead"):
         up.Replanner(mission, planner, lookahead_s=-1.0)
+    with pytest.raises(OptionsError, match="speed"):
+        up.Replanner(mission, planner, style=up.RouteStyle(speed_m_s=12.0))
+
+
+def test_the_style_shapes_the_items(mission: Mission, planner: up.Planner) -> None:
+    style = up.RouteStyle(FinalAction.LOITER, acceptance_radius_m=3.5, flavour=Flavour.PX4)
+    r = up.Replanner(mission, planner, style=style)
+    out = r.replan(mission.home, airborne=False)
+    assert isinstance(out, up.Replan)
+    assert out.items[0].command == Command.NAV_TAKEOFF  # PX4: no home item
+    assert out.items[-1].command == Command.NAV_LOITER_UNLIM
+    assert {it.param2 for it in out.items if it.command == Command.NAV_WAYPOINT} == {3.5}
+    # The vehicle's heartbeat decides the layout.
+    home_first = r.replan(mission.home, airborne=False, flavour=Flavour.ARDUPILOT)
+    assert isinstance(home_first, up.Replan) and home_first.items[1] == out.items[0]
 
 
 def test_a_backup_planner_is_tried_when_the_first_finds_nothing(

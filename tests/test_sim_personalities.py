@@ -9,7 +9,7 @@ import pytest
 
 from uav_planner.autopilots import ARDUPILOT_SITL, PX4_SITL, Storage, fence_storage_bytes
 from uav_planner.io import load_mission
-from uav_planner.items import fence_items, home_item, route_items
+from uav_planner.items import RouteStyle, fence_items, home_item, route_items
 from uav_planner.mission import Flavour, MissionItem
 from uav_planner.shipped import shipped_path
 from uav_planner.sim.personalities import PX4, ArduPilot, PX4Params
@@ -104,7 +104,9 @@ def test_ardupilot_nan_rules_and_takeoff_gate() -> None:
     loiter = replace(wp, command=Command.NAV_LOITER_UNLIM)
     assert ap.check(loiter, 0) == mavlink.MAV_MISSION_INVALID_PARAM4
     assert ap.check(replace(wp, frame=Frame.LOCAL_NED), 0) == mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-    route = route_items([MISSION.home, MISSION.goal], MISSION, flavour=Flavour.ARDUPILOT)
+    route = route_items(
+        [MISSION.home, MISSION.goal], MISSION, style=RouteStyle(flavour=Flavour.ARDUPILOT)
+    )
     assert ap.start_refusal(route, [], landed=True) is None
     no_takeoff = [home_item(MISSION), *route[2:]]
     assert ap.start_refusal(no_takeoff, [], landed=True) == (
@@ -116,9 +118,13 @@ def test_ardupilot_nan_rules_and_takeoff_gate() -> None:
 
 def test_px4_feasibility_checks_name_their_failure() -> None:
     px4 = PX4(HOME, PX4_SITL)
-    route = route_items([MISSION.home, MISSION.goal], MISSION, flavour=Flavour.PX4)
+    route = route_items(
+        [MISSION.home, MISSION.goal], MISSION, style=RouteStyle(flavour=Flavour.PX4)
+    )
     assert px4.feasibility(route, []) == ()
-    ardupilot_layout = route_items([MISSION.home, MISSION.goal], MISSION, flavour=Flavour.ARDUPILOT)
+    ardupilot_layout = route_items(
+        [MISSION.home, MISSION.goal], MISSION, style=RouteStyle(flavour=Flavour.ARDUPILOT)
+    )
     assert px4.feasibility(ardupilot_layout, []) == (
         "Mission rejected: takeoff not first waypoint item",
     )

@@ -10,7 +10,14 @@ import pytest
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
-from uav_planner.items import fence_items, for_flavour, home_item, is_home_item, route_items
+from uav_planner.items import (
+    RouteStyle,
+    fence_items,
+    for_flavour,
+    home_item,
+    is_home_item,
+    route_items,
+)
 from uav_planner.mavlink.client import Vehicle
 from uav_planner.mavlink.upload import flavour_notes, upload_plan, upload_sets
 from uav_planner.mission import FinalAction, Flavour, Mission
@@ -23,8 +30,8 @@ ENDS = [MISSION.home, MISSION.goal]
 
 
 def test_either_layout_becomes_the_vehicles() -> None:
-    ardupilot = route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT)
-    px4 = route_items(ENDS, MISSION, flavour=Flavour.PX4)
+    ardupilot = route_items(ENDS, MISSION, style=RouteStyle(flavour=Flavour.ARDUPILOT))
+    px4 = route_items(ENDS, MISSION, style=RouteStyle(flavour=Flavour.PX4))
     assert is_home_item(ardupilot[0]) and not is_home_item(px4[0])
     assert for_flavour(ardupilot, Flavour.PX4, has_home=True) == px4
     assert for_flavour(px4, Flavour.PX4, has_home=False) == px4
@@ -35,12 +42,17 @@ def test_either_layout_becomes_the_vehicles() -> None:
 
 
 def test_loiter_yaw_is_a_number_for_ardupilot() -> None:
-    loiter = route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT, final_action=FinalAction.LOITER)
+    loiter = route_items(
+        ENDS, MISSION, style=RouteStyle(final_action=FinalAction.LOITER, flavour=Flavour.ARDUPILOT)
+    )
     assert loiter[-1].command == Command.NAV_LOITER_UNLIM and loiter[-1].param4 == 0.0
 
 
 def test_notes_name_what_will_not_fit_or_fly() -> None:
-    no_takeoff = [home_item(MISSION), *route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT)[2:]]
+    no_takeoff = [
+        home_item(MISSION),
+        *route_items(ENDS, MISSION, style=RouteStyle(flavour=Flavour.ARDUPILOT))[2:],
+    ]
     fence = fence_items(MISSION)
     notes = flavour_notes(
         [(MissionType.MISSION, no_takeoff), (MissionType.FENCE, fence)], Flavour.ARDUPILOT
@@ -68,7 +80,7 @@ class _Failing:
         raise self.error
 
 
-_NINE = route_items(ENDS, MISSION, flavour=Flavour.ARDUPILOT)[:1] * 9
+_NINE = route_items(ENDS, MISSION, style=RouteStyle(flavour=Flavour.ARDUPILOT))[:1] * 9
 
 
 @pytest.mark.parametrize(

@@ -14,7 +14,7 @@ from pymavlink import mavwp
 from uav_planner import mavlink as _mavlink2  # noqa: F401  (selects MAVLink 2, as mavwp needs)
 from uav_planner.errors import MissionFileError
 from uav_planner.io.wpl import read_wpl, wpl_text, write_wpl
-from uav_planner.items import fence_items, route_items
+from uav_planner.items import RouteStyle, fence_items, route_items
 from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.vocabulary import Command, MissionType
 
@@ -26,7 +26,7 @@ def route(tmp_path: Path) -> list[MissionItem]:
     mission = Mission(
         name="m", home=tuple(wp[0]), goal=tuple(wp[-1]), altitude_m=31.7, home_amsl_m=488.25
     )
-    return route_items(wp, mission, flavour=Flavour.ARDUPILOT)
+    return route_items(wp, mission, style=RouteStyle(flavour=Flavour.ARDUPILOT))
 
 
 def _assert_same_items(

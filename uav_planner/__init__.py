@@ -33,7 +33,7 @@ from .geometry.workspace import Query, Workspace
 from .io import add_no_fly, load_mission, read_mission
 from .io.export import write_mission, write_routed
 from .io.zones import load_zones
-from .items import fence_items, rally_items, route_items
+from .items import RouteStyle, fence_items, rally_items, route_items
 from .mission import (
     ComplexItem,
     Entry,
@@ -98,6 +98,7 @@ __all__ = [
     "Recipe",
     "Replan",
     "Replanner",
+    "RouteStyle",
     "SearchResult",
     "SmoothingOptions",
     "Status",

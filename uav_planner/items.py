@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import MissionError
+from .errors import MissionError, OptionsError
 from .mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem, deg_e7
 from .vocabulary import NAV_LAST, Command, Frame, MissionType
 
@@ -59,14 +59,66 @@ def home_item(mission: Mission) -> MissionItem:
     )
 
 
+@dataclass(frozen=True)
+class RouteStyle:
+    """How a route becomes mission items: its end, its waypoints' radius, the autopilot, the speed.
+
+    The one value that :func:`route_items`,
+    :meth:`PlanResult.mission_items <uav_planner.planning.result.PlanResult.mission_items>`,
+    :func:`~uav_planner.io.export.write_mission`, :func:`~uav_planner.mavlink.upload.upload_plan`
+    and the :class:`~uav_planner.planning.replan.Replanner` take.
+
+    Attributes
+    ----------
+    final_action
+        LAND at the goal, RTL, or LOITER at the goal.
+    acceptance_radius_m
+        Waypoint acceptance radius (param2 of NAV_WAYPOINT), metres; ``None``: the radius the
+        route was smoothed for where there is one (a plan result's), else
+        :data:`DEFAULT_ACCEPTANCE_RADIUS_M`.
+    flavour
+        The autopilot whose conventions shape the items (:attr:`Flavour.conventions
+        <uav_planner.mission.Flavour.conventions>`: with ArduPilot, item 0 is home). An upload
+        takes the vehicle's own, from its heartbeat, instead.
+    speed_m_s
+        Ground speed for the route, metres per second: a DO_CHANGE_SPEED after the take-off
+        (``None``: the vehicle's own cruise speed).
+
+    Raises
+    ------
+    OptionsError
+        The acceptance radius is not a finite ≥ 0 m, or the speed not a finite > 0 m/s.
+    """
+
+    final_action: FinalAction = FinalAction.LAND
+    acceptance_radius_m: float | None = None
+    flavour: Flavour = DEFAULT_FLAVOUR
+    speed_m_s: float | None = None
+
+    def __post_init__(self) -> None:
+        r = self.acceptance_radius_m
+        if r is not None and not (math.isfinite(r) and r >= 0):
+            raise OptionsError(f"acceptance radius must be a finite ≥ 0 m, got {r}")
+        v = self.speed_m_s
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise OptionsError(f"speed must be a finite > 0 m/s, got {v}")
+
+    def acceptance_radius(self, default_m: float = DEFAULT_ACCEPTANCE_RADIUS_M) -> float:
+        """The acceptance radius, metres: :attr:`acceptance_radius_m`, else ``default_m``."""
+        return default_m if self.acceptance_radius_m is None else self.acceptance_radius_m
+
+
+DEFAULT_STYLE = RouteStyle()
+"""The style where none is given: land at the goal, the route's acceptance radius (else
+:data:`DEFAULT_ACCEPTANCE_RADIUS_M`), :data:`~uav_planner.mission.DEFAULT_FLAVOUR`'s layout, the
+vehicle's own speed."""
+
+
 def route_items(
     waypoints: ArrayLike,
     mission: Mission,
     *,
-    final_action: FinalAction = FinalAction.LAND,
-    acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
-    flavour: Flavour = DEFAULT_FLAVOUR,
-    speed_m_s: float | None = None,
+    style: RouteStyle = DEFAULT_STYLE,
     stops: Sequence[int] = (),
 ) -> list[MissionItem]:
     """Mission items that fly ``waypoints`` at the mission altitude.
@@ -77,15 +129,9 @@ def route_items(
         ``(N, 2)`` ``(lat, lon)`` degrees from start to goal, both included.
     mission
         Gives home and the altitude above home.
-    final_action
-        LAND at the goal, RTL, or LOITER at the goal.
-    acceptance_radius_m
-        Waypoint acceptance radius (param2 of NAV_WAYPOINT), metres.
-    flavour
-        With ArduPilot, item 0 is home (frame GLOBAL, AMSL altitude) as its firmware expects.
-    speed_m_s
-        Ground speed for the route, metres per second: a DO_CHANGE_SPEED after the take-off
-        (``None``: the vehicle's own cruise speed).
+    style
+        The final action, acceptance radius (``None``: :data:`DEFAULT_ACCEPTANCE_RADIUS_M`),
+        autopilot and speed (:class:`RouteStyle`).
     stops
         Indices into ``waypoints`` of the waypoints to reach exactly (a :data:`STOP_HOLD_S` hold),
         where turning within the acceptance radius would cut a corner into a zone.
@@ -99,18 +145,14 @@ def route_items(
     Raises
     ------
     MissionError
-        The mission's altitude or home altitude is not finite (NaN from the API), a waypoint
-        or home is no latitude and longitude, or the acceptance radius is not a finite ≥ 0 m.
+        The mission's altitude or home altitude is not finite (NaN from the API), or a waypoint
+        or home is no latitude and longitude.
     """
     wp = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
     alt = float(mission.altitude_m)
     for name, metres in (("altitude", alt), ("home altitude", mission.home_amsl_m)):
         if not math.isfinite(metres):
             raise MissionError(name, f"must be a finite number of metres, got {metres}")
-    if not (math.isfinite(acceptance_radius_m) and acceptance_radius_m >= 0):
-        raise MissionError(
-            "acceptance radius", f"must be a finite ≥ 0 m, got {acceptance_radius_m}"
-        )
     for k, (lat, lon) in enumerate([mission.home, *wp]):
         if not (abs(lat) <= 90 and abs(lon) <= 180):  # NaN too
             where = "home" if k == 0 else f"waypoint {k - 1}"
@@ -118,12 +160,13 @@ def route_items(
     rel = Frame.GLOBAL_RELATIVE_ALT_INT
     home_lat, home_lon = deg_e7(mission.home[0]), deg_e7(mission.home[1])
     items: list[MissionItem] = []
-    autopilot = flavour.conventions
+    autopilot = style.flavour.conventions
+    radius = style.acceptance_radius()
     if autopilot.home_item:
         items.append(home_item(mission))
     items.append(MissionItem(Command.NAV_TAKEOFF, rel, home_lat, home_lon, alt, param4=math.nan))
-    if speed_m_s is not None:
-        items.append(speed_item(speed_m_s))
+    if style.speed_m_s is not None:
+        items.append(speed_item(style.speed_m_s))
     for k, (lat, lon) in enumerate(wp[1:], 1):
         items.append(
             MissionItem(
@@ -133,15 +176,15 @@ def route_items(
                 deg_e7(lon),
                 alt,
                 param1=STOP_HOLD_S if k in stops else 0.0,
-                param2=acceptance_radius_m,
+                param2=radius,
                 param3=0.0,
                 param4=math.nan,
             )
         )
     goal_lat, goal_lon = deg_e7(wp[-1, 0]), deg_e7(wp[-1, 1])
-    if final_action is FinalAction.LAND:
+    if style.final_action is FinalAction.LAND:
         items.append(MissionItem(Command.NAV_LAND, rel, goal_lat, goal_lon, 0.0, param4=math.nan))
-    elif final_action is FinalAction.RTL:
+    elif style.final_action is FinalAction.RTL:
         items.append(MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION))
     else:
         items.append(

@@ -15,6 +15,7 @@ from ..geometry.workspace import Workspace
 from ..io import add_no_fly, check_start_goal, read_mission
 from ..io.checks import file_name
 from ..io.outputs import check_outputs
+from ..items import RouteStyle
 from ..mission import DEFAULT_FLAVOUR, FinalAction, Flavour
 from ..options import (
     FRACTION,
@@ -287,26 +288,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             f"{result.planner} found no path in {result.search.iterations} iterations; "
             "try more --iterations, a --time-budget, or a smaller --clearance"
         )
-    final = FinalAction(args.final_action)
-    flavour = Flavour(args.flavour or DEFAULT_FLAVOUR.value)
+    # An upload shapes the items for the vehicle's own autopilot, from its heartbeat.
+    style = RouteStyle(
+        FinalAction(args.final_action),
+        flavour=Flavour(args.flavour or DEFAULT_FLAVOUR.value),
+        speed_m_s=args.speed,
+    )
     written = []
     if args.out:
-        written.append(
-            write_mission(
-                result,
-                args.out,
-                fence=not args.no_fence,
-                final_action=final,
-                flavour=flavour,
-                speed_m_s=args.speed,
-            )
-        )
+        written.append(write_mission(result, args.out, fence=not args.no_fence, style=style))
     summary["outputs"] = [str(p) for p in (*written, args.record, args.plot) if p]
     from ..mavlink.upload import upload_plan
 
-    summary["upload"], uploaded = _upload(
-        args, upload_plan, result, final_action=final, speed_m_s=args.speed
-    )
+    summary["upload"], uploaded = _upload(args, upload_plan, result, style=style)
     if args.json:
         print(json.dumps(summary))
     else:

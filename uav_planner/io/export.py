@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING
 
 from ..errors import MissionFileError, UavPlannerError
 from ..geometry.safety import check_items
-from ..items import fence_items, wire_items
-from ..mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem
+from ..items import DEFAULT_STYLE, RouteStyle, fence_items, wire_items
+from ..mission import Flavour, Mission, MissionItem
 from . import load_mission
 from .atomic import write_bytes
 from .geojson import write_geojson
@@ -35,10 +35,7 @@ def write_mission(
     path: str | Path,
     *,
     fence: bool = True,
-    final_action: FinalAction = FinalAction.LAND,
-    acceptance_radius_m: float | None = None,
-    flavour: Flavour = DEFAULT_FLAVOUR,
-    speed_m_s: float | None = None,
+    style: RouteStyle = DEFAULT_STYLE,
 ) -> Path:
     """Write ``result``'s smoothed route to ``path``, by its suffix.
 
@@ -51,8 +48,10 @@ def write_mission(
         items) or ``.geojson`` (the route, start, goal and zones).
     fence
         Include the geofence in a ``.plan``.
-    final_action, acceptance_radius_m, flavour, speed_m_s
-        As for :meth:`~uav_planner.planning.result.PlanResult.mission_items`.
+    style
+        The final action, acceptance radius, autopilot and speed, as for
+        :meth:`~uav_planner.planning.result.PlanResult.mission_items` (a ``.plan``'s
+        ``firmwareType`` is its flavour's).
 
     Returns
     -------
@@ -72,12 +71,7 @@ def write_mission(
         raise UavPlannerError(
             f"{out}: cannot write {suffix or 'a file without suffix'}; use {', '.join(OUTPUT_SUFFIXES)}"
         )
-    items = result.mission_items(
-        final_action=final_action,
-        acceptance_radius_m=acceptance_radius_m,
-        flavour=flavour,
-        speed_m_s=speed_m_s,
-    )
+    items = result.mission_items(style=style)
     # The items as they will fly, against the fence as it will be sent (1e-7°), in WGS84: the
     # one independent check of every item list that leaves.
     check_items(
@@ -90,7 +84,7 @@ def write_mission(
     # building it again takes longer than the exact planner's whole query on a city.
     ws = result.workspace
     if suffix == ".plan":
-        write_plan(out, result.mission, items, fence=fence, flavour=flavour, workspace=ws)
+        write_plan(out, result.mission, items, fence=fence, flavour=style.flavour, workspace=ws)
     elif suffix == ".geojson":
         write_geojson(out, result.mission, result.waypoints(), workspace=ws)
     else:

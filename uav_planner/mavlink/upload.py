@@ -5,14 +5,21 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
 from ..geometry.safety import check_items, route_track
-from ..items import fence_items, rally_items, starts_with_takeoff, wire_items
-from ..mission import FinalAction, Flavour, Mission, MissionItem
+from ..items import (
+    DEFAULT_STYLE,
+    RouteStyle,
+    fence_items,
+    rally_items,
+    starts_with_takeoff,
+    wire_items,
+)
+from ..mission import Flavour, Mission, MissionItem
 from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
 
@@ -138,9 +145,7 @@ def upload_plan(
     *,
     fence: bool = True,
     verify: bool = True,
-    final_action: FinalAction = FinalAction.LAND,
-    acceptance_radius_m: float | None = None,
-    speed_m_s: float | None = None,
+    style: RouteStyle = DEFAULT_STYLE,
     fence_near_route_m: float | None = None,
     progress: Callable[[int, int], None] | None = None,
     timeout_s: float | None = None,
@@ -148,14 +153,14 @@ def upload_plan(
 ) -> UploadReport:
     """Upload ``result``'s route, then its geofence and rally points, each read back to verify.
 
-    The route is shaped in the vehicle's own conventions (its heartbeat's flavour).
+    The route is shaped by ``style`` (as for
+    :meth:`~uav_planner.planning.result.PlanResult.mission_items`) in the vehicle's own
+    conventions: its heartbeat's flavour, whatever ``style.flavour`` says.
 
     The route's legs are checked again against the mission's free space before anything is sent.
-    ``acceptance_radius_m`` and ``speed_m_s`` are as for
-    :meth:`~uav_planner.planning.result.PlanResult.mission_items`. ``fence_near_route_m`` sends
-    only the zones near the route, fitted to the vehicle (:func:`fence_sets`). ``timeout_s``
-    bounds all the transfers together, seconds (as in :func:`upload_sets`). ``notify`` gets each
-    note as it arises (see :func:`upload_checked`).
+    ``fence_near_route_m`` sends only the zones near the route, fitted to the vehicle
+    (:func:`fence_sets`). ``timeout_s`` bounds all the transfers together, seconds (as in
+    :func:`upload_sets`). ``notify`` gets each note as it arises (see :func:`upload_checked`).
 
     Raises
     ------
@@ -165,12 +170,7 @@ def upload_plan(
         A transfer failed or did not verify; as :func:`upload_sets`, it says which parts the
         vehicle holds.
     """
-    items = result.mission_items(
-        final_action=final_action,
-        acceptance_radius_m=acceptance_radius_m,
-        flavour=vehicle.flavour,
-        speed_m_s=speed_m_s,
-    )
+    items = result.mission_items(style=replace(style, flavour=vehicle.flavour))
     geofence = fence_items(result.mission)
     # As the items will fly: rounded to 1e-7°, against the zones grown by the clearance, in a
     # frame and free space of the check's own (independent of the planner's workspace).

@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from ..errors import OptionsError
-from ..items import DEFAULT_ACCEPTANCE_RADIUS_M
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, RouteStyle
 from ..mission import DEFAULT_ALTITUDE_M, FinalAction
 from ..options import PLANNING
 
@@ -92,6 +92,11 @@ class PlanSettings:
     def final(self) -> FinalAction:
         """:attr:`final_action` as the enum."""
         return FinalAction(self.final_action)
+
+    @property
+    def style(self) -> RouteStyle:
+        """The items' style: :attr:`final` and :attr:`acceptance_radius` (metres)."""
+        return RouteStyle(self.final, self.acceptance_radius)
 
     @property
     def fallback_action(self) -> FinalAction:

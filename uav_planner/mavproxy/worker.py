@@ -180,8 +180,7 @@ class Worker:
             self._replanner = Replanner(
                 job.mission,
                 planner,
-                final_action=s.final,
-                acceptance_radius_m=s.acceptance_radius,
+                style=s.style,
                 fallback=s.fallback_action,
                 backup=backup,
             )

@@ -34,9 +34,8 @@ from ..geometry.frames import MAX_DISTANCE_M
 from ..geometry.safety import check_items
 from ..geometry.workspace import PLANNING_MARGIN_M, Query, RouteError, Workspace
 from ..geometry.zones import Zone, check_zone
-from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, fence_items, route_items
+from ..items import DEFAULT_STYLE, RouteStyle, fence_items, route_items
 from ..mission import (
-    DEFAULT_FLAVOUR,
     FinalAction,
     Flavour,
     GeoCircle,
@@ -154,8 +153,9 @@ class Replanner:
         ``(lat, lon)`` degrees; default: the mission's.
     altitude_m
         Flight altitude above home, metres; default: the mission's.
-    final_action, acceptance_radius_m
-        As for :func:`~uav_planner.items.route_items`.
+    style
+        The final action, acceptance radius and default autopilot of the items, as for
+        :func:`~uav_planner.items.route_items`; no speed (the vehicle flies on at its own).
     fallback
         What :class:`NoRoute` asks for: ``LOITER`` or ``RTL``.
     lookahead_s
@@ -169,7 +169,8 @@ class Replanner:
     Raises
     ------
     OptionsError
-        A fallback other than LOITER or RTL, a negative lookahead, or a NaN altitude.
+        A fallback other than LOITER or RTL, a negative lookahead, a NaN altitude, or a style
+        with a speed.
     MissionError
         The mission leaves no free space, or its home or goal lies over 1000 km from its origin
         (a home of 0,0 from a vehicle without a position estimate).
@@ -183,8 +184,7 @@ class Replanner:
         goal: LatLon | None = None,
         home: LatLon | None = None,
         altitude_m: float | None = None,
-        final_action: FinalAction = FinalAction.LAND,
-        acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M,
+        style: RouteStyle = DEFAULT_STYLE,
         fallback: FinalAction = FinalAction.LOITER,
         lookahead_s: float = 1.0,
         backup: Planner | None = None,
@@ -195,6 +195,9 @@ class Replanner:
             raise OptionsError(f"altitude_m must be a finite number of metres, got {altitude_m}")
         if not (math.isfinite(lookahead_s) and lookahead_s >= 0):
             raise OptionsError(f"lookahead_s must be a finite ≥ 0 s, got {lookahead_s}")
+        if style.speed_m_s is not None:
+            # A DO_CHANGE_SPEED would stand where the first new waypoint is made current.
+            raise OptionsError("the replanner keeps the vehicle's speed: give a style without one")
         self.workspace = target if isinstance(target, Workspace) else Workspace.from_mission(target)
         source = target if isinstance(target, Mission) else self.workspace.source
         if source is not None:
@@ -225,8 +228,8 @@ class Replanner:
         )
         self.planner = planner
         self.backup = backup
-        self.final_action = final_action
-        self.acceptance_radius_m = acceptance_radius_m
+        self.style = replace(style, acceptance_radius_m=style.acceptance_radius())
+        """The items' style, its acceptance radius resolved (metres)."""
         self.fallback = fallback
         self.lookahead_s = float(lookahead_s)
         self._fence = fence_items(self.mission)
@@ -269,7 +272,7 @@ class Replanner:
         *,
         velocity: ArrayLike = (0.0, 0.0),
         airborne: bool = True,
-        flavour: Flavour = DEFAULT_FLAVOUR,
+        flavour: Flavour | None = None,
         current_seq: int | None = None,
         latency_s: float = 0.0,
     ) -> Replan | NoRoute:
@@ -285,7 +288,8 @@ class Replanner:
             Whether it is flying: then the items start with the first new waypoint current
             (the take-off at home stays in the mission but is not flown again).
         flavour
-            The autopilot's conventions (ArduPilot: item 0 is home).
+            The vehicle's autopilot, from its heartbeat (ArduPilot: item 0 is home); ``None``:
+            the style's.
         current_seq
             The vehicle's current mission item now. An autopilot whose mission changes in
             flight flies on to the item at its current index (ArduCopter's mission change
@@ -363,16 +367,16 @@ class Replanner:
         # On the ground the vehicle takes off where it stands, and an autopilot sets home where
         # it arms: the take-off (and a return home) are there, not at the mission's home.
         here = (float(position[0]), float(position[1]))
+        style = self.style if flavour is None else replace(self.style, flavour=flavour)
+        radius = style.acceptance_radius()
         items = route_items(
             ws.frame.to_geo(path),
             self.mission if airborne else replace(self.mission, home=here),
-            final_action=self.final_action,
-            acceptance_radius_m=self.acceptance_radius_m,
-            flavour=flavour,
+            style=style,
             # The corners that turning within the acceptance radius would cut into a zone.
-            stops=corner_stops(ws, path, self.acceptance_radius_m),
+            stops=corner_stops(ws, path, radius),
         )
-        first = flavour.conventions.first_seq  # the take-off
+        first = style.flavour.conventions.first_seq  # the take-off
         current = first + 1 if airborne else first
         if airborne and current_seq is not None and 0 < current_seq - current <= MAX_PAD:
             items[current:current] = [items[current]] * (current_seq - current)

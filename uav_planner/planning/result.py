@@ -6,7 +6,7 @@ whose set-up spent its whole budget.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -15,8 +15,8 @@ from numpy.typing import NDArray
 from ..errors import OptionsError, PlanningError
 from ..geometry.raster import Raster
 from ..geometry.workspace import Query, Workspace
-from ..items import route_items
-from ..mission import DEFAULT_FLAVOUR, FinalAction, Flavour, Mission, MissionItem
+from ..items import DEFAULT_STYLE, RouteStyle, route_items
+from ..mission import Mission, MissionItem
 from .metrics import PathMetrics
 from .search import SearchResult
 from .smoothing import SmoothingOptions
@@ -171,18 +171,11 @@ class PlanResult:
             else [],
         }
 
-    def mission_items(
-        self,
-        *,
-        final_action: FinalAction = FinalAction.LAND,
-        acceptance_radius_m: float | None = None,
-        flavour: Flavour = DEFAULT_FLAVOUR,
-        speed_m_s: float | None = None,
-    ) -> list[MissionItem]:
+    def mission_items(self, *, style: RouteStyle = DEFAULT_STYLE) -> list[MissionItem]:
         """The route as mission items (see :func:`~uav_planner.items.route_items`).
 
-        ``acceptance_radius_m`` defaults to the one the route was smoothed for (a larger one
-        would make the autopilot skip waypoints).
+        ``style``'s acceptance radius defaults to the one the route was smoothed for
+        (:attr:`acceptance_radius_m`; a larger one would make the autopilot skip waypoints).
 
         Raises
         ------
@@ -192,15 +185,11 @@ class PlanResult:
         if not self.success:
             raise PlanningError(f"{self.planner} found no path, so there are no mission items")
         self.workspace.check_route(self.smoothed_path)
+        radius = style.acceptance_radius(self.acceptance_radius_m)
         return route_items(
             self.waypoints()[:, :2],
             self.mission,
-            final_action=final_action,
-            acceptance_radius_m=(
-                self.acceptance_radius_m if acceptance_radius_m is None else acceptance_radius_m
-            ),
-            flavour=flavour,
-            speed_m_s=speed_m_s,
+            style=replace(style, acceptance_radius_m=radius),
             stops=self.stops,
         )
 
