@@ -155,7 +155,7 @@ def _fly(result: PlanResult, flavour: Flavour, counts: Counter[str]) -> None:
     )
     with (
         SimVehicle("udpin:127.0.0.1:0", config) as sim,
-        connect(sim.client_url, timeout=5) as vehicle,
+        connect(sim.client_url, timeout_s=5) as vehicle,
     ):
         sent = upload_plan(vehicle, result, fence_near_route_m=near)
         counts["fence fitted"] += near is not None
@@ -200,7 +200,7 @@ def _corrupted_upload(
     rules: Personality = bad  # type: ignore[assignment]
     with (
         SimVehicle("udpin:127.0.0.1:0", config, rules=rules) as sim,
-        connect(sim.client_url, timeout=5) as vehicle,
+        connect(sim.client_url, timeout_s=5) as vehicle,
     ):
         try:
             vehicle.upload(items, mt)

@@ -286,7 +286,7 @@ def one_run(seed: int, step_s: float, retries: int) -> tuple[str, str]:
     held = [] if upload else _items(rng, rng.randrange(0, 13))
     what = f"seed {seed}: {'upload' if upload else 'download'} p={p:.2f} timeout {timeout_s:.2f} s"
     with FuzzPeer(seed, p, held) as peer:
-        with connect(peer.url, timeout=3, step_timeout_s=step_s, retries=retries,
+        with connect(peer.url, timeout_s=3, step_timeout_s=step_s, retries=retries,
                      target_system=1) as vehicle:  # fmt: skip
             start = time.monotonic()
             try:

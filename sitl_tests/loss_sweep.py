@@ -44,7 +44,7 @@ def sweep(
         start = time.monotonic()
         try:
             with connect(
-                sim.client_url, timeout=10, step_timeout_s=step_timeout_s, retries=retries
+                sim.client_url, timeout_s=10, step_timeout_s=step_timeout_s, retries=retries
             ) as vehicle:
                 vehicle.upload(items, verify=True)
             outcome = "ok"

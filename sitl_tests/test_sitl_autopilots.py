@@ -48,7 +48,7 @@ def test_bundled_mission_uploads_verifies_and_flies(
     fits = storage(flavour).fence_room(fence_items(mission)) is None
     sim = make_sim(flavour=flavour, home=_home(mission), time_scale=100.0, position_rate_hz=50.0)
     notes: list[str] = []
-    with connect(sim.client_url, timeout=5) as vehicle:
+    with connect(sim.client_url, timeout_s=5) as vehicle:
         sent = upload_plan(
             vehicle, result, fence_near_route_m=None if fits else 150.0, notify=notes.append
         )
@@ -68,7 +68,7 @@ def test_ardupilot_gets_home_and_takeoff_from_a_px4_plan_file(
 ) -> None:
     """The issue's case: a .plan written for PX4, uploaded to an ArduPilot vehicle."""
     result = Planner("rrt-star", iterations=2000, seed=0).plan(sparse_mission)
-    src = write_mission(result, tmp_path / "route.plan", style=RouteStyle(flavour=Flavour.PX4))
+    src = write_mission(tmp_path / "route.plan", result, style=RouteStyle(flavour=Flavour.PX4))
     sim = make_sim(flavour=Flavour.ARDUPILOT, home=_home(sparse_mission))
     assert main(["upload", str(src), "--fence", "--connection", sim.client_url, "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -76,7 +76,7 @@ def test_ardupilot_gets_home_and_takeoff_from_a_px4_plan_file(
     held = sim.items(MissionType.MISSION)
     assert held[0].command == Command.NAV_WAYPOINT and held[1].command == Command.NAV_TAKEOFF
     assert len(held) == len(result.mission_items(style=RouteStyle(flavour=Flavour.ARDUPILOT)))
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.arm()
         vehicle.start_mission()  # AUTO accepted: the take-off is there
 
@@ -104,7 +104,7 @@ def test_ardupilot_refuses_auto_without_takeoff_and_asks_with_mission_request(
         raw.close()
     route = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
     no_takeoff = [home_item(sparse_mission), *route[2:]]
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         # A PX4 layout loses its take-off to item 0 (home): that does not verify.
         with pytest.raises(MavlinkError, match="item 0 differs: command 22 != 16"):
             vehicle.upload(straight_route(sparse_mission, 3, Flavour.PX4))
@@ -130,7 +130,7 @@ def test_fence_that_does_not_fit_is_named_before_and_by_the_vehicle(
     assert main([*argv, "--upload", sim.client_url, "--fence-near-route", "100"]) == 0
     assert "note: fence: the " in capsys.readouterr().err
     px4 = make_sim(flavour=Flavour.PX4, home=_home(mission))
-    with connect(px4.client_url, timeout=3) as vehicle, pytest.raises(MavlinkError) as e:
+    with connect(px4.client_url, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
         vehicle.upload(fence_items(mission))
     assert e.value.result is MavlinkResult.MAV_MISSION_NO_SPACE
     assert "refused the count of 68 items" in str(e.value)
@@ -141,7 +141,7 @@ def test_ardupilot_fence_too_many_items_and_bad_vertices(
 ) -> None:
     sim = make_sim(flavour=Flavour.ARDUPILOT)
     fence = fence_items(sparse_mission)
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         with pytest.raises(MavlinkError, match=r"NO_SPACE.*Only 70 items are supported"):
             vehicle.upload((fence * 3)[:71])
         two = [replace(it, param1=2.0) for it in fence[:2]]
@@ -160,7 +160,7 @@ def test_px4_refuses_an_infeasible_mission_with_its_messages(
     )
     route = straight_route(sparse_mission, 3, Flavour.PX4)
     far = [replace(route[0], x=route[0].x + 1000), *route[1:]]  # a take-off 11 m from home
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(straight_route(sparse_mission, 3, Flavour.ARDUPILOT))  # PX4 keeps it as sent
         vehicle.arm()
         with pytest.raises(ActionError, match="currently not available"):

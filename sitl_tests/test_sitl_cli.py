@@ -167,7 +167,7 @@ def test_upload_plan_file_checks_its_route(
     """
     mission = replace(sparse_mission, rally=((*sparse_mission.home, 20.0),))
     result = Planner("rrt-star", iterations=3000, seed=0).plan(mission)
-    src = write_mission(result, tmp_path / "site.plan", style=RouteStyle(flavour=Flavour.ARDUPILOT))
+    src = write_mission(tmp_path / "site.plan", result, style=RouteStyle(flavour=Flavour.ARDUPILOT))
     sim = make_sim()
     argv = [
         "upload",
@@ -207,7 +207,7 @@ def test_download_a_plan_holds_mission_fence_and_rally(
     result = Planner("rrt-star", seed=0).plan(mission)
     back = tmp_path / "back.plan"
     sim = make_sim(flavour=flavour, home=(*mission.home, mission.home_amsl_m))
-    with connect(sim.client_url, timeout=3, target_system=1) as vehicle:
+    with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
         upload_plan(vehicle, result)
     link = ["--connection", sim.client_url, "--timeout", "5"]
     assert main(["download", "--out", str(back), *link, "--json"]) == 0
@@ -246,7 +246,7 @@ def test_a_download_that_would_not_read_back_writes_nothing(
     mission = load_mission(ROOT / "missions" / "harbour.plan")
     result = Planner("rrt-star", seed=0).plan(mission)
     sim = make_sim(flavour=flavour, home=(*mission.home, mission.home_amsl_m))
-    with connect(sim.client_url, timeout=3, target_system=1) as vehicle:
+    with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
         upload_plan(vehicle, result)
         if "mission" not in held:
             vehicle.clear(MissionType.MISSION)

@@ -27,7 +27,7 @@ def test_planned_flight_stays_in_free_space(make_sim: MakeSim) -> None:
         time_scale=100.0,
         position_rate_hz=50.0,
     )
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         sent = upload_plan(vehicle, result)
         vehicle.arm()
         vehicle.start_mission()

@@ -29,7 +29,7 @@ def test_upload_under_20_percent_loss_and_duplicates(
     sim = make_sim(faults=Faults(drop_in=0.2, drop_out=0.2, duplicate=0.1), seed=seed)
     old = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
     new = straight_route(sparse_mission, 27, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.25, retries=10) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.25, retries=10) as vehicle:
         vehicle.upload(old)
         assert held_as_sent(sim.items(0), old, Flavour.ARDUPILOT)
         vehicle.upload(new)
@@ -43,7 +43,7 @@ def test_upload_with_delay_and_reordering(make_sim: MakeSim, sparse_mission: Mis
         faults=Faults(delay_s=0.005, reorder=0.2, reorder_delay_s=0.03, duplicate=0.2), seed=5
     )
     items = straight_route(sparse_mission, 30, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.5) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.5) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, Flavour.ARDUPILOT)
 
@@ -51,7 +51,7 @@ def test_upload_with_delay_and_reordering(make_sim: MakeSim, sparse_mission: Mis
 def test_vehicle_that_stops_answering_times_out(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim()
     items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.1, retries=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.1, retries=3) as vehicle:
         sim.silent = True
         start = time.monotonic()
         with pytest.raises(MavlinkError) as e:
@@ -68,7 +68,7 @@ def test_vehicle_silent_mid_transfer_times_out_holding_what_it_took(
     sim = make_sim(force_nack=None)
     items = straight_route(sparse_mission, 40, Flavour.ARDUPILOT)
     # Steps long enough that the items before the silence never time out on a loaded machine.
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.4, retries=2) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.4, retries=2) as vehicle:
 
         def go_silent(done: int, total: int) -> None:
             if done == 20:
@@ -92,7 +92,7 @@ def test_no_vehicle_gives_a_connect_timeout() -> None:
         port = quiet.getsockname()[1]
         start = time.monotonic()
         with pytest.raises(MavlinkError) as e:
-            connect(f"udpout:127.0.0.1:{port}", timeout=0.5)
+            connect(f"udpout:127.0.0.1:{port}", timeout_s=0.5)
     assert e.value.result is MavlinkResult.TIMEOUT and "no vehicle heartbeat in 0.5 s" in str(
         e.value
     )
@@ -101,5 +101,5 @@ def test_no_vehicle_gives_a_connect_timeout() -> None:
 
 def test_bad_address_is_a_connection_error() -> None:
     with pytest.raises(MavlinkError) as e:
-        connect("tcp:127.0.0.1:1", timeout=0.5)
+        connect("tcp:127.0.0.1:1", timeout_s=0.5)
     assert e.value.result is MavlinkResult.CONNECTION_FAILED

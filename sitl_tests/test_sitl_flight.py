@@ -75,7 +75,7 @@ def test_flight_stays_in_free_space(make_sim: MakeSim, sparse_mission: Mission) 
         time_scale=40.0,
         position_rate_hz=50.0,
     )
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(items)
         vehicle.upload(fence_items(sparse_mission))
         vehicle.arm()
@@ -113,7 +113,7 @@ def test_the_check_catches_a_route_through_a_zone(
         time_scale=40.0,
         position_rate_hz=50.0,
     )
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(items)
         vehicle.arm()
         vehicle.start_mission()

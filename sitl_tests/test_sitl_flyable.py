@@ -49,7 +49,7 @@ def test_planned_route_flies_inside_the_clearance(
         time_scale=1000.0,
         position_rate_hz=50.0,
     )
-    with connect(sim.client_url, timeout=3, target_system=1) as vehicle:
+    with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
         sent = upload_plan(vehicle, result, fence=False, verify=False)
         vehicle.arm()
         vehicle.start_mission()

@@ -51,7 +51,7 @@ def _upload(peer: HostilePeer, mission: Mission) -> tuple[MavlinkError, float]:
     The seconds are those of the upload, not of the connect.
     """
     items = straight_route(mission, 10, Flavour.ARDUPILOT)
-    with connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
+    with connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
         start = time.monotonic()
         with pytest.raises(MavlinkError) as e:
             vehicle.upload(items, timeout_s=TIMEOUT_S)
@@ -61,7 +61,7 @@ def _upload(peer: HostilePeer, mission: Mission) -> tuple[MavlinkError, float]:
 def _upload_succeeds(peer: HostilePeer, mission: Mission) -> None:
     peer.kind = "honest"
     items = straight_route(mission, 10, Flavour.ARDUPILOT)
-    with connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
+    with connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
         vehicle.upload(items, timeout_s=TIMEOUT_S)
     assert same_items(peer.stored[MissionType.MISSION], items)
 
@@ -121,7 +121,7 @@ def test_download_from_a_silent_peer_ends_by_its_deadline(sparse_mission: Missio
     # This peer never answers MISSION_REQUEST_LIST for a fence: the count step uses its retries.
     with HostilePeer("fence_refuser") as peer:
         peer.stored.pop(MissionType.FENCE)
-        with connect(peer.url, timeout=3, step_timeout_s=0.2, retries=RETRIES) as vehicle:
+        with connect(peer.url, timeout_s=3, step_timeout_s=0.2, retries=RETRIES) as vehicle:
             start = time.monotonic()
             with pytest.raises(MavlinkError) as e:
                 vehicle.download(MissionType.FENCE, timeout_s=0.5)
@@ -135,18 +135,18 @@ def test_many_fake_systems_are_refused_and_a_target_is_found(sparse_mission: Mis
     with HostilePeer("honest", fake_systems=fakes, gcs_systems=(252,)) as peer:
         start = time.monotonic()
         with pytest.raises(MavlinkError) as e:
-            connect(peer.url, timeout=3)
+            connect(peer.url, timeout_s=3)
         assert time.monotonic() - start < HEARTBEAT_WINDOW_S + SLACK_S
         assert e.value.result is MavlinkResult.CONNECTION_FAILED
         assert "heartbeats from 250 vehicle systems (1-250)" in str(e.value)
         assert "--target-system" in str(e.value) and "\n" not in str(e.value)
         items = straight_route(sparse_mission, 5, Flavour.ARDUPILOT)
-        with connect(peer.url, timeout=3, target_system=1, step_timeout_s=STEP_S) as vehicle:
+        with connect(peer.url, timeout_s=3, target_system=1, step_timeout_s=STEP_S) as vehicle:
             assert vehicle.target == (1, 1)
             vehicle.upload(items, timeout_s=TIMEOUT_S)
         assert same_items(peer.stored[MissionType.MISSION], items)
         with pytest.raises(MavlinkError) as e:
-            connect(peer.url, timeout=0.5, target_system=251)
+            connect(peer.url, timeout_s=0.5, target_system=251)
         assert e.value.result is MavlinkResult.TIMEOUT
         assert "no heartbeat from system 251 in 0.5 s (heard systems 1-250)" in str(e.value)
 
@@ -175,7 +175,7 @@ def test_a_failed_fence_says_what_the_vehicle_holds(sparse_mission: Mission) -> 
     ]
     with HostilePeer("fence_refuser") as peer:
         with (
-            connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=1) as vehicle,
+            connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=1) as vehicle,
             pytest.raises(MavlinkError) as e,
         ):
             upload_sets(vehicle, sets, timeout_s=TIMEOUT_S)
@@ -199,7 +199,7 @@ def test_a_clear_acknowledged_but_not_done_is_an_error(
     """Accepting ACKs of every type, to every system, while the vehicle keeps its mission."""
     items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
     with HostilePeer("clear_liar") as peer:
-        with connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
+        with connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
             vehicle.upload(items, timeout_s=TIMEOUT_S)
             with pytest.raises(MavlinkError, match=r"clear\(mission\) failed") as e:
                 vehicle.clear(MissionType.MISSION, timeout_s=TIMEOUT_S)

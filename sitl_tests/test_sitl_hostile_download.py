@@ -127,7 +127,7 @@ def test_a_hostile_download_ends_in_time_naming_the_peer(
     items = _items(sparse_mission)
     with HostilePeer(kind) as peer:
         peer.stored[MissionType.MISSION] = items
-        with connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
+        with connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle:
             start = time.monotonic()
             with pytest.raises(MavlinkError) as e:
                 vehicle.download(timeout_s=TIMEOUT_S)
@@ -151,7 +151,7 @@ def test_a_hostile_read_back_fails_the_upload_in_time(sparse_mission: Mission, k
     items = _items(sparse_mission)
     with (
         HostilePeer(kind) as peer,
-        connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle,
+        connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle,
     ):
         start = time.monotonic()
         with pytest.raises(MavlinkError) as e:
@@ -172,7 +172,7 @@ def test_float_mission_items_are_accepted(sparse_mission: Mission) -> None:
     items = _items(sparse_mission)
     with (
         HostilePeer("dl_float") as peer,
-        connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle,
+        connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle,
     ):
         vehicle.upload(items, timeout_s=TIMEOUT_S)  # verified at float32 precision
         got = vehicle.download(timeout_s=TIMEOUT_S)
@@ -188,7 +188,7 @@ def test_nan_parameters_come_through(sparse_mission: Mission) -> None:
     items = [replace(it, param3=math.nan, param4=math.nan) for it in _items(sparse_mission)]
     with (
         HostilePeer("honest") as peer,
-        connect(peer.url, timeout=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle,
+        connect(peer.url, timeout_s=3, step_timeout_s=STEP_S, retries=RETRIES) as vehicle,
     ):
         vehicle.upload(items, timeout_s=TIMEOUT_S)
         got = vehicle.download(timeout_s=TIMEOUT_S)
@@ -200,7 +200,7 @@ def test_a_huge_count_without_a_timeout_ends_by_the_step_retries(sparse_mission:
     # Without timeout_s the deadline of 65535 items is hours; the silent step ends it.
     with HostilePeer("dl_count_65535") as peer:
         peer.stored[MissionType.MISSION] = _items(sparse_mission)
-        with connect(peer.url, timeout=3, step_timeout_s=0.2, retries=1) as vehicle:
+        with connect(peer.url, timeout_s=3, step_timeout_s=0.2, retries=1) as vehicle:
             start = time.monotonic()
             with pytest.raises(MavlinkError) as e:
                 vehicle.download()

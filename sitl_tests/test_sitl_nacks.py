@@ -30,7 +30,7 @@ def test_every_nack_is_named(
     flavour = Flavour.PX4 if wrong_seq else Flavour.ARDUPILOT
     sim = make_sim(force_nack=(int(result), 3), flavour=flavour)
     items = straight_route(sparse_mission, 8, flavour)
-    with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(MavlinkError) as e:
+    with connect(sim.client_url, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
         vehicle.upload(items)
     assert e.value.result is result
     assert e.value.call == "upload(mission)"
@@ -42,7 +42,7 @@ def test_every_nack_is_named(
 
 def test_refused_count_is_reported(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim(force_nack=(int(MavlinkResult.MAV_MISSION_DENIED), -1))
-    with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(MavlinkError) as e:
+    with connect(sim.client_url, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
         vehicle.upload(straight_route(sparse_mission, 4, Flavour.ARDUPILOT))
     assert e.value.result is MavlinkResult.MAV_MISSION_DENIED
     assert "refused the count of 7 items" in str(e.value)
@@ -92,7 +92,7 @@ def test_real_refusals_and_the_old_mission_stays(
             "vehicle said: Invalid vertex count (2); Fence validation failed)",
         ),
     ]
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(items)
         for bad, result, where in cases:
             with pytest.raises(MavlinkError) as e:

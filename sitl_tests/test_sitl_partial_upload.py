@@ -123,7 +123,7 @@ def test_failed_uploads_then_a_download_and_the_cli_line(
     sim = make_sim(flavour=flavour, upload_timeout_s=VEHICLE_TIMEOUT_S)
     old = straight_route(sparse_mission, 10, flavour)
     new = straight_route(sparse_mission, 5, flavour)  # shorter: ArduPilot cuts the old one
-    with connect(sim.client_url, timeout=3, step_timeout_s=STEP_S, retries=1) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=STEP_S, retries=1) as vehicle:
         vehicle.upload(old)
         _refused(vehicle, old, new)
         vehicle.upload(old)
@@ -150,7 +150,7 @@ def test_failed_uploads_then_a_download_and_the_cli_line(
         assert held_as_sent(sim.items(MISSION), old, flavour)
     # What the line advises: clear the mission from the command line (the fence is left alone).
     fence = fence_items(sparse_mission)
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(fence, MissionType.FENCE)
     link = ["--connection", sim.client_url, "--timeout", "3"]
     assert main(["clear", *link]) == 0
@@ -218,7 +218,7 @@ def test_ardupilot_answers_every_duplicate_and_the_upload_still_verifies(
 ) -> None:
     sim = make_sim(faults=Faults(duplicate=1.0), seed=3)
     items = straight_route(sparse_mission, 12, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.2) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.2) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(MISSION), items, Flavour.ARDUPILOT)
     assert sim.stats().duplicated > 2 * len(items)

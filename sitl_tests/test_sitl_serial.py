@@ -40,7 +40,7 @@ def test_connect_over_a_serial_port_with_chosen_source_ids() -> None:
     thread.start()
     try:
         with connect(
-            f"serial://{port}:57600", timeout=5, source_system=42, source_component=191
+            f"serial://{port}:57600", timeout_s=5, source_system=42, source_component=191
         ) as link:
             assert link.target == (7, mavlink.MAV_COMP_ID_AUTOPILOT1)
             deadline = time.monotonic() + 2  # connect sent heartbeats while it listened

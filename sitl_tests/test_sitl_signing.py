@@ -29,7 +29,7 @@ KEY = "correct horse battery staple"
 def test_signed_link_works(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim(signing_key=signing_key(KEY))
     items = straight_route(sparse_mission, 20, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, signing_key=KEY) as vehicle:
+    with connect(sim.client_url, timeout_s=3, signing_key=KEY) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)
     assert sim.stats().rejected_signature == 0
@@ -45,12 +45,12 @@ def test_raw_key_bytes_and_hex_text_as_a_passphrase(
     assert signing_key(raw.hex()[:63]) == hashlib.sha256(raw.hex()[:63].encode()).digest()
     sim = make_sim(signing_key=raw)
     items = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, signing_key=raw) as vehicle:
+    with connect(sim.client_url, timeout_s=3, signing_key=raw) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)
     assert sim.stats().rejected_signature == 0
     with pytest.raises(MavlinkError) as e:
-        connect(sim.client_url, timeout=1.2, signing_key=raw.hex())
+        connect(sim.client_url, timeout_s=1.2, signing_key=raw.hex())
     assert e.value.result is MavlinkResult.SIGNING
 
 
@@ -72,7 +72,7 @@ def test_a_forged_far_future_timestamp_locks_nobody_out(
         forger.close()
     assert sim.stats().rejected_signature >= 256
     items = straight_route(sparse_mission, 4, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, signing_key=KEY, step_timeout_s=0.3) as vehicle:
+    with connect(sim.client_url, timeout_s=3, signing_key=KEY, step_timeout_s=0.3) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)
 
@@ -83,7 +83,7 @@ def test_a_recorded_upload_replayed_into_a_restarted_vehicle_is_refused(
     first = make_sim(signing_key=signing_key(KEY))
     items = straight_route(sparse_mission, 4, Flavour.ARDUPILOT)
     recorded: list[bytes] = []
-    with connect(first.client_url, timeout=3, signing_key=KEY) as vehicle:
+    with connect(first.client_url, timeout_s=3, signing_key=KEY) as vehicle:
         link = vehicle.link
         send = link.write
 
@@ -109,7 +109,7 @@ def test_a_recorded_upload_replayed_into_a_restarted_vehicle_is_refused(
 def test_client_refuses_a_vehicle_with_another_key(make_sim: MakeSim) -> None:
     sim = make_sim(signing_key=signing_key("the vehicle's key"))
     with pytest.raises(MavlinkError) as e:
-        connect(sim.client_url, timeout=1.2, signing_key=KEY)
+        connect(sim.client_url, timeout_s=1.2, signing_key=KEY)
     assert e.value.result is MavlinkResult.SIGNING and "wrong signing key" in str(e.value)
     assert sim.stats().rejected_signature > 0  # and the vehicle refused our heartbeats
 
@@ -117,7 +117,7 @@ def test_client_refuses_a_vehicle_with_another_key(make_sim: MakeSim) -> None:
 def test_client_refuses_an_unsigned_vehicle(make_sim: MakeSim) -> None:
     sim = make_sim()
     with pytest.raises(MavlinkError) as e:
-        connect(sim.client_url, timeout=1.2, signing_key=KEY)
+        connect(sim.client_url, timeout_s=1.2, signing_key=KEY)
     assert e.value.result is MavlinkResult.SIGNING
 
 
@@ -125,7 +125,7 @@ def test_vehicle_refuses_unsigned_commands(make_sim: MakeSim, sparse_mission: Mi
     sim = make_sim(signing_key=signing_key(KEY))
     # Without a key the client does not check signatures, so it hears the heartbeat ...
     with (
-        connect(sim.client_url, timeout=3, step_timeout_s=0.3, retries=2) as vehicle,
+        connect(sim.client_url, timeout_s=3, step_timeout_s=0.3, retries=2) as vehicle,
         pytest.raises(MavlinkError) as e,
     ):
         vehicle.upload(straight_route(sparse_mission, 3, Flavour.ARDUPILOT))
@@ -141,7 +141,7 @@ def test_vehicle_refuses_a_wrong_key_mid_session(
     sim = make_sim(signing_key=signing_key(KEY))
     # 3 tries of 0.4 s span a tick of the vehicle's 1 Hz streams, whose refused replies say why.
     with connect(
-        sim.client_url, timeout=3, signing_key=KEY, step_timeout_s=0.4, retries=2
+        sim.client_url, timeout_s=3, signing_key=KEY, step_timeout_s=0.4, retries=2
     ) as vehicle:
         vehicle.link.setup_signing(signing_key("not the key"), sign_outgoing=True)
         before = sim.stats().rejected_signature

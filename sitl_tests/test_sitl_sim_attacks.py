@@ -39,7 +39,7 @@ def raw_link(make_sim: MakeSim) -> Iterator[tuple[SimVehicle, Any]]:
 
 def _upload_works(sim: SimVehicle, mission: Mission) -> None:
     items = straight_route(mission, 5, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.3) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.3) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)
 
@@ -151,7 +151,7 @@ def test_concurrent_ground_stations_each_complete(
 
     def upload(system: int) -> None:
         try:
-            with connect(sim.client_url, timeout=5, step_timeout_s=0.5, retries=8) as vehicle:
+            with connect(sim.client_url, timeout_s=5, step_timeout_s=0.5, retries=8) as vehicle:
                 vehicle.link.mav.srcSystem = system  # a ground station of its own
                 vehicle.upload(items, verify=False)
             results[system] = "ok"
@@ -190,7 +190,7 @@ def test_px4_refuses_a_fence_whose_vertex_count_disagrees_and_keeps_serving(
     # The first vertex says one more vertex than the polygon has: the run eats the next item.
     bad = [replace(it, param1=n + 1) if k == polygon else it for k, it in enumerate(fence)]
     mission = straight_route(sparse_mission, 5, Flavour.PX4)
-    with connect(sim.client_url, timeout=3, step_timeout_s=0.3) as vehicle:
+    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.3) as vehicle:
         vehicle.upload(mission)  # the fence checks run against a stored mission
         with pytest.raises(MavlinkError, match=r"MAV_MISSION_ERROR.*Geofence: fence item 0: bad"):
             vehicle.upload(bad, verify=False)

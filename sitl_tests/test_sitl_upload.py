@@ -21,7 +21,7 @@ def test_100_item_mission_uploads_and_verifies(
     make_sim: MakeSim, sparse_mission: Mission, flavour: Flavour
 ) -> None:
     sim = make_sim(flavour=flavour)
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         assert vehicle.flavour is flavour and vehicle.target == (1, 1)
         items = straight_route(sparse_mission, 100 - 2 - (flavour is Flavour.ARDUPILOT), flavour)
         assert len(items) == 100
@@ -43,7 +43,7 @@ def test_fence_and_rally_points(make_sim: MakeSim, sparse_mission: Mission) -> N
     )
     fence, rally = fence_items(mission), rally_items(mission)
     assert len(fence) > 10 and len(rally) == 2
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(fence)
         vehicle.upload(rally)
         assert held_as_sent(sim.items(MissionType.FENCE), fence, sim.config.flavour)
@@ -53,7 +53,7 @@ def test_fence_and_rally_points(make_sim: MakeSim, sparse_mission: Mission) -> N
 
 def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim()
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         items = straight_route(sparse_mission, 5, vehicle.flavour)
         vehicle.upload(items)
         vehicle.clear(0)
@@ -65,7 +65,7 @@ def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission:
 
 def test_deprecated_mission_request_is_answered(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim(legacy_requests=True)
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         items = straight_route(sparse_mission, 20, vehicle.flavour)
         vehicle.upload(items)
         assert held_as_sent(sim.items(0), items, sim.config.flavour)
@@ -96,14 +96,14 @@ def test_vehicle_that_ignores_float_items_still_works(
         assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED
     finally:
         raw.close()
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)
 
 
 def test_mission_current_and_set_current(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim()
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(straight_route(sparse_mission, 6, vehicle.flavour))
         vehicle.set_current(4)
         deadline = time.monotonic() + 3
@@ -120,7 +120,7 @@ def test_mission_current_and_set_current(make_sim: MakeSim, sparse_mission: Miss
 
 def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) -> None:
     sim = make_sim()
-    with connect(sim.client_url, timeout=3) as vehicle:
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(straight_route(sparse_mission, 3, vehicle.flavour))
         with pytest.raises(ActionError) as e:
             vehicle.start_mission()
@@ -133,7 +133,7 @@ def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) 
 
 def test_unsupported_command_is_an_action_error(make_sim: MakeSim) -> None:
     sim = make_sim()
-    with connect(sim.client_url, timeout=3) as vehicle, pytest.raises(ActionError) as e:
+    with connect(sim.client_url, timeout_s=3) as vehicle, pytest.raises(ActionError) as e:
         vehicle.command(mavlink.MAV_CMD_DO_SET_HOME, 1.0)
     assert e.value.result is ActionResult.MAV_RESULT_UNSUPPORTED
     assert e.value.call == "command(DO_SET_HOME)" and "DO_SET_HOME refused" in str(e.value)

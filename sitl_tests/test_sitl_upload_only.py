@@ -24,7 +24,7 @@ def plans(sparse_mission: Mission, tmp_path: Path) -> tuple[Mission, Path, Path]
     mission = replace(sparse_mission, rally=((*sparse_mission.home, 20.0),))
     result = Planner("rrt-star", iterations=3000, seed=0).plan(mission)
     good = write_mission(
-        result, tmp_path / "site.plan", style=RouteStyle(flavour=Flavour.ARDUPILOT)
+        tmp_path / "site.plan", result, style=RouteStyle(flavour=Flavour.ARDUPILOT)
     )
     doc = json.loads(good.read_text())
     items = doc["mission"]["items"]

@@ -27,8 +27,8 @@ def test_a_search_without_a_path_gets_the_exact_route(
     r = Planner("rrt-star", iterations=3, seed=0).plan(
         dense_ws, start=dense_query.start, goal=dense_query.goal
     )
-    assert not r.search.solved and r.search.iterations == 3  # the search itself failed
-    assert r.success and not r.sampled and r.floor is not None and r.floor.solved
+    assert not r.search.success and r.search.iterations == 3  # the search itself failed
+    assert r.success and not r.sampled and r.floor is not None and r.floor.success
     cost, path = shortest_path(dense_ws, dense_query)
     assert np.allclose(r.raw_path, path) and r.raw.length_m == pytest.approx(cost)
     dense_ws.check_route(r.smoothed_path)  # the floor's route is smoothed and checked as any

@@ -240,7 +240,7 @@ def test_write_mission_checks_in_the_results_workspace(
 
     monkeypatch.setattr(Workspace, "from_mission", classmethod(build_again))
     for suffix in OUTPUT_SUFFIXES:
-        assert write_mission(result, tmp_path / f"site{suffix}").stat().st_size > 0
+        assert write_mission(tmp_path / f"site{suffix}", result).stat().st_size > 0
     # Its check still refuses: the same workspace with a zone across the route.
     mid = tuple(result.smoothed_path[len(result.smoothed_path) // 2])
     result.workspace.add_zone((mid, 5.0))
@@ -360,7 +360,7 @@ def test_local_map_round_trip(tmp_path: Path) -> None:
     src = root / "missions" / "bench" / "medium_1.json"
     mission = load_mission(src)
     out = tmp_path / "medium_1.json"
-    write_local_map(local_map_doc(mission), out)
+    write_local_map(out, local_map_doc(mission))
     back = load_mission(out)
     _same_mission(mission, back)
     assert back.origin == mission.origin and back.category == mission.category

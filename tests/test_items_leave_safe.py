@@ -146,7 +146,7 @@ def test_what_the_writers_write_is_inside_the_fence_and_out_of_every_zone(
     for suffix in (".waypoints", ".plan"):
         path = out / f"route{suffix}"
         try:
-            up.write_mission(result, path, style=up.RouteStyle(final_action=final, flavour=flavour))
+            up.write_mission(path, result, style=up.RouteStyle(final_action=final, flavour=flavour))
         except PlanningError:
             # Refused, and nothing written: only an RTL whose straight way home crosses a zone.
             assert final is FinalAction.RTL and not path.exists()

@@ -63,7 +63,7 @@ def test_an_export_that_disagrees_is_not_written(tmp_path: Path) -> None:
     out = tmp_path / "m.onnx"
     unusable = np.full((3, 224, 224), np.nan, dtype=np.float32)  # no agreement can be shown
     with pytest.raises(ModelError, match="differ from torch's"):
-        export_onnx(load_model(Weights.DEFAULT.path), out, [unusable])
+        export_onnx(out, load_model(Weights.DEFAULT.path), [unusable])
     assert not out.exists()
 
 

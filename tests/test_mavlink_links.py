@@ -73,7 +73,7 @@ def test_a_missing_or_non_serial_device_is_bad_input(tmp_path: Path) -> None:
     plain.write_text("x")  # pymavlink would read a regular file as a log
     assert "is not a serial device" in str(serial_problem(str(plain)))
     with pytest.raises(LinkError, match="no such serial device") as e:
-        connect("serial:///nonexistent/ttyACM9:57600", timeout=0.1)
+        connect("serial:///nonexistent/ttyACM9:57600", timeout_s=0.1)
     assert e.value.exit_code == 2
 
 

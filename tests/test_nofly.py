@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from uav_planner.errors import MissionFileError
-from uav_planner.io.nofly import Zones, load_no_fly
+from uav_planner.io.nofly import Zones, read_no_fly
 from uav_planner.io.qgc_plan import _geofence
 
 REAL = Path(__file__).parent / "data" / "real"
@@ -22,7 +22,7 @@ def _counts(z: Zones) -> tuple[int, int, int, int]:
 
 def test_plan_geofence() -> None:
     path = REAL / "plan" / "PX4__multicopter_mission_geofence_avoid.plan"
-    z = load_no_fly(path)
+    z = read_no_fly(path)
     assert z.format == "plan" and _counts(z) == (1, 1, 0, 1)
     assert (z.fence, z.no_fly, z.fence_circles, z.no_fly_circles) == _geofence(
         path, json.loads(path.read_text())
@@ -33,7 +33,7 @@ def test_plan_without_zones_says_so() -> None:
     path = REAL / "plan" / "Autonomous-Drone__mission.plan"
     assert not any(_geofence(path, json.loads(path.read_text())))
     with pytest.raises(MissionFileError, match="holds no zones"):
-        load_no_fly(path)
+        read_no_fly(path)
 
 
 def test_geojson_zones_need_no_start(tmp_path: Path) -> None:
@@ -49,7 +49,7 @@ def test_geojson_zones_need_no_start(tmp_path: Path) -> None:
     }  # fmt: skip
     path = tmp_path / "zones.txt"  # the suffix says nothing
     path.write_text(json.dumps(doc))
-    z = load_no_fly(path)
+    z = read_no_fly(path)
     assert z.format == "geojson" and _counts(z) == (1, 0, 0, 1)
     assert z.no_fly_circles[0].center == (47.395, 8.545) and z.no_fly_circles[0].radius_m == 40
     assert len(z.fence[0]) == 4
@@ -66,14 +66,14 @@ def test_geojson_zones_need_no_start(tmp_path: Path) -> None:
     ],
 )
 def test_wpl_fence_files(name: str, counts: tuple[int, int, int, int]) -> None:
-    z = load_no_fly(REAL / "wpl" / name)
+    z = read_no_fly(REAL / "wpl" / name)
     assert z.format == "wpl" and _counts(z) == counts
 
 
 def test_mavproxy_point_fence_by_content(tmp_path: Path) -> None:
     path = tmp_path / "fence.plan"  # the content decides, not the suffix
     shutil.copy(REAL / "other" / "ardupilot__CMAC-fence.txt", path)
-    z = load_no_fly(path)
+    z = read_no_fly(path)
     assert z.format == "mavproxy" and _counts(z) == (1, 0, 0, 0)
     lines = (REAL / "other" / "ardupilot__CMAC-fence.txt").read_text().split("\n")
     first_vertex = tuple(float(v) for v in lines[1].split())
@@ -83,12 +83,12 @@ def test_mavproxy_point_fence_by_content(tmp_path: Path) -> None:
 def test_home_circle_is_centred_on_home(tmp_path: Path) -> None:
     path = tmp_path / "f.waypoints"
     path.write_text("QGC WPL 110\n" + HOME + "1\t0\t0\t5005\t150\t0\t0\t0\t0\t0\t0\t1\n")
-    z = load_no_fly(path)
+    z = read_no_fly(path)
     assert _counts(z) == (0, 0, 1, 0)
     circle = z.fence_circles[0]
     assert circle.radius_m == 150
     assert circle.center == pytest.approx((-35.3632621, 149.1652374), abs=1e-7)
-    moved = load_no_fly(path, home=(-35.0, 149.0)).fence_circles[0]
+    moved = read_no_fly(path, home=(-35.0, 149.0)).fence_circles[0]
     assert moved.center == (-35.0, 149.0)
 
 
@@ -96,8 +96,8 @@ def test_home_circle_without_home(tmp_path: Path) -> None:
     path = tmp_path / "f.waypoints"
     path.write_text("QGC WPL 110\n0\t0\t0\t5005\t150\t0\t0\t0\t0\t0\t0\t1\n")
     with pytest.raises(MissionFileError, match=r"line 2: a home-circle fence item \(5005\)"):
-        load_no_fly(path)
-    assert load_no_fly(path, home=(1.0, 2.0)).fence_circles[0].center == (1.0, 2.0)
+        read_no_fly(path)
+    assert read_no_fly(path, home=(1.0, 2.0)).fence_circles[0].center == (1.0, 2.0)
 
 
 @pytest.mark.parametrize(
@@ -115,7 +115,7 @@ def test_home_circle_without_home(tmp_path: Path) -> None:
 )
 def test_what_is_no_fence_file_is_one_line(path: Path, match: str) -> None:
     with pytest.raises(MissionFileError, match=match) as e:
-        load_no_fly(path)
+        read_no_fly(path)
     message = str(e.value)
     assert "\n" not in message
     if "first line" in message or "neither" in message:
@@ -126,4 +126,4 @@ def test_empty_file(tmp_path: Path) -> None:
     path = tmp_path / "empty.txt"
     path.write_text("\n# nothing\n")
     with pytest.raises(MissionFileError, match="not a fence file: it is empty"):
-        load_no_fly(path)
+        read_no_fly(path)

@@ -75,5 +75,5 @@ def test_no_planner_beats_the_optimum() -> None:
         np.random.default_rng(0),
         termination=Termination(iterations=6000),
     )
-    assert r.solved and opt <= r.cost
+    assert r.success and opt <= r.cost
     assert q.straight_m <= opt

@@ -107,7 +107,7 @@ def test_termination_limits(dense_ws: Workspace, dense_query: Query) -> None:
         np.random.default_rng(0),
         termination=Termination(iterations=20_000, first_solution=True),
     )
-    assert first.solved and first.iterations == first.iteration_of_first + 1
+    assert first.success and first.iterations == first.iteration_of_first + 1
     tracemalloc.start()
     try:
         timed = grow_tree(
@@ -134,7 +134,7 @@ def test_auto_radius_and_invalid_options(dense_ws: Workspace, dense_query: Query
         EngineOptions(rewire_radius_m="auto"),
         Termination(iterations=3000),
     )
-    assert r.status is Status.SOLVED
+    assert r.status is Status.SUCCESS
     with pytest.raises(ValueError, match="step"):
         EngineOptions(step_m=0)
     with pytest.raises(ValueError, match="radius"):

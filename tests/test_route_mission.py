@@ -232,7 +232,7 @@ def test_the_readme_example_routes_the_real_sample(
 ) -> None:
     """README's worked example: MAVSDK's sample survey around three obstacles, every item kept."""
     from uav_planner.cli import main
-    from uav_planner.io import read_mission
+    from uav_planner.io import load_mission, read_mission
 
     examples = Path(__file__).resolve().parents[1] / "missions" / "examples"
     out = tmp_path / "routed.plan"
@@ -244,6 +244,7 @@ def test_the_readme_example_routes_the_real_sample(
     assert report["rerouted"] == 4 and report["items_in"] == 44
     assert {leg["kind"] for leg in report["legs"] if leg["status"] == "rerouted"} == {"leg", "rtl"}
     before = read_mission(examples / "mavsdk_survey.plan")
+    assert load_mission(examples / "mavsdk_survey.plan", check=False) == before
     after = read_mission(out)
     assert not lost_items(before, after)
     assert after.info.firmware_type == 12 and after.info.vehicle_type == 2

@@ -10,7 +10,7 @@ import pytest
 
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
-from uav_planner.mavlink.client import Flight
+from uav_planner.mavlink.client import FlightLog
 from uav_planner.sim.flight import check_flight
 
 
@@ -32,10 +32,10 @@ def square_ws(tmp_path: Path) -> Workspace:
     return Workspace.from_mission(load_mission(path))
 
 
-def _flight(ws: Workspace, track_m: list[list[float]]) -> Flight:
+def _flight(ws: Workspace, track_m: list[list[float]]) -> FlightLog:
     latlon = ws.frame.to_geo(np.array(track_m, dtype=float))
     alt = np.full((len(track_m), 1), 30.0)
-    return Flight(np.hstack([latlon, alt]), (1, 2, 3))
+    return FlightLog(np.hstack([latlon, alt]), (1, 2, 3))
 
 
 def test_a_track_inside_the_free_space_passes(square_ws: Workspace) -> None:

@@ -37,7 +37,7 @@ def test_smoothing_is_shorter_and_free(path: Path) -> None:
     r = grow_tree(
         ws, q, UniformSampler(ws), np.random.default_rng(0), termination=Termination(5000)
     )
-    assert r.solved
+    assert r.success
     raw = r.path
     for radius in (0.0, 3.0, 10.0):
         options = SmoothingOptions(turn_radius_m=radius, waypoint_spacing_m=15.0)
@@ -155,7 +155,7 @@ def test_tauten_never_lengthens_and_stays_free(path: Path) -> None:
     r = grow_tree(
         ws, q, UniformSampler(ws), np.random.default_rng(1), termination=Termination(3000)
     )
-    assert r.solved
+    assert r.success
     t = tauten(ws, r.path)
     assert path_length(t) <= path_length(r.path) + 1e-9
     assert ws.path_violations(t) == [] and ws.segments_free(t[:-1], t[1:]).all()

@@ -30,7 +30,7 @@ from .errors import (
     UavPlannerError,
 )
 from .geometry.workspace import Query, Workspace
-from .io import add_no_fly, load_mission, read_mission
+from .io import add_no_fly, load_mission
 from .io.export import write_mission, write_routed
 from .io.zones import load_zones
 from .items import RouteStyle, fence_items, rally_items, route_items
@@ -116,7 +116,6 @@ __all__ = [
     "load_mission",
     "load_zones",
     "rally_items",
-    "read_mission",
     "route_items",
     "route_mission",
     "write_mission",

@@ -84,7 +84,7 @@ def run_demo(
         recorder.discard()
         raise PlanningError(f"{planner.name} found no path for {file_name(mission_path)}")
     recorder.finish(result)
-    write_mission(result, out / "route.plan")
+    write_mission(out / "route.plan", result)
     plot_plan(result, out / "route.png")
     say(
         f"planned {mission.name!r} with {planner.name}: {result.smoothed.length_m:.1f} m "
@@ -106,7 +106,7 @@ def run_demo(
     sim = SimVehicle("udpin:127.0.0.1:0", config).start()
     try:
         t0 = time.monotonic()
-        with connect(sim.client_url, timeout=10) as vehicle:
+        with connect(sim.client_url, timeout_s=10) as vehicle:
             # The default mission's 68 fence items overflow ArduPilot SITL's fence storage:
             # send the zones near the route, fitted (--fence-near-route in plan and upload).
             fits = vehicle.flavour.conventions.storage.fence_room(fence_items(mission)) is None

@@ -49,6 +49,11 @@ class GeoCircle:
     radius_m: float
 
 
+GeoZone = Ring | GeoCircle
+"""A zone in WGS84: a polygon ring of ``(lat, lon)`` or a circle (the local-metres one is
+:data:`uav_planner.geometry.zones.Zone`)."""
+
+
 @dataclass(frozen=True)
 class Entry:
     """One item of the user's mission, as the file gave it.

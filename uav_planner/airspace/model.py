@@ -16,7 +16,7 @@ from datetime import datetime, time, tzinfo
 from enum import Enum
 from typing import Any
 
-from ..mission import GeoCircle, LatLon, Ring
+from ..mission import GeoZone, LatLon
 
 FEET_M = 0.3048
 """One international foot, metres."""
@@ -108,7 +108,7 @@ class Volume:
         The vertical limits.
     """
 
-    shapes: tuple[Ring | GeoCircle, ...]
+    shapes: tuple[GeoZone, ...]
     layer: Layer
 
 

@@ -36,7 +36,7 @@ from ..geometry import sphere
 from ..geometry.frames import LocalFrame
 from ..geometry.freespace import circle
 from ..geometry.workspace import Workspace
-from ..mission import GeoCircle, LatLon, Mission, Ring
+from ..mission import GeoCircle, GeoZone, LatLon, Mission, Ring
 from .model import Layer, Reference, Restriction, UasZone, Volume
 from .schedule import Window, active_window, describe, summary
 
@@ -364,7 +364,7 @@ def _nearby(zone: UasZone, origin: LatLon, reach_m: float) -> UasZone | None:
     """
     volumes = []
     for volume in zone.volumes:
-        shapes: list[Ring | GeoCircle] = []
+        shapes: list[GeoZone] = []
         for shape in volume.shapes:
             if isinstance(shape, GeoCircle):
                 centre, radius_m = shape.center, shape.radius_m
@@ -485,7 +485,7 @@ def _overlaps(layer: Layer, flight: Flight) -> bool:
     return lo <= f_hi and f_lo <= hi
 
 
-def _local(shape: Ring | GeoCircle, frame: LocalFrame) -> Polygon:
+def _local(shape: GeoZone, frame: LocalFrame) -> Polygon:
     if isinstance(shape, GeoCircle):
         return circle(frame.point_to_local(shape.center), shape.radius_m, outside=True)
     return Polygon(frame.to_local(np.asarray(shape, dtype=np.float64)))

@@ -489,7 +489,7 @@ def tables(rows: list[dict[str, Any]]) -> str:
     return out.getvalue()
 
 
-def write_outputs(result: BenchResult, out_dir: Path) -> None:
+def write_outputs(out_dir: Path, result: BenchResult) -> None:
     """Write ``runs.csv``, ``tables.md``, one PNG per map, one per category and convergence curves."""
     from ..viz.plot import plot_category, plot_convergence, plot_paths
 

@@ -57,7 +57,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         weights=Path(args.weights) if args.weights else None,
     )
     result = run_bench(config)
-    write_outputs(result, config.out_dir)
+    write_outputs(config.out_dir, result)
     print(category_table(result.rows), end="")
     print(
         f"wrote {file_name(config.out_dir / 'runs.csv')}, tables.md and {len(result.maps)} "

@@ -76,7 +76,7 @@ def _cmd_export_model(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".onnx":
         raise OutputError(out, "an ONNX model file must end in .onnx (give --out NAME.onnx)")
-    worst = export_onnx(load_model(Path(args.weights)), out)
+    worst = export_onnx(out, load_model(Path(args.weights)))
     print(
         f"wrote {file_name(out)}: ONNX Runtime agrees with torch to {worst:.1e} on the bundled "
         f"missions; plan with --weights {file_name(out)}"

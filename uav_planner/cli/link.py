@@ -44,7 +44,7 @@ def connect_vehicle(args: argparse.Namespace) -> Vehicle:
     args.deadline = None if args.timeout is None else time.monotonic() + args.timeout
     return connect(
         args.connection,
-        timeout=10.0 if args.timeout is None else args.timeout,
+        timeout_s=10.0 if args.timeout is None else args.timeout,
         signing_key=passphrase(args),
         step_timeout_s=args.step_timeout,
         retries=args.retries,

@@ -296,7 +296,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     )
     written = []
     if args.out:
-        written.append(write_mission(result, args.out, fence=not args.no_fence, style=style))
+        written.append(write_mission(args.out, result, fence=not args.no_fence, style=style))
     summary["outputs"] = [str(p) for p in (*written, args.record, args.plot) if p]
     from ..mavlink.upload import upload_plan
 
@@ -348,7 +348,7 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         record_route(route, args.record)
     notes: list[str] = []
     if args.out:
-        out, notes = write_routed(route.mission, args.out, flavour=flavour)
+        out, notes = write_routed(args.out, route.mission, flavour=flavour)
         written.append(out)
     summary = route.to_dict()
     summary["warnings"] += notes

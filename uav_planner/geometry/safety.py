@@ -20,7 +20,17 @@ from shapely.geometry import Point
 
 from ..errors import MissionError, PlanningError
 from ..items import is_home_item
-from ..mission import Entry, GeoCircle, LatLon, Mission, MissionInfo, MissionItem, Ring, deg_e7
+from ..mission import (
+    Entry,
+    GeoCircle,
+    GeoZone,
+    LatLon,
+    Mission,
+    MissionInfo,
+    MissionItem,
+    Ring,
+    deg_e7,
+)
 from ..track import Leg, legs
 from ..vocabulary import Autopilot, Command, Frame
 from .frames import FRAME_RANGE_M, MAX_DISTANCE_M, LocalFrame
@@ -193,7 +203,7 @@ def check_items(
     items: Sequence[MissionItem],
     fence: Sequence[MissionItem],
     *,
-    zones: Sequence[Ring | GeoCircle] = (),
+    zones: Sequence[GeoZone] = (),
     clearance_m: float = 0.0,
     start: LatLon | None = None,
     current: int = 0,

@@ -26,7 +26,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import MissionError, PlanningError
-from ..mission import GeoCircle, Mission, Ring
+from ..mission import GeoCircle, GeoZone, Mission, Ring
 from .frames import FRAME_RANGE_M, LOCAL_MAP_ORIGIN, MAX_DISTANCE_M, LocalFrame
 from .freespace import CHORD_FACTOR, ClearedSpace, circle, offset, polygons
 from .kernels import EdgeGrid, points_free_many, segments_free_many
@@ -147,7 +147,7 @@ class Workspace:
         *,
         geographic: bool,
         source: Mission | None = None,
-        geo_zones: Sequence[Ring | GeoCircle] | None = None,
+        geo_zones: Sequence[GeoZone] | None = None,
     ) -> None:
         if not (math.isfinite(clearance_m) and 0 <= clearance_m <= MAX_DISTANCE_M):
             raise MissionError(
@@ -162,7 +162,7 @@ class Workspace:
         self._zones: dict[int, Polygon] = dict(enumerate(shapes))
         # For to_mission(): the mission's own WGS84 zones where it has them; local zones are
         # kept as given and converted, all at once, only when a mission is asked for.
-        self._geo: dict[int, Ring | GeoCircle] = dict(enumerate(geo_zones or ()))
+        self._geo: dict[int, GeoZone] = dict(enumerate(geo_zones or ()))
         self._local: dict[int, Zone] = {} if geo_zones is not None else dict(enumerate(zones))
         self._next_id = len(shapes)
         no_room = MissionError(
@@ -332,7 +332,7 @@ class Workspace:
         self.version += 1
         self._cache.clear()
 
-    def _geo_zones(self) -> list[Ring | GeoCircle]:
+    def _geo_zones(self) -> list[GeoZone]:
         """Every zone in WGS84, in id order; the local ones converted in one call."""
         ids = sorted(self._local)
         parts = [

@@ -15,7 +15,7 @@ from shapely.geometry import Point, Polygon
 from shapely.validation import explain_validity
 
 from ..errors import MissionError
-from ..mission import GeoCircle, LatLon, Mission, Ring
+from ..mission import GeoCircle, GeoZone, LatLon, Mission
 from .frames import FRAME_RANGE_M, MAX_DISTANCE_M, LocalFrame
 from .freespace import circle
 
@@ -114,7 +114,7 @@ def ring_problems(
     return out
 
 
-def check_zone(zone: Ring | GeoCircle) -> None:
+def check_zone(zone: GeoZone) -> None:
     """Raise unless ``zone`` (WGS84) is a polygon or a circle the readers would take.
 
     The vertices or the centre are latitudes and longitudes; a ring is a polygon

@@ -27,10 +27,13 @@ def load_mission(
     goal: LatLon | None = None,
     clearance_m: float | None = None,
     altitude_m: float | None = None,
+    check: bool = True,
 ) -> Mission:
-    """Read and check a mission file.
+    """Read a mission file, of any format, and check it.
 
-    :func:`load_checked` also returns the workspace the check built, to plan in.
+    The package's one public file reader for missions (``load_*`` reads files in the public
+    API; ``read_*`` are the per-format readers below it). :func:`load_checked` also returns the
+    workspace the check built, to plan in.
 
     The format is told by the content, not the file name: a JSON object with ``"fileType":
     "Plan"`` is a QGroundControl plan, one with ``"type": "FeatureCollection"`` is GeoJSON, one
@@ -47,11 +50,16 @@ def load_mission(
         Clearance from no-fly zones and the fence, metres, overriding the file's.
     altitude_m
         Flight altitude above home, metres, overriding the file's.
+    check
+        Whether the start and goal are checked to lie in the free space. False reads the file
+        as it is (:func:`read_mission`): a whole mission (its
+        :attr:`~uav_planner.mission.Mission.entries`) is checked leg by leg when it is routed
+        (:func:`~uav_planner.planning.missions.route_mission`).
 
     Returns
     -------
     Mission
-        The mission; its start and goal are known to lie in free space.
+        The mission; with ``check``, its start and goal are known to lie in free space.
 
     Raises
     ------
@@ -59,6 +67,8 @@ def load_mission(
         The file is missing, empty, malformed, of no known format, or describes an unusable
         mission; the one-line message names the file, the field and what is wrong.
     """
+    if not check:
+        return read_mission(path, goal=goal, clearance_m=clearance_m, altitude_m=altitude_m)
     return load_checked(path, goal=goal, clearance_m=clearance_m, altitude_m=altitude_m)[0]
 
 
@@ -185,12 +195,12 @@ def add_no_fly(mission: Mission, path: str | Path) -> Mission:
     Raises
     ------
     MissionFileError
-        The file is of no zone format, or holds no zone (:func:`~.nofly.load_no_fly`).
+        The file is of no zone format, or holds no zone (:func:`~.nofly.read_no_fly`).
     """
-    from .nofly import load_no_fly
+    from .nofly import read_no_fly
 
     path = Path(path)
-    zones = load_no_fly(path, home=mission.home)
+    zones = read_no_fly(path, home=mission.home)
     mission = replace(
         mission,
         fence=mission.fence + zones.fence,

@@ -31,8 +31,8 @@ OUTPUT_SUFFIXES = (".plan", ".waypoints", ".geojson")
 
 
 def write_mission(
-    result: PlanResult,
     path: str | Path,
+    result: PlanResult,
     *,
     fence: bool = True,
     style: RouteStyle = DEFAULT_STYLE,
@@ -41,11 +41,11 @@ def write_mission(
 
     Parameters
     ----------
-    result
-        A successful plan.
     path
         ``.plan`` (mission items, geofence, rally points), ``.waypoints`` (QGC WPL 110 mission
         items) or ``.geojson`` (the route, start, goal and zones).
+    result
+        A successful plan.
     fence
         Include the geofence in a ``.plan``.
     style
@@ -97,7 +97,7 @@ ROUTED_SUFFIXES = (".plan", ".waypoints", ".txt")
 
 
 def write_routed(
-    mission: Mission, path: str | Path, *, flavour: Flavour | None = None
+    path: str | Path, mission: Mission, *, flavour: Flavour | None = None
 ) -> tuple[Path, list[str]]:
     """Write a whole mission (a routed one's items) to ``path``: ``.plan`` or WPL 110 by suffix.
 
@@ -106,10 +106,10 @@ def write_routed(
 
     Parameters
     ----------
-    mission
-        The mission, with its entries.
     path
         ``.plan`` (QGroundControl), ``.waypoints`` or ``.txt`` (QGC WPL 110).
+    mission
+        The mission, with its entries.
     flavour
         The autopilot conventions of a ``.plan`` (its ``firmwareType``); default: the input
         file's. A WPL 110 file is always in ArduPilot's layout (home at row 0).

@@ -119,6 +119,6 @@ def local_map_doc(mission: Mission) -> dict[str, Any]:
     return doc
 
 
-def write_local_map(doc: dict[str, Any], path: str | Path) -> None:
+def write_local_map(path: str | Path, doc: dict[str, Any]) -> None:
     """Write a local-map document as JSON (atomically: a temporary file, then a rename)."""
     write_text(Path(path), json.dumps(doc, indent=1) + "\n")

@@ -53,7 +53,7 @@ class Zones:
     format: str
 
 
-def load_no_fly(path: str | Path, *, home: LatLon | None = None) -> Zones:
+def read_no_fly(path: str | Path, *, home: LatLon | None = None) -> Zones:
     """Read the zones of a ``--no-fly`` file.
 
     Parameters

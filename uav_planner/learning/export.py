@@ -89,15 +89,15 @@ def bundled_images() -> list[np.ndarray]:
     return images
 
 
-def export_onnx(net: UNet, out: Path, images: list[np.ndarray] | None = None) -> float:
+def export_onnx(out: Path, net: UNet, images: list[np.ndarray] | None = None) -> float:
     """Write a network's ONNX graph to ``out`` (atomically) after checking it against torch.
 
     Parameters
     ----------
-    net
-        The network (put in eval mode; its batch norms are folded in place).
     out
         The ``.onnx`` file to write.
+    net
+        The network (put in eval mode; its batch norms are folded in place).
     images
         ``(3, 224, 224)`` float32 map images both runtimes must agree on; by default
         :func:`bundled_images`.

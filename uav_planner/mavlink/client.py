@@ -97,7 +97,7 @@ def _frame_system(bad: Any) -> int | None:
 
 
 @dataclass(frozen=True)
-class Flight:
+class FlightLog:
     """What a vehicle streamed while flying its mission.
 
     Attributes
@@ -558,7 +558,7 @@ class Vehicle:
         """
         self._command(f"set_current({seq})", Command.DO_SET_MISSION_CURRENT, float(seq))
 
-    def follow(self, last_seq: int, timeout_s: float) -> Flight:
+    def follow(self, last_seq: int, timeout_s: float) -> FlightLog:
         """Record the streamed positions until MISSION_ITEM_REACHED for ``last_seq``.
 
         Parameters
@@ -593,6 +593,6 @@ class Vehicle:
             elif not reached or reached[-1] != msg.seq:
                 reached.append(int(msg.seq))
                 if msg.seq == last_seq:
-                    return Flight(
+                    return FlightLog(
                         np.array(positions, dtype=np.float64).reshape(-1, 3), tuple(reached)
                     )

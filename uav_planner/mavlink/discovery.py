@@ -102,19 +102,19 @@ class _Heard:
         return components[autopilot if autopilot in components else min(components)]
 
     def no_vehicle(
-        self, call: str, timeout: float, target_system: int | None, target_component: int | None
+        self, call: str, timeout_s: float, target_system: int | None, target_component: int | None
     ) -> MavlinkError:
-        """The error when no vehicle (or not the target) was heard within ``timeout`` seconds."""
+        """The error when no vehicle (or not the target) was heard within ``timeout_s`` seconds."""
         if self.bad:
             return MavlinkError(
                 MavlinkResult.SIGNING,
                 call,
-                f"{self.bad} heartbeats with a bad or missing signature refused in {timeout:g} s "
+                f"{self.bad} heartbeats with a bad or missing signature refused in {timeout_s:g} s "
                 "(wrong signing key?)",
             )
         if target_system is None and target_component is None:
             return MavlinkError(
-                MavlinkResult.TIMEOUT, call, f"no vehicle heartbeat in {timeout:g} s"
+                MavlinkResult.TIMEOUT, call, f"no vehicle heartbeat in {timeout_s:g} s"
             )
         wanted = " ".join(
             f"{name} {i}"
@@ -124,24 +124,24 @@ class _Heard:
         others = sorted({s for s, _ in self.signs})
         also = f" (heard systems {_id_list(others)})" if others else ""
         return MavlinkError(
-            MavlinkResult.TIMEOUT, call, f"no heartbeat from {wanted} in {timeout:g} s{also}"
+            MavlinkResult.TIMEOUT, call, f"no heartbeat from {wanted} in {timeout_s:g} s{also}"
         )
 
 
 def _listen(
-    link: Any, timeout: float, target_system: int | None, target_component: int | None
+    link: Any, timeout_s: float, target_system: int | None, target_component: int | None
 ) -> tuple[Any | None, _Heard]:
     """Send heartbeats and listen for vehicles' for :func:`connect`.
 
     The wait ends at the first heartbeat from ``target_system``, which comes back with what was
     heard; without a target system, once :data:`HEARTBEAT_WINDOW_S` has passed and a vehicle was
-    heard; in any case after ``timeout`` seconds. None comes back in place of the target's
+    heard; in any case after ``timeout_s`` seconds. None comes back in place of the target's
     heartbeat when the wait did not end at one.
     """
     heard = _Heard()
     start = time.monotonic()
-    deadline = start + timeout
-    settled = start + min(HEARTBEAT_WINDOW_S, timeout)
+    deadline = start + timeout_s
+    settled = start + min(HEARTBEAT_WINDOW_S, timeout_s)
     next_beat = 0.0
     while time.monotonic() < deadline:
         if target_system is None and heard.vehicles and time.monotonic() >= settled:
@@ -166,7 +166,7 @@ def _listen(
 def connect(
     url: str,
     *,
-    timeout: float = 10.0,
+    timeout_s: float = 10.0,
     signing_key: str | bytes | None = None,
     step_timeout_s: float = 1.5,
     retries: int = 5,
@@ -184,7 +184,7 @@ def connect(
         (we listen), ``tcp:HOST:PORT``, or a serial device ``/dev/ttyACM0,57600``; MAVSDK's
         ``udp://:14540``, ``tcp://HOST:PORT``, ``serial:///dev/ttyACM0:57600`` and the like too
         (:func:`~uav_planner.mavlink.links.normalise_link`).
-    timeout
+    timeout_s
         How long to wait for the heartbeat, seconds.
     signing_key
         MAVLink 2 signing: a passphrase (its SHA-256 is the key, as MAVProxy's), or 32 raw bytes.
@@ -195,7 +195,7 @@ def connect(
         How many times a step is tried again before it is an error.
     target_system, target_component
         The vehicle to talk to; the first heartbeat from it ends the wait. Without a system, the
-        link is listened to for :data:`HEARTBEAT_WINDOW_S` (or ``timeout`` if shorter): exactly
+        link is listened to for :data:`HEARTBEAT_WINDOW_S` (or ``timeout_s`` if shorter): exactly
         one vehicle system must be heard, and of its components the autopilot
         (MAV_COMP_ID_AUTOPILOT1) is taken, else the lowest id. Ground stations (MAV_TYPE_GCS)
         and components without an autopilot are never vehicles.
@@ -228,11 +228,11 @@ def connect(
     try:
         if key is not None:
             enable_signing(link, key)
-        chosen, heard = _listen(link, timeout, target_system, target_component)
+        chosen, heard = _listen(link, timeout_s, target_system, target_component)
         if chosen is None and target_system is None and heard.vehicles:
             chosen = heard.only_vehicle(call)
         if chosen is None:
-            raise heard.no_vehicle(call, timeout, target_system, target_component)
+            raise heard.no_vehicle(call, timeout_s, target_system, target_component)
         src = (chosen.get_srcSystem(), chosen.get_srcComponent())
         log.info(
             "connected to system %d component %d (autopilot %d) on %s",

@@ -27,12 +27,12 @@ from ..io.checks import MAX_PATH_CHARS, printable
 from ..mavlink.readback import verify_readback
 from ..mavlink.upload import held_after_failure
 from ..mavlink.wire import item_from_msg, mission_result, result_name
-from ..mission import FinalAction, Flavour, GeoCircle, LatLon, Mission, MissionItem, deg_e7
+from ..mission import FinalAction, Flavour, GeoCircle, GeoZone, LatLon, Mission, MissionItem, deg_e7
 from ..options import POSITIVE, latlon
 from ..planning.replan import NoRoute, Replan
 from ..vocabulary import Command, Frame, MissionType
 from .options import PlanSettings
-from .worker import Done, Fix, Job, Worker, Zone
+from .worker import Done, Fix, Job, Worker
 
 UPLOAD_TIMEOUT_S = 10.0
 """Longest wait for each step of an upload (count to ACK, current item, read-back), seconds;
@@ -89,7 +89,7 @@ class UavPlanModule(mp_module.MPModule):
         super().__init__(mpstate, "uavplan", "uav-planner route planning", public=True)
         self.plan_settings = PlanSettings()
         self.goal: LatLon | None = None
-        self.zones: dict[int, Zone] = {}
+        self.zones: dict[int, GeoZone] = {}
         self._next_zone = 1
         self.replanning = False
         self.route: Replan | None = None
@@ -231,7 +231,7 @@ class UavPlanModule(mp_module.MPModule):
                 "LAT,LON LAT,LON ... [--to-fence] | zone list | zone remove ID"
             )
 
-    def _add_zone(self, zone: Zone, to_fence: bool) -> None:
+    def _add_zone(self, zone: GeoZone, to_fence: bool) -> None:
         check_zone(zone)  # refused here, in one line, rather than failing every replan after
         if to_fence:
             self._send_to_fence(zone)
@@ -242,7 +242,7 @@ class UavPlanModule(mp_module.MPModule):
         self._say(f"zone {zid}: {_describe(zone)}")
         self._changed()
 
-    def _send_to_fence(self, zone: Zone) -> None:
+    def _send_to_fence(self, zone: GeoZone) -> None:
         """Append ``zone`` to the vehicle's fence as an exclusion zone, through the fence module."""
         fence = self.module("fence")
         if fence is None:
@@ -622,7 +622,7 @@ def _positive(name: str, text: str) -> float:
         raise ValueError(f"{name}: {e}") from None
 
 
-def _describe(zone: Zone) -> str:
+def _describe(zone: GeoZone) -> str:
     if isinstance(zone, GeoCircle):
         lat, lon = zone.center
         return f"circle at {lat:.7f}, {lon:.7f} radius {zone.radius_m:g} m"

@@ -19,16 +19,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MissionError, UavPlannerError
-from ..mission import Flavour, GeoCircle, LatLon, Mission, Ring
+from ..mission import Flavour, GeoZone, LatLon, Mission
 from ..planning.planners import Planner, PlannerOptions
 from ..planning.replan import NoRoute, Replan, Replanner
 from ..planning.smoothing import SmoothingOptions
 from .options import PlanSettings
 
 log = logging.getLogger(__name__)
-
-Zone = Ring | GeoCircle
-"""A console zone in WGS84: a ring of ``(lat, lon)`` or a circle."""
 
 BACKUP = "informed-rrt-star"
 """The recipe tried when a neural planner finds no path (no model, so no inference to wait for)."""
@@ -66,7 +63,7 @@ class Job:
     """
 
     mission: Mission
-    zones: dict[int, Zone]
+    zones: dict[int, GeoZone]
     fixes: tuple[Fix, ...]
     airborne: bool
     current_seq: int | None

@@ -457,7 +457,7 @@ def grow_tree(
             )
         if code == _IMPROVED and term.first_solution:
             break
-    status = Status.SOLVED if st.counters[3] >= 0 else Status.NO_PATH
+    status = Status.SUCCESS if st.counters[3] >= 0 else Status.NO_PATH
     result = _result(status, st, samples, sources, rewires, it, t0, t_first, it_first)
     if observer is not None:
         observer.on_finish(result)
@@ -645,7 +645,7 @@ def _result(
     it_first: int,
 ) -> SearchResult:
     n = int(st.counters[0])
-    if status is Status.SOLVED:
+    if status is Status.SUCCESS:
         g = int(st.counters[3])
         path = _trace(st.pos, st.parent, g, st.goal)
         c = float(st.cost[g] + np.hypot(*(st.pos[g] - st.goal)))

@@ -320,7 +320,7 @@ class Planner:
             floor = self._floor(ws, query, search, term, time.perf_counter() - t0)
             finish_t0 = time.perf_counter()
             planning_time = finish_t0 - t0
-        route = floor if floor is not None and floor.solved else search
+        route = floor if floor is not None and floor.success else search
         raw = route.path
         budget = self.options.time_budget_s
         rounding_by = None
@@ -351,7 +351,7 @@ class Planner:
             floor=floor,
         )
         done = time.perf_counter()
-        if route.solved:  # an empty route's finish says nothing about the next one's
+        if route.success:  # an empty route's finish says nothing about the next one's
             self._finish_s.append(done - finish_t0)
         return replace(result, total_time_s=done - t0)
 
@@ -374,7 +374,7 @@ class Planner:
         if (
             not self.options.exact_floor
             or self.recipe.solve is not None
-            or search.solved
+            or search.success
             or term is None
         ):
             return None
@@ -497,7 +497,7 @@ def _smoothed(
     Without a path, the (empty) raw path and no stops. Corners are rounded only if the path is
     taut before ``rounding_by`` (:func:`time.perf_counter` seconds; ``None``: always).
     """
-    if not search.solved:
+    if not search.success:
         return search.path, ()
     smoothed = smooth(ws, search.path, options, deadline=rounding_by)
     ws.check_route(smoothed)

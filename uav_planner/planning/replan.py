@@ -35,15 +35,7 @@ from ..geometry.safety import check_items
 from ..geometry.workspace import PLANNING_MARGIN_M, Query, RouteError, Workspace
 from ..geometry.zones import Zone, check_zone
 from ..items import DEFAULT_STYLE, RouteStyle, fence_items, route_items
-from ..mission import (
-    FinalAction,
-    Flavour,
-    GeoCircle,
-    LatLon,
-    Mission,
-    MissionItem,
-    Ring,
-)
+from ..mission import FinalAction, Flavour, GeoCircle, GeoZone, LatLon, Mission, MissionItem
 from .planners import Planner
 from .result import PlanResult
 from .waypoints import corner_stops
@@ -234,12 +226,12 @@ class Replanner:
         self.lookahead_s = float(lookahead_s)
         self._fence = fence_items(self.mission)
         """The mission's fence and zones as FENCE items, for the check of every item list."""
-        self._added: dict[int, Ring | GeoCircle] = {}
+        self._added: dict[int, GeoZone] = {}
         """The zones given to :meth:`add_zone`, in WGS84 as given, by workspace id."""
 
     # --- zones ------------------------------------------------------------------------------
 
-    def add_zone(self, zone: Ring | GeoCircle) -> int:
+    def add_zone(self, zone: GeoZone) -> int:
         """Add a no-fly zone given in WGS84 (a ring of ``(lat, lon)`` or a circle); its id.
 
         Raises

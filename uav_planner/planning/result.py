@@ -131,13 +131,13 @@ class PlanResult:
     @property
     def success(self) -> bool:
         """Whether a collision-free path to the goal was found (by the search or the floor)."""
-        route = self.floor if self.floor is not None and self.floor.solved else self.search
-        return route.solved and self.raw.success
+        route = self.floor if self.floor is not None and self.floor.success else self.search
+        return route.success and self.raw.success
 
     @property
     def sampled(self) -> bool:
         """Whether the search itself found the path (the paper's success, without the floor)."""
-        return self.search.solved and (self.floor is None or not self.floor.solved)
+        return self.search.success and (self.floor is None or not self.floor.success)
 
     def waypoints(self) -> NDArray[np.float64]:
         """``(k, 3)`` ``[lat °, lon °, altitude m above home]`` of the smoothed path."""

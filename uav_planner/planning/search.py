@@ -22,7 +22,8 @@ from ..geometry.workspace import Query, Workspace
 class Status(Enum):
     """How a search ended."""
 
-    SOLVED = "solved"
+    SUCCESS = "success"
+    """A path to the goal was found (:attr:`SearchResult.success`)."""
     NO_PATH = "no path within the budget"
     INVALID_START_GOAL = "invalid start or goal"
     BUDGET_SPENT = "the time budget was spent before the search began"
@@ -138,7 +139,7 @@ class SearchResult:
     Attributes
     ----------
     status
-        Solved, no path within the budget, or invalid start/goal.
+        Success, no path within the budget, invalid start/goal, or the budget spent first.
     path
         ``(k, 2)`` start → goal, metres (empty unless solved).
     cost
@@ -178,9 +179,9 @@ class SearchResult:
     rewires: NDArray[np.int64] = field(repr=False)
 
     @property
-    def solved(self) -> bool:
-        """Whether a path to the goal was found."""
-        return self.status is Status.SOLVED
+    def success(self) -> bool:
+        """Whether a path to the goal was found (:attr:`Status.SUCCESS`)."""
+        return self.status is Status.SUCCESS
 
 
 class Observer:

@@ -470,7 +470,7 @@ def solve(ws: Workspace, query: Query, observer: Observer | None = None) -> Sear
         observer.on_best_cost(0, cost, path)
     elapsed = time.perf_counter() - t0
     result = SearchResult(
-        status=Status.SOLVED if solved else Status.NO_PATH,
+        status=Status.SUCCESS if solved else Status.NO_PATH,
         path=path,
         cost=cost,
         best_cost=np.array([cost]),

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from ..geometry.workspace import Workspace
-    from ..mavlink.client import Flight
+    from ..mavlink.client import FlightLog
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class FlightCheck:
         return not self.violations
 
 
-def check_flight(flight: Flight, ws: Workspace) -> FlightCheck:
+def check_flight(flight: FlightLog, ws: Workspace) -> FlightCheck:
     """Check every leg between consecutive streamed positions against the free space.
 
     Parameters
