@@ -140,7 +140,7 @@ def test_real_mission_flies_around_its_zones(
         time_scale=1000.0,
         position_rate_hz=50.0,
     )
-    with connect(sim.client_url, timeout=5, target_system=1) as vehicle:
+    with connect(sim.client_url, timeout_s=5, target_system=1) as vehicle:
         sent = upload_mission(vehicle, mission, timeout_s=30.0)
         vehicle.arm()
         vehicle.start_mission()
@@ -176,7 +176,7 @@ def _fly(make_sim: MakeSim, mission: Mission, flavour: Flavour) -> tuple[int, ..
         position_rate_hz=50.0,
     )
     offset = 1 if flavour is Flavour.ARDUPILOT else 0
-    with connect(sim.client_url, timeout=5, target_system=1) as vehicle:
+    with connect(sim.client_url, timeout_s=5, target_system=1) as vehicle:
         upload_mission(vehicle, mission, timeout_s=30.0)
         vehicle.arm()
         vehicle.start_mission()

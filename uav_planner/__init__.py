@@ -17,6 +17,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 from ._jit_cache import drop_stale_cache
+from .autopilots import Conventions
 from .errors import (
     ActionError,
     ActionResult,
@@ -29,10 +30,10 @@ from .errors import (
     UavPlannerError,
 )
 from .geometry.workspace import Query, Workspace
-from .io import add_no_fly, load_mission, read_mission
+from .io import add_no_fly, load_mission
 from .io.export import write_mission, write_routed
 from .io.zones import load_zones
-from .items import fence_items, rally_items, route_items
+from .items import RouteStyle, fence_items, rally_items, route_items
 from .mission import (
     ComplexItem,
     Entry,
@@ -70,6 +71,7 @@ __all__ = [
     "Autopilot",
     "Command",
     "ComplexItem",
+    "Conventions",
     "Entry",
     "FinalAction",
     "Flavour",
@@ -97,6 +99,7 @@ __all__ = [
     "Recipe",
     "Replan",
     "Replanner",
+    "RouteStyle",
     "SearchResult",
     "SmoothingOptions",
     "Status",
@@ -114,7 +117,6 @@ __all__ = [
     "load_mission",
     "load_zones",
     "rally_items",
-    "read_mission",
     "route_items",
     "route_mission",
     "write_mission",

@@ -97,7 +97,7 @@ def _frame_system(bad: Any) -> int | None:
 
 
 @dataclass(frozen=True)
-class Flight:
+class FlightLog:
     """What a vehicle streamed while flying its mission.
 
     Attributes
@@ -491,7 +491,7 @@ class Vehicle:
             else (mission_type,)
         )
         for mt in kinds:
-            home = 1 if mt == MissionType.MISSION and self.flavour is Flavour.ARDUPILOT else 0
+            home = self.flavour.conventions.first_seq if mt == MissionType.MISSION else 0
             try:
                 held = len(self.download(mt, timeout_s=max(end - time.monotonic(), 1e-3)))
             except MavlinkError as e:
@@ -558,7 +558,7 @@ class Vehicle:
         """
         self._command(f"set_current({seq})", Command.DO_SET_MISSION_CURRENT, float(seq))
 
-    def follow(self, last_seq: int, timeout_s: float, *, times: int = 1) -> Flight:
+    def follow(self, last_seq: int, timeout_s: float, *, times: int = 1) -> FlightLog:
         """Record the streamed positions until MISSION_ITEM_REACHED for ``last_seq``.
 
         Parameters
@@ -595,6 +595,6 @@ class Vehicle:
             elif not reached or reached[-1] != msg.seq:
                 reached.append(int(msg.seq))
                 if msg.seq == last_seq and reached.count(last_seq) >= times:
-                    return Flight(
+                    return FlightLog(
                         np.array(positions, dtype=np.float64).reshape(-1, 3), tuple(reached)
                     )

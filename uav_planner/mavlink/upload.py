@@ -5,15 +5,21 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
-from ..autopilots import storage, stored_as_received
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
 from ..geometry.safety import check_items, route_track
-from ..items import fence_items, rally_items, starts_with_takeoff, wire_items
-from ..mission import FinalAction, Flavour, Mission, MissionItem
+from ..items import (
+    DEFAULT_STYLE,
+    RouteStyle,
+    fence_items,
+    rally_items,
+    starts_with_takeoff,
+    wire_items,
+)
+from ..mission import Flavour, Mission, MissionItem
 from ..vocabulary import MissionType, mission_type_name
 from .client import Vehicle
 
@@ -66,16 +72,16 @@ class UploadReport:
 
 log = logging.getLogger(__name__)
 
-_A_VEHICLE = {Flavour.ARDUPILOT: "an ArduPilot vehicle", Flavour.PX4: "a PX4 vehicle"}
-
 
 def flavour_notes(sets: Sequence[tuple[int, Sequence[MissionItem]]], flavour: Flavour) -> list[str]:
     """Warnings, one line each, about what will not fit or fly on a vehicle of ``flavour``.
 
-    Limits are those of the flavour's SITL (:func:`~uav_planner.autopilots.storage`); a real
-    board may hold more, so these warn rather than refuse, and the vehicle's answer decides.
+    Limits are those of the flavour's SITL (:attr:`~uav_planner.autopilots.Conventions.storage`);
+    a real board may hold more, so these warn rather than refuse, and the vehicle's answer
+    decides.
     """
-    room = storage(flavour)
+    autopilot = flavour.conventions
+    room = autopilot.storage
     notes = []
     for mt, items in sets:
         name = mission_type_name(mt)
@@ -84,11 +90,10 @@ def flavour_notes(sets: Sequence[tuple[int, Sequence[MissionItem]]], flavour: Fl
             why = f"{len(items)} {name} items, more than the {room.items(mt)} it stores"
         if why is not None:
             hint = "; send less with --fence-near-route M" if mt == MissionType.FENCE else ""
-            notes.append(f"the {name} may not fit {_A_VEHICLE[flavour]}: {why}{hint}")
-        ardupilot = flavour is Flavour.ARDUPILOT
+            notes.append(f"the {name} may not fit {autopilot.vehicle}: {why}{hint}")
         if (
             mt == MissionType.MISSION
-            and ardupilot
+            and autopilot.needs_takeoff
             and items
             and not starts_with_takeoff(list(items))
         ):
@@ -121,7 +126,7 @@ def fence_sets(
     notes = []
     sent = mission
     if fence_near_route_m is not None:
-        room = storage(flavour)
+        room = flavour.conventions.storage
         fit = fit_fence(
             mission,
             route_track(items),
@@ -140,9 +145,7 @@ def upload_plan(
     *,
     fence: bool = True,
     verify: bool = True,
-    final_action: FinalAction = FinalAction.LAND,
-    acceptance_radius_m: float | None = None,
-    speed_m_s: float | None = None,
+    style: RouteStyle = DEFAULT_STYLE,
     fence_near_route_m: float | None = None,
     progress: Callable[[int, int], None] | None = None,
     timeout_s: float | None = None,
@@ -150,14 +153,14 @@ def upload_plan(
 ) -> UploadReport:
     """Upload ``result``'s route, then its geofence and rally points, each read back to verify.
 
-    The route is shaped in the vehicle's own conventions (its heartbeat's flavour).
+    The route is shaped by ``style`` (as for
+    :meth:`~uav_planner.planning.result.PlanResult.mission_items`) in the vehicle's own
+    conventions: its heartbeat's flavour, whatever ``style.flavour`` says.
 
     The route's legs are checked again against the mission's free space before anything is sent.
-    ``acceptance_radius_m`` and ``speed_m_s`` are as for
-    :meth:`~uav_planner.planning.result.PlanResult.mission_items`. ``fence_near_route_m`` sends
-    only the zones near the route, fitted to the vehicle (:func:`fence_sets`). ``timeout_s``
-    bounds all the transfers together, seconds (as in :func:`upload_sets`). ``notify`` gets each
-    note as it arises (see :func:`upload_checked`).
+    ``fence_near_route_m`` sends only the zones near the route, fitted to the vehicle
+    (:func:`fence_sets`). ``timeout_s`` bounds all the transfers together, seconds (as in
+    :func:`upload_sets`). ``notify`` gets each note as it arises (see :func:`upload_checked`).
 
     Raises
     ------
@@ -167,12 +170,7 @@ def upload_plan(
         A transfer failed or did not verify; as :func:`upload_sets`, it says which parts the
         vehicle holds.
     """
-    items = result.mission_items(
-        final_action=final_action,
-        acceptance_radius_m=acceptance_radius_m,
-        flavour=vehicle.flavour,
-        speed_m_s=speed_m_s,
-    )
+    items = result.mission_items(style=replace(style, flavour=vehicle.flavour))
     geofence = fence_items(result.mission)
     # As the items will fly: rounded to 1e-7°, against the zones grown by the clearance, in a
     # frame and free space of the check's own (independent of the planner's workspace).
@@ -288,7 +286,7 @@ def upload_sets(
     which were not. Within one upload the autopilots differ (:func:`held_after_failure`): PX4
     takes a new mission, fence or rally set only once whole, so a failed one leaves the
     previous one unchanged; ArduPilot overwrites its mission and rally points item by item as
-    they arrive (:func:`~uav_planner.autopilots.stored_as_received`), so a failed one leaves
+    they arrive (:meth:`~uav_planner.autopilots.Conventions.stored_as_received`), so a failed one leaves
     them incomplete, and the error says not to fly before uploading again or clearing.
 
     Parameters
@@ -352,7 +350,7 @@ def _held(
 def held_after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> str:
     """What a vehicle of ``flavour`` holds of ``mt`` after an upload of ``n`` items failed.
 
-    Read from the autopilots' sources (:func:`~uav_planner.autopilots.stored_as_received`):
+    Read from the autopilots' sources (:meth:`~uav_planner.autopilots.Conventions.stored_as_received`):
     ArduPilot checks the count (NO_SPACE, busy) before it cuts its list to it, then stores each
     item it asks past; it ignores a cancel, so after a ground-station timeout it refuses a clear
     until its own 8 s upload timeout. PX4 and ArduPilot's fence keep the previous set whole.
@@ -364,7 +362,7 @@ def held_after_failure(mt: int, n: int, e: MavlinkError, flavour: Flavour) -> st
         return f"the {name} was accepted but did not verify"
     refused = e.result < MavlinkResult.TIMEOUT
     k = e.stored
-    if not stored_as_received(flavour, mt):
+    if not flavour.conventions.stored_as_received(mt):
         if refused:
             return f"the {name} was refused: the vehicle's previous {name} is unchanged"
         if k == n - 1:  # the last item went; its answer did not come

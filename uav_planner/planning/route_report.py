@@ -182,9 +182,7 @@ class MissionRoute:
                 out.append(run[0].line())
             elif run:
                 metres = sum(r.length_m for r in run)
-                out.append(
-                    f"kept: {len(run)} legs, {run[0].start} → {run[-1].end}, {metres:.1f} m"
-                )
+                out.append(f"kept: {len(run)} legs, {run[0].start} → {run[-1].end}, {metres:.1f} m")
             run = []
             if leg is not None:
                 out.append(leg.line())
