@@ -249,15 +249,16 @@ def read_geotiff(path: str | Path, accuracy_m: float | None = None) -> Grid:
     )
     if ellipsoid:
         rows, cols = np.indices(heights.shape, dtype=np.float64)
-        lat, lon = _post_geo(grid, cols.ravel(), rows.ravel())
+        lat, lon = post_geo(grid, cols.ravel(), rows.ravel())
         heights = heights - undulation_m(lat, lon).reshape(heights.shape)
         grid = replace(grid, heights=heights)
     return grid
 
 
-def _post_geo(
+def post_geo(
     grid: Grid, col: NDArray[np.float64], row: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Post indices to ``(lat, lon)``, degrees."""
     a, b, c, d, e, f = grid.transform
     x, y = a * col + b * row + c, d * col + e * row + f
     if grid.crs is None:
