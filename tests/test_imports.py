@@ -91,6 +91,11 @@ FORBIDDEN = [
     ("uav_planner.geometry", "uav_planner.learning"),
     ("uav_planner.sim", "uav_planner.cli"),
     ("uav_planner.mavproxy", "uav_planner.cli"),
+    ("uav_planner.terrain", "uav_planner.io"),
+    ("uav_planner.terrain", "uav_planner.mavlink"),
+    ("uav_planner.terrain", "uav_planner.planning"),
+    ("uav_planner.terrain", "uav_planner.viz"),
+    ("uav_planner.terrain", "uav_planner.cli"),
 ]
 """``(importer, imported)`` package pairs that must never meet: the data flows one way."""
 

@@ -1,4 +1,4 @@
-"""Check a flown mission against the environment it was planned in."""
+"""Check a flown mission against the environment it was planned in, and against the ground."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from ..geometry.workspace import Workspace
     from ..mavlink.client import Flight
+    from ..terrain.model import Terrain
 
 
 @dataclass(frozen=True)
@@ -61,3 +62,91 @@ def check_flight(flight: Flight, ws: Workspace) -> FlightCheck:
     flown = float(np.hypot(*np.diff(track, axis=0).T).sum())
     bad = ws.path_violations(track) if len(track) else []
     return FlightCheck(track, flown, tuple(flight.reached), tuple(bad))
+
+
+GROUND_CONTACT_M = 0.5
+"""How far below the DEM's surface a position must be to count as a ground strike, metres: a
+vehicle standing on the ground reads about 0 m, give or take its barometer's noise."""
+
+SAMPLES_PER_SEGMENT = 8
+"""Points checked between two streamed positions (the ground may rise between them)."""
+
+
+@dataclass(frozen=True)
+class GroundCheck:
+    """Where a flight met the ground, or left the height band, over a DEM.
+
+    Attributes
+    ----------
+    strikes
+        Indices of the segments of the track (segment ``i`` joins positions ``i`` and
+        ``i + 1``) that pass more than :data:`GROUND_CONTACT_M` below the DEM's surface.
+    breaches
+        Indices of the segments, between the first position at ``min_agl_m`` and the last, that
+        leave the band ``min_agl_m``–``max_agl_m`` above the surface (take-off and landing
+        climb and descend through it on purpose).
+    lowest_agl_m, highest_agl_m
+        Lowest and highest height above the surface in that part of the flight, metres.
+    """
+
+    strikes: tuple[int, ...]
+    breaches: tuple[int, ...]
+    lowest_agl_m: float
+    highest_agl_m: float
+
+    @property
+    def ok(self) -> bool:
+        """True with no ground strike and no band breach."""
+        return not self.strikes and not self.breaches
+
+
+def check_ground(
+    flight: Flight,
+    terrain: Terrain,
+    home_amsl_m: float,
+    min_agl_m: float = 0.0,
+    max_agl_m: float = float("inf"),
+) -> GroundCheck:
+    """Check a flown track against the ground: strikes, and the height band in cruise.
+
+    Parameters
+    ----------
+    flight
+        What the vehicle streamed: latitude, longitude (degrees) and altitude above home (m).
+    terrain
+        The DEM.
+    home_amsl_m
+        The ground at home, metres AMSL (what the altitudes above home are counted from).
+    min_agl_m, max_agl_m
+        The height band above the surface, metres.
+
+    Returns
+    -------
+    GroundCheck
+        The segments that hit the ground or left the band. Positions off the DEM count as
+        breaches (nothing says they are clear).
+    """
+    pos = flight.positions
+    if len(pos) < 2:
+        return GroundCheck((), (), float("nan"), float("nan"))
+    f = np.linspace(0.0, 1.0, SAMPLES_PER_SEGMENT + 1)
+    a, b = pos[:-1, None, :], pos[1:, None, :]
+    pts = a + f[None, :, None] * (b - a)  # (segments, samples, 3)
+    ground = terrain.heights_at(pts[..., 0], pts[..., 1])
+    agl = home_amsl_m + pts[..., 2] - ground
+    strikes = np.flatnonzero(np.any(agl < -GROUND_CONTACT_M, axis=1))
+    up = np.flatnonzero(
+        home_amsl_m + pos[:, 2] - terrain.heights_at(pos[:, 0], pos[:, 1]) >= min_agl_m
+    )
+    if not len(up):
+        return GroundCheck(tuple(int(i) for i in strikes), (), float("nan"), float("nan"))
+    cruise = agl[up[0] : up[-1]]
+    bad = ~np.isfinite(cruise) | (cruise < min_agl_m - 1e-6) | (cruise > max_agl_m + 1e-6)
+    breaches = up[0] + np.flatnonzero(np.any(bad, axis=1))
+    finite = cruise[np.isfinite(cruise)]
+    return GroundCheck(
+        tuple(int(i) for i in strikes),
+        tuple(int(i) for i in breaches),
+        float(finite.min()) if len(finite) else float("nan"),
+        float(finite.max()) if len(finite) else float("nan"),
+    )

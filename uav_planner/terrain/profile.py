@@ -96,9 +96,7 @@ def feasible(
             a, b = a - descent * ds, b + climb * ds
         a, b = max(a, lo[k]), min(b, hi[k])
         if a > b + _TOL_M:
-            return Infeasible(
-                float(s[k] / s[-1]) if s[-1] else 0.0, _why(z0, lo[k], hi[k], "after")
-            )
+            return Infeasible(float(s[k] / s[-1]) if s[-1] else 0.0, _why(k == 0, z0, lo[k], hi[k]))
         f_lo[k], f_hi[k] = a, b
     a, b = z1, z1
     for k in range(n - 1, -1, -1):
@@ -108,16 +106,16 @@ def feasible(
         a, b = max(a, f_lo[k]), min(b, f_hi[k])
         if a > b + _TOL_M:
             return Infeasible(
-                float(s[k] / s[-1]) if s[-1] else 1.0, _why(z1, lo[k], hi[k], "before")
+                float(s[k] / s[-1]) if s[-1] else 1.0, _why(k == n - 1, z1, lo[k], hi[k])
             )
         f_lo[k], f_hi[k] = a, b
     return f_lo, f_hi
 
 
-def _why(z: float, lo: float, hi: float, side: str) -> str:
-    if z < lo - _TOL_M or z > hi + _TOL_M:
-        return f"the altitude {z:.1f} m AMSL leaves the band {lo:.1f}–{hi:.1f} m AMSL"
-    return f"the climb and descent limits cannot follow the ground {side} this point"
+def _why(at_end: bool, z: float, lo: float, hi: float) -> str:
+    if at_end:
+        return f"the altitude {z:.1f} m AMSL there leaves the band {lo:.1f}–{hi:.1f} m AMSL"
+    return f"the climb and descent limits cannot keep the band {lo:.1f}–{hi:.1f} m AMSL"
 
 
 def fit(
