@@ -133,6 +133,14 @@ def item_amsl(
     return home_m + item.z
 
 
+def takeoff_before(mission: Mission, leg: Leg) -> int | None:
+    """The first take-off before a leg from home ends (the vehicle climbs to it there), if any."""
+    stop = len(mission.entries) if leg.end is None else leg.end
+    return next(
+        (i for i in range(stop) if mission.entries[i].item.command in TAKEOFF_COMMANDS), None
+    )
+
+
 def leg_ends(
     mission: Mission, leg: Leg, terrain: Terrain, home_m: float
 ) -> tuple[float, float, bool]:
@@ -152,10 +160,7 @@ def leg_ends(
         return z
 
     if leg.start is None:
-        stop = len(entries) if leg.end is None else leg.end
-        takeoff = next(
-            (i for i in range(stop) if entries[i].item.command in TAKEOFF_COMMANDS), None
-        )
+        takeoff = takeoff_before(mission, leg)
         first = takeoff if takeoff is not None else leg.end
         z0 = amsl(first) if first is not None else home_m
     else:

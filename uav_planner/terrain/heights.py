@@ -36,7 +36,16 @@ from ..errors import MissionError, OptionsError
 from ..mission import Entry, Mission, MissionItem, deg_e7
 from ..track import TAKEOFF_COMMANDS, Leg, insert_entries, legs
 from ..vocabulary import Autopilot, Command, Frame
-from .check import LANDINGS, LegCheck, check_mission, home_ground, item_amsl, leg_ends, leg_name
+from .check import (
+    LANDINGS,
+    LegCheck,
+    check_mission,
+    home_ground,
+    item_amsl,
+    leg_ends,
+    leg_name,
+    takeoff_before,
+)
 from .model import GroundBounds, Terrain
 from .profile import Infeasible, altitudes, feasible, fit, node_band
 
@@ -204,7 +213,6 @@ def apply_terrain(
     """
     began = time.perf_counter()
     opts = options or TerrainOptions()
-    climb, descent = opts.gradients(mission)
     home_m = home_ground(mission, terrain)
     notes: list[str] = []
     if mission.home_amsl_m and abs(mission.home_amsl_m - home_m) > terrain.grids[0].margin_m:
@@ -218,12 +226,45 @@ def apply_terrain(
     px4 = mission.info.firmware_type == Autopilot.PX4
     entries = list(mission.entries)
     targets = _targets(mission, terrain, home_m, notes)
-    _clamp(mission, track, grounds, targets, opts, notes)
+    band = _clamp(mission, track, grounds, targets, opts, notes)
     if opts.profile is Profile.CONSTANT:
-        _constant_runs(mission, track, grounds, targets, opts)
+        _constant_runs(mission, track, grounds, targets, opts, band)
     for i, z in targets.items():
         entries[i] = _framed(entries[i], z, terrain, home_m, px4, opts.terrain_frame, notes)
     framed = replace(mission, entries=tuple(entries))
+    before = _added(framed, mission, track, grounds, terrain, home_m, opts)
+    out = replace(framed, entries=insert_entries(framed.entries, before))
+    checks = check_mission(out, terrain, opts.min_agl_m, opts.max_agl_m, home_m)
+    bad = [c for c in checks if c.margin_m < -1e-3]
+    if bad:  # a bug, not bad input: the fit and the check disagree
+        raise AssertionError(f"terrain check failed after fitting: {bad[0].line()}")
+    added = sum(len(v) for v in before.values())
+    worst = min((c.margin_m for c in checks), default=math.inf)
+    return out, TerrainReport(
+        tuple(checks),
+        added,
+        worst,
+        time.perf_counter() - began,
+        home_m,
+        tuple(terrain.describe()),
+        tuple(notes),
+        opts,
+    )
+
+
+def _added(
+    framed: Mission,
+    mission: Mission,
+    track: list[Leg],
+    grounds: list[GroundBounds],
+    terrain: Terrain,
+    home_m: float,
+    opts: TerrainOptions,
+) -> dict[int, list[Entry]]:
+    """The waypoints each leg needs, keyed by the entry they go before (:func:`insert_entries`)."""
+    climb, descent = opts.gradients(mission)
+    px4 = mission.info.firmware_type == Autopilot.PX4
+    entries = framed.entries
     before: dict[int, list[Entry]] = {}
     for n, (leg, ground) in enumerate(zip(track, grounds, strict=True)):
         z0, z1, follows = leg_ends(framed, leg, terrain, home_m)
@@ -251,6 +292,8 @@ def apply_terrain(
         at = len(entries) if at is None else at
         end_frame = _leg_frame(framed, leg, px4)
         zs = altitudes(s, z0, z1, vertices)
+        if leg.start is None and takeoff_before(framed, leg) is None:
+            vertices = [(0, z0), *vertices]  # the leg's start altitude, held at home first
         for k, _ in vertices:
             t = float(ground.t[k])
             lat = leg.a[0] + t * (leg.b[0] - leg.a[0])
@@ -268,23 +311,7 @@ def apply_terrain(
                 float("nan"),
             )
             before.setdefault(at, []).append(Entry(item))
-    out = replace(framed, entries=insert_entries(framed.entries, before))
-    checks = check_mission(out, terrain, opts.min_agl_m, opts.max_agl_m, home_m)
-    bad = [c for c in checks if c.margin_m < -1e-3]
-    if bad:  # a bug, not bad input: the fit and the check disagree
-        raise AssertionError(f"terrain check failed after fitting: {bad[0].line()}")
-    added = sum(len(v) for v in before.values())
-    worst = min((c.margin_m for c in checks), default=math.inf)
-    return out, TerrainReport(
-        tuple(checks),
-        added,
-        worst,
-        time.perf_counter() - began,
-        home_m,
-        tuple(terrain.describe()),
-        tuple(notes),
-        opts,
-    )
+    return before
 
 
 def _check_extent(mission: Mission, track: list[Leg], grounds: list[GroundBounds]) -> None:
@@ -349,8 +376,19 @@ def _clamp(
     targets: dict[int, float],
     opts: TerrainOptions,
     notes: list[str],
-) -> None:
+) -> dict[int | None, tuple[float, float]]:
+    """Move each target into the band at its item (every leg through it); the bands used."""
     band = _item_band(track, grounds, opts)
+    first = track[0] if track else None
+    if (
+        first
+        and first.start is None
+        and first.end is not None
+        and None in band
+        and takeoff_before(mission, first) is None
+    ):  # flown from home at its altitude
+        (a, b), (c, d) = band[first.end], band[None]
+        band[first.end] = (max(a, c), min(b, d))
     for i, z in list(targets.items()):
         at: int | None = i if mission.entries[i].item.has_position else None
         if mission.entries[i].item.command in TAKEOFF_COMMANDS and (
@@ -377,6 +415,7 @@ def _clamp(
                 f"{lo:.1f}–{hi:.1f} m AMSL)"
             )
             targets[i] = new
+    return band
 
 
 def _constant_runs(
@@ -385,8 +424,13 @@ def _constant_runs(
     grounds: list[GroundBounds],
     targets: dict[int, float],
     opts: TerrainOptions,
+    band: dict[int | None, tuple[float, float]],
 ) -> None:
-    """One altitude per run of consecutive plain legs whose bands share one; targets set."""
+    """One altitude per run of consecutive plain legs whose bands share one; targets set.
+
+    An item where the run's altitude leaves its own band (the next leg's ground) keeps the
+    nearest altitude inside it.
+    """
     run: list[int] = []
     lo, hi = -math.inf, math.inf
 
@@ -394,7 +438,8 @@ def _constant_runs(
         if run:
             z = min(max(targets[run[0]], lo), hi)
             for i in run:
-                targets[i] = z
+                a, b = band.get(i, (-math.inf, math.inf))
+                targets[i] = min(max(z, a), b)
 
     for leg, g in zip(track, grounds, strict=True):
         if leg.kind != "leg" or leg.end is None or leg.end not in targets:
