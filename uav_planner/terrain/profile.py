@@ -113,7 +113,7 @@ def feasible(
 
 
 def _why(at_end: bool, z: float, lo: float, hi: float) -> str:
-    if at_end:
+    if at_end and not lo - _TOL_M <= z <= hi + _TOL_M:
         return f"the altitude {z:.1f} m AMSL there leaves the band {lo:.1f}–{hi:.1f} m AMSL"
     return f"the climb and descent limits cannot keep the band {lo:.1f}–{hi:.1f} m AMSL"
 

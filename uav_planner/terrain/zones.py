@@ -205,6 +205,7 @@ def over_or_around(
     clearance_m: float = 0.0,
     margin_m: float = DEFAULT_VERTICAL_MARGIN_M,
     allow_under: bool = False,
+    vehicle_type: int | None = None,
 ) -> Crossing:
     """Whether the leg ``a`` → ``b`` passes over (or under) a zone's volume, or around it.
 
@@ -231,12 +232,16 @@ def over_or_around(
         Vertical margin above the ceiling (below the floor), metres.
     allow_under
         Whether passing under the zone's floor is allowed (``--allow-under``).
+    vehicle_type
+        The mission's MAV_TYPE, for the default climb and descent rates
+        (:meth:`TerrainOptions.rates`).
 
     Returns
     -------
     Crossing
         The choice, each option's time, the over (under) profile's waypoints and the reason.
     """
+    climb_m_s, descent_m_s = options.rates(vehicle_type)
     ground = terrain.bounds(a, b)
     s = ground.t * ground.length_m
     lo, hi = node_band(ground, options.min_agl_m, options.max_agl_m)
@@ -263,8 +268,8 @@ def over_or_around(
         times[name] = sum(
             max(
                 (s[j] - s[i]) / speed_m_s,
-                max(zs[j] - zs[i], 0.0) / max(options.climb_m_s, 1e-9),
-                max(zs[i] - zs[j], 0.0) / max(options.descent_m_s, 1e-9),
+                max(zs[j] - zs[i], 0.0) / max(climb_m_s, 1e-9),
+                max(zs[i] - zs[j], 0.0) / max(descent_m_s, 1e-9),
             )
             for i, j in itertools.pairwise(ks)
         )
