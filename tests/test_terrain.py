@@ -244,7 +244,10 @@ def test_over_when_it_is_shorter_in_time_else_around() -> None:
     assert over.choice == "over" and over.waypoints
     assert all(z >= 350.0 - 1e-6 for _, _, z in over.waypoints)
     assert over.time_s["over"] > direct / 10.0  # the climb of 10 m at 2.5 m/s costs time
-    near = over_or_around(a, b, 340.0, 340.0, band, t, direct * 1.01, opts, speed_m_s=10.0)
+    # A multicopter climbs 10 m at 2.5 m/s and descends at 1.5 m/s: about 9 s more than direct.
+    near = over_or_around(
+        a, b, 340.0, 340.0, band, t, direct + 30.0, opts, speed_m_s=10.0, vehicle_type=2
+    )
     assert near.choice == "around" and "over" in near.reason
     tall = zone_bands(_zone(Layer(None, Reference.AGL, 200.0, Reference.AGL)), t)[0]
     high = over_or_around(a, b, 340.0, 340.0, tall, t, 10 * direct, opts, speed_m_s=10.0)

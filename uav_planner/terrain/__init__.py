@@ -14,8 +14,9 @@ Nothing here imports :mod:`uav_planner.io`, :mod:`uav_planner.mavlink` or the pl
 from __future__ import annotations
 
 from .check import LegCheck, check_mission
-from .heights import Profile, TerrainOptions, TerrainReport, apply_terrain
+from .heights import TerrainReport, apply_terrain
 from .model import GroundBounds, Terrain
+from .options import Profile, TerrainOptions
 
 __all__ = [
     "GroundBounds",

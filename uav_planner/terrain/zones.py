@@ -37,8 +37,8 @@ from ..geometry.sphere import circle_ring
 from ..mission import GeoCircle, LatLon, Ring
 from .dem import post_geo
 from .geoid import GRID_ERROR_M, undulation_m
-from .heights import TerrainOptions
 from .model import Terrain
+from .options import TerrainOptions
 from .profile import Infeasible, altitudes, feasible, fit, node_band
 
 STEEPEST_GRADIENT = 1.0
