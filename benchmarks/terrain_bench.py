@@ -107,6 +107,7 @@ def main() -> None:
     lidar = _lidar(survey)
     for row in _rows("mavsdk_survey (44 items), 2 m DEM", survey, lidar, args.repeats):
         print(row)
+    ft02, srtm = survey, lidar
     if CORPUS.is_file():
         ft02 = read_mission(CORPUS)
         with tempfile.TemporaryDirectory() as tmp:
@@ -116,9 +117,12 @@ def main() -> None:
     if args.png:
         from uav_planner.viz.profile import plot_profile, profile_along
 
-        out, report = apply_terrain(survey, lidar)
-        p = profile_along(out, lidar, report.home_ground_m, 30.0, 120.0)
-        plot_profile(p, args.png, "mavsdk_survey.plan over a synthetic 2 m DEM, band 30–120 m AGL")
+        # FT02 where the corpus is there (its ridge crossings show), else the bundled survey.
+        shown, dem = (survey, lidar) if not CORPUS.is_file() else (ft02, srtm)
+        out, report = apply_terrain(shown, dem)
+        p = profile_along(out, dem, report.home_ground_m, 30.0, 120.0)
+        title = f"{Path(CORPUS if shown is not survey else 'mavsdk_survey.plan').name}: "
+        plot_profile(p, args.png, title + "; ".join(report.lines()[:1]))
         print(f"wrote {args.png}")
 
 

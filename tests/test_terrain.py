@@ -317,3 +317,50 @@ def test_the_profile_figure_and_recording_are_written(tmp_path: object) -> None:
     rec.flush()
     rec.disconnect()
     assert (folder / "profile.rrd").stat().st_size > 0
+
+
+def test_a_return_home_over_the_ridge_gets_its_waypoints_before_the_rtl() -> None:
+    t = terrain(ridge(120, 500.0))
+    rtl = Entry(MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION), label="rtl")
+    a, b = waypoint(post(150, 100), 350.0, label="a"), waypoint(post(100, 100), 350.0, label="b")
+    m = mission(post(140, 100), [a, b, rtl])  # b is west of the ridge, home east of it
+    out, report = apply_terrain(m, t, TerrainOptions(min_agl_m=30.0, max_agl_m=250.0))
+    labels = [e.label for e in out.entries]
+    k = labels.index("b")
+    assert labels[-1] == "rtl" and k < len(labels) - 2  # waypoints between b and the RTL
+    assert all(e.item.command == Command.NAV_WAYPOINT for e in out.entries[k + 1 : -1])
+    assert all(c.margin_m >= 0 for c in report.legs)
+
+
+def test_a_landing_is_flown_to_level_and_a_jump_that_needs_waypoints_is_refused() -> None:
+    t = terrain(ridge(120, 500.0))
+    land = Entry(
+        MissionItem(Command.NAV_LAND, Frame.GLOBAL_RELATIVE_ALT_INT, *_xy(post(60, 100)), 0.0),
+        label="land",
+    )
+    out, report = apply_terrain(mission(HOME, [waypoint(post(50, 100), 350.0), land]), t)
+    assert [e.label for e in out.entries] == ["wp", "land"] and report.added == 0
+    assert report.legs[-1].lowest_agl_m == pytest.approx(50.0)  # at 350 m to the landing
+    jump = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=0.0, param2=2.0), label="jump")
+    m = mission(
+        HOME,
+        [
+            waypoint(post(100, 100), 360.0, label="a"),
+            waypoint(post(140, 100), 360.0, label="b"),
+            jump,
+        ],
+    )
+    with pytest.raises(MissionError, match="jump"):
+        apply_terrain(m, terrain(ridge(120, 500.0)), TerrainOptions(max_agl_m=250.0))
+
+
+def _xy(at: tuple[float, float]) -> tuple[int, int]:
+    item = waypoint(at, 0.0).item
+    return item.x, item.y
+
+
+def test_the_public_api_names_the_terrain() -> None:
+    import uav_planner as up
+
+    assert up.apply_terrain is apply_terrain and up.Terrain is Terrain
+    assert up.profile.plot_profile is plot_profile

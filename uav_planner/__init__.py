@@ -51,6 +51,7 @@ from .planning.result import PlanResult
 from .planning.route_report import LegReport, MissionRoute
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
+from .terrain import Terrain, TerrainOptions, TerrainReport, apply_terrain
 from .track import Leg, legs
 from .vocabulary import Autopilot, Command, Frame, MissionType
 
@@ -100,11 +101,15 @@ __all__ = [
     "SearchResult",
     "SmoothingOptions",
     "Status",
+    "Terrain",
+    "TerrainOptions",
+    "TerrainReport",
     "UavPlannerError",
     "Vehicle",
     "Workspace",
     "__version__",
     "add_no_fly",
+    "apply_terrain",
     "check_legs",
     "connect",
     "fence_items",
@@ -121,7 +126,7 @@ __all__ = [
     "write_routed",
 ]
 
-_LAZY_MODULES = {"record": ".viz.record", "plot": ".viz.plot"}
+_LAZY_MODULES = {"record": ".viz.record", "plot": ".viz.plot", "profile": ".viz.profile"}
 """Submodules reachable as attributes (``up.record.RerunRecorder``) but imported only when first
 used: they pull in rerun and matplotlib, which planning alone does not need."""
 

@@ -110,7 +110,8 @@ def apply_terrain(
     Parameters
     ----------
     mission
-        The mission (its entries; a start-and-goal mission is one leg at its altitude above home).
+        The mission (its entries; a start-and-goal mission, without entries, has no legs and
+        comes back unchanged).
     terrain
         The DEM.
     options

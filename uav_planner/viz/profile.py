@@ -1,6 +1,6 @@
 """The vertical profile of a mission over the DEM: terrain, route, height band and zone bands.
 
-:func:`profile_along` samples the whole track once (:class:`Profile`); :func:`plot_profile`
+:func:`profile_along` samples the whole track once (:class:`VerticalProfile`); :func:`plot_profile`
 draws it as a PNG and :func:`log_profile` logs it into a rerun recording, both from that.
 """
 
@@ -28,7 +28,7 @@ SAMPLES_PER_LEG = 400
 
 
 @dataclass(frozen=True)
-class Profile:
+class VerticalProfile:
     """A mission's track unrolled: distance along it against heights AMSL.
 
     Attributes
@@ -65,7 +65,7 @@ def profile_along(
     min_agl_m: float,
     max_agl_m: float,
     bands: Sequence[ZoneBand] = (),
-) -> Profile:
+) -> VerticalProfile:
     """Sample ``mission``'s track over ``terrain``.
 
     Parameters
@@ -115,7 +115,7 @@ def profile_along(
                     (float(s[k[0]]), float(s[k[-1] + 1]), b.floor_m, b.ceiling_m, b.zone.identifier)
                 )
         s0 += length
-    return Profile(
+    return VerticalProfile(
         np.concatenate(s_all) if s_all else np.zeros(0),
         np.concatenate(g_all) if g_all else np.zeros(0),
         np.concatenate(z_all) if z_all else np.zeros(0),
@@ -128,7 +128,7 @@ def profile_along(
     )
 
 
-def plot_profile(profile: Profile, out: str | Path, title: str = "") -> None:
+def plot_profile(profile: VerticalProfile, out: str | Path, title: str = "") -> None:
     """Write the vertical profile as a PNG (atomically).
 
     Terrain (filled, with its margin shaded), the band ``min_agl``–``max_agl`` above it
@@ -183,7 +183,7 @@ def plot_profile(profile: Profile, out: str | Path, title: str = "") -> None:
     save(fig, out)
 
 
-def log_profile(rec: rr.RecordingStream, profile: Profile, prefix: str = "profile") -> None:
+def log_profile(rec: rr.RecordingStream, profile: VerticalProfile, prefix: str = "profile") -> None:
     """Log the profile into a rerun recording (static), distance × height in metres.
 
     Entities: ``{prefix}/terrain``, ``{prefix}/band/min``, ``{prefix}/band/max``,
