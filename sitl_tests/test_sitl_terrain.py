@@ -86,3 +86,18 @@ def test_a_mission_over_a_hill_flies_in_the_band(make_sim: MakeSim, flavour: Fla
     )
     assert flown.strikes == () and flown.breaches == (), flown
     assert flown.lowest_agl_m >= 30.0 and flown.highest_agl_m <= 120.0
+
+
+def test_terrain_frame_items_upload_and_read_back_on_ardupilot(make_sim: MakeSim) -> None:
+    """ArduPilot keeps MAV_FRAME_GLOBAL_TERRAIN_ALT items; the upload's read-back accepts them."""
+    terrain = _hill()
+    user = _mission(Flavour.ARDUPILOT)
+    out, _ = apply_terrain(user, terrain, TerrainOptions(terrain_frame=True))
+    assert {e.item.frame for e in out.entries if e.item.has_position} == {
+        Frame.GLOBAL_TERRAIN_ALT_INT
+    }
+    home_m = terrain.height_at(*user.home)
+    sim = make_sim(flavour=Flavour.ARDUPILOT, home=(*user.home, home_m), time_scale=1000.0)
+    with connect(sim.client_url, timeout=5, target_system=1) as vehicle:
+        sent = upload_mission(vehicle, out, timeout_s=30.0)  # verify=True: read back, compared
+    assert sent.counts["mission"] == len(out.entries) + 1

@@ -170,3 +170,18 @@ def test_ellipsoid_heights_are_converted_to_egm96(tmp_path: Path) -> None:
     assert t.height_at(lat, lon) == pytest.approx(500.0, abs=0.01)
     assert t.grids[0].margin_m == pytest.approx(t.grids[0].accuracy_m + GRID_ERROR_M)
     assert "converted to EGM96" in t.describe()[0]
+
+
+def test_planning_and_hgt_tiles_need_no_rasterio(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    tile = _hgt(tmp_path, "N47E008.hgt", 1201, np.full((1201, 1201), 420))
+    code = (
+        "import sys, uav_planner as up\n"
+        f"t = up.Terrain.from_files([{str(tile)!r}])\n"
+        "assert t.height_at(47.5, 8.5) == 420\n"
+        "assert 'rasterio' not in sys.modules, 'rasterio imported'\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
