@@ -364,3 +364,18 @@ def test_the_public_api_names_the_terrain() -> None:
 
     assert up.apply_terrain is apply_terrain and up.Terrain is Terrain
     assert up.profile.plot_profile is plot_profile
+
+
+def test_a_terrain_frame_leg_steeper_than_a_fixed_wing_climbs_is_said() -> None:
+    t = terrain(cliff(120, 300.0, 400.0))
+    m = mission(
+        HOME,
+        [
+            waypoint(post(60, 100), 60.0, Frame.GLOBAL_TERRAIN_ALT_INT, "a"),
+            waypoint(post(180, 100), 60.0, Frame.GLOBAL_TERRAIN_ALT_INT, "b"),
+        ],
+    )
+    _, report = apply_terrain(m, t, TerrainOptions(gradient_limited=True))
+    assert report.added == 0 and any("lags behind the ground" in n for n in report.notes)
+    _, copter = apply_terrain(m, t, TerrainOptions(gradient_limited=False))
+    assert not any("lags" in n for n in copter.notes)

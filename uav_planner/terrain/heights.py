@@ -147,7 +147,7 @@ def apply_terrain(
     for i, z in targets.items():
         entries[i] = _framed(entries[i], z, terrain, home_m, px4, opts.terrain_frame, notes)
     framed = replace(mission, entries=tuple(entries))
-    before = _added(framed, mission, track, grounds, terrain, home_m, opts)
+    before = _added(framed, mission, track, grounds, terrain, home_m, opts, notes)
     out = replace(framed, entries=insert_entries(framed.entries, before))
     checks = check_mission(out, terrain, opts.min_agl_m, opts.max_agl_m, home_m)
     bad = [c for c in checks if c.margin_m < -1e-3]
@@ -175,16 +175,28 @@ def _added(
     terrain: Terrain,
     home_m: float,
     opts: TerrainOptions,
+    notes: list[str],
 ) -> dict[int, list[Entry]]:
-    """The waypoints each leg needs, keyed by the entry they go before (:func:`insert_entries`)."""
+    """The waypoints each leg needs, keyed by the entry they go before (:func:`insert_entries`).
+
+    A leg in the terrain frame needs none; where the ground along it is steeper than the
+    vehicle's gradients, it cannot follow the ground exactly: a note says so.
+    """
     climb, descent = opts.gradients(mission)
     px4 = mission.info.firmware_type == Autopilot.PX4
     entries = framed.entries
     before: dict[int, list[Entry]] = {}
     for n, (leg, ground) in enumerate(zip(track, grounds, strict=True)):
         z0, z1, follows = leg_ends(framed, leg, terrain, home_m)
-        if follows:
-            continue  # ArduPilot follows the ground itself; the check weighs the ends' AGL
+        if follows:  # ArduPilot follows the ground itself; the check weighs the ends' AGL
+            steep = _steepest(terrain, leg, ground)
+            if steep[0] > climb or steep[1] > descent:
+                notes.append(
+                    f"{leg_name(mission, n, leg)}: the ground rises {steep[0]:.2f} and falls "
+                    f"{steep[1]:.2f} m/m, the vehicle climbs {climb:.2f} and sinks {descent:.2f}: "
+                    "in the terrain frame it lags behind the ground there"
+                )
+            continue
         s = ground.t * ground.length_m
         lo, hi = node_band(ground, opts.min_agl_m, opts.max_agl_m)
         f = feasible(s, lo, hi, z0, z1, climb, descent)
@@ -227,6 +239,18 @@ def _added(
             )
             before.setdefault(at, []).append(Entry(item))
     return before
+
+
+def _steepest(terrain: Terrain, leg: Leg, ground: GroundBounds) -> tuple[float, float]:
+    """The steepest rise and fall of the DEM's surface along a leg, metres per metre."""
+    t = ground.t
+    h = terrain.heights_at(
+        leg.a[0] + t * (leg.b[0] - leg.a[0]), leg.a[1] + t * (leg.b[1] - leg.a[1])
+    )
+    if len(t) < 2 or ground.length_m <= 0:
+        return 0.0, 0.0
+    slope = np.diff(h) / (np.diff(t) * ground.length_m)
+    return max(float(slope.max()), 0.0), max(float(-slope.min()), 0.0)
 
 
 def _check_extent(mission: Mission, track: list[Leg], grounds: list[GroundBounds]) -> None:
