@@ -185,3 +185,13 @@ def test_planning_and_hgt_tiles_need_no_rasterio(tmp_path: Path) -> None:
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
+
+
+def test_a_compound_crs_names_its_egm96_heights(tmp_path: Path) -> None:
+    data = np.full((10, 10), 250.0)
+    path = _tif(tmp_path / "dem.tif", data, "EPSG:4326+5773", _origin(8.0, 47.01, 0.001, 0.001))
+    t = Terrain.from_files([path], lateral_m=0.0)
+    g = t.grids[0]
+    assert g.crs is None and g.datum == "EGM96" and g.datum_stated
+    assert t.height_at(47.005, 8.005) == pytest.approx(250.0)
+    assert "(assumed)" not in t.describe()[0].split("accuracy")[0]

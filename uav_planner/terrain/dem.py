@@ -68,6 +68,8 @@ class Grid:
         What the file's heights were above: ``"EGM96"`` or ``"WGS84 ellipsoid"`` (converted).
     datum_stated
         Whether the file named its vertical datum (else EGM96 was assumed).
+    unit_m
+        Metres per unit of a projected CRS (a US survey foot is 0.3048006 m).
     """
 
     heights: NDArray[np.float64]
@@ -78,6 +80,7 @@ class Grid:
     accuracy_stated: bool = True
     datum: str = "EGM96"
     datum_stated: bool = True
+    unit_m: float = 1.0
 
     @property
     def margin_m(self) -> float:
@@ -110,7 +113,7 @@ class Grid:
         if self.crs is None:
             east = 111_320.0 * math.cos(math.radians(lat))
             return math.hypot(a * east, d * 111_320.0), math.hypot(b * east, e * 111_320.0)
-        return math.hypot(a, d), math.hypot(b, e)
+        return math.hypot(a, d) * self.unit_m, math.hypot(b, e) * self.unit_m
 
     def bilinear(self, col: NDArray[np.float64], row: NDArray[np.float64]) -> NDArray[np.float64]:
         """The surface at fractional post indices, metres AMSL; NaN outside or over a void."""
@@ -229,7 +232,10 @@ def read_geotiff(path: str | Path, accuracy_m: float | None = None) -> Grid:
     transform: Affine6 = (t.a, t.b, t.c + (t.a + t.b) / 2, t.d, t.e, t.f + (t.d + t.e) / 2)
     wkt = crs.to_wkt()
     epsg = crs.to_epsg()
-    geographic_2d = epsg in (4326, 4979)
+    # Any geographic CRS is read as WGS84 lat/lon: ETRS89's and NAD83's datums lie within 2 m
+    # of WGS84's, inside the lateral margin (and a compound CRS names its vertical part apart).
+    geographic = bool(crs.is_geographic)
+    unit_m = 1.0 if geographic else float(crs.linear_units_factor[1])
     lower = wkt.lower()
     at = max(lower.find("vertcrs"), lower.find("vert_cs"))
     vertical = lower[at:] if at >= 0 else ""
@@ -240,12 +246,13 @@ def read_geotiff(path: str | Path, accuracy_m: float | None = None) -> Grid:
     grid = Grid(
         heights,
         transform,
-        None if geographic_2d else wkt,
+        None if geographic else wkt,
         str(path),
         acc,
         accuracy_m is not None or stated is not None,
         "WGS84 ellipsoid" if ellipsoid else "EGM96",
         named,
+        unit_m,
     )
     if ellipsoid:
         rows, cols = np.indices(heights.shape, dtype=np.float64)
@@ -321,5 +328,6 @@ def _join(group: list[Grid]) -> list[Grid]:
             all(g.accuracy_stated for g in group),
             first.datum,
             all(g.datum_stated for g in group),
+            first.unit_m,
         )
     ]
