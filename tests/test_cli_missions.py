@@ -102,3 +102,58 @@ def test_a_waypoint_inside_a_zone_is_one_line_exit_2(
     assert main(["plan", str(CMAC), "--no-fly", str(fence)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "item 3 (line 5)" in err[0] and "inside no-fly zone 0" in err[0]
+
+
+def _hill_tile(folder: Path, mission_file: Path) -> Path:
+    """A 3″ SRTM tile under ``mission_file``: its home's height and a 40 m hill mid-mission."""
+    m = read_mission(mission_file)
+    lat0, lon0 = (int(np.floor(v)) for v in m.home)
+    n = 1201
+    rows, cols = np.indices((n, n), dtype=np.float64)
+    lat, lon = lat0 + 1 - rows / (n - 1), lon0 + cols / (n - 1)
+    pts = np.array([(e.item.lat, e.item.lon) for e in m.entries if e.item.has_position])
+    mid = (pts.min(0) + pts.max(0)) / 2
+    d = np.hypot(
+        (lat - mid[0]) * 111_320.0, (lon - mid[1]) * 111_320.0 * np.cos(np.radians(mid[0]))
+    )
+    h = m.home_amsl_m + 40.0 * np.exp(-((d / 250.0) ** 2))
+    name = f"{'N' if lat0 >= 0 else 'S'}{abs(lat0):02d}{'E' if lon0 >= 0 else 'W'}{abs(lon0):03d}"
+    path = folder / f"{name}.hgt"
+    np.round(h).astype(">i2").tofile(path)
+    return path
+
+
+def test_terrain_keeps_every_leg_in_the_band(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_planner.terrain import Terrain
+    from uav_planner.terrain.check import check_mission
+
+    survey = Path(__file__).resolve().parents[1] / "missions" / "examples" / "mavsdk_survey.plan"
+    tile = _hill_tile(tmp_path, survey)
+    out, profile = tmp_path / "out.plan", tmp_path / "profile.png"
+    argv = ["plan", str(survey), "--terrain", str(tile), "--min-agl", "30", "--max-agl", "120",
+            "--out", str(out), "--profile", str(profile), "--json"]  # fmt: skip
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["terrain"]["legs_checked"] > 0 and report["outputs"][-1] == str(profile)
+    assert profile.read_bytes()[:4] == b"\x89PNG"
+    after = read_mission(out)
+    before = read_mission(survey)
+    assert len(after.entries) >= len(before.entries)  # heights set, waypoints only added
+    kept = [e.item.command for e in after.entries if e.label]
+    assert kept == [e.item.command for e in before.entries]
+    home = report["terrain"]["home_ground_m"]
+    checks = check_mission(after, Terrain.from_files([tile]), 30.0, 120.0, home)
+    assert checks and min(c.margin_m for c in checks) >= 0
+
+
+def test_terrain_with_a_start_and_goal_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    tile = tmp_path / "N47E008.hgt"
+    np.zeros((1201, 1201), dtype=">i2").tofile(tile)
+    default = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
+    assert main(["plan", str(default), "--terrain", str(tile)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "whole mission" in err[0]

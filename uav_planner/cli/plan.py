@@ -7,6 +7,7 @@ import contextlib
 import json
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -20,6 +21,7 @@ from ..mission import DEFAULT_FLAVOUR, FinalAction, Flavour
 from ..options import (
     FRACTION,
     ITERATIONS,
+    NON_NEGATIVE,
     PLANNING,
     POSITIVE,
     SEED,
@@ -55,6 +57,8 @@ if TYPE_CHECKING:
     from ..mission import Mission
     from ..planning.planners import Planner
     from ..planning.result import PlanResult
+    from ..planning.route_report import MissionRoute
+    from ..terrain import TerrainReport
 
 
 def _validate_one(
@@ -244,8 +248,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     check_outputs(
         {"the mission file": args.mission, "--weights": args.weights}
         | {f"--zones {z}": z for z in args.zones or ()}
-        | {f"--no-fly {z}": z for z in args.no_fly or ()},
-        {"--out": args.out, "--record": args.record, "--plot": args.plot},
+        | {f"--no-fly {z}": z for z in args.no_fly or ()}
+        | {f"--terrain {z}": z for z in args.terrain or ()},
+        {
+            "--out": args.out,
+            "--record": args.record,
+            "--plot": args.plot,
+            "--profile": args.profile,
+        },
     )
     mission = read_mission(
         args.mission, goal=args.goal, clearance_m=args.clearance, altitude_m=args.altitude
@@ -271,6 +281,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     planner = Planner(args.planner, options, seed=args.seed, weights=weights)
     if mission.entries:
         return _plan_whole(args, planner, mission)
+    if args.terrain or args.profile:
+        from ..errors import OptionsError
+
+        raise OptionsError(
+            "--terrain and --profile set the heights of a whole mission's items: give a .plan "
+            "or .waypoints file with its items (not --goal, a local map or a GeoJSON start and "
+            "goal)"
+        )
     ws = check_start_goal(Path(args.mission), mission, goal_given=args.goal is not None)
     result, report = _plan_drawn(args, planner, mission, ws)
     summary = result.to_dict()
@@ -336,6 +354,9 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         report = assess(zones, mission, flight_of(args, mission))
         mission = report.mission()
     route = route_mission(mission, planner)
+    heights = _terrain(args, route) if args.terrain else None
+    if heights is not None:
+        route = replace(route, mission=heights[0])
     flavour = Flavour(args.flavour) if args.flavour else None
     written = []
     if args.plot:
@@ -352,8 +373,9 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         written.append(out)
     summary = route.to_dict()
     summary["warnings"] += notes
+    summary["terrain"] = None if heights is None else heights[1].to_dict()
     add_report(summary, report)
-    summary["outputs"] = [str(p) for p in (*written, args.record, args.plot) if p]
+    summary["outputs"] = [str(p) for p in (*written, args.record, args.plot, args.profile) if p]
     from ..mavlink.upload import upload_mission
 
     summary["upload"], uploaded = _upload(args, upload_mission, route.mission)
@@ -362,14 +384,37 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         return 0
     if report is not None:
         print("\n".join(report.lines()))
+    terrain_lines = [] if heights is None else heights[1].lines()
     print(
-        "\n".join([*notes, *route.lines()])
+        "\n".join([*notes, *route.lines(), *terrain_lines])
         + "".join(f"; wrote {file_name(p)}" for p in written)
         + (f"; recorded {args.record}" if args.record else "")
         + (f"; plotted {args.plot}" if args.plot else "")
+        + (f"; profile {args.profile}" if args.profile else "")
         + uploaded
     )
     return 0
+
+
+def _terrain(args: argparse.Namespace, route: MissionRoute) -> tuple[Mission, TerrainReport]:
+    """``route``'s mission with safe heights over ``--terrain`` (and ``--profile`` drawn)."""
+    from ..terrain import Terrain, TerrainOptions, apply_terrain
+    from ..terrain.options import Profile
+
+    terrain = Terrain.from_files(args.terrain)
+    options = TerrainOptions(
+        min_agl_m=args.min_agl,
+        max_agl_m=args.max_agl,
+        profile=Profile(args.terrain_profile),
+        terrain_frame=args.terrain_frame,
+    )
+    mission, report = apply_terrain(route.mission, terrain, options)
+    if args.profile:
+        from ..viz.profile import plot_profile, profile_along
+
+        profile = profile_along(mission, terrain, report.home_ground_m, args.min_agl, args.max_agl)
+        plot_profile(profile, args.profile, title=mission.name)
+    return mission, report
 
 
 def _upload(
@@ -486,5 +531,52 @@ def add_plan(sub: Commands) -> None:
     )
     p.add_argument("--plot", type=file_type(".png"), help="write a PNG figure (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_terrain_options(p)
     add_zone_options(p)
     add_link_options(p, "--upload", own_output=False)
+
+
+def _add_terrain_options(p: argparse.ArgumentParser) -> None:
+    """``--terrain`` and the height band of a whole mission over the ground."""
+    from ..terrain.options import DEFAULT_MAX_AGL_M, DEFAULT_MIN_AGL_M, Profile
+
+    p.add_argument(
+        "--terrain",
+        nargs="+",
+        metavar="DEM",
+        help="elevation data: GeoTIFF DEMs (any CRS; the terrain extra) or SRTM .hgt tiles; "
+        "every leg then keeps --min-agl to --max-agl above the ground (default: none, flat "
+        "ground at home)",
+    )
+    p.add_argument(
+        "--min-agl",
+        type=NON_NEGATIVE,
+        default=DEFAULT_MIN_AGL_M,
+        help="lowest height above the ground along every leg, m (with --terrain)",
+    )
+    p.add_argument(
+        "--max-agl",
+        type=POSITIVE,
+        default=DEFAULT_MAX_AGL_M,
+        help="highest height above the ground along every leg, m (with --terrain; the EU "
+        "open category's 120 m)",
+    )
+    p.add_argument(
+        "--terrain-profile",
+        choices=[v.value for v in Profile],
+        default=Profile.FOLLOW.value,
+        help="follow the ground, or hold constant AMSL heights where the band allows (with "
+        "--terrain)",
+    )
+    p.add_argument(
+        "--terrain-frame",
+        action="store_true",
+        help="ArduPilot: write every item in the terrain frame (with --terrain; default: "
+        "keep each item's frame; PX4 always gets AMSL heights)",
+    )
+    p.add_argument(
+        "--profile",
+        type=file_type(".png"),
+        help="write the vertical profile (ground, route, AGL band) as a PNG (with --terrain; "
+        "default: none)",
+    )
