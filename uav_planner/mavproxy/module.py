@@ -27,7 +27,17 @@ from ..io.checks import MAX_PATH_CHARS, printable
 from ..mavlink.readback import verify_readback
 from ..mavlink.upload import held_after_failure
 from ..mavlink.wire import item_from_msg, mission_result, result_name
-from ..mission import FinalAction, Flavour, GeoCircle, GeoZone, LatLon, Mission, MissionItem, deg_e7
+from ..mission import (
+    DEFAULT_FLAVOUR,
+    FinalAction,
+    Flavour,
+    GeoCircle,
+    GeoZone,
+    LatLon,
+    Mission,
+    MissionItem,
+    deg_e7,
+)
 from ..options import POSITIVE, latlon
 from ..planning.replan import NoRoute, Replan
 from ..vocabulary import Command, Frame, MissionType
@@ -102,7 +112,7 @@ class UavPlanModule(mp_module.MPModule):
         self._home: tuple[float, float, float] | None = None
         self._landed_fix = False
         """Whether :attr:`_home` comes from a position on the ground (not HOME_POSITION)."""
-        self._flavour = Flavour.PX4
+        self._flavour = DEFAULT_FLAVOUR  # until the vehicle's heartbeat says
         self._fence_seen: tuple[object, ...] | None = None
         self._fence_fetch_at: float | None = None
         self._fence_items: list[MissionItem] = []
