@@ -1,0 +1,448 @@
+"""Coverage paths around no-fly zones: a boustrophedon sweep of the free part of a survey area.
+
+The free survey area is the area within the workspace's planning free space (the fence shrunk by
+the clearance, minus every zone grown by it). It is swept by parallel transects, as
+QGroundControl's survey sweeps its polygon (``SurveyComplexItem.cc``): lines at the survey angle
+from north (clockwise, degrees), ``spacing`` apart, laid from the centre of the area's bounding
+box exactly as QGC lays them, so that an area without zones gets QGC's own transects.
+
+Each line is clipped to the free area, which cuts it at every zone. The pieces are grouped into
+cells by a boustrophedon decomposition at transect resolution (Choset, "Coverage path planning:
+the boustrophedon cellular decomposition", 2000): consecutive lines stay in one cell while each
+piece overlaps exactly one piece of the next line and no other piece overlaps it; where a zone
+splits a line or two pieces merge, cells end and new ones begin. A cell is flown as a lawnmower
+(every other transect reversed), from any of its four corners.
+
+The cells are ordered greedily from the start, each next cell and corner chosen by the length of
+the exact shortest route to it (:func:`~.shortest.shortest_path` on the workspace), and every leg
+that the free space does not hold (a turn around a concave corner, a transit between cells) is
+replaced by that shortest route. Turnarounds extend each transect by the turnaround distance as
+QGC's do, shortened where the free space ends sooner, so that none enters a zone's clearance.
+
+The sweep angle, when none is given, is chosen by measurement: the candidate angles (every 10°,
+and the directions of the area's longest edges) are ranked by an estimate of their path length,
+and the best few are planned whole; the shortest route wins.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from ..errors import MissionError
+from ..geometry.workspace import Query, Workspace
+from .shortest import shortest_path
+
+INSET_M = 0.05
+"""Transect ends are moved this far inside the free area, metres, so that every point the route
+stops at is strictly inside the planners' free space (a shortest route can start there)."""
+
+MIN_TRANSECT_M = 0.5
+"""Pieces of a line shorter than this, metres, are not flown (a line grazing a zone's corner)."""
+
+CANDIDATE_STEP_DEG = 10.0
+"""Spacing of the candidate sweep angles tried when none is given, degrees."""
+
+PLANNED_CANDIDATES = 3
+"""How many of the best-estimated angles are planned whole before one is chosen."""
+
+NEAREST_ENTRIES = 8
+"""How many of the nearest cell corners (by straight distance) the greedy order weighs by route."""
+
+
+class Kind(IntEnum):
+    """What a point of a coverage path is (QGC's ``CoordType``)."""
+
+    TURNAROUND = 0
+    ENTRY = 1
+    EXIT = 2
+    HOVER = 3
+    TRANSIT = 4
+
+
+@dataclass(frozen=True)
+class CoveragePath:
+    """A planned sweep in local metres.
+
+    Attributes
+    ----------
+    points
+        ``(N, 2)`` the points flown in order, metres.
+    kinds
+        ``(N,)`` the :class:`Kind` of each point.
+    cells
+        ``(N,)`` the cell each point belongs to (a transit point: the cell it leads to).
+    transects
+        ``(T, 2, 2)`` each transect's entry and exit in the order flown, metres.
+    angle_deg
+        The sweep angle, degrees clockwise from north (0: north–south transects).
+    cell_count
+        Number of cells of the decomposition.
+    """
+
+    points: NDArray[np.float64]
+    kinds: NDArray[np.int8]
+    cells: NDArray[np.int64]
+    transects: NDArray[np.float64]
+    angle_deg: float
+    cell_count: int
+
+    @property
+    def length_m(self) -> float:
+        """Length of the path, metres."""
+        return float(np.hypot(*np.diff(self.points, axis=0).T).sum()) if len(self.points) else 0.0
+
+
+@dataclass(frozen=True)
+class _Lines:
+    """The family of sweep lines at one angle: ``centre + offset·normal + t·direction``."""
+
+    centre: NDArray[np.float64]
+    direction: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    offsets: NDArray[np.float64]
+    angle_deg: float
+
+
+Cell = list[tuple[int, float, float]]
+"""A cell: its pieces ``(line index, t0, t1)`` in line order, ``t0 < t1`` along the direction."""
+
+
+def sweep_lines(area: Polygon, angle_deg: float, spacing_m: float) -> _Lines:
+    """The lines QGroundControl lays over ``area`` (metres) at ``angle_deg``, ``spacing_m`` apart.
+
+    As ``SurveyComplexItem::_rebuildTransectsPhase1``: the angle is clamped to [−90, 90], lines
+    start ``(max(width, height) + 2000) / 2`` metres before the centre of the bounding box and
+    step by the spacing; only those that cross the area are kept.
+    """
+    a = float(angle_deg)
+    a = a - 180.0 if a > 90.0 else a + 180.0 if a < -90.0 else a
+    xmin, ymin, xmax, ymax = area.bounds
+    centre = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
+    half = (max(xmax - xmin, ymax - ymin) + 2000.0) / 2
+    r = math.radians(a)
+    direction = np.array([math.sin(r), math.cos(r)])
+    normal = np.array([math.cos(r), -math.sin(r)])
+    steps = np.arange(math.ceil(2 * half / spacing_m) + 1)
+    offsets = -half + steps * spacing_m
+    offsets = offsets[offsets < half]
+    u = (np.asarray(area.exterior.coords) - centre) @ normal
+    keep = (offsets > u.min()) & (offsets < u.max())
+    if not keep.any():  # narrower than one spacing: QGC's single line through the centre
+        offsets, keep = np.zeros(1), np.ones(1, dtype=bool)
+    return _Lines(centre, direction, normal, offsets[keep], a)
+
+
+def clip_lines(free: BaseGeometry, lines: _Lines) -> list[list[tuple[float, float]]]:
+    """Each line's pieces inside ``free`` as ``(t0, t1)`` along its direction, sorted, metres.
+
+    Exact and vectorised: every boundary edge of ``free`` (all rings of all its polygons) is
+    crossed with every line, and the crossings along a line alternate in and out (the even–odd
+    rule; an edge counts for the lines in ``[u_a, u_b)`` of its ends, so a vertex on a line is
+    counted once).
+    """
+    rings = shapely.get_rings(shapely.get_parts(free))
+    coords, which = shapely.get_coordinates(rings, return_index=True)
+    same = which[1:] == which[:-1]
+    a, b = coords[:-1][same], coords[1:][same]
+    ua = (a - lines.centre) @ lines.normal
+    ub = (b - lines.centre) @ lines.normal
+    ta = (a - lines.centre) @ lines.direction
+    tb = (b - lines.centre) @ lines.direction
+    u = lines.offsets[:, None]
+    cross = (np.minimum(ua, ub) <= u) & (u < np.maximum(ua, ub))
+    k, e = np.nonzero(cross)
+    t = ta[e] + (tb[e] - ta[e]) * (lines.offsets[k] - ua[e]) / (ub[e] - ua[e])
+    order = np.lexsort((t, k))
+    k, t = k[order], t[order]
+    out: list[list[tuple[float, float]]] = [[] for _ in range(len(lines.offsets))]
+    starts = np.searchsorted(k, np.arange(len(lines.offsets) + 1))
+    for line in range(len(lines.offsets)):
+        ts = t[starts[line] : starts[line + 1]]
+        for t0, t1 in zip(ts[0::2], ts[1::2], strict=False):
+            if t1 - t0 >= MIN_TRANSECT_M + 2 * INSET_M:
+                out[line].append((float(t0) + INSET_M, float(t1) - INSET_M))
+    return out
+
+
+def decompose(pieces: list[list[tuple[float, float]]]) -> list[Cell]:
+    """Boustrophedon cells of the clipped lines (see the module's description)."""
+    cells: list[Cell] = []
+    prev_cell: list[int] = []
+    for k, segs in enumerate(pieces):
+        prev = pieces[k - 1] if k else []
+        touch = [[i for i, p in enumerate(prev) if min(p[1], s[1]) > max(p[0], s[0])] for s in segs]
+        back = [sum(i in t for t in touch) for i in range(len(prev))]
+        mine: list[int] = []
+        for j, s in enumerate(segs):
+            if len(touch[j]) == 1 and back[touch[j][0]] == 1:
+                c = prev_cell[touch[j][0]]
+            else:
+                c = len(cells)
+                cells.append([])
+            cells[c].append((k, s[0], s[1]))
+            mine.append(c)
+        prev_cell = mine
+    return cells
+
+
+def _cell_transects(
+    cell: Cell, lines: _Lines, corner: int, alternate: bool
+) -> NDArray[np.float64]:
+    """``(m, 2, 2)`` the entry and exit of each transect of ``cell`` flown from ``corner``.
+
+    Corner bit 0 reverses the order of the lines, bit 1 the direction of the first transect.
+    """
+    order = list(range(len(cell)))
+    if alternate:  # QGC's flyAlternateTransects: every other line out, the rest back
+        order = order[0::2] + order[1::2][::-1]
+    if corner & 1:
+        order = order[::-1]
+    out = np.empty((len(cell), 2, 2))
+    forward = not corner & 2
+    for n, i in enumerate(order):
+        k, t0, t1 = cell[i]
+        base = lines.centre + lines.offsets[k] * lines.normal
+        a, b = (t0, t1) if forward else (t1, t0)
+        out[n, 0] = base + a * lines.direction
+        out[n, 1] = base + b * lines.direction
+        forward = not forward
+    return out
+
+
+def _free_run(ws: Workspace, starts: NDArray[np.float64], dirs: NDArray[np.float64], want: float):
+    """How far each ray ``start + s·dir`` stays free, up to ``want`` metres (``(n,)``)."""
+    if want <= 0 or not len(starts):
+        return np.zeros(len(starts))
+    tips = starts + want * dirs
+    run = np.full(len(starts), want)
+    bad = np.flatnonzero(~ws.segments_free(starts, tips) | ~ws.points_free(tips))
+    if len(bad):
+        rays = shapely.linestrings(np.stack([starts[bad], tips[bad]], axis=1))
+        cut = shapely.intersection(rays, ws.planning_free)
+        for i, geom in zip(bad, cut, strict=True):
+            first = [
+                g
+                for g in shapely.get_parts(geom)
+                if g.geom_type == "LineString" and g.distance(shapely.points(starts[i])) < 1e-6
+            ]
+            run[i] = max(first[0].length - INSET_M, 0.0) if first else 0.0
+    return run
+
+
+class _Router:
+    """Exact shortest routes in the workspace, with straight legs checked first."""
+
+    def __init__(self, ws: Workspace) -> None:
+        self.ws = ws
+
+    def length(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        if self.ws.segments_free(a[None], b[None])[0]:
+            return float(np.hypot(*(b - a)))
+        return shortest_path(self.ws, Query(a, b))[0]
+
+    def via(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The corners of the shortest route ``a → b`` between them (``(k, 2)``)."""
+        length, path = shortest_path(self.ws, Query(a, b))
+        if not math.isfinite(length):
+            raise MissionError(
+                "survey",
+                f"no route in the free space reaches the survey point {self.ws.describe(b)}",
+                "move the zones apart or lower the clearance",
+            )
+        return path[1:-1]
+
+
+def plan_sweep(
+    ws: Workspace,
+    free: BaseGeometry,
+    area: Polygon,
+    spacing_m: float,
+    angle_deg: float,
+    *,
+    turnaround_m: float,
+    alternate: bool = False,
+    start: NDArray[np.float64] | None = None,
+    hover_every_m: float = 0.0,
+) -> CoveragePath:
+    """The coverage path of ``free`` (inside ``area``) at one angle, local metres.
+
+    Parameters
+    ----------
+    ws
+        The workspace: its planning free space holds every leg and turnaround.
+    free
+        The free survey area (``area`` within the planning free space), metres.
+    area
+        The survey polygon whose bounding box anchors the lines (as QGC's), metres.
+    spacing_m, angle_deg
+        Transect spacing (metres) and angle (degrees clockwise from north).
+    turnaround_m
+        QGC's ``TurnAroundDistance``: each transect is extended this far at both ends, less
+        where the free space ends sooner, metres.
+    alternate
+        QGC's ``flyAlternateTransects``.
+    start
+        Where the vehicle comes from (the first cell and corner are the nearest by route);
+        ``None``: the first line's first end, as QGC's entry location 0.
+    hover_every_m
+        For hover and capture: a hover point every this many metres along each transect
+        (0: none).
+
+    Raises
+    ------
+    MissionError
+        The free area holds no transect, or a cell cannot be reached.
+    """
+    lines = sweep_lines(area, angle_deg, spacing_m)
+    cells = decompose(clip_lines(free, lines))
+    if not cells:
+        raise MissionError("survey", "no transect fits in the free part of the survey area")
+    router = _Router(ws)
+    ways = [[_cell_transects(c, lines, k, alternate) for k in range(4)] for c in cells]
+    order: list[tuple[int, int]] = []
+    todo = set(range(len(cells)))
+    here = start
+    entries = np.asarray([[w[0, 0] for w in cell] for cell in ways])  # (cells, 4, 2)
+    while todo:
+        if here is None:
+            best = (0, 0)
+        else:
+            left = np.fromiter(todo, dtype=np.int64)
+            gap = np.hypot(*(entries[left] - here).transpose(2, 0, 1))
+            near = np.argsort(gap, axis=None)[:NEAREST_ENTRIES]
+            # A route is never shorter than the straight line: stop at the first entry whose
+            # straight distance exceeds the best route found.
+            best, cost = (0, 0), math.inf
+            for i in near:
+                if gap.flat[i] >= cost:
+                    break
+                c, k = int(left[i // 4]), int(i % 4)
+                length = router.length(here, ways[c][k][0, 0])
+                if length < cost:
+                    best, cost = (c, k), length
+        order.append(best)
+        todo.discard(best[0])
+        here = ways[best[0]][best[1]][-1, 1]
+    return _assemble(ws, router, ways, order, lines, turnaround_m, hover_every_m, len(cells))
+
+
+def _assemble(  # noqa: PLR0913
+    ws: Workspace,
+    router: _Router,
+    ways: list[list[NDArray[np.float64]]],
+    order: list[tuple[int, int]],
+    lines: _Lines,
+    turnaround_m: float,
+    hover_every_m: float,
+    cell_count: int,
+) -> CoveragePath:
+    """Turnarounds, hover points and routed legs around the ordered transects."""
+    transects = np.concatenate([ways[c][k] for c, k in order])
+    owner = np.concatenate([np.full(len(ways[c][k]), c) for c, k in order])
+    d = transects[:, 1] - transects[:, 0]
+    unit = d / np.maximum(np.hypot(*d.T), 1e-12)[:, None]
+    before = _free_run(ws, transects[:, 0], -unit, turnaround_m)
+    after = _free_run(ws, transects[:, 1], unit, turnaround_m)
+    pts: list[NDArray[np.float64]] = []
+    kinds: list[int] = []
+    cell_of: list[int] = []
+    for i, (seg, u) in enumerate(zip(transects, unit, strict=True)):
+        row: list[tuple[NDArray[np.float64], Kind]] = []
+        if before[i] > MIN_TRANSECT_M:
+            row.append((seg[0] - before[i] * u, Kind.TURNAROUND))
+        row.append((seg[0], Kind.ENTRY))
+        if hover_every_m > 0:
+            length = float(np.hypot(*(seg[1] - seg[0])))
+            row += [(seg[0] + s * u, Kind.HOVER) for s in np.arange(hover_every_m, length, hover_every_m)]
+        row.append((seg[1], Kind.EXIT))
+        if after[i] > MIN_TRANSECT_M:
+            row.append((seg[1] + after[i] * u, Kind.TURNAROUND))
+        for p, kind in row:
+            pts.append(p)
+            kinds.append(int(kind))
+            cell_of.append(int(owner[i]))
+    points = np.asarray(pts)
+    # Legs the free space does not hold become shortest routes (turns, transits between cells).
+    ok = ws.segments_free(points[:-1], points[1:])
+    if not ok.all():
+        out_p: list[NDArray[np.float64]] = [points[:1]]
+        out_k, out_c = [kinds[0]], [cell_of[0]]
+        for i in range(1, len(points)):
+            if not ok[i - 1]:
+                via = router.via(points[i - 1], points[i])
+                out_p.append(via)
+                out_k += [int(Kind.TRANSIT)] * len(via)
+                out_c += [cell_of[i]] * len(via)
+            out_p.append(points[i : i + 1])
+            out_k.append(kinds[i])
+            out_c.append(cell_of[i])
+        points, kinds, cell_of = np.concatenate(out_p), out_k, out_c
+    return CoveragePath(
+        points,
+        np.asarray(kinds, dtype=np.int8),
+        np.asarray(cell_of, dtype=np.int64),
+        transects,
+        lines.angle_deg,
+        cell_count,
+    )
+
+
+def candidate_angles(area: Polygon) -> list[float]:
+    """The sweep angles tried when none is given: every 10° and the longest edges' directions."""
+    xy = np.asarray(area.exterior.coords)
+    edge = np.diff(xy, axis=0)
+    length = np.hypot(*edge.T)
+    longest = np.argsort(length)[::-1][:4]
+    along = [math.degrees(math.atan2(edge[i, 0], edge[i, 1])) % 180.0 for i in longest]
+    grid = list(np.arange(0.0, 180.0, CANDIDATE_STEP_DEG))
+    return sorted({round(float(a), 6) for a in grid + along})
+
+
+def estimate_m(free: BaseGeometry, area: Polygon, spacing_m: float, angle_deg: float, turnaround_m: float) -> float:
+    """A quick length estimate of a sweep at ``angle_deg``: transects, turns and cell changes."""
+    cells = decompose(clip_lines(free, sweep_lines(area, angle_deg, spacing_m)))
+    if not cells:
+        return math.inf
+    flown = sum(t1 - t0 for c in cells for _, t0, t1 in c)
+    turns = sum(len(c) - 1 for c in cells) * (spacing_m + 2 * turnaround_m)
+    xmin, ymin, xmax, ymax = free.bounds
+    return flown + turns + (len(cells) - 1) * math.hypot(xmax - xmin, ymax - ymin) / 2
+
+
+def best_sweep(
+    ws: Workspace,
+    free: BaseGeometry,
+    area: Polygon,
+    spacing_m: float,
+    *,
+    turnaround_m: float,
+    alternate: bool = False,
+    start: NDArray[np.float64] | None = None,
+    hover_every_m: float = 0.0,
+) -> CoveragePath:
+    """The shortest of the sweeps at the best-estimated candidate angles (see the module)."""
+    angles = candidate_angles(area)
+    ranked = sorted(angles, key=lambda a: estimate_m(free, area, spacing_m, a, turnaround_m))
+    paths = [
+        plan_sweep(
+            ws,
+            free,
+            area,
+            spacing_m,
+            a,
+            turnaround_m=turnaround_m,
+            alternate=alternate,
+            start=start,
+            hover_every_m=hover_every_m,
+        )
+        for a in ranked[:PLANNED_CANDIDATES]
+    ]
+    return min(paths, key=lambda p: p.length_m)

@@ -1,0 +1,531 @@
+"""Surveys around no-fly zones: mission items, photos and coverage of a planned sweep.
+
+:func:`survey` plans a survey of a WGS84 polygon for a ground station; :func:`regenerate_survey`
+replans a ``.plan`` survey (a QGC ``survey`` ComplexItem of a :class:`~uav_planner.mission.Mission`)
+in the mission's workspace, so that its transects avoid the zones inside its area. Both give a
+:class:`SurveyResult`.
+
+The items follow QGroundControl's ``TransectStyleComplexItem::_buildAndAppendMissionItems``: a
+waypoint per point, ``DO_SET_CAM_TRIGG_DIST`` (trigger distance, "one image now") at each
+transect's entry and ``DO_SET_CAM_TRIGG_DIST 0`` at its exit; with ``CameraTriggerInTurnAround``
+the camera runs from the first point of each cell to its last instead (it stops on the transits
+between cells, where QGC's single cell has none); with ``HoverAndCapture`` a held waypoint and an
+``IMAGE_START_CAPTURE`` at every photo point.
+
+Coverage is computed apart from the planning: the photos are placed where the autopilot takes
+them along the flown path (one at each trigger start and stop, one every trigger distance while
+triggering, one per capture); each photo counts for a rectangle of the side spacing across and
+the trigger distance along its leg (the part of its footprint that the requested overlaps do not
+share), and the coverage is the area of their union within the free survey area over that area.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
+
+from ..errors import MissionError
+from ..geometry.frames import LocalFrame
+from ..geometry.workspace import Workspace, Zone
+from ..mission import DEFAULT_CLEARANCE_M, Entry, GeoCircle, LatLon, Mission, MissionItem, Ring
+from ..mission import deg_e7
+from ..vocabulary import Command, Frame
+from .camera import CameraCalc
+from .coverage import CoveragePath, Kind, best_sweep, plan_sweep
+
+HOVER_DELAY_S = 4.0
+"""How long the vehicle holds at a hover-and-capture point, seconds (QGC's
+``_hoverAndCaptureDelaySeconds``)."""
+
+DEFAULT_SPEED_M_S = 5.0
+"""Speed for the flight-time estimate when none is given, m/s (QGC's default hover speed)."""
+
+
+@dataclass(frozen=True)
+class SurveyOptions:
+    """QGroundControl's survey options.
+
+    Attributes
+    ----------
+    angle_deg
+        Transect angle, degrees clockwise from north; ``None``: chosen by measurement.
+    turnaround_m
+        ``TurnAroundDistance``: how far each transect is extended at both ends, metres (less
+        where the free space ends sooner).
+    fly_alternate
+        ``flyAlternateTransects``: every other transect out, the rest on the way back.
+    trigger_in_turnaround
+        ``CameraTriggerInTurnAround``: the camera keeps triggering through the turns.
+    hover_and_capture
+        ``HoverAndCapture``: stop and take each photo (multirotors).
+    refly_90
+        ``Refly90Degrees``: fly the area again with transects at the angle + 90°.
+    """
+
+    angle_deg: float | None = None
+    turnaround_m: float = 10.0
+    fly_alternate: bool = False
+    trigger_in_turnaround: bool = True
+    hover_and_capture: bool = False
+    refly_90: bool = False
+
+    def __post_init__(self) -> None:
+        if self.angle_deg is not None and not math.isfinite(self.angle_deg):
+            raise MissionError("survey angle", f"must be a finite number of degrees, got {self.angle_deg}")
+        if not (math.isfinite(self.turnaround_m) and self.turnaround_m >= 0):
+            raise MissionError("survey turnaround", f"must be ≥ 0 m, got {self.turnaround_m}")
+
+
+@dataclass(frozen=True)
+class SurveyResult:
+    """A planned survey.
+
+    Attributes
+    ----------
+    items
+        The mission items that fly it (waypoints and camera commands).
+    path
+        ``(N, 2)`` the points flown, local metres of the workspace's frame.
+    photos
+        ``(P, 2)`` where the autopilot takes the photos, local metres.
+    photo_count
+        The photos as QGroundControl counts a survey's ``CameraShots``: per transect the
+        ceiling of its length over the trigger distance (per cell, of the path length, when the
+        camera triggers in the turns; the captures with hover and capture).
+    coverage
+        Fraction of the free survey area inside the union of the photos' footprints (oriented to
+        the leg flown); of the transects' strips, the footprint's width, when the camera is not
+        triggered.
+    spacing_coverage
+        The same with each photo counted for the side spacing across and the trigger distance
+        along only (the part of its footprint the requested overlaps do not share): a strict
+        floor, below 1 even for QGC's own pattern, whose outer lines may lie up to a spacing
+        inside the area's edge.
+    free_area_m2
+        Area of the free survey area (the area within the route checker's free space), m².
+    length_m
+        Length of the path, metres.
+    flight_time_s
+        ``length_m`` at ``speed_m_s`` plus the hover time, seconds.
+    transect_count, cell_count
+        Transects flown and cells of the decomposition (both passes with refly at 90°).
+    angle_deg
+        The sweep angle, degrees clockwise from north.
+    planning_time_s
+        Wall time of the planning (not of the coverage check), seconds.
+    covered
+        The union of the photos' rectangles, metres (for figures).
+    free
+        The free survey area, metres.
+    """
+
+    items: tuple[MissionItem, ...]
+    path: NDArray[np.float64]
+    photos: NDArray[np.float64]
+    photo_count: int
+    coverage: float
+    spacing_coverage: float
+    free_area_m2: float
+    length_m: float
+    flight_time_s: float
+    transect_count: int
+    cell_count: int
+    angle_deg: float
+    planning_time_s: float
+    covered: BaseGeometry
+    free: BaseGeometry
+
+
+@dataclass(frozen=True)
+class _Altitude:
+    frame: int
+    z: float
+
+
+def plan_survey(
+    ws: Workspace,
+    area: Polygon,
+    camera: CameraCalc,
+    options: SurveyOptions,
+    *,
+    start: NDArray[np.float64] | None = None,
+    altitude: _Altitude | None = None,
+    speed_m_s: float = DEFAULT_SPEED_M_S,
+) -> SurveyResult:
+    """Plan a survey of ``area`` (local metres of ``ws``) in ``ws``'s free space.
+
+    Raises
+    ------
+    MissionError
+        Nothing of the area is free, or a part of it cannot be reached.
+    """
+    t0 = time.perf_counter()
+    if not area.is_valid or area.area <= 0:
+        raise MissionError("survey area", "is not a valid polygon with an area")
+    free = shapely.intersection(area, ws.planning_free)
+    if free.is_empty or free.area <= 0:
+        raise MissionError("survey area", "lies wholly in the no-fly zones or outside the fence")
+    hover = camera.trigger_distance_m if options.hover_and_capture else 0.0
+    common: dict[str, Any] = {
+        "turnaround_m": options.turnaround_m,
+        "alternate": options.fly_alternate,
+        "hover_every_m": hover,
+    }
+    if options.angle_deg is None:
+        first = best_sweep(ws, free, area, camera.spacing_m, start=start, **common)
+    else:
+        first = plan_sweep(ws, free, area, camera.spacing_m, options.angle_deg, start=start, **common)
+    passes = [first]
+    if options.refly_90:
+        passes.append(
+            plan_sweep(
+                ws, free, area, camera.spacing_m, first.angle_deg + 90.0, start=first.points[-1], **common
+            )
+        )
+    alt = altitude or _Altitude(
+        int(Frame.GLOBAL_RELATIVE_ALT_INT if camera.relative else Frame.GLOBAL_INT),
+        camera.distance_to_surface_m,
+    )
+    items, photos = _items(ws.frame, passes, camera, options, alt)
+    planning = time.perf_counter() - t0
+    checked = shapely.intersection(area, ws.free)
+    covered = _covered(photos, passes, camera.footprint_side_m, camera.footprint_frontal_m)
+    strips = _covered(photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m)
+    hover_s = HOVER_DELAY_S * sum(i.command == Command.IMAGE_START_CAPTURE for i in items)
+    path = np.concatenate([p.points for p in passes])
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    return SurveyResult(
+        items=tuple(items),
+        path=path,
+        photos=np.asarray([p for p, _, _ in photos]).reshape(-1, 2),
+        photo_count=_qgc_shots(passes, camera, options),
+        coverage=float(shapely.intersection(covered, checked).area / checked.area),
+        spacing_coverage=float(shapely.intersection(strips, checked).area / checked.area),
+        free_area_m2=float(checked.area),
+        length_m=length,
+        flight_time_s=length / speed_m_s + hover_s,
+        transect_count=sum(len(p.transects) for p in passes),
+        cell_count=sum(p.cell_count for p in passes),
+        angle_deg=first.angle_deg,
+        planning_time_s=planning,
+        covered=covered,
+        free=checked,
+    )
+
+
+def _items(
+    frame: LocalFrame,
+    passes: list[CoveragePath],
+    camera: CameraCalc,
+    options: SurveyOptions,
+    alt: _Altitude,
+) -> tuple[list[MissionItem], list[tuple[NDArray[np.float64], float, int]]]:
+    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`_distance_photos`)."""
+    path = np.concatenate([p.points for p in passes])
+    kinds = np.concatenate([p.kinds for p in passes])
+    cells = np.concatenate([p.cells + 10**6 * n for n, p in enumerate(passes)])
+    geo = frame.to_geo(path)
+    d = camera.trigger_distance_m
+    shoot = d > 0
+    in_turn = shoot and options.trigger_in_turnaround and not options.hover_and_capture
+    hold = HOVER_DELAY_S if options.hover_and_capture else 0.0
+    nan = math.nan
+    out: list[MissionItem] = []
+    photos: list[tuple[NDArray[np.float64], float, int]] = []
+    # Stretches (i, j) of the path, from point i to point j, flown with the distance trigger on.
+    runs: list[tuple[int, int]] = []
+    on_since: int | None = None
+
+    def waypoint(i: int, hold_s: float = 0.0) -> None:
+        lat, lon = geo[i]
+        out.append(
+            MissionItem(
+                int(Command.NAV_WAYPOINT), alt.frame, deg_e7(lat), deg_e7(lon), alt.z, hold_s, 0.0, 0.0, nan
+            )
+        )
+
+    def trigger(i: int, distance: float) -> None:
+        nonlocal on_since
+        out.append(
+            MissionItem(int(Command.DO_SET_CAM_TRIGG_DIST), int(Frame.MISSION), 0, 0, 0.0, distance, 0.0, 1.0, 0.0)
+        )
+        if on_since is not None:
+            runs.append((on_since, i))
+        on_since = i if distance > 0 else None
+
+    def capture(i: int) -> None:
+        out.append(MissionItem(int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, nan, 0.0, 0.0, 1.0, nan))
+        photos.append((path[i], _heading(path, i), -1))
+
+    # A cell's first and last points that are not transits (a transit leads to the next cell).
+    ends: set[tuple[int, bool]] = set()
+    real = kinds != Kind.TRANSIT
+    for c in np.unique(cells):
+        idx = np.flatnonzero((cells == c) & real)
+        ends |= {(int(idx[0]), True), (int(idx[-1]), False)}
+    n = len(path)
+    for i in range(n):
+        kind = kinds[i]
+        first, last = (i, True) in ends, (i, False) in ends
+        if kind == Kind.HOVER or (shoot and options.hover_and_capture and kind in (Kind.ENTRY, Kind.EXIT)):
+            waypoint(i, hold)
+            capture(i)
+        elif kind == Kind.TURNAROUND and in_turn and (first or last):
+            waypoint(i)
+            trigger(i, d if first else 0.0)
+        elif kind == Kind.ENTRY and shoot:
+            # QGC starts the trigger at every entry, even while it runs in the turns (so that a
+            # resumed mission can refly a transect).
+            waypoint(i)
+            trigger(i, d)
+        elif kind == Kind.EXIT and shoot and (not in_turn or last):
+            waypoint(i)
+            trigger(i, 0.0)
+        else:
+            waypoint(i)
+    if on_since is not None:
+        runs.append((on_since, n - 1))
+    photos += _distance_photos(path, runs, d)
+    return out, photos
+
+
+def _heading(path: NDArray[np.float64], i: int) -> float:
+    j = min(i + 1, len(path) - 1)
+    a, b = (path[i - 1], path[i]) if j == i else (path[i], path[j])
+    return math.atan2(b[1] - a[1], b[0] - a[0])
+
+
+def _distance_photos(
+    path: NDArray[np.float64], runs: list[tuple[int, int]], d: float
+) -> list[tuple[NDArray[np.float64], float, int]]:
+    """Photos of the distance trigger: one at each start and stop, one every ``d`` metres between.
+
+    Each is ``(position, heading, leg)``: the heading of its leg (radians from east) and the
+    leg's index in ``path`` (−1 for the start and stop photos). A run that starts where the
+    previous one stopped (QGC's restart at an entry) counts afresh from there, as the autopilot.
+    """
+    out: list[tuple[NDArray[np.float64], float, int]] = []
+    for i, j in runs:
+        out.append((path[i], _heading(path, i), -1))
+        carry = 0.0
+        for k in range(i, j):
+            a, b = path[k], path[k + 1]
+            leg = float(np.hypot(*(b - a)))
+            if leg <= 0:
+                continue
+            heading = math.atan2(b[1] - a[1], b[0] - a[0])
+            out += [(a + (b - a) * (t / leg), heading, k) for t in np.arange(d - carry, leg + 1e-9, d)]
+            carry = (carry + leg) % d
+        out.append((path[j], _heading(path, max(j - 1, i)), -1))
+    return out
+
+
+def _covered(
+    photos: list[tuple[NDArray[np.float64], float, int]],
+    passes: list[CoveragePath],
+    across_m: float,
+    along_m: float,
+) -> BaseGeometry:
+    """Union of the photos' rectangles, ``across_m`` by ``along_m`` metres, oriented to the leg.
+
+    Photos on one leg (the same leg id ≥ 0) are joined into one rectangle from the first to the
+    last: ``along_m`` is never shorter than the distance between them, so it is the same union.
+    Without photos: the transects' strips ``across_m`` wide.
+    """
+    w, f = across_m / 2, along_m / 2
+    if not photos:
+        segs = np.concatenate([p.transects for p in passes])
+        return shapely.union_all(shapely.buffer(shapely.linestrings(segs), w, cap_style="flat"))
+    groups: list[tuple[NDArray[np.float64], NDArray[np.float64], float]] = []
+    for n, (p, h, leg) in enumerate(photos):
+        if n and leg >= 0 and leg == photos[n - 1][2]:
+            groups[-1] = (groups[-1][0], p, h)
+        else:
+            groups.append((p, p, h))
+    a = np.asarray([g[0] for g in groups])
+    b = np.asarray([g[1] for g in groups])
+    h = np.asarray([g[2] for g in groups])
+    u = np.stack([np.cos(h), np.sin(h)], axis=1)
+    v = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    corners = np.stack(
+        [a - f * u - w * v, b + f * u - w * v, b + f * u + w * v, a - f * u + w * v], axis=1
+    )
+    return shapely.union_all(shapely.polygons(corners))
+
+
+def _qgc_shots(passes: list[CoveragePath], camera: CameraCalc, options: SurveyOptions) -> int:
+    """QGroundControl's ``CameraShots`` count for the passes (see :attr:`SurveyResult.photo_count`)."""
+    d = camera.trigger_distance_m
+    if d <= 0:
+        return 0
+    total = 0
+    for p in passes:
+        if options.hover_and_capture:
+            total += int(np.isin(p.kinds, (Kind.ENTRY, Kind.EXIT, Kind.HOVER)).sum())
+        elif options.trigger_in_turnaround:
+            for c in np.unique(p.cells):
+                pts = p.points[p.cells == c]
+                total += math.ceil(float(np.hypot(*np.diff(pts, axis=0).T).sum()) / d)
+        else:
+            lengths = np.hypot(*(p.transects[:, 1] - p.transects[:, 0]).T)
+            total += int(np.ceil(lengths / d).sum())
+    return total
+
+
+# --- the API -------------------------------------------------------------------------------
+
+
+def survey(
+    area: Sequence[LatLon],
+    camera: CameraCalc,
+    zones: Sequence[Ring | GeoCircle] = (),
+    *,
+    options: SurveyOptions | None = None,
+    clearance_m: float = DEFAULT_CLEARANCE_M,
+    fence: Sequence[Ring] = (),
+    start: LatLon | None = None,
+    speed_m_s: float = DEFAULT_SPEED_M_S,
+) -> SurveyResult:
+    """Plan a survey of a polygon around no-fly zones.
+
+    Parameters
+    ----------
+    area
+        The survey polygon, ``(lat, lon)`` degrees (not closed).
+    camera
+        The camera (:class:`~uav_planner.planning.camera.CameraCalc`): spacing, trigger
+        distance and height above the surface.
+    zones
+        No-fly zones: polygons of ``(lat, lon)`` or :class:`~uav_planner.mission.GeoCircle`.
+    options
+        QGC's survey options (default :class:`SurveyOptions`: angle chosen by measurement).
+    clearance_m
+        Distance kept from every zone and from the fence's edge, metres.
+    fence
+        Inclusion polygons; default: the area grown by the turnaround distance and the
+        clearance, so that turnarounds may leave the area as QGC's do.
+    start
+        Where the vehicle comes from, ``(lat, lon)``; default: the first line's first end.
+    speed_m_s
+        Ground speed for the flight-time estimate, m/s.
+
+    Returns
+    -------
+    SurveyResult
+        The items, photos, coverage, length and flight time; ``path`` and ``photos`` are in
+        metres east and north of the area's first vertex.
+
+    Raises
+    ------
+    MissionError
+        A bad polygon, zone or value, or an area with no free part.
+    """
+    opts = options or SurveyOptions()
+    if len(area) < 3:
+        raise MissionError("survey area", f"needs at least 3 vertices, got {len(area)}")
+    if not (math.isfinite(speed_m_s) and speed_m_s > 0):
+        raise MissionError("speed", f"must be > 0 m/s, got {speed_m_s}")
+    frame = LocalFrame(float(area[0][0]), float(area[0][1]))
+    poly = Polygon(frame.to_local(np.asarray(area, dtype=np.float64)))
+    local: list[Zone] = []
+    for z in zones:
+        if isinstance(z, GeoCircle):
+            local.append((frame.point_to_local(z.center), z.radius_m))
+        else:
+            local.append(Polygon(frame.to_local(np.asarray(z, dtype=np.float64))))
+    bound = (
+        shapely.union_all([Polygon(frame.to_local(np.asarray(r, dtype=np.float64))) for r in fence])
+        if fence
+        else poly.buffer(opts.turnaround_m + clearance_m + 1.0, join_style="mitre")
+    )
+    ws = Workspace(frame, bound, local, clearance_m, geographic=True, geo_zones=list(zones))
+    here = None if start is None else np.asarray(frame.point_to_local(start))
+    return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
+
+
+def regenerate_survey(
+    mission: Mission, group: int, workspace: Workspace, *, measure_angle: bool = False
+) -> tuple[list[Entry], SurveyResult]:
+    """Replan the survey ``mission.complex_items[group]`` around the workspace's zones.
+
+    The survey's own parameters are kept (polygon, angle, camera, turnaround, alternate
+    transects, trigger in turnarounds, hover and capture, refly at 90°); its items' frame and
+    altitude are those of its first waypoint. The sweep starts from the last positioned entry
+    before the survey (home if none).
+
+    Parameters
+    ----------
+    mission
+        The mission (from :func:`~uav_planner.io.read_mission`).
+    group
+        Index of the survey in :attr:`~uav_planner.mission.Mission.complex_items`.
+    workspace
+        The mission's workspace (fence, zones, clearance).
+    measure_angle
+        Choose the angle by measurement instead of keeping the survey's.
+
+    Returns
+    -------
+    entries, result
+        The entries that replace the survey's (``group`` kept, so writers know which complex
+        item they came from) and the planned survey.
+
+    Raises
+    ------
+    MissionError
+        The complex item is not a survey, or its values are not usable.
+    """
+    ci = mission.complex_items[group]
+    if ci.kind != "survey":
+        raise MissionError(ci.label, f"a {ci.kind} is not regenerated around zones (surveys are)")
+    doc = json.loads(ci.raw)
+    ts = doc.get("TransectStyleComplexItem", {})
+    camera = CameraCalc.from_qgc(ts.get("CameraCalc", {}))
+    try:
+        ring = [(float(a), float(b)) for a, b, *_ in doc["polygon"]]
+        options = SurveyOptions(
+            angle_deg=None if measure_angle else float(doc.get("angle", 0.0)),
+            turnaround_m=float(ts.get("TurnAroundDistance", 0.0)),
+            fly_alternate=bool(doc.get("flyAlternateTransects", False)),
+            trigger_in_turnaround=bool(ts.get("CameraTriggerInTurnAround", True)),
+            hover_and_capture=bool(ts.get("HoverAndCapture", False)),
+            refly_90=bool(ts.get("Refly90Degrees", False)),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MissionError(ci.label, f"the survey's polygon or options are not usable ({exc})") from None
+    members = [i for i, e in enumerate(mission.entries) if e.group == group]
+    template = next(
+        (mission.entries[i] for i in members if mission.entries[i].item.command == Command.NAV_WAYPOINT),
+        None,
+    )
+    frame = workspace.frame
+    before = [e for e in mission.entries[: members[0] if members else 0] if e.item.has_position]
+    here = before[-1].item if before else None
+    start = np.asarray(
+        frame.point_to_local((here.lat, here.lon) if here is not None else mission.home)
+    )
+    alt = (
+        _Altitude(template.item.frame, template.item.z)
+        if template is not None and math.isfinite(template.item.z)
+        else None
+    )
+    speed = mission.info.hover_speed_m_s or mission.info.cruise_speed_m_s or DEFAULT_SPEED_M_S
+    area = Polygon(frame.to_local(np.asarray(ring, dtype=np.float64)))
+    result = plan_survey(workspace, area, camera, options, start=start, altitude=alt, speed_m_s=speed)
+    mode = template.altitude_mode if template is not None else None
+    height = template.altitude if template is not None else None
+    entries = [
+        Entry(item, f"{ci.label} (survey around zones) item {k}", None, mode, height, group)
+        for k, item in enumerate(result.items)
+    ]
+    return entries, result
