@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 import shapely
@@ -52,6 +53,9 @@ CANDIDATE_STEP_DEG = 10.0
 
 PLANNED_CANDIDATES = 3
 """How many of the best-estimated angles are planned whole before one is chosen."""
+
+QGC_EARTH_RADIUS_M = 6371000.0
+"""The sphere QGroundControl's tangent plane (``QGCGeo::convertGeoToNed``) is drawn on, metres."""
 
 NEAREST_ENTRIES = 8
 """How many of the nearest cell corners (by straight distance) the greedy order weighs by route."""
@@ -113,6 +117,21 @@ class _Lines:
 
 Cell = list[tuple[int, float, float]]
 """A cell: its pieces ``(line index, t0, t1)`` in line order, ``t0 < t1`` along the direction."""
+
+
+def qgc_scale(lat_deg: float) -> NDArray[np.float64]:
+    """``(2,)`` east and north factors from WGS84 ENU metres to QGC's tangent-plane metres.
+
+    QGC lays transects on a sphere of :data:`QGC_EARTH_RADIUS_M`; the ENU frame is on the WGS84
+    ellipsoid, whose radii of curvature (prime vertical N, meridian M) differ from it by up to
+    0.5 %. Scaling by ``(R/N, R/M)`` puts the lines where QGC's are, to a few centimetres.
+    """
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    w = 1 - e2 * math.sin(math.radians(lat_deg)) ** 2
+    n = a / math.sqrt(w)
+    m = a * (1 - e2) / w**1.5
+    return np.array([QGC_EARTH_RADIUS_M / n, QGC_EARTH_RADIUS_M / m])
 
 
 def sweep_lines(area: Polygon, angle_deg: float, spacing_m: float) -> _Lines:
@@ -191,6 +210,10 @@ def decompose(pieces: list[list[tuple[float, float]]]) -> list[Cell]:
             mine.append(c)
         prev_cell = mine
     return cells
+
+
+def _scaled(geom: BaseGeometry, scale: NDArray[np.float64]) -> Any:
+    return shapely.transform(geom, lambda xy: xy * scale)
 
 
 def _cell_transects(
@@ -301,12 +324,14 @@ def plan_sweep(
     MissionError
         The free area holds no transect, or a cell cannot be reached.
     """
-    lines = sweep_lines(area, angle_deg, spacing_m)
-    cells = decompose(clip_lines(free, lines))
+    # Lines are laid and clipped in QGC's plane, and their ends brought back to ENU metres.
+    scale = qgc_scale(ws.frame.lat0)
+    lines = sweep_lines(_scaled(area, scale), angle_deg, spacing_m)
+    cells = decompose(clip_lines(_scaled(free, scale), lines))
     if not cells:
         raise MissionError("survey", "no transect fits in the free part of the survey area")
     router = _Router(ws)
-    ways = [[_cell_transects(c, lines, k, alternate) for k in range(4)] for c in cells]
+    ways = [[_cell_transects(c, lines, k, alternate) / scale for k in range(4)] for c in cells]
     order: list[tuple[int, int]] = []
     todo = set(range(len(cells)))
     here = start
