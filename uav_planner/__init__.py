@@ -44,6 +44,7 @@ from .mission import (
     MissionItem,
 )
 from .planning.missions import LegReport, MissionRoute, check_legs, route_mission
+from .planning.camera import CameraCalc
 from .planning.planners import (
     Planner,
     PlannerOptions,
@@ -55,6 +56,7 @@ from .planning.recipes import Recipe
 from .planning.replan import NoRoute, Replan, Replanner
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
+from .planning.survey import SurveyOptions, SurveyResult, regenerate_survey, survey
 from .track import Leg, legs
 from .vocabulary import Autopilot, Command, Frame, MissionType
 
@@ -72,6 +74,7 @@ __all__ = [
     "ActionError",
     "ActionResult",
     "Autopilot",
+    "CameraCalc",
     "Command",
     "ComplexItem",
     "Entry",
@@ -104,6 +107,8 @@ __all__ = [
     "SearchResult",
     "SmoothingOptions",
     "Status",
+    "SurveyOptions",
+    "SurveyResult",
     "UavPlannerError",
     "Vehicle",
     "Workspace",
@@ -119,8 +124,10 @@ __all__ = [
     "load_zones",
     "rally_items",
     "read_mission",
+    "regenerate_survey",
     "route_items",
     "route_mission",
+    "survey",
     "write_mission",
     "write_routed",
 ]

@@ -1,0 +1,216 @@
+"""Surveys around no-fly zones on seeded areas: coverage, safety, length, photos and time.
+
+    python benchmarks/survey_bench.py              # the held-out maps (seeds 1000 …)
+    python benchmarks/survey_bench.py --tune       # the tuning maps (seeds 0 …), parameter grid
+
+Areas of 0.1–5 km², convex and concave, with 0–30 zones (buildings, masts and trees as circles,
+on some maps a no-fly strip across the area), from :mod:`uav_planner.bench.surveymaps`. The
+camera is a 6.29 × 4.55 mm sensor with a 6 mm lens and 4056 × 3040 images at 80 m (GSD 2.07
+cm/px), 70 % side and 75 % frontal overlap: spacing 25.2 m, a photo every 15.7 m.
+
+Reported per map class, medians of one run:
+
+- coverage: the free area inside the photos' footprints (and, strictly, inside their
+  spacing × trigger-distance rectangles);
+- safety: legs of the flown path (turnarounds included) that leave the free space, by the
+  route checker of a workspace built apart from the planner's, and whether
+  :func:`~uav_planner.geometry.safety.check_items` passes the items;
+- length over a lower bound (free area / spacing + the minimum spanning tree of the free area's
+  parts), and length and photos against QGC's survey of the same area ignoring the zones (its
+  algorithm: every line spans the two farthest crossings of the polygon);
+- time: the whole :func:`~uav_planner.planning.survey.survey` call (workspace, navigation mesh,
+  planning, items and the coverage check) and the planning alone (angle search, cells, order,
+  routes, items).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from itertools import product
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from uav_planner.bench.surveymaps import ORIGIN, survey_map
+from uav_planner.errors import PlanningError
+from uav_planner.geometry.frames import LocalFrame
+from uav_planner.geometry.safety import check_items
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.planning import coverage
+from uav_planner.planning.camera import CameraCalc
+from uav_planner.planning.coverage import clip_lines, qgc_scale, sweep_lines
+from uav_planner.planning.survey import SurveyOptions, SurveyResult, survey
+
+CAMERA = CameraCalc.from_sensor(
+    sensor_width_mm=6.29,
+    sensor_height_mm=4.55,
+    image_width_px=4056,
+    image_height_px=3040,
+    focal_length_mm=6.0,
+    side_overlap_pct=70.0,
+    frontal_overlap_pct=75.0,
+    distance_to_surface_m=80.0,
+)
+CLEARANCE_M = 5.0
+TUNE_SEEDS = range(0, 24)
+HELD_OUT_SEEDS = range(1000, 1060)
+TIMING_SEEDS = range(2000, 2010)
+"""Held-out maps of the time goal: 1 km² with 20 zones (half of them concave)."""
+SIZES_KM2 = (0.1, 0.5, 1.0, 2.0, 5.0)
+ZONES = (0, 5, 10, 20, 30)
+
+
+def map_of(seed: int):  # noqa: ANN201
+    """The seed's map class and map: size, zones, convexity and strip from the seed."""
+    if seed in TIMING_SEEDS:
+        return survey_map(seed, size_km2=1.0, zones=20, strip=False, convex=seed % 2 == 0)
+    rng = np.random.default_rng(seed)
+    size = float(rng.choice(SIZES_KM2))
+    zones = int(rng.choice(ZONES))
+    convex = bool(rng.random() < 0.5)
+    strip = bool(zones and rng.random() < 0.4)
+    return survey_map(seed, size_km2=size, zones=zones, strip=strip, convex=convex)
+
+
+def qgc_reference(area: Polygon, angle: float, options: SurveyOptions) -> tuple[float, int]:
+    """Length and ``CameraShots`` of QGC's own survey of ``area`` (metres), zones ignored."""
+    scale = qgc_scale(ORIGIN[0])
+    q = shapely.transform(area, lambda xy: xy * scale)
+    lines = sweep_lines(q, angle, CAMERA.spacing_m)
+    spans = [(k, p[0][0], p[-1][1]) for k, p in enumerate(clip_lines(q, lines)) if p]
+    pts = []
+    forward = True
+    for k, t0, t1 in spans:
+        base = lines.centre + lines.offsets[k] * lines.normal
+        a, b = (t0, t1) if forward else (t1, t0)
+        s = 1.0 if forward else -1.0
+        turn = options.turnaround_m
+        pts += [base + (a - s * turn) * lines.direction, base + (b + s * turn) * lines.direction]
+        forward = not forward
+    path = np.asarray(pts) / scale
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    if options.trigger_in_turnaround:
+        return length, math.ceil(length / CAMERA.trigger_distance_m)
+    shots = sum(math.ceil((t1 - t0) / CAMERA.trigger_distance_m) for _, t0, t1 in spans)
+    return length, shots
+
+
+def lower_bound(result: SurveyResult) -> float:
+    """Free area / spacing + the minimum spanning tree of the distances between its parts."""
+    parts = list(shapely.get_parts(result.free))
+    tree, todo = 0.0, set(range(1, len(parts)))
+    done = {0}
+    while todo:
+        d, j = min((parts[i].distance(parts[j]), j) for i in done for j in todo)
+        tree += d
+        done.add(j)
+        todo.discard(j)
+    return result.free_area_m2 / CAMERA.spacing_m + tree
+
+
+def unsafe_legs(m, area, zones, result: SurveyResult) -> tuple[int, bool]:  # noqa: ANN001
+    """Legs leaving the free space (a workspace of its own) and whether check_items passes."""
+    frame = LocalFrame(*area[0])
+    items = [i for i in result.items if i.command == 16]
+    path = frame.to_local(np.asarray([[i.lat, i.lon] for i in items]))
+    xy = frame.to_local(np.asarray(area))
+    big = Polygon(xy).buffer(500.0)
+    local = [Polygon(frame.to_local(np.asarray(z))) for z in zones if isinstance(z, tuple)]
+    circles = [
+        (frame.point_to_local(z.center), z.radius_m) for z in zones if not isinstance(z, tuple)
+    ]
+    ws = Workspace.from_local(big, [*local, *circles], clearance_m=CLEARANCE_M, frame=frame)
+    try:
+        check_items(list(result.items), [], zones=zones, clearance_m=CLEARANCE_M)
+        passed = True
+    except PlanningError:
+        passed = False
+    return len(ws.path_violations(path)), passed
+
+
+def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
+    rows = []
+    for seed in seeds:
+        m = map_of(seed)
+        area, zones = m.geo()
+        fence = [tuple(map(tuple, LocalFrame(*ORIGIN).to_geo(np.asarray(m.area.buffer(60.0).exterior.coords)[:-1])))]
+        t0 = time.perf_counter()
+        r = survey(area, CAMERA, zones, options=options, clearance_m=CLEARANCE_M, fence=fence)
+        total = time.perf_counter() - t0
+        bad, passed = unsafe_legs(m, area, zones, r)
+        q_len, q_shots = qgc_reference(m.area, r.angle_deg, options)
+        lb = lower_bound(r)
+        rows.append(
+            {
+                "seed": seed,
+                "km2": round(m.area.area / 1e6, 1),
+                "zones": m.zone_count,
+                "convex": m.convex,
+                "strip": m.strip,
+                "coverage": r.coverage,
+                "spacing_coverage": r.spacing_coverage,
+                "unsafe_legs": bad,
+                "check_items": passed,
+                "length_over_lb": r.length_m / lb,
+                "length_over_qgc": r.length_m / q_len,
+                "photos_over_qgc": r.photo_count / q_shots,
+                "cells": r.cell_count,
+                "time_ms": total * 1e3,
+                "planning_ms": r.planning_time_s * 1e3,
+            }
+        )
+    return rows
+
+
+def table(rows: list[dict[str, float]]) -> str:
+    keys = ["coverage", "spacing_coverage", "unsafe_legs", "length_over_lb", "length_over_qgc",
+            "photos_over_qgc", "cells", "time_ms", "planning_ms"]
+    groups = {
+        "all": rows,
+        "zone-free": [r for r in rows if r["zones"] == 0],
+        "with zones": [r for r in rows if r["zones"] > 0],
+        "convex": [r for r in rows if r["convex"]],
+        "concave": [r for r in rows if not r["convex"]],
+        "with strip": [r for r in rows if r["strip"]],
+        "1 km², 20 zones": [r for r in rows if r["km2"] == 1.0 and r["zones"] == 20],
+    }
+    out = ["| maps | n | " + " | ".join(keys) + " | check_items failures |",
+           "|---" * (len(keys) + 3) + "|"]
+    for name, rs in groups.items():
+        if not rs:
+            continue
+        med = [statistics.median(r[k] for r in rs) for k in keys]
+        fails = sum(not r["check_items"] for r in rs)
+        out.append(f"| {name} | {len(rs)} | " + " | ".join(f"{v:.4g}" for v in med) + f" | {fails} |")
+    worst = min(rows, key=lambda r: r["coverage"])
+    out.append(f"\nlowest coverage {worst['coverage']:.4f} (seed {worst['seed']}); "
+               f"unsafe legs in all maps: {sum(r['unsafe_legs'] for r in rows)}")
+    return "\n".join(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tune", action="store_true", help="grid of parameters on the tuning maps")
+    args = ap.parse_args()
+    options = SurveyOptions()
+    warm_area, warm_zones = map_of(0).geo()
+    survey(warm_area, CAMERA, warm_zones)  # JIT-compiled kernels loaded before timing
+    if args.tune:
+        for planned, nearest in product((1, 2, 3, 5), (4, 8, 16)):
+            coverage.PLANNED_CANDIDATES, coverage.NEAREST_ENTRIES = planned, nearest
+            rows = run(TUNE_SEEDS, options)
+            print(f"planned {planned} nearest {nearest}: length/LB "
+                  f"{statistics.median(r['length_over_lb'] for r in rows):.4f} time "
+                  f"{statistics.median(r['time_ms'] for r in rows):.0f} ms")
+        return 0
+    print(table(run(HELD_OUT_SEEDS, options) + run(TIMING_SEEDS, options)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
