@@ -36,11 +36,12 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from uav_planner.bench.surveymaps import ORIGIN, survey_map
+from uav_planner.bench.surveymaps import ORIGIN, SurveyMap, survey_map
 from uav_planner.errors import PlanningError
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
+from uav_planner.mission import GeoCircle, LatLon, Ring
 from uav_planner.planning import coverage
 from uav_planner.planning.camera import CameraCalc
 from uav_planner.planning.coverage import clip_lines, qgc_scale, sweep_lines
@@ -65,7 +66,7 @@ SIZES_KM2 = (0.1, 0.5, 1.0, 2.0, 5.0)
 ZONES = (0, 5, 10, 20, 30)
 
 
-def map_of(seed: int):  # noqa: ANN201
+def map_of(seed: int) -> SurveyMap:
     """The seed's map class and map: size, zones, convexity and strip from the seed."""
     if seed in TIMING_SEEDS:
         return survey_map(seed, size_km2=1.0, zones=20, strip=False, convex=seed % 2 == 0)
@@ -113,7 +114,9 @@ def lower_bound(result: SurveyResult) -> float:
     return result.free_area_m2 / CAMERA.spacing_m + tree
 
 
-def unsafe_legs(m, area, zones, result: SurveyResult) -> tuple[int, bool]:  # noqa: ANN001
+def unsafe_legs(
+    area: list[LatLon], zones: list[Ring | GeoCircle], result: SurveyResult
+) -> tuple[int, bool]:
     """Legs leaving the free space (a workspace of its own) and whether check_items passes."""
     frame = LocalFrame(*area[0])
     items = [i for i in result.items if i.command == 16]
@@ -134,15 +137,25 @@ def unsafe_legs(m, area, zones, result: SurveyResult) -> tuple[int, bool]:  # no
 
 
 def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
+    """One row of figures per map of ``seeds``."""
     rows = []
     for seed in seeds:
         m = map_of(seed)
         area, zones = m.geo()
-        fence = [tuple(map(tuple, LocalFrame(*ORIGIN).to_geo(np.asarray(m.area.buffer(60.0).exterior.coords)[:-1])))]
+        fence = [
+            tuple(
+                map(
+                    tuple,
+                    LocalFrame(*ORIGIN).to_geo(
+                        np.asarray(m.area.buffer(60.0).exterior.coords)[:-1]
+                    ),
+                )
+            )
+        ]
         t0 = time.perf_counter()
         r = survey(area, CAMERA, zones, options=options, clearance_m=CLEARANCE_M, fence=fence)
         total = time.perf_counter() - t0
-        bad, passed = unsafe_legs(m, area, zones, r)
+        bad, passed = unsafe_legs(area, zones, r)
         q_len, q_shots = qgc_reference(m.area, r.angle_deg, options)
         lb = lower_bound(r)
         rows.append(
@@ -168,8 +181,18 @@ def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
 
 
 def table(rows: list[dict[str, float]]) -> str:
-    keys = ["coverage", "spacing_coverage", "unsafe_legs", "length_over_lb", "length_over_qgc",
-            "photos_over_qgc", "cells", "time_ms", "planning_ms"]
+    """The medians of each map class, as a Markdown table."""
+    keys = [
+        "coverage",
+        "spacing_coverage",
+        "unsafe_legs",
+        "length_over_lb",
+        "length_over_qgc",
+        "photos_over_qgc",
+        "cells",
+        "time_ms",
+        "planning_ms",
+    ]
     groups = {
         "all": rows,
         "zone-free": [r for r in rows if r["zones"] == 0],
@@ -179,21 +202,28 @@ def table(rows: list[dict[str, float]]) -> str:
         "with strip": [r for r in rows if r["strip"]],
         "1 km², 20 zones": [r for r in rows if r["km2"] == 1.0 and r["zones"] == 20],
     }
-    out = ["| maps | n | " + " | ".join(keys) + " | check_items failures |",
-           "|---" * (len(keys) + 3) + "|"]
+    out = [
+        "| maps | n | " + " | ".join(keys) + " | check_items failures |",
+        "|---" * (len(keys) + 3) + "|",
+    ]
     for name, rs in groups.items():
         if not rs:
             continue
         med = [statistics.median(r[k] for r in rs) for k in keys]
         fails = sum(not r["check_items"] for r in rs)
-        out.append(f"| {name} | {len(rs)} | " + " | ".join(f"{v:.4g}" for v in med) + f" | {fails} |")
+        out.append(
+            f"| {name} | {len(rs)} | " + " | ".join(f"{v:.4g}" for v in med) + f" | {fails} |"
+        )
     worst = min(rows, key=lambda r: r["coverage"])
-    out.append(f"\nlowest coverage {worst['coverage']:.4f} (seed {worst['seed']}); "
-               f"unsafe legs in all maps: {sum(r['unsafe_legs'] for r in rows)}")
+    out.append(
+        f"\nlowest coverage {worst['coverage']:.4f} (seed {worst['seed']}); "
+        f"unsafe legs in all maps: {sum(r['unsafe_legs'] for r in rows)}"
+    )
     return "\n".join(out)
 
 
 def main() -> int:
+    """Run the held-out maps (or the tuning grid) and print the table."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tune", action="store_true", help="grid of parameters on the tuning maps")
     args = ap.parse_args()
@@ -204,9 +234,11 @@ def main() -> int:
         for planned, nearest in product((1, 2, 3, 5), (4, 8, 16)):
             coverage.PLANNED_CANDIDATES, coverage.NEAREST_ENTRIES = planned, nearest
             rows = run(TUNE_SEEDS, options)
-            print(f"planned {planned} nearest {nearest}: length/LB "
-                  f"{statistics.median(r['length_over_lb'] for r in rows):.4f} time "
-                  f"{statistics.median(r['time_ms'] for r in rows):.0f} ms")
+            print(
+                f"planned {planned} nearest {nearest}: length/LB "
+                f"{statistics.median(r['length_over_lb'] for r in rows):.4f} time "
+                f"{statistics.median(r['time_ms'] for r in rows):.0f} ms"
+            )
         return 0
     print(table(run(HELD_OUT_SEEDS, options) + run(TIMING_SEEDS, options)))
     return 0

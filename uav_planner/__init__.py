@@ -43,8 +43,8 @@ from .mission import (
     MissionInfo,
     MissionItem,
 )
-from .planning.missions import LegReport, MissionRoute, check_legs, route_mission
 from .planning.camera import CameraCalc
+from .planning.missions import LegReport, MissionRoute, check_legs, route_mission
 from .planning.planners import (
     Planner,
     PlannerOptions,

@@ -59,7 +59,9 @@ class SurveyMap:
         frame = LocalFrame(*ORIGIN)
 
         def ring(p: Polygon) -> Ring:
-            return tuple((float(a), float(b)) for a, b in frame.to_geo(np.asarray(p.exterior.coords)[:-1]))
+            return tuple(
+                (float(a), float(b)) for a, b in frame.to_geo(np.asarray(p.exterior.coords)[:-1])
+            )
 
         zones: list[Ring | GeoCircle] = [ring(b) for b in self.buildings]
         for c, r in self.circles:
@@ -114,7 +116,9 @@ def survey_map(seed: int, *, size_km2: float, zones: int, strip: bool, convex: b
         kind = rng.random()
         if kind < 0.5:
             w, h = rng.uniform(8, 40, 2)
-            shape = affinity.rotate(box(p.x - w / 2, p.y - h / 2, p.x + w / 2, p.y + h / 2), rng.uniform(0, 90))
+            shape = affinity.rotate(
+                box(p.x - w / 2, p.y - h / 2, p.x + w / 2, p.y + h / 2), rng.uniform(0, 90)
+            )
         else:
             r = float(rng.uniform(1.5, 4.0) if kind < 0.7 else rng.uniform(3.0, 10.0))
             shape = p.buffer(r)

@@ -92,7 +92,7 @@ class CameraCalc:
         )
 
     @classmethod
-    def from_sensor(  # noqa: PLR0913
+    def from_sensor(
         cls,
         *,
         sensor_width_mm: float,
@@ -127,15 +127,18 @@ class CameraCalc:
             ("focal length", focal_length_mm),
         ):
             _positive(f"camera {what}", v)
-        for what, v in (("side overlap", side_overlap_pct), ("frontal overlap", frontal_overlap_pct)):
+        for what, v in (
+            ("side overlap", side_overlap_pct),
+            ("frontal overlap", frontal_overlap_pct),
+        ):
             if not (math.isfinite(v) and 0 <= v < 100):
                 raise MissionError(f"camera {what}", f"must be in [0, 100) %, got {v}")
         if (distance_to_surface_m is None) == (gsd_cm_px is None):
             raise MissionError("camera", "give the distance to the surface or the GSD, not both")
         if distance_to_surface_m is not None:
             _positive("camera distance to surface", distance_to_surface_m)
-            gsd = distance_to_surface_m * sensor_width_mm * 100.0 / (
-                image_width_px * focal_length_mm
+            gsd = (
+                distance_to_surface_m * sensor_width_mm * 100.0 / (image_width_px * focal_length_mm)
             )
             distance = distance_to_surface_m
         else:

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import MissionError
@@ -216,9 +216,7 @@ def _scaled(geom: BaseGeometry, scale: NDArray[np.float64]) -> Any:
     return shapely.transform(geom, lambda xy: xy * scale)
 
 
-def _cell_transects(
-    cell: Cell, lines: _Lines, corner: int, alternate: bool
-) -> NDArray[np.float64]:
+def _cell_transects(cell: Cell, lines: _Lines, corner: int, alternate: bool) -> NDArray[np.float64]:
     """``(m, 2, 2)`` the entry and exit of each transect of ``cell`` flown from ``corner``.
 
     Corner bit 0 reverses the order of the lines, bit 1 the direction of the first transect.
@@ -240,7 +238,9 @@ def _cell_transects(
     return out
 
 
-def _free_run(ws: Workspace, starts: NDArray[np.float64], dirs: NDArray[np.float64], want: float):
+def _free_run(
+    ws: Workspace, starts: NDArray[np.float64], dirs: NDArray[np.float64], want: float
+) -> NDArray[np.float64]:
     """How far each ray ``start + s·dir`` stays free, up to ``want`` metres (``(n,)``)."""
     if want <= 0 or not len(starts):
         return np.zeros(len(starts))
@@ -359,7 +359,7 @@ def plan_sweep(
     return _assemble(ws, router, ways, order, lines, turnaround_m, hover_every_m, len(cells))
 
 
-def _assemble(  # noqa: PLR0913
+def _assemble(
     ws: Workspace,
     router: _Router,
     ways: list[list[NDArray[np.float64]]],
@@ -386,7 +386,10 @@ def _assemble(  # noqa: PLR0913
         row.append((seg[0], Kind.ENTRY))
         if hover_every_m > 0:
             length = float(np.hypot(*(seg[1] - seg[0])))
-            row += [(seg[0] + s * u, Kind.HOVER) for s in np.arange(hover_every_m, length, hover_every_m)]
+            row += [
+                (seg[0] + s * u, Kind.HOVER)
+                for s in np.arange(hover_every_m, length, hover_every_m)
+            ]
         row.append((seg[1], Kind.EXIT))
         if after[i] > MIN_TRANSECT_M:
             row.append((seg[1] + after[i] * u, Kind.TURNAROUND))
@@ -428,11 +431,16 @@ def candidate_angles(area: Polygon) -> list[float]:
     longest = np.argsort(length)[::-1][:4]
     along = [math.degrees(math.atan2(edge[i, 0], edge[i, 1])) % 180.0 for i in longest]
     grid = list(np.arange(0.0, 180.0, CANDIDATE_STEP_DEG))
-    return sorted({round(float(a), 6) for a in grid + along})
+    return sorted({round(float(a), 6) % 180.0 for a in grid + along})
 
 
-def estimate_m(free: BaseGeometry, area: Polygon, spacing_m: float, angle_deg: float, turnaround_m: float) -> float:
-    """A quick length estimate of a sweep at ``angle_deg``: transects, turns and cell changes."""
+def estimate_m(
+    free: BaseGeometry, area: Polygon, spacing_m: float, angle_deg: float, turnaround_m: float
+) -> float:
+    """A quick length estimate of a sweep at ``angle_deg``: transects, turns and cell changes.
+
+    ``free`` and ``area`` are in QGC's plane (see :func:`plan_sweep`), as the lines are laid.
+    """
     cells = decompose(clip_lines(free, sweep_lines(area, angle_deg, spacing_m)))
     if not cells:
         return math.inf
@@ -455,7 +463,9 @@ def best_sweep(
 ) -> CoveragePath:
     """The shortest of the sweeps at the best-estimated candidate angles (see the module)."""
     angles = candidate_angles(area)
-    ranked = sorted(angles, key=lambda a: estimate_m(free, area, spacing_m, a, turnaround_m))
+    scale = qgc_scale(ws.frame.lat0)
+    q_free, q_area = _scaled(free, scale), _scaled(area, scale)
+    ranked = sorted(angles, key=lambda a: estimate_m(q_free, q_area, spacing_m, a, turnaround_m))
     paths = [
         plan_sweep(
             ws,

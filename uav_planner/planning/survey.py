@@ -37,8 +37,16 @@ from shapely.geometry.base import BaseGeometry
 from ..errors import MissionError
 from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace, Zone
-from ..mission import DEFAULT_CLEARANCE_M, Entry, GeoCircle, LatLon, Mission, MissionItem, Ring
-from ..mission import deg_e7
+from ..mission import (
+    DEFAULT_CLEARANCE_M,
+    Entry,
+    GeoCircle,
+    LatLon,
+    Mission,
+    MissionItem,
+    Ring,
+    deg_e7,
+)
 from ..vocabulary import Command, Frame
 from .camera import CameraCalc
 from .coverage import CoveragePath, Kind, best_sweep, plan_sweep
@@ -81,7 +89,9 @@ class SurveyOptions:
 
     def __post_init__(self) -> None:
         if self.angle_deg is not None and not math.isfinite(self.angle_deg):
-            raise MissionError("survey angle", f"must be a finite number of degrees, got {self.angle_deg}")
+            raise MissionError(
+                "survey angle", f"must be a finite number of degrees, got {self.angle_deg}"
+            )
         if not (math.isfinite(self.turnaround_m) and self.turnaround_m >= 0):
             raise MissionError("survey turnaround", f"must be ≥ 0 m, got {self.turnaround_m}")
 
@@ -184,12 +194,20 @@ def plan_survey(
     if options.angle_deg is None:
         first = best_sweep(ws, free, area, camera.spacing_m, start=start, **common)
     else:
-        first = plan_sweep(ws, free, area, camera.spacing_m, options.angle_deg, start=start, **common)
+        first = plan_sweep(
+            ws, free, area, camera.spacing_m, options.angle_deg, start=start, **common
+        )
     passes = [first]
     if options.refly_90:
         passes.append(
             plan_sweep(
-                ws, free, area, camera.spacing_m, first.angle_deg + 90.0, start=first.points[-1], **common
+                ws,
+                free,
+                area,
+                camera.spacing_m,
+                first.angle_deg + 90.0,
+                start=first.points[-1],
+                **common,
             )
         )
     alt = altitude or _Altitude(
@@ -200,7 +218,9 @@ def plan_survey(
     planning = time.perf_counter() - t0
     checked = shapely.intersection(area, ws.free)
     covered = _covered(photos, passes, camera.footprint_side_m, camera.footprint_frontal_m)
-    strips = _covered(photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m)
+    strips = _covered(
+        photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m
+    )
     hover_s = HOVER_DELAY_S * sum(i.command == Command.IMAGE_START_CAPTURE for i in items)
     path = np.concatenate([p.points for p in passes])
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
@@ -250,21 +270,43 @@ def _items(
         lat, lon = geo[i]
         out.append(
             MissionItem(
-                int(Command.NAV_WAYPOINT), alt.frame, deg_e7(lat), deg_e7(lon), alt.z, hold_s, 0.0, 0.0, nan
+                int(Command.NAV_WAYPOINT),
+                alt.frame,
+                deg_e7(lat),
+                deg_e7(lon),
+                alt.z,
+                hold_s,
+                0.0,
+                0.0,
+                nan,
             )
         )
 
     def trigger(i: int, distance: float) -> None:
         nonlocal on_since
         out.append(
-            MissionItem(int(Command.DO_SET_CAM_TRIGG_DIST), int(Frame.MISSION), 0, 0, 0.0, distance, 0.0, 1.0, 0.0)
+            MissionItem(
+                int(Command.DO_SET_CAM_TRIGG_DIST),
+                int(Frame.MISSION),
+                0,
+                0,
+                0.0,
+                distance,
+                0.0,
+                1.0,
+                0.0,
+            )
         )
         if on_since is not None:
             runs.append((on_since, i))
         on_since = i if distance > 0 else None
 
     def capture(i: int) -> None:
-        out.append(MissionItem(int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, nan, 0.0, 0.0, 1.0, nan))
+        out.append(
+            MissionItem(
+                int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, nan, 0.0, 0.0, 1.0, nan
+            )
+        )
         photos.append((path[i], _heading(path, i), -1))
 
     # A cell's first and last points that are not transits (a transit leads to the next cell).
@@ -277,7 +319,9 @@ def _items(
     for i in range(n):
         kind = kinds[i]
         first, last = (i, True) in ends, (i, False) in ends
-        if kind == Kind.HOVER or (shoot and options.hover_and_capture and kind in (Kind.ENTRY, Kind.EXIT)):
+        if kind == Kind.HOVER or (
+            shoot and options.hover_and_capture and kind in (Kind.ENTRY, Kind.EXIT)
+        ):
             waypoint(i, hold)
             capture(i)
         elif kind == Kind.TURNAROUND and in_turn and (first or last):
@@ -324,7 +368,9 @@ def _distance_photos(
             if leg <= 0:
                 continue
             heading = math.atan2(b[1] - a[1], b[0] - a[0])
-            out += [(a + (b - a) * (t / leg), heading, k) for t in np.arange(d - carry, leg + 1e-9, d)]
+            out += [
+                (a + (b - a) * (t / leg), heading, k) for t in np.arange(d - carry, leg + 1e-9, d)
+            ]
             carry = (carry + leg) % d
         out.append((path[j], _heading(path, max(j - 1, i)), -1))
     return out
@@ -354,8 +400,8 @@ def _covered(
             groups.append((p, p, h))
     a = np.asarray([g[0] for g in groups])
     b = np.asarray([g[1] for g in groups])
-    h = np.asarray([g[2] for g in groups])
-    u = np.stack([np.cos(h), np.sin(h)], axis=1)
+    heading = np.asarray([g[2] for g in groups])
+    u = np.stack([np.cos(heading), np.sin(heading)], axis=1)
     v = np.stack([-u[:, 1], u[:, 0]], axis=1)
     corners = np.stack(
         [a - f * u - w * v, b + f * u - w * v, b + f * u + w * v, a - f * u + w * v], axis=1
@@ -502,10 +548,16 @@ def regenerate_survey(
             refly_90=bool(ts.get("Refly90Degrees", False)),
         )
     except (KeyError, TypeError, ValueError) as exc:
-        raise MissionError(ci.label, f"the survey's polygon or options are not usable ({exc})") from None
+        raise MissionError(
+            ci.label, f"the survey's polygon or options are not usable ({exc})"
+        ) from None
     members = [i for i, e in enumerate(mission.entries) if e.group == group]
     template = next(
-        (mission.entries[i] for i in members if mission.entries[i].item.command == Command.NAV_WAYPOINT),
+        (
+            mission.entries[i]
+            for i in members
+            if mission.entries[i].item.command == Command.NAV_WAYPOINT
+        ),
         None,
     )
     frame = workspace.frame
@@ -521,7 +573,9 @@ def regenerate_survey(
     )
     speed = mission.info.hover_speed_m_s or mission.info.cruise_speed_m_s or DEFAULT_SPEED_M_S
     area = Polygon(frame.to_local(np.asarray(ring, dtype=np.float64)))
-    result = plan_survey(workspace, area, camera, options, start=start, altitude=alt, speed_m_s=speed)
+    result = plan_survey(
+        workspace, area, camera, options, start=start, altitude=alt, speed_m_s=speed
+    )
     mode = template.altitude_mode if template is not None else None
     height = template.altitude if template is not None else None
     entries = [
