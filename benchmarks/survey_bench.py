@@ -17,7 +17,8 @@ Reported per map class, medians of one run:
   :func:`~uav_planner.geometry.safety.check_items` passes the items;
 - length over a lower bound (free area / spacing + the minimum spanning tree of the free area's
   parts), and length and photos against QGC's survey of the same area ignoring the zones (its
-  algorithm: every line spans the two farthest crossings of the polygon);
+  algorithm: every line spans the two farthest crossings of the polygon) at the angle chosen,
+  and its length at QGC's default angle 0 (``length_over_qgc0``);
 - time: the whole :func:`~uav_planner.planning.survey.survey` call (workspace, navigation mesh,
   planning, items and the coverage check) and the planning alone (angle search, cells, order,
   routes, items).
@@ -157,6 +158,7 @@ def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
         total = time.perf_counter() - t0
         bad, passed = unsafe_legs(area, zones, r)
         q_len, q_shots = qgc_reference(m.area, r.angle_deg, options)
+        q0_len, _ = qgc_reference(m.area, 0.0, options)
         lb = lower_bound(r)
         rows.append(
             {
@@ -171,6 +173,7 @@ def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
                 "check_items": passed,
                 "length_over_lb": r.length_m / lb,
                 "length_over_qgc": r.length_m / q_len,
+                "length_over_qgc0": r.length_m / q0_len,
                 "photos_over_qgc": r.photo_count / q_shots,
                 "cells": r.cell_count,
                 "time_ms": total * 1e3,
@@ -188,6 +191,7 @@ def table(rows: list[dict[str, float]]) -> str:
         "unsafe_legs",
         "length_over_lb",
         "length_over_qgc",
+        "length_over_qgc0",
         "photos_over_qgc",
         "cells",
         "time_ms",
@@ -215,9 +219,13 @@ def table(rows: list[dict[str, float]]) -> str:
             f"| {name} | {len(rs)} | " + " | ".join(f"{v:.4g}" for v in med) + f" | {fails} |"
         )
     worst = min(rows, key=lambda r: r["coverage"])
+    strict = min(rows, key=lambda r: r["spacing_coverage"])
+    free = [r["photos_over_qgc"] for r in rows if r["zones"] == 0]
     out.append(
-        f"\nlowest coverage {worst['coverage']:.4f} (seed {worst['seed']}); "
-        f"unsafe legs in all maps: {sum(r['unsafe_legs'] for r in rows)}"
+        f"\nlowest coverage {worst['coverage']:.4f} (seed {worst['seed']}), lowest spacing "
+        f"coverage {strict['spacing_coverage']:.4f} (seed {strict['seed']}); unsafe legs in all "
+        f"maps: {sum(r['unsafe_legs'] for r in rows)}; zone-free photos / QGC's: "
+        f"{min(free):.4f} to {max(free):.4f}"
     )
     return "\n".join(out)
 

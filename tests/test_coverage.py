@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -16,6 +17,7 @@ from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.mission import GeoCircle, LatLon, MissionItem, Ring
+from uav_planner.planning.cell_order import orient, two_opt
 from uav_planner.planning.coverage import decompose
 from uav_planner.vocabulary import Command
 
@@ -223,3 +225,21 @@ def test_bad_survey_input_is_a_mission_error() -> None:
         survey(area, cam, [whole])
     with pytest.raises(MissionError, match="turnaround"):
         SurveyOptions(turnaround_m=math.nan)
+
+
+def test_cell_order_two_opt_and_corners_shorten_the_gaps() -> None:
+    # Four one-line cells along x = 0, 100, 200, 300 (each a transect from y 0 to 10, corner 0),
+    # visited 0, 2, 1, 3: 2-opt uncrosses the order, the corners make each gap short.
+    def cell(x: float) -> list[np.ndarray]:
+        up_ = np.array([[[x, 0.0], [x, 10.0]]])
+        down = up_[:, ::-1]
+        return [up_, up_, down, down]  # corners: bit 1 reverses the first transect
+
+    ways = [cell(x) for x in (0.0, 100.0, 200.0, 300.0)]
+    order = orient(two_opt([(0, 0), (2, 0), (1, 0), (3, 0)], ways, None, False), ways, None)
+    assert [c for c, _ in order] in ([0, 1, 2, 3], [3, 2, 1, 0])
+    gaps = [
+        float(np.hypot(*(ways[b][kb][0, 0] - ways[a][ka][-1, 1])))
+        for (a, ka), (b, kb) in itertools.pairwise(order)
+    ]
+    assert gaps == pytest.approx([100.0, 100.0, 100.0])  # exit and entry on the same side

@@ -39,6 +39,7 @@ from shapely.geometry.base import BaseGeometry
 
 from ..errors import MissionError
 from ..geometry.workspace import Query, Workspace
+from .cell_order import orient, two_opt
 from .shortest import shortest_path
 
 INSET_M = 0.05
@@ -356,7 +357,12 @@ def plan_sweep(
         order.append(best)
         todo.discard(best[0])
         here = ways[best[0]][best[1]][-1, 1]
-    return _assemble(ws, router, ways, order, lines, turnaround_m, hover_every_m, len(cells))
+    greedy = _assemble(ws, router, ways, order, lines, turnaround_m, hover_every_m, len(cells))
+    better = orient(two_opt(order, ways, start, alternate), ways, start)
+    if better == order:
+        return greedy
+    improved = _assemble(ws, router, ways, better, lines, turnaround_m, hover_every_m, len(cells))
+    return improved if improved.length_m < greedy.length_m else greedy
 
 
 def _assemble(

@@ -50,6 +50,7 @@ from ..mission import (
 from ..vocabulary import Command, Frame
 from .camera import CameraCalc
 from .coverage import CoveragePath, Kind, best_sweep, plan_sweep
+from .photos import covered_by, distance_photos, heading, qgc_shots
 
 HOVER_DELAY_S = 4.0
 """How long the vehicle holds at a hover-and-capture point, seconds (QGC's
@@ -217,8 +218,8 @@ def plan_survey(
     items, photos = _items(ws.frame, passes, camera, options, alt)
     planning = time.perf_counter() - t0
     checked = shapely.intersection(area, ws.free)
-    covered = _covered(photos, passes, camera.footprint_side_m, camera.footprint_frontal_m)
-    strips = _covered(
+    covered = covered_by(photos, passes, camera.footprint_side_m, camera.footprint_frontal_m)
+    strips = covered_by(
         photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m
     )
     hover_s = HOVER_DELAY_S * sum(i.command == Command.IMAGE_START_CAPTURE for i in items)
@@ -228,7 +229,12 @@ def plan_survey(
         items=tuple(items),
         path=path,
         photos=np.asarray([p for p, _, _ in photos]).reshape(-1, 2),
-        photo_count=_qgc_shots(passes, camera, options),
+        photo_count=qgc_shots(
+            passes,
+            camera.trigger_distance_m,
+            hover=options.hover_and_capture,
+            in_turnaround=options.trigger_in_turnaround,
+        ),
         coverage=float(shapely.intersection(covered, checked).area / checked.area),
         spacing_coverage=float(shapely.intersection(strips, checked).area / checked.area),
         free_area_m2=float(checked.area),
@@ -307,7 +313,7 @@ def _items(
                 int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, nan, 0.0, 0.0, 1.0, nan
             )
         )
-        photos.append((path[i], _heading(path, i), -1))
+        photos.append((path[i], heading(path, i), -1))
 
     # A cell's first and last points that are not transits (a transit leads to the next cell).
     ends: set[tuple[int, bool]] = set()
@@ -339,93 +345,8 @@ def _items(
             waypoint(i)
     if on_since is not None:
         runs.append((on_since, n - 1))
-    photos += _distance_photos(path, runs, d)
+    photos += distance_photos(path, runs, d)
     return out, photos
-
-
-def _heading(path: NDArray[np.float64], i: int) -> float:
-    j = min(i + 1, len(path) - 1)
-    a, b = (path[i - 1], path[i]) if j == i else (path[i], path[j])
-    return math.atan2(b[1] - a[1], b[0] - a[0])
-
-
-def _distance_photos(
-    path: NDArray[np.float64], runs: list[tuple[int, int]], d: float
-) -> list[tuple[NDArray[np.float64], float, int]]:
-    """Photos of the distance trigger: one at each start and stop, one every ``d`` metres between.
-
-    Each is ``(position, heading, leg)``: the heading of its leg (radians from east) and the
-    leg's index in ``path`` (−1 for the start and stop photos). A run that starts where the
-    previous one stopped (QGC's restart at an entry) counts afresh from there, as the autopilot.
-    """
-    out: list[tuple[NDArray[np.float64], float, int]] = []
-    for i, j in runs:
-        out.append((path[i], _heading(path, i), -1))
-        carry = 0.0
-        for k in range(i, j):
-            a, b = path[k], path[k + 1]
-            leg = float(np.hypot(*(b - a)))
-            if leg <= 0:
-                continue
-            heading = math.atan2(b[1] - a[1], b[0] - a[0])
-            out += [
-                (a + (b - a) * (t / leg), heading, k) for t in np.arange(d - carry, leg + 1e-9, d)
-            ]
-            carry = (carry + leg) % d
-        out.append((path[j], _heading(path, max(j - 1, i)), -1))
-    return out
-
-
-def _covered(
-    photos: list[tuple[NDArray[np.float64], float, int]],
-    passes: list[CoveragePath],
-    across_m: float,
-    along_m: float,
-) -> BaseGeometry:
-    """Union of the photos' rectangles, ``across_m`` by ``along_m`` metres, oriented to the leg.
-
-    Photos on one leg (the same leg id ≥ 0) are joined into one rectangle from the first to the
-    last: ``along_m`` is never shorter than the distance between them, so it is the same union.
-    Without photos: the transects' strips ``across_m`` wide.
-    """
-    w, f = across_m / 2, along_m / 2
-    if not photos:
-        segs = np.concatenate([p.transects for p in passes])
-        return shapely.union_all(shapely.buffer(shapely.linestrings(segs), w, cap_style="flat"))
-    groups: list[tuple[NDArray[np.float64], NDArray[np.float64], float]] = []
-    for n, (p, h, leg) in enumerate(photos):
-        if n and leg >= 0 and leg == photos[n - 1][2]:
-            groups[-1] = (groups[-1][0], p, h)
-        else:
-            groups.append((p, p, h))
-    a = np.asarray([g[0] for g in groups])
-    b = np.asarray([g[1] for g in groups])
-    heading = np.asarray([g[2] for g in groups])
-    u = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-    v = np.stack([-u[:, 1], u[:, 0]], axis=1)
-    corners = np.stack(
-        [a - f * u - w * v, b + f * u - w * v, b + f * u + w * v, a - f * u + w * v], axis=1
-    )
-    return shapely.union_all(shapely.polygons(corners))
-
-
-def _qgc_shots(passes: list[CoveragePath], camera: CameraCalc, options: SurveyOptions) -> int:
-    """QGroundControl's ``CameraShots`` count for the passes (see :attr:`SurveyResult.photo_count`)."""
-    d = camera.trigger_distance_m
-    if d <= 0:
-        return 0
-    total = 0
-    for p in passes:
-        if options.hover_and_capture:
-            total += int(np.isin(p.kinds, (Kind.ENTRY, Kind.EXIT, Kind.HOVER)).sum())
-        elif options.trigger_in_turnaround:
-            for c in np.unique(p.cells):
-                pts = p.points[p.cells == c]
-                total += math.ceil(float(np.hypot(*np.diff(pts, axis=0).T).sum()) / d)
-        else:
-            lengths = np.hypot(*(p.transects[:, 1] - p.transects[:, 0]).T)
-            total += int(np.ceil(lengths / d).sum())
-    return total
 
 
 # --- the API -------------------------------------------------------------------------------
