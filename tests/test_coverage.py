@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -148,7 +149,6 @@ def test_seeded_maps_are_covered_and_safe(
     area, geo_zones = m.geo()
     r = survey(area, CAMERA, geo_zones, clearance_m=CLEARANCE_M)
     assert m.zone_count == zones
-    assert r.cell_count > 1  # the zones split the sweep
     assert r.coverage >= 0.99
     assert r.spacing_coverage >= 0.95  # QGC's outer lines may lie up to a spacing inside
     assert _unsafe_legs(area, geo_zones, r.items) == 0
@@ -175,6 +175,31 @@ def test_a_mast_inside_a_transect_end_shortens_the_turnaround() -> None:
     assert _unsafe_legs(area, [mast], r.items) == 0
     east = r.path[:, 0].max()
     assert east == pytest.approx(300.0 + 20.0, abs=0.1)  # the other turnarounds are whole
+
+
+def _local(area: list[LatLon], xy: tuple[float, float]) -> LatLon:
+    lat, lon = LocalFrame(*area[0]).to_geo(np.asarray(xy, dtype=float))
+    return float(lat), float(lon)
+
+
+def test_a_mast_is_flown_around_and_a_wide_building_splits_the_sweep() -> None:
+    area = _square(600.0)
+    cam = CameraCalc.manual(25.0, 20.0, 50.0)
+    opts = SurveyOptions(angle_deg=0.0)
+    plain = survey(area, cam, options=opts)
+    mast = GeoCircle(_local(area, (301.0, 300.0)), 3.0)  # on the line at x = 300
+    around = survey(area, cam, [mast], options=opts)
+    assert around.cell_count == 1  # the transect it cuts goes around it
+    assert around.transect_count == plain.transect_count + 1
+    frame = LocalFrame(*area[0])
+    ring = frame.to_geo(np.array([[150.0, 250], [450, 250], [450, 350], [150, 350]]))
+    building = tuple((float(a), float(b)) for a, b in ring)
+    split = survey(area, cam, [building], options=opts)
+    assert split.cell_count >= 3  # below, beside (left and right) and above it
+    for r, zones in ((around, [mast]), (split, [building])):
+        assert _unsafe_legs(area, zones, r.items) == 0
+        # With the real camera's footprints (a manual camera's cover only the spacing).
+        assert survey(area, CAMERA, zones).coverage >= 0.99
 
 
 def test_options_hover_refly_and_alternate() -> None:
@@ -236,10 +261,22 @@ def test_cell_order_two_opt_and_corners_shorten_the_gaps() -> None:
         return [up_, up_, down, down]  # corners: bit 1 reverses the first transect
 
     ways = [cell(x) for x in (0.0, 100.0, 200.0, 300.0)]
-    order = orient(two_opt([(0, 0), (2, 0), (1, 0), (3, 0)], ways, None, False), ways, None)
+    order = orient(two_opt([(0, 0), (2, 0), (1, 0), (3, 0)], ways, None, [1] * 4), ways, None)
     assert [c for c, _ in order] in ([0, 1, 2, 3], [3, 2, 1, 0])
     gaps = [
         float(np.hypot(*(ways[b][kb][0, 0] - ways[a][ka][-1, 1])))
         for (a, ka), (b, kb) in itertools.pairwise(order)
     ]
     assert gaps == pytest.approx([100.0, 100.0, 100.0])  # exit and entry on the same side
+
+
+def test_plot_survey_writes_a_png(tmp_path: Path) -> None:
+    from uav_planner.viz.survey_plot import plot_survey
+
+    m = survey_map(3, size_km2=0.1, zones=4, strip=False, convex=True)
+    area, zones = m.geo()
+    r = survey(area, CAMERA, zones)
+    assert len(r.zones) == 4
+    out = tmp_path / "survey.png"
+    plot_survey(r, out)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -98,7 +98,8 @@ def test_regenerate_survey_on_a_real_plan_with_a_zone_inside() -> None:
     members = [i for i, e in enumerate(mission.entries) if e.group == group]
     old = [mission.entries[i] for i in members]
     assert all(e.group == group for e in entries)
-    assert r.cell_count > 1
+    qgc = json.loads(mission.complex_items[group].raw)["TransectStyleComplexItem"]
+    assert r.transect_count > len(qgc["VisualTransectPoints"]) // 4  # the zones cut transects
     assert r.coverage >= 0.99
     # The survey's own altitude and frame are kept; its camera runs at its trigger distance.
     wps = [e.item for e in entries if e.item.command == Command.NAV_WAYPOINT]

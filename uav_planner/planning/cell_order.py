@@ -28,20 +28,21 @@ def two_opt(
     order: list[tuple[int, int]],
     ways: Ways,
     start: NDArray[np.float64] | None,
-    alternate: bool,
+    line_counts: list[int] | None,
 ) -> list[tuple[int, int]]:
     """``order`` improved by 2-opt on the straight gaps between cells (an open path).
 
     Reversing a run of cells flies each of them backwards: from its exit corner, which is the
     corner ``k ^ 1`` (lines in the other order), ``^ 2`` more when the cell has an odd number of
-    lines (its last transect runs as its first). With alternate transects a cell flown backwards
-    is no corner's pattern, so the order is kept.
+    lines (its last transect runs as its first): ``line_counts`` gives each cell's lines. With
+    alternate transects a cell flown backwards is no corner's pattern: ``None`` keeps the order.
     """
-    if alternate or len(order) < 3:
+    if line_counts is None or len(order) < 3:
         return order
+    counts = line_counts
 
     def rev(c: int, k: int) -> tuple[int, int]:
-        return c, k ^ 1 ^ (2 if len(ways[c][k]) % 2 else 0)
+        return c, k ^ 1 ^ (2 if counts[c] % 2 else 0)
 
     def entry(ck: tuple[int, int]) -> NDArray[np.float64]:
         return ways[ck[0]][ck[1]][0, 0]

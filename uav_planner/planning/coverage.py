@@ -26,6 +26,7 @@ and the best few are planned whole; the shortest route wins.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -54,6 +55,10 @@ CANDIDATE_STEP_DEG = 10.0
 
 PLANNED_CANDIDATES = 3
 """How many of the best-estimated angles are planned whole before one is chosen."""
+
+JOIN_GAP_SPACINGS = 4.0
+"""Pieces of a line less than this many spacings apart are flown as one transect around the zone
+between them (:func:`join_gaps`); farther apart, the zone splits the sweep into cells."""
 
 QGC_EARTH_RADIUS_M = 6371000.0
 """The sphere QGroundControl's tangent plane (``QGCGeo::convertGeoToNed``) is drawn on, metres."""
@@ -217,26 +222,93 @@ def _scaled(geom: BaseGeometry, scale: NDArray[np.float64]) -> Any:
     return shapely.transform(geom, lambda xy: xy * scale)
 
 
-def _cell_transects(cell: Cell, lines: _Lines, corner: int, alternate: bool) -> NDArray[np.float64]:
+Parts = dict[tuple[int, float], list[tuple[float, float]]]
+"""The pieces of each joined span, by ``(line index, t0)`` of the span."""
+
+
+def join_gaps(
+    pieces: list[list[tuple[float, float]]], joinable: set[tuple[int, float]]
+) -> tuple[list[list[tuple[float, float]]], Parts]:
+    """Spans of each line's pieces joined across the gaps of ``joinable``, and their pieces.
+
+    ``joinable`` holds ``(line index, t)`` of the end of each piece whose gap to the next piece
+    is flown around (see :func:`joinable_gaps`): a zone that cuts a line over a short stretch (a
+    mast, a tree, a small building) is then flown around on the line's transect, by the
+    shortest route, rather than splitting the sweep into cells on both sides of it.
+    """
+    spans: list[list[tuple[float, float]]] = []
+    parts: Parts = {}
+    for k, segs in enumerate(pieces):
+        line: list[tuple[float, float]] = []
+        for seg in segs:
+            if line and (k, line[-1][1]) in joinable:
+                t0 = line[-1][0]
+                line[-1] = (t0, seg[1])
+                parts[k, t0].append(seg)
+            else:
+                line.append(seg)
+                parts[k, seg[0]] = [seg]
+        spans.append(line)
+    return spans, parts
+
+
+def joinable_gaps(
+    ws: Workspace,
+    pieces: list[list[tuple[float, float]]],
+    lines: _Lines,
+    spacing_m: float,
+    scale: NDArray[np.float64],
+) -> set[tuple[int, float]]:
+    """The gaps between pieces of a line that a short detour flies around.
+
+    A gap is shorter than :data:`JOIN_GAP_SPACINGS` spacings, and a detour beside it is free: out
+    square from the gap's first end by half a spacing, one or two (on either side), along the
+    line past the gap and back to its other end. The zone in the gap is then small, and the
+    route around it (the shortest, which is no longer) stays near the line; a zone that the line
+    crosses at a slant over a long stretch (a strip) is not joined.
+    """
+    gaps = [
+        (k, a[1], b[0])
+        for k, segs in enumerate(pieces)
+        for a, b in itertools.pairwise(segs)
+        if b[0] - a[1] < JOIN_GAP_SPACINGS * spacing_m
+    ]
+    if not gaps:
+        return set()
+    k = np.asarray([g[0] for g in gaps])
+    t = np.asarray([g[1:] for g in gaps])
+    base = lines.centre + lines.offsets[k, None] * lines.normal
+    ok = np.zeros(len(gaps), dtype=bool)
+    ends = [(base + t[:, i : i + 1] * lines.direction) / scale for i in (0, 1)]
+    for d in (0.5, -0.5, 1.0, -1.0, 2.0, -2.0):
+        side = d * spacing_m * lines.normal / scale
+        a, b = ends[0] + side, ends[1] + side
+        ok |= ws.segments_free(ends[0], a) & ws.segments_free(a, b) & ws.segments_free(b, ends[1])
+    return {(g[0], g[1]) for g, good in zip(gaps, ok, strict=True) if good}
+
+
+def _cell_transects(
+    cell: Cell, lines: _Lines, corner: int, alternate: bool, parts: Parts
+) -> NDArray[np.float64]:
     """``(m, 2, 2)`` the entry and exit of each transect of ``cell`` flown from ``corner``.
 
-    Corner bit 0 reverses the order of the lines, bit 1 the direction of the first transect.
+    Corner bit 0 reverses the order of the lines, bit 1 the direction of the first transect. A
+    line's span gives one transect per piece (:func:`join_gaps`), in the order flown.
     """
     order = list(range(len(cell)))
     if alternate:  # QGC's flyAlternateTransects: every other line out, the rest back
         order = order[0::2] + order[1::2][::-1]
     if corner & 1:
         order = order[::-1]
-    out = np.empty((len(cell), 2, 2))
+    out: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
     forward = not corner & 2
-    for n, i in enumerate(order):
-        k, t0, t1 = cell[i]
+    for i in order:
+        k, t0, _ = cell[i]
         base = lines.centre + lines.offsets[k] * lines.normal
-        a, b = (t0, t1) if forward else (t1, t0)
-        out[n, 0] = base + a * lines.direction
-        out[n, 1] = base + b * lines.direction
+        segs = parts[k, t0] if forward else [(b, a) for a, b in reversed(parts[k, t0])]
+        out += [(base + a * lines.direction, base + b * lines.direction) for a, b in segs]
         forward = not forward
-    return out
+    return np.asarray(out, dtype=np.float64).reshape(-1, 2, 2)
 
 
 def _free_run(
@@ -328,11 +400,15 @@ def plan_sweep(
     # Lines are laid and clipped in QGC's plane, and their ends brought back to ENU metres.
     scale = qgc_scale(ws.frame.lat0)
     lines = sweep_lines(_scaled(area, scale), angle_deg, spacing_m)
-    cells = decompose(clip_lines(_scaled(free, scale), lines))
+    pieces = clip_lines(_scaled(free, scale), lines)
+    spans, parts = join_gaps(pieces, joinable_gaps(ws, pieces, lines, spacing_m, scale))
+    cells = decompose(spans)
     if not cells:
         raise MissionError("survey", "no transect fits in the free part of the survey area")
     router = _Router(ws)
-    ways = [[_cell_transects(c, lines, k, alternate) / scale for k in range(4)] for c in cells]
+    ways = [
+        [_cell_transects(c, lines, k, alternate, parts) / scale for k in range(4)] for c in cells
+    ]
     order: list[tuple[int, int]] = []
     todo = set(range(len(cells)))
     here = start
@@ -358,7 +434,8 @@ def plan_sweep(
         todo.discard(best[0])
         here = ways[best[0]][best[1]][-1, 1]
     greedy = _assemble(ws, router, ways, order, lines, turnaround_m, hover_every_m, len(cells))
-    better = orient(two_opt(order, ways, start, alternate), ways, start)
+    counts = None if alternate else [len(c) for c in cells]
+    better = orient(two_opt(order, ways, start, counts), ways, start)
     if better == order:
         return greedy
     improved = _assemble(ws, router, ways, better, lines, turnaround_m, hover_every_m, len(cells))
@@ -380,8 +457,17 @@ def _assemble(
     owner = np.concatenate([np.full(len(ways[c][k]), c) for c, k in order])
     d = transects[:, 1] - transects[:, 0]
     unit = d / np.maximum(np.hypot(*d.T), 1e-12)[:, None]
-    before = _free_run(ws, transects[:, 0], -unit, turnaround_m)
-    after = _free_run(ws, transects[:, 1], unit, turnaround_m)
+    # A transect that goes on along the same line after a zone (join_gaps) turns neither
+    # before nor after the zone: the route around it joins the two.
+    gap = transects[1:, 0] - transects[:-1, 1]
+    same = (np.einsum("ij,ij->i", unit[1:], unit[:-1]) > 1 - 1e-9) & (
+        np.abs(unit[:-1, 0] * gap[:, 1] - unit[:-1, 1] * gap[:, 0]) < 1e-6
+    )
+    goes_on = np.concatenate([same, [False]])
+    before = np.where(
+        np.concatenate([[False], same]), 0.0, _free_run(ws, transects[:, 0], -unit, turnaround_m)
+    )
+    after = np.where(goes_on, 0.0, _free_run(ws, transects[:, 1], unit, turnaround_m))
     pts: list[NDArray[np.float64]] = []
     kinds: list[int] = []
     cell_of: list[int] = []
@@ -441,13 +527,22 @@ def candidate_angles(area: Polygon) -> list[float]:
 
 
 def estimate_m(
-    free: BaseGeometry, area: Polygon, spacing_m: float, angle_deg: float, turnaround_m: float
+    ws: Workspace,
+    free: BaseGeometry,
+    area: Polygon,
+    spacing_m: float,
+    angle_deg: float,
+    turnaround_m: float,
 ) -> float:
     """A quick length estimate of a sweep at ``angle_deg``: transects, turns and cell changes.
 
     ``free`` and ``area`` are in QGC's plane (see :func:`plan_sweep`), as the lines are laid.
     """
-    cells = decompose(clip_lines(free, sweep_lines(area, angle_deg, spacing_m)))
+    lines = sweep_lines(area, angle_deg, spacing_m)
+    pieces = clip_lines(free, lines)
+    joins = joinable_gaps(ws, pieces, lines, spacing_m, qgc_scale(ws.frame.lat0))
+    spans, _ = join_gaps(pieces, joins)
+    cells = decompose(spans)
     if not cells:
         return math.inf
     flown = sum(t1 - t0 for c in cells for _, t0, t1 in c)
@@ -471,7 +566,9 @@ def best_sweep(
     angles = candidate_angles(area)
     scale = qgc_scale(ws.frame.lat0)
     q_free, q_area = _scaled(free, scale), _scaled(area, scale)
-    ranked = sorted(angles, key=lambda a: estimate_m(q_free, q_area, spacing_m, a, turnaround_m))
+    ranked = sorted(
+        angles, key=lambda a: estimate_m(ws, q_free, q_area, spacing_m, a, turnaround_m)
+    )
     paths = [
         plan_sweep(
             ws,

@@ -138,6 +138,8 @@ class SurveyResult:
         The union of the photos' rectangles, metres (for figures).
     free
         The free survey area, metres.
+    zones
+        The workspace's no-fly zones before clearance, metres (for figures).
     """
 
     items: tuple[MissionItem, ...]
@@ -155,6 +157,7 @@ class SurveyResult:
     planning_time_s: float
     covered: BaseGeometry
     free: BaseGeometry
+    zones: tuple[BaseGeometry, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -246,6 +249,7 @@ def plan_survey(
         planning_time_s=planning,
         covered=covered,
         free=checked,
+        zones=tuple(ws.no_fly),
     )
 
 
