@@ -43,10 +43,10 @@ from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.mission import GeoCircle, LatLon, Ring
-from uav_planner.planning import coverage
+from uav_planner.planning import cell_order, coverage, sweep
 from uav_planner.planning.camera import CameraCalc
-from uav_planner.planning.coverage import clip_lines, qgc_scale, sweep_lines
 from uav_planner.planning.survey import SurveyOptions, SurveyResult, survey
+from uav_planner.planning.sweep import clip_lines, qgc_scale, sweep_lines
 
 CAMERA = CameraCalc.from_sensor(
     sensor_width_mm=6.29,
@@ -239,13 +239,24 @@ def main() -> int:
     warm_area, warm_zones = map_of(0).geo()
     survey(warm_area, CAMERA, warm_zones)  # JIT-compiled kernels loaded before timing
     if args.tune:
-        for planned, nearest in product((1, 2, 3, 5), (4, 8, 16)):
-            coverage.PLANNED_CANDIDATES, coverage.NEAREST_ENTRIES = planned, nearest
+        grid: list[dict[str, float]] = [
+            {"PLANNED_CANDIDATES": p, "NEAREST_ENTRIES": n} for p, n in product((1, 3, 5), (4, 8))
+        ]
+        grid += [{"JOIN_GAP_SPACINGS": g} for g in (0.0, 2.0, 4.0, 8.0)]
+        grid += [{"TWO_OPT_PASSES": t} for t in (0, 4)]
+        modules = (coverage, sweep, cell_order)
+        defaults = {k: getattr(m, k) for m in modules for k in vars(m) if k.isupper()}
+        for values in grid:
+            for name, value in {**defaults, **values}.items():
+                for m in modules:
+                    if hasattr(m, name):
+                        setattr(m, name, value)
             rows = run(TUNE_SEEDS, options)
+            lb = [r["length_over_lb"] for r in rows]
             print(
-                f"planned {planned} nearest {nearest}: length/LB "
-                f"{statistics.median(r['length_over_lb'] for r in rows):.4f} time "
-                f"{statistics.median(r['time_ms'] for r in rows):.0f} ms"
+                f"{values}: length/LB median {statistics.median(lb):.4f} mean "
+                f"{statistics.mean(lb):.4f}, cells {statistics.median(r['cells'] for r in rows):g}, "
+                f"time {statistics.median(r['time_ms'] for r in rows):.0f} ms"
             )
         return 0
     print(table(run(HELD_OUT_SEEDS, options) + run(TIMING_SEEDS, options)))

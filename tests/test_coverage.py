@@ -19,7 +19,7 @@ from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.mission import GeoCircle, LatLon, MissionItem, Ring
 from uav_planner.planning.cell_order import orient, two_opt
-from uav_planner.planning.coverage import decompose
+from uav_planner.planning.sweep import decompose
 from uav_planner.vocabulary import Command
 
 CLEARANCE_M = 5.0
