@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-import shapely
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
@@ -34,7 +33,6 @@ from ..geometry.workspace import Query, Workspace
 from .cell_order import orient, two_opt
 from .shortest import shortest_path
 from .sweep import (
-    INSET_M,
     MIN_TRANSECT_M,
     Cell,
     Lines,
@@ -47,6 +45,9 @@ from .sweep import (
     scaled,
     sweep_lines,
 )
+
+RUN_TOLERANCE_M = 0.01
+"""How close to the free space's edge a shortened turnaround ends, metres (it ends inside)."""
 
 CANDIDATE_STEP_DEG = 10.0
 """Spacing of the candidate sweep angles tried when none is given, degrees."""
@@ -128,23 +129,30 @@ def _cell_transects(
 def _free_run(
     ws: Workspace, starts: NDArray[np.float64], dirs: NDArray[np.float64], want: float
 ) -> NDArray[np.float64]:
-    """How far each ray ``start + s·dir`` stays free, up to ``want`` metres (``(n,)``)."""
+    """How far each ray ``start + s·dir`` stays free, up to ``want`` metres (``(n,)``).
+
+    Where the whole ray is not free, bisection on the exact segment query finds a free length
+    within :data:`RUN_TOLERANCE_M` of the longest (always on the free side).
+    """
     if want <= 0 or not len(starts):
         return np.zeros(len(starts))
-    tips = starts + want * dirs
-    run = np.full(len(starts), want)
-    bad = np.flatnonzero(~ws.segments_free(starts, tips) | ~ws.points_free(tips))
+    run = np.full(len(starts), float(want))
+    bad = np.flatnonzero(~_ray_free(ws, starts, dirs, run))
     if len(bad):
-        rays = shapely.linestrings(np.stack([starts[bad], tips[bad]], axis=1))
-        cut = shapely.intersection(rays, ws.planning_free)
-        for i, geom in zip(bad, cut, strict=True):
-            first = [
-                g
-                for g in shapely.get_parts(geom)
-                if g.geom_type == "LineString" and g.distance(shapely.points(starts[i])) < 1e-6
-            ]
-            run[i] = max(first[0].length - INSET_M, 0.0) if first else 0.0
+        lo, hi = np.zeros(len(bad)), run[bad]
+        while float((hi - lo).max()) > RUN_TOLERANCE_M:
+            mid = (lo + hi) / 2
+            ok = _ray_free(ws, starts[bad], dirs[bad], mid)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        run[bad] = lo
     return run
+
+
+def _ray_free(
+    ws: Workspace, starts: NDArray[np.float64], dirs: NDArray[np.float64], s: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    tips = starts + s[:, None] * dirs
+    return ws.segments_free(starts, tips) & ws.points_free(tips)
 
 
 class _Router:

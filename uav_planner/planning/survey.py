@@ -260,9 +260,12 @@ def _items(
     options: SurveyOptions,
     alt: _Altitude,
 ) -> tuple[list[MissionItem], list[tuple[NDArray[np.float64], float, int]]]:
-    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`_distance_photos`)."""
+    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`)."""
     path = np.concatenate([p.points for p in passes])
     kinds = np.concatenate([p.kinds for p in passes])
+    turn, entry, exit_, hover = (
+        int(k) for k in (Kind.TURNAROUND, Kind.ENTRY, Kind.EXIT, Kind.HOVER)
+    )
     cells = np.concatenate([p.cells + 10**6 * n for n, p in enumerate(passes)])
     geo = frame.to_geo(path)
     d = camera.trigger_distance_m
@@ -326,23 +329,20 @@ def _items(
         idx = np.flatnonzero((cells == c) & real)
         ends |= {(int(idx[0]), True), (int(idx[-1]), False)}
     n = len(path)
-    for i in range(n):
-        kind = kinds[i]
+    for i, kind in enumerate(kinds.tolist()):
         first, last = (i, True) in ends, (i, False) in ends
-        if kind == Kind.HOVER or (
-            shoot and options.hover_and_capture and kind in (Kind.ENTRY, Kind.EXIT)
-        ):
+        if kind == hover or (shoot and options.hover_and_capture and kind in (entry, exit_)):
             waypoint(i, hold)
             capture(i)
-        elif kind == Kind.TURNAROUND and in_turn and (first or last):
+        elif kind == turn and in_turn and (first or last):
             waypoint(i)
             trigger(i, d if first else 0.0)
-        elif kind == Kind.ENTRY and shoot:
+        elif kind == entry and shoot:
             # QGC starts the trigger at every entry, even while it runs in the turns (so that a
             # resumed mission can refly a transect).
             waypoint(i)
             trigger(i, d)
-        elif kind == Kind.EXIT and shoot and (not in_turn or last):
+        elif kind == exit_ and shoot and (not in_turn or last):
             waypoint(i)
             trigger(i, 0.0)
         else:
