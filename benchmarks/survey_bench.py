@@ -37,27 +37,16 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from uav_planner.bench.surveymaps import ORIGIN, SurveyMap, survey_map
+from uav_planner.bench.surveymaps import BENCH_CAMERA, ORIGIN, SurveyMap, survey_map
 from uav_planner.errors import PlanningError
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.mission import GeoCircle, LatLon, Ring
 from uav_planner.planning import cell_order, coverage, sweep
-from uav_planner.planning.camera import CameraCalc
 from uav_planner.planning.survey import SurveyOptions, SurveyResult, survey
 from uav_planner.planning.sweep import clip_lines, qgc_scale, sweep_lines
 
-CAMERA = CameraCalc.from_sensor(
-    sensor_width_mm=6.29,
-    sensor_height_mm=4.55,
-    image_width_px=4056,
-    image_height_px=3040,
-    focal_length_mm=6.0,
-    side_overlap_pct=70.0,
-    frontal_overlap_pct=75.0,
-    distance_to_surface_m=80.0,
-)
 CLEARANCE_M = 5.0
 TUNE_SEEDS = range(0, 24)
 HELD_OUT_SEEDS = range(1000, 1060)
@@ -83,7 +72,7 @@ def qgc_reference(area: Polygon, angle: float, options: SurveyOptions) -> tuple[
     """Length and ``CameraShots`` of QGC's own survey of ``area`` (metres), zones ignored."""
     scale = qgc_scale(ORIGIN[0])
     q = shapely.transform(area, lambda xy: xy * scale)
-    lines = sweep_lines(q, angle, CAMERA.spacing_m)
+    lines = sweep_lines(q, angle, BENCH_CAMERA.spacing_m)
     spans = [(k, p[0][0], p[-1][1]) for k, p in enumerate(clip_lines(q, lines)) if p]
     pts = []
     forward = True
@@ -97,8 +86,8 @@ def qgc_reference(area: Polygon, angle: float, options: SurveyOptions) -> tuple[
     path = np.asarray(pts) / scale
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
     if options.trigger_in_turnaround:
-        return length, math.ceil(length / CAMERA.trigger_distance_m)
-    shots = sum(math.ceil((t1 - t0) / CAMERA.trigger_distance_m) for _, t0, t1 in spans)
+        return length, math.ceil(length / BENCH_CAMERA.trigger_distance_m)
+    shots = sum(math.ceil((t1 - t0) / BENCH_CAMERA.trigger_distance_m) for _, t0, t1 in spans)
     return length, shots
 
 
@@ -112,7 +101,7 @@ def lower_bound(result: SurveyResult) -> float:
         tree += d
         done.add(j)
         todo.discard(j)
-    return result.free_area_m2 / CAMERA.spacing_m + tree
+    return result.free_area_m2 / BENCH_CAMERA.spacing_m + tree
 
 
 def unsafe_legs(
@@ -154,7 +143,7 @@ def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
             )
         ]
         t0 = time.perf_counter()
-        r = survey(area, CAMERA, zones, options=options, clearance_m=CLEARANCE_M, fence=fence)
+        r = survey(area, BENCH_CAMERA, zones, options=options, clearance_m=CLEARANCE_M, fence=fence)
         total = time.perf_counter() - t0
         bad, passed = unsafe_legs(area, zones, r)
         q_len, q_shots = qgc_reference(m.area, r.angle_deg, options)
@@ -237,7 +226,7 @@ def main() -> int:
     args = ap.parse_args()
     options = SurveyOptions()
     warm_area, warm_zones = map_of(0).geo()
-    survey(warm_area, CAMERA, warm_zones)  # JIT-compiled kernels loaded before timing
+    survey(warm_area, BENCH_CAMERA, warm_zones)  # JIT-compiled kernels loaded before timing
     if args.tune:
         grid: list[dict[str, float]] = [
             {"PLANNED_CANDIDATES": p, "NEAREST_ENTRIES": n} for p, n in product((1, 3, 5), (4, 8))

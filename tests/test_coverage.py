@@ -13,7 +13,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from uav_planner import CameraCalc, MissionError, SurveyOptions, survey
-from uav_planner.bench.surveymaps import SurveyMap, survey_map
+from uav_planner.bench.surveymaps import BENCH_CAMERA, SurveyMap, survey_map
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
@@ -104,18 +104,6 @@ def test_camera_refuses_bad_values(bad: dict[str, float]) -> None:
         _one_inch(**bad)
 
 
-CAMERA = CameraCalc.from_sensor(
-    sensor_width_mm=6.29,
-    sensor_height_mm=4.55,
-    image_width_px=4056,
-    image_height_px=3040,
-    focal_length_mm=6.0,
-    side_overlap_pct=70.0,
-    frontal_overlap_pct=75.0,
-    distance_to_surface_m=80.0,
-)
-
-
 def _unsafe_legs(
     area: list[LatLon], zones: Sequence[Ring | GeoCircle], items: Sequence[MissionItem]
 ) -> int:
@@ -147,7 +135,7 @@ def test_seeded_maps_are_covered_and_safe(
 ) -> None:
     m: SurveyMap = survey_map(seed, size_km2=km2, zones=zones, strip=strip, convex=convex)
     area, geo_zones = m.geo()
-    r = survey(area, CAMERA, geo_zones, clearance_m=CLEARANCE_M)
+    r = survey(area, BENCH_CAMERA, geo_zones, clearance_m=CLEARANCE_M)
     assert m.zone_count == zones
     assert r.coverage >= 0.99
     assert r.spacing_coverage >= 0.95  # QGC's outer lines may lie up to a spacing inside
@@ -199,7 +187,7 @@ def test_a_mast_is_flown_around_and_a_wide_building_splits_the_sweep() -> None:
     for r, zones in ((around, [mast]), (split, [building])):
         assert _unsafe_legs(area, zones, r.items) == 0
         # With the real camera's footprints (a manual camera's cover only the spacing).
-        assert survey(area, CAMERA, zones).coverage >= 0.99
+        assert survey(area, BENCH_CAMERA, zones).coverage >= 0.99
 
 
 def test_options_hover_refly_and_alternate() -> None:
@@ -275,7 +263,7 @@ def test_plot_survey_writes_a_png(tmp_path: Path) -> None:
 
     m = survey_map(3, size_km2=0.1, zones=4, strip=False, convex=True)
     area, zones = m.geo()
-    r = survey(area, CAMERA, zones)
+    r = survey(area, BENCH_CAMERA, zones)
     assert len(r.zones) == 4
     out = tmp_path / "survey.png"
     plot_survey(r, out)

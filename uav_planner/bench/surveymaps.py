@@ -20,9 +20,23 @@ from shapely.geometry.base import BaseGeometry
 
 from ..geometry.frames import LocalFrame
 from ..mission import GeoCircle, LatLon, Ring
+from ..planning.camera import CameraCalc
 
 ORIGIN = (47.397742, 8.545594)
 """Where the maps are placed on the globe (the PX4 SITL home), degrees."""
+
+BENCH_CAMERA = CameraCalc.from_sensor(
+    sensor_width_mm=6.29,
+    sensor_height_mm=4.55,
+    image_width_px=4056,
+    image_height_px=3040,
+    focal_length_mm=6.0,
+    side_overlap_pct=70.0,
+    frontal_overlap_pct=75.0,
+    distance_to_surface_m=80.0,
+)
+"""The benchmark's camera: a 6.29 × 4.55 mm sensor, a 6 mm lens and 4056 × 3040 px images at
+80 m (GSD 2.07 cm/px), 70 % side and 75 % frontal overlap: spacing 25.2 m, a photo every 15.7 m."""
 
 
 @dataclass(frozen=True)

@@ -102,6 +102,30 @@ class CoveragePath:
         return float(np.hypot(*np.diff(self.points, axis=0).T).sum()) if len(self.points) else 0.0
 
 
+@dataclass(frozen=True)
+class Sweep:
+    """What every transect of a sweep is flown with.
+
+    Attributes
+    ----------
+    spacing_m
+        Transect spacing, metres.
+    turnaround_m
+        QGC's ``TurnAroundDistance``: each transect is extended this far at both ends, less
+        where the free space ends sooner, metres.
+    alternate
+        QGC's ``flyAlternateTransects``.
+    hover_every_m
+        For hover and capture: a hover point every this many metres along each transect
+        (0: none).
+    """
+
+    spacing_m: float
+    turnaround_m: float = 0.0
+    alternate: bool = False
+    hover_every_m: float = 0.0
+
+
 def _cell_transects(
     cell: Cell, lines: Lines, corner: int, alternate: bool, parts: Parts
 ) -> NDArray[np.float64]:
@@ -182,13 +206,10 @@ def plan_sweep(
     ws: Workspace,
     free: BaseGeometry,
     area: Polygon,
-    spacing_m: float,
     angle_deg: float,
+    sweep: Sweep,
     *,
-    turnaround_m: float,
-    alternate: bool = False,
     start: NDArray[np.float64] | None = None,
-    hover_every_m: float = 0.0,
 ) -> CoveragePath:
     """The coverage path of ``free`` (inside ``area``) at one angle, local metres.
 
@@ -200,19 +221,13 @@ def plan_sweep(
         The free survey area (``area`` within the planning free space), metres.
     area
         The survey polygon whose bounding box anchors the lines (as QGC's), metres.
-    spacing_m, angle_deg
-        Transect spacing (metres) and angle (degrees clockwise from north).
-    turnaround_m
-        QGC's ``TurnAroundDistance``: each transect is extended this far at both ends, less
-        where the free space ends sooner, metres.
-    alternate
-        QGC's ``flyAlternateTransects``.
+    angle_deg
+        Transect angle, degrees clockwise from north.
+    sweep
+        Spacing, turnarounds, alternate transects and hover points.
     start
         Where the vehicle comes from (the first cell and corner are the nearest by route);
         ``None``: the first line's first end, as QGC's entry location 0.
-    hover_every_m
-        For hover and capture: a hover point every this many metres along each transect
-        (0: none).
 
     Raises
     ------
@@ -221,15 +236,16 @@ def plan_sweep(
     """
     # Lines are laid and clipped in QGC's plane, and their ends brought back to ENU metres.
     scale = qgc_scale(ws.frame.lat0)
-    lines = sweep_lines(scaled(area, scale), angle_deg, spacing_m)
+    lines = sweep_lines(scaled(area, scale), angle_deg, sweep.spacing_m)
     pieces = clip_lines(scaled(free, scale), lines)
-    spans, parts = join_gaps(pieces, joinable_gaps(ws, pieces, lines, spacing_m, scale))
+    spans, parts = join_gaps(pieces, joinable_gaps(ws, pieces, lines, sweep.spacing_m, scale))
     cells = decompose(spans)
     if not cells:
         raise MissionError("survey", "no transect fits in the free part of the survey area")
     router = _Router(ws)
     ways = [
-        [_cell_transects(c, lines, k, alternate, parts) / scale for k in range(4)] for c in cells
+        [_cell_transects(c, lines, k, sweep.alternate, parts) / scale for k in range(4)]
+        for c in cells
     ]
     order: list[tuple[int, int]] = []
     todo = set(range(len(cells)))
@@ -255,12 +271,12 @@ def plan_sweep(
         order.append(best)
         todo.discard(best[0])
         here = ways[best[0]][best[1]][-1, 1]
-    greedy = _assemble(ws, router, ways, order, lines, turnaround_m, hover_every_m, len(cells))
-    counts = None if alternate else [len(c) for c in cells]
+    greedy = _assemble(ws, router, ways, order, sweep, lines.angle_deg, len(cells))
+    counts = None if sweep.alternate else [len(c) for c in cells]
     better = orient(two_opt(order, ways, start, counts), ways, start)
     if better == order:
         return greedy
-    improved = _assemble(ws, router, ways, better, lines, turnaround_m, hover_every_m, len(cells))
+    improved = _assemble(ws, router, ways, better, sweep, lines.angle_deg, len(cells))
     return improved if improved.length_m < greedy.length_m else greedy
 
 
@@ -269,12 +285,12 @@ def _assemble(
     router: _Router,
     ways: list[list[NDArray[np.float64]]],
     order: list[tuple[int, int]],
-    lines: Lines,
-    turnaround_m: float,
-    hover_every_m: float,
+    sweep: Sweep,
+    angle_deg: float,
     cell_count: int,
 ) -> CoveragePath:
     """Turnarounds, hover points and routed legs around the ordered transects."""
+    turnaround_m, hover_every_m = sweep.turnaround_m, sweep.hover_every_m
     transects = np.concatenate([ways[c][k] for c, k in order])
     owner = np.concatenate([np.full(len(ways[c][k]), c) for c, k in order])
     d = transects[:, 1] - transects[:, 0]
@@ -332,7 +348,7 @@ def _assemble(
         np.asarray(kinds, dtype=np.int8),
         np.asarray(cell_of, dtype=np.int64),
         transects,
-        lines.angle_deg,
+        angle_deg,
         cell_count,
     )
 
@@ -349,26 +365,22 @@ def candidate_angles(area: Polygon) -> list[float]:
 
 
 def estimate_m(
-    ws: Workspace,
-    free: BaseGeometry,
-    area: Polygon,
-    spacing_m: float,
-    angle_deg: float,
-    turnaround_m: float,
+    ws: Workspace, free: BaseGeometry, area: Polygon, angle_deg: float, sweep: Sweep
 ) -> float:
     """A quick length estimate of a sweep at ``angle_deg``: transects, turns and cell changes.
 
     ``free`` and ``area`` are in QGC's plane (see :func:`plan_sweep`), as the lines are laid.
     """
-    lines = sweep_lines(area, angle_deg, spacing_m)
+    spacing = sweep.spacing_m
+    lines = sweep_lines(area, angle_deg, spacing)
     pieces = clip_lines(free, lines)
-    joins = joinable_gaps(ws, pieces, lines, spacing_m, qgc_scale(ws.frame.lat0))
+    joins = joinable_gaps(ws, pieces, lines, spacing, qgc_scale(ws.frame.lat0))
     spans, _ = join_gaps(pieces, joins)
     cells = decompose(spans)
     if not cells:
         return math.inf
     flown = sum(t1 - t0 for c in cells for _, t0, t1 in c)
-    turns = sum(len(c) - 1 for c in cells) * (spacing_m + 2 * turnaround_m)
+    turns = sum(len(c) - 1 for c in cells) * (spacing + 2 * sweep.turnaround_m)
     xmin, ymin, xmax, ymax = free.bounds
     return flown + turns + (len(cells) - 1) * math.hypot(xmax - xmin, ymax - ymin) / 2
 
@@ -377,32 +389,13 @@ def best_sweep(
     ws: Workspace,
     free: BaseGeometry,
     area: Polygon,
-    spacing_m: float,
+    sweep: Sweep,
     *,
-    turnaround_m: float,
-    alternate: bool = False,
     start: NDArray[np.float64] | None = None,
-    hover_every_m: float = 0.0,
 ) -> CoveragePath:
     """The shortest of the sweeps at the best-estimated candidate angles (see the module)."""
-    angles = candidate_angles(area)
     scale = qgc_scale(ws.frame.lat0)
     q_free, q_area = scaled(free, scale), scaled(area, scale)
-    ranked = sorted(
-        angles, key=lambda a: estimate_m(ws, q_free, q_area, spacing_m, a, turnaround_m)
-    )
-    paths = [
-        plan_sweep(
-            ws,
-            free,
-            area,
-            spacing_m,
-            a,
-            turnaround_m=turnaround_m,
-            alternate=alternate,
-            start=start,
-            hover_every_m=hover_every_m,
-        )
-        for a in ranked[:PLANNED_CANDIDATES]
-    ]
+    ranked = sorted(candidate_angles(area), key=lambda a: estimate_m(ws, q_free, q_area, a, sweep))
+    paths = [plan_sweep(ws, free, area, a, sweep, start=start) for a in ranked[:PLANNED_CANDIDATES]]
     return min(paths, key=lambda p: p.length_m)

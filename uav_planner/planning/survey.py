@@ -26,7 +26,6 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import shapely
@@ -49,7 +48,7 @@ from ..mission import (
 )
 from ..vocabulary import Command, Frame
 from .camera import CameraCalc
-from .coverage import CoveragePath, Kind, best_sweep, plan_sweep
+from .coverage import CoveragePath, Kind, Sweep, best_sweep, plan_sweep
 from .photos import covered_by, distance_photos, heading, qgc_shots
 
 HOVER_DELAY_S = 4.0
@@ -189,30 +188,20 @@ def plan_survey(
     free = shapely.intersection(area, ws.planning_free)
     if free.is_empty or free.area <= 0:
         raise MissionError("survey area", "lies wholly in the no-fly zones or outside the fence")
-    hover = camera.trigger_distance_m if options.hover_and_capture else 0.0
-    common: dict[str, Any] = {
-        "turnaround_m": options.turnaround_m,
-        "alternate": options.fly_alternate,
-        "hover_every_m": hover,
-    }
+    sweep = Sweep(
+        camera.spacing_m,
+        options.turnaround_m,
+        options.fly_alternate,
+        camera.trigger_distance_m if options.hover_and_capture else 0.0,
+    )
     if options.angle_deg is None:
-        first = best_sweep(ws, free, area, camera.spacing_m, start=start, **common)
+        first = best_sweep(ws, free, area, sweep, start=start)
     else:
-        first = plan_sweep(
-            ws, free, area, camera.spacing_m, options.angle_deg, start=start, **common
-        )
+        first = plan_sweep(ws, free, area, options.angle_deg, sweep, start=start)
     passes = [first]
     if options.refly_90:
         passes.append(
-            plan_sweep(
-                ws,
-                free,
-                area,
-                camera.spacing_m,
-                first.angle_deg + 90.0,
-                start=first.points[-1],
-                **common,
-            )
+            plan_sweep(ws, free, area, first.angle_deg + 90.0, sweep, start=first.points[-1])
         )
     alt = altitude or _Altitude(
         int(Frame.GLOBAL_RELATIVE_ALT_INT if camera.relative else Frame.GLOBAL_INT),
