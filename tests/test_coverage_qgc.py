@@ -19,6 +19,7 @@ from uav_planner import (
     read_mission,
     regenerate_survey,
     survey,
+    survey_blocked,
 )
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
@@ -94,6 +95,7 @@ def _with_zones(name: str) -> tuple[Mission, int]:
 def test_regenerate_survey_on_a_real_plan_with_a_zone_inside() -> None:
     mission, group = _with_zones("sky_mission__survey.plan")
     ws = Workspace.from_mission(mission)
+    assert survey_blocked(mission, group, ws)
     entries, r = regenerate_survey(mission, group, ws)
     members = [i for i, e in enumerate(mission.entries) if e.group == group]
     old = [mission.entries[i] for i in members]
@@ -119,6 +121,13 @@ def test_regenerate_survey_on_a_real_plan_with_a_zone_inside() -> None:
     # Without the zones its transects would cross them: the file's own items do.
     before = np.array([[e.item.lat, e.item.lon] for e in old if e.item.has_position])
     assert ws.path_violations(ws.frame.to_local(before))
+
+
+def test_a_survey_away_from_the_zones_is_not_blocked() -> None:
+    mission = read_mission(REAL / "sky_mission__survey.plan")
+    group = next(i for i, c in enumerate(mission.complex_items) if c.kind == "survey")
+    far = dataclasses.replace(mission, no_fly_circles=(GeoCircle((50.92, 6.24), 20.0),))
+    assert not survey_blocked(far, group, Workspace.from_mission(far))
 
 
 def test_regenerate_survey_refuses_a_corridor_scan() -> None:

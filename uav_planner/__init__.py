@@ -56,7 +56,13 @@ from .planning.recipes import Recipe
 from .planning.replan import NoRoute, Replan, Replanner
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
-from .planning.survey import SurveyOptions, SurveyResult, regenerate_survey, survey
+from .planning.survey import (
+    SurveyOptions,
+    SurveyResult,
+    regenerate_survey,
+    survey,
+    survey_blocked,
+)
 from .track import Leg, legs
 from .vocabulary import Autopilot, Command, Frame, MissionType
 
@@ -128,6 +134,7 @@ __all__ = [
     "route_items",
     "route_mission",
     "survey",
+    "survey_blocked",
     "write_mission",
     "write_routed",
 ]

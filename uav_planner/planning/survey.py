@@ -413,6 +413,30 @@ def survey(
     return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
 
 
+def survey_blocked(mission: Mission, group: int, workspace: Workspace) -> bool:
+    """Whether the survey ``mission.complex_items[group]`` needs :func:`regenerate_survey`.
+
+    True when the free space does not hold its whole area (a zone, grown by the clearance, lies
+    inside it or across its edge, or the fence's edge crosses it) or a leg of its own items
+    leaves the free space (a turnaround into a zone). False for any other complex item.
+    """
+    ci = mission.complex_items[group]
+    if ci.kind != "survey":
+        return False
+    try:
+        ring = [(float(a), float(b)) for a, b, *_ in json.loads(ci.raw)["polygon"]]
+    except (KeyError, TypeError, ValueError):
+        return False
+    area = Polygon(workspace.frame.to_local(np.asarray(ring, dtype=np.float64)))
+    pts = [
+        (e.item.lat, e.item.lon)
+        for e in mission.entries
+        if e.group == group and e.item.has_position
+    ]
+    track = workspace.frame.to_local(np.asarray(pts, dtype=np.float64)) if pts else np.zeros((0, 2))
+    return not workspace.free.covers(area) or bool(workspace.path_violations(track))
+
+
 def regenerate_survey(
     mission: Mission, group: int, workspace: Workspace, *, measure_angle: bool = False
 ) -> tuple[list[Entry], SurveyResult]:
