@@ -53,16 +53,11 @@ from .planning.planners import (
     list_planners,
 )
 from .planning.recipes import Recipe
+from .planning.regenerate import regenerate_survey, survey_blocked
 from .planning.replan import NoRoute, Replan, Replanner
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
-from .planning.survey import (
-    SurveyOptions,
-    SurveyResult,
-    regenerate_survey,
-    survey,
-    survey_blocked,
-)
+from .planning.survey import SurveyOptions, SurveyResult, survey
 from .track import Leg, legs
 from .vocabulary import Autopilot, Command, Frame, MissionType
 

@@ -21,7 +21,6 @@ share), and the coverage is the area of their union within the free survey area 
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -38,10 +37,8 @@ from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace, Zone
 from ..mission import (
     DEFAULT_CLEARANCE_M,
-    Entry,
     GeoCircle,
     LatLon,
-    Mission,
     MissionItem,
     Ring,
     deg_e7,
@@ -160,7 +157,17 @@ class SurveyResult:
 
 
 @dataclass(frozen=True)
-class _Altitude:
+class Altitude:
+    """The frame and height of a survey's waypoints.
+
+    Attributes
+    ----------
+    frame
+        MAV_FRAME of the waypoints.
+    z
+        Their height in that frame, metres.
+    """
+
     frame: int
     z: float
 
@@ -172,10 +179,27 @@ def plan_survey(
     options: SurveyOptions,
     *,
     start: NDArray[np.float64] | None = None,
-    altitude: _Altitude | None = None,
+    altitude: Altitude | None = None,
     speed_m_s: float = DEFAULT_SPEED_M_S,
 ) -> SurveyResult:
     """Plan a survey of ``area`` (local metres of ``ws``) in ``ws``'s free space.
+
+    Parameters
+    ----------
+    ws
+        The workspace: fence, zones and clearance; every leg and turnaround stays in its free
+        space, and the cells are ordered and joined by its exact shortest routes.
+    area
+        The survey polygon, metres.
+    camera, options
+        The camera and QGC's survey options.
+    start
+        Where the vehicle comes from, metres (``None``: QGC's first corner).
+    altitude
+        The waypoints' frame and height (default: the camera's distance to the surface, above
+        home when it is relative, else above mean sea level).
+    speed_m_s
+        Ground speed of the flight-time estimate, m/s.
 
     Raises
     ------
@@ -203,7 +227,7 @@ def plan_survey(
         passes.append(
             plan_sweep(ws, free, area, first.angle_deg + 90.0, sweep, start=first.points[-1])
         )
-    alt = altitude or _Altitude(
+    alt = altitude or Altitude(
         int(Frame.GLOBAL_RELATIVE_ALT_INT if camera.relative else Frame.GLOBAL_INT),
         camera.distance_to_surface_m,
     )
@@ -247,7 +271,7 @@ def _items(
     passes: list[CoveragePath],
     camera: CameraCalc,
     options: SurveyOptions,
-    alt: _Altitude,
+    alt: Altitude,
 ) -> tuple[list[MissionItem], list[tuple[NDArray[np.float64], float, int]]]:
     """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`)."""
     path = np.concatenate([p.points for p in passes])
@@ -411,113 +435,3 @@ def survey(
     ws = Workspace(frame, bound, local, clearance_m, geographic=True, geo_zones=list(zones))
     here = None if start is None else np.asarray(frame.point_to_local(start))
     return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
-
-
-def survey_blocked(mission: Mission, group: int, workspace: Workspace) -> bool:
-    """Whether the survey ``mission.complex_items[group]`` needs :func:`regenerate_survey`.
-
-    True when the free space does not hold its whole area (a zone, grown by the clearance, lies
-    inside it or across its edge, or the fence's edge crosses it) or a leg of its own items
-    leaves the free space (a turnaround into a zone). False for any other complex item.
-    """
-    ci = mission.complex_items[group]
-    if ci.kind != "survey":
-        return False
-    try:
-        ring = [(float(a), float(b)) for a, b, *_ in json.loads(ci.raw)["polygon"]]
-    except (KeyError, TypeError, ValueError):
-        return False
-    area = Polygon(workspace.frame.to_local(np.asarray(ring, dtype=np.float64)))
-    pts = [
-        (e.item.lat, e.item.lon)
-        for e in mission.entries
-        if e.group == group and e.item.has_position
-    ]
-    track = workspace.frame.to_local(np.asarray(pts, dtype=np.float64)) if pts else np.zeros((0, 2))
-    return not workspace.free.covers(area) or bool(workspace.path_violations(track))
-
-
-def regenerate_survey(
-    mission: Mission, group: int, workspace: Workspace, *, measure_angle: bool = False
-) -> tuple[list[Entry], SurveyResult]:
-    """Replan the survey ``mission.complex_items[group]`` around the workspace's zones.
-
-    The survey's own parameters are kept (polygon, angle, camera, turnaround, alternate
-    transects, trigger in turnarounds, hover and capture, refly at 90°); its items' frame and
-    altitude are those of its first waypoint. The sweep starts from the last positioned entry
-    before the survey (home if none).
-
-    Parameters
-    ----------
-    mission
-        The mission (from :func:`~uav_planner.io.read_mission`).
-    group
-        Index of the survey in :attr:`~uav_planner.mission.Mission.complex_items`.
-    workspace
-        The mission's workspace (fence, zones, clearance).
-    measure_angle
-        Choose the angle by measurement instead of keeping the survey's.
-
-    Returns
-    -------
-    entries, result
-        The entries that replace the survey's (``group`` kept, so writers know which complex
-        item they came from) and the planned survey.
-
-    Raises
-    ------
-    MissionError
-        The complex item is not a survey, or its values are not usable.
-    """
-    ci = mission.complex_items[group]
-    if ci.kind != "survey":
-        raise MissionError(ci.label, f"a {ci.kind} is not regenerated around zones (surveys are)")
-    doc = json.loads(ci.raw)
-    ts = doc.get("TransectStyleComplexItem", {})
-    camera = CameraCalc.from_qgc(ts.get("CameraCalc", {}))
-    try:
-        ring = [(float(a), float(b)) for a, b, *_ in doc["polygon"]]
-        options = SurveyOptions(
-            angle_deg=None if measure_angle else float(doc.get("angle", 0.0)),
-            turnaround_m=float(ts.get("TurnAroundDistance", 0.0)),
-            fly_alternate=bool(doc.get("flyAlternateTransects", False)),
-            trigger_in_turnaround=bool(ts.get("CameraTriggerInTurnAround", True)),
-            hover_and_capture=bool(ts.get("HoverAndCapture", False)),
-            refly_90=bool(ts.get("Refly90Degrees", False)),
-        )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise MissionError(
-            ci.label, f"the survey's polygon or options are not usable ({exc})"
-        ) from None
-    members = [i for i, e in enumerate(mission.entries) if e.group == group]
-    template = next(
-        (
-            mission.entries[i]
-            for i in members
-            if mission.entries[i].item.command == Command.NAV_WAYPOINT
-        ),
-        None,
-    )
-    frame = workspace.frame
-    before = [e for e in mission.entries[: members[0] if members else 0] if e.item.has_position]
-    here = before[-1].item if before else None
-    start = np.asarray(
-        frame.point_to_local((here.lat, here.lon) if here is not None else mission.home)
-    )
-    alt = (
-        _Altitude(template.item.frame, template.item.z)
-        if template is not None and math.isfinite(template.item.z)
-        else None
-    )
-    speed = mission.info.hover_speed_m_s or mission.info.cruise_speed_m_s or DEFAULT_SPEED_M_S
-    area = Polygon(frame.to_local(np.asarray(ring, dtype=np.float64)))
-    result = plan_survey(
-        workspace, area, camera, options, start=start, altitude=alt, speed_m_s=speed
-    )
-    mode = template.altitude_mode if template is not None else None
-    height = template.altitude if template is not None else None
-    entries = [
-        Entry(item, f"{ci.label} (survey around zones) item {k}", None, mode, height, group)
-        for k, item in enumerate(result.items)
-    ]
-    return entries, result
