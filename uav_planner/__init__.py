@@ -44,14 +44,17 @@ from .mission import (
     MissionInfo,
     MissionItem,
 )
+from .planning.camera import CameraCalc
 from .planning.missions import check_legs, route_mission
 from .planning.planners import Planner, PlannerOptions, get_recipe, list_planners
 from .planning.recipes import Recipe
+from .planning.regenerate import regenerate_survey, survey_blocked
 from .planning.replan import NoRoute, Replan, Replanner
 from .planning.result import PlanResult
 from .planning.route_report import LegReport, MissionRoute
 from .planning.search import Observer, SearchResult, Status
 from .planning.smoothing import SmoothingOptions
+from .planning.survey import SurveyOptions, SurveyResult, survey
 from .terrain import Terrain, TerrainOptions, TerrainReport, apply_terrain
 from .track import Leg, legs
 from .vocabulary import Autopilot, Command, Frame, MissionType
@@ -70,6 +73,7 @@ __all__ = [
     "ActionError",
     "ActionResult",
     "Autopilot",
+    "CameraCalc",
     "Command",
     "ComplexItem",
     "Conventions",
@@ -104,6 +108,8 @@ __all__ = [
     "SearchResult",
     "SmoothingOptions",
     "Status",
+    "SurveyOptions",
+    "SurveyResult",
     "Terrain",
     "TerrainOptions",
     "TerrainReport",
@@ -122,8 +128,11 @@ __all__ = [
     "load_mission",
     "load_zones",
     "rally_items",
+    "regenerate_survey",
     "route_items",
     "route_mission",
+    "survey",
+    "survey_blocked",
     "write_mission",
     "write_routed",
 ]
