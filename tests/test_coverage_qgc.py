@@ -16,7 +16,6 @@ from uav_planner import (
     Mission,
     MissionError,
     SurveyOptions,
-    read_mission,
     regenerate_survey,
     survey,
     survey_blocked,
@@ -24,6 +23,7 @@ from uav_planner import (
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import read_mission
 from uav_planner.vocabulary import Command
 
 REAL = Path(__file__).parent / "data" / "real" / "plan"
