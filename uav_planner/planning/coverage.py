@@ -59,7 +59,7 @@ NEAREST_ENTRIES = 8
 """How many of the nearest cell corners (by straight distance) the greedy order weighs by route."""
 
 
-class Kind(IntEnum):
+class PointKind(IntEnum):
     """What a point of a coverage path is (QGC's ``CoordType``)."""
 
     TURNAROUND = 0
@@ -78,7 +78,7 @@ class CoveragePath:
     points
         ``(N, 2)`` the points flown in order, metres.
     kinds
-        ``(N,)`` the :class:`Kind` of each point.
+        ``(N,)`` the :class:`PointKind` of each point.
     cells
         ``(N,)`` the cell each point belongs to (a transit point: the cell it leads to).
     transects
@@ -310,19 +310,19 @@ def _assemble(
     kinds: list[int] = []
     cell_of: list[int] = []
     for i, (seg, u) in enumerate(zip(transects, unit, strict=True)):
-        row: list[tuple[NDArray[np.float64], Kind]] = []
+        row: list[tuple[NDArray[np.float64], PointKind]] = []
         if before[i] > MIN_TRANSECT_M:
-            row.append((seg[0] - before[i] * u, Kind.TURNAROUND))
-        row.append((seg[0], Kind.ENTRY))
+            row.append((seg[0] - before[i] * u, PointKind.TURNAROUND))
+        row.append((seg[0], PointKind.ENTRY))
         if hover_every_m > 0:
             length = float(np.hypot(*(seg[1] - seg[0])))
             row += [
-                (seg[0] + s * u, Kind.HOVER)
+                (seg[0] + s * u, PointKind.HOVER)
                 for s in np.arange(hover_every_m, length, hover_every_m)
             ]
-        row.append((seg[1], Kind.EXIT))
+        row.append((seg[1], PointKind.EXIT))
         if after[i] > MIN_TRANSECT_M:
-            row.append((seg[1] + after[i] * u, Kind.TURNAROUND))
+            row.append((seg[1] + after[i] * u, PointKind.TURNAROUND))
         for p, kind in row:
             pts.append(p)
             kinds.append(int(kind))
@@ -337,7 +337,7 @@ def _assemble(
             if not ok[i - 1]:
                 via = router.via(points[i - 1], points[i])
                 out_p.append(via)
-                out_k += [int(Kind.TRANSIT)] * len(via)
+                out_k += [int(PointKind.TRANSIT)] * len(via)
                 out_c += [cell_of[i]] * len(via)
             out_p.append(points[i : i + 1])
             out_k.append(kinds[i])

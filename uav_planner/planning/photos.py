@@ -15,7 +15,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .coverage import CoveragePath, Kind
+from .coverage import CoveragePath, PointKind
 
 
 def heading(path: NDArray[np.float64], i: int) -> float:
@@ -99,7 +99,7 @@ def qgc_shots(
     total = 0
     for p in passes:
         if hover:
-            total += int(np.isin(p.kinds, (Kind.ENTRY, Kind.EXIT, Kind.HOVER)).sum())
+            total += int(np.isin(p.kinds, (PointKind.ENTRY, PointKind.EXIT, PointKind.HOVER)).sum())
         elif in_turnaround:
             for c in np.unique(p.cells):
                 pts = p.points[p.cells == c]

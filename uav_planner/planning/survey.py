@@ -45,7 +45,7 @@ from ..mission import (
 )
 from ..vocabulary import Command, Frame
 from .camera import CameraCalc
-from .coverage import CoveragePath, Kind, Sweep, best_sweep, plan_sweep
+from .coverage import CoveragePath, PointKind, Sweep, best_sweep, plan_sweep
 from .photos import covered_by, distance_photos, heading, qgc_shots
 
 HOVER_DELAY_S = 4.0
@@ -277,7 +277,7 @@ def _items(
     path = np.concatenate([p.points for p in passes])
     kinds = np.concatenate([p.kinds for p in passes])
     turn, entry, exit_, hover = (
-        int(k) for k in (Kind.TURNAROUND, Kind.ENTRY, Kind.EXIT, Kind.HOVER)
+        int(k) for k in (PointKind.TURNAROUND, PointKind.ENTRY, PointKind.EXIT, PointKind.HOVER)
     )
     cells = np.concatenate([p.cells + 10**6 * n for n, p in enumerate(passes)])
     geo = frame.to_geo(path)
@@ -337,7 +337,7 @@ def _items(
 
     # A cell's first and last points that are not transits (a transit leads to the next cell).
     ends: set[tuple[int, bool]] = set()
-    real = kinds != Kind.TRANSIT
+    real = kinds != PointKind.TRANSIT
     for c in np.unique(cells):
         idx = np.flatnonzero((cells == c) & real)
         ends |= {(int(idx[0]), True), (int(idx[-1]), False)}
