@@ -85,6 +85,7 @@ def main() -> None:
                     "items": o.items,
                     "zones": o.zones,
                     "rerouted": o.rerouted,
+                    "surveys_replanned": o.replanned,
                     "lost": len(o.lost),
                     "gap_m": "" if math.isinf(o.gap_m) else round(o.gap_m, 3),
                     "touching": int(touching),
@@ -101,9 +102,10 @@ def main() -> None:
             w.writerows(rows)
     print(
         "| format | files | missions read | fence/rally files | refused | planned round zones "
-        "| far | items | zones | legs rerouted | items lost | legs touching | CLI tracebacks |"
+        "| far | items | zones | legs rerouted | surveys replanned | items lost | legs touching "
+        "| CLI tracebacks |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for fmt in sorted({r["format"] for r in rows}):
         sel = [r for r in rows if r["format"] == fmt]
         kinds = collections.Counter(r["status"] for r in sel)
@@ -113,7 +115,8 @@ def main() -> None:
             f"| {kinds['fence'] + kinds['rally']} | {kinds['refused']} | {kinds['planned']} "
             f"| {kinds['far']} "
             f"| {sum(int(r['items']) for r in sel)} | {sum(int(r['zones']) for r in sel)} "
-            f"| {sum(int(r['rerouted']) for r in sel)} | {sum(int(r['lost']) for r in sel)} "
+            f"| {sum(int(r['rerouted']) for r in sel)} "
+            f"| {sum(int(r['surveys_replanned']) for r in sel)} | {sum(int(r['lost']) for r in sel)} "
             f"| {sum(int(r['touching']) for r in sel)} | {tb} |"
         )
     planned = [float(r["seconds"]) for r in rows if r["status"] == "planned"]

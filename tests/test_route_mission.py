@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from shapely.geometry import LineString, Polygon
 from uav_planner.bench.corpus import lost_items
 from uav_planner.errors import MissionError, PlanningError
 from uav_planner.geometry.frames import LocalFrame
-from uav_planner.mission import Entry, Mission, MissionItem, deg_e7
+from uav_planner.mission import Entry, GeoCircle, Mission, MissionItem, deg_e7
 from uav_planner.planning.missions import TOUCH_GAP_M, route_mission
 from uav_planner.planning.planners import Planner
 from uav_planner.track import jump_target, legs
@@ -265,3 +266,24 @@ def test_the_routed_mission_is_plotted_and_recorded(tmp_path: Path) -> None:
     record_route(r, rrd)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert rrd.stat().st_size > 1000 and not list(tmp_path.glob("*.tmp*"))
+
+
+def test_a_survey_with_a_zone_inside_is_planned_anew(tmp_path: Path) -> None:
+    """A real QGC survey with a mast inside its area: the survey is replanned round it."""
+    from uav_planner.bench.corpus import closest_approach
+    from uav_planner.io import read_mission
+
+    src = Path(__file__).parent / "data" / "real" / "plan" / "sky_mission__survey.plan"
+    m = read_mission(src)
+    group = next(e.group for e in m.entries if e.group is not None)
+    inside = [
+        (e.item.lat, e.item.lon) for e in m.entries if e.group == group and e.item.has_position
+    ]
+    centre = np.mean(np.asarray(inside), axis=0)
+    mast = GeoCircle((float(centre[0]), float(centre[1])), 8.0)
+    zoned = replace(m, no_fly_circles=(mast,))
+    r = route_mission(zoned, Planner("shortest"))
+    assert r.regenerated == (group,)
+    assert any("planned anew around the zones" in w for w in r.warnings)
+    assert lost_items(zoned, r.mission, r.regenerated) == []
+    assert closest_approach(r.mission) >= r.clearance_m - 0.02

@@ -163,3 +163,27 @@ def insert_entries(
         out.append(moved(entry))
     out.extend(moved(e) for e in before.get(len(entries), ()))
     return tuple(out)
+
+
+def replace_run(
+    entries: Sequence[Entry], start: int, stop: int, new: Sequence[Entry]
+) -> tuple[Entry, ...]:
+    """``entries`` with ``entries[start:stop]`` replaced by ``new``, jumps renumbered.
+
+    A DO_JUMP to an entry after the run keeps its entry; one into the run lands on the run's
+    first new entry (the run is one piece of the mission, as a survey is).
+    """
+    delta = len(new) - (stop - start)
+
+    def moved(entry: Entry) -> Entry:
+        target = jump_target(entry, len(entries))
+        if target is None or target < start:
+            return entry
+        to = start if target < stop else target + delta
+        return replace(entry, item=replace(entry.item, param1=float(to)))
+
+    return (
+        *(moved(e) for e in entries[:start]),
+        *new,
+        *(moved(e) for e in entries[stop:]),
+    )

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,7 +26,7 @@ from shapely.geometry import LineString, Point, Polygon
 
 from ..geometry.frames import LocalFrame
 from ..mission import Entry, GeoCircle, Mission, Ring
-from ..track import jump_target, legs
+from ..track import jump_target, legs, replace_run
 from ..vocabulary import Command
 
 if TYPE_CHECKING:
@@ -92,7 +93,7 @@ def zones_across(mission: Mission, count: int = 2, *, spare_m: float = 2.0) -> M
     return replace(mission, no_fly=mission.no_fly + tuple(zones))
 
 
-def lost_items(before: Mission, after: Mission) -> list[str]:
+def lost_items(before: Mission, after: Mission, regenerated: Sequence[int] = ()) -> list[str]:
     """What of ``before``'s items ``after`` does not hold, in order and unchanged; ``[]`` if all.
 
     Every entry of ``before`` must appear in ``after`` in the same order with the same item
@@ -102,6 +103,9 @@ def lost_items(before: Mission, after: Mission) -> list[str]:
     detour, :func:`~uav_planner.planning.missions.route_mission`).
     """
     problems: list[str] = []
+    if regenerated:  # a survey planned anew: its items are replaced as one (documented)
+        before = _without_groups(before, regenerated)
+        after = _without_groups(after, regenerated)
     k = 0
     placed: dict[int, int] = {}
     for i, entry in enumerate(after.entries):
@@ -126,6 +130,16 @@ def lost_items(before: Mission, after: Mission) -> list[str]:
         if moved != placed[target]:
             problems.append(f"the DO_JUMP {entry.label or k} no longer lands on its item")
     return problems
+
+
+def _without_groups(mission: Mission, groups: Sequence[int]) -> Mission:
+    """``mission`` without the entries of ``groups``, jumps renumbered (into them: to the next)."""
+    out = mission.entries
+    for group in sorted(set(groups), reverse=True):
+        where = [k for k, e in enumerate(out) if e.group == group]
+        if where:
+            out = replace_run(out, where[0], where[-1] + 1, ())
+    return replace(mission, entries=out)
 
 
 def _same_entry(a: Entry, b: Entry) -> bool:
@@ -209,8 +223,9 @@ class FileOutcome:
         The refusal's line, else ``""``.
     items
         The mission's item count (0 for other files).
-    zones, rerouted
-        Zones laid across its legs, and legs rerouted round them.
+    zones, rerouted, replanned
+        Zones laid across its legs, legs rerouted round them, and surveys planned anew round
+        them (their area met a zone).
     lost
         :func:`lost_items` of the routed mission (``[]``: none).
     gap_m
@@ -228,6 +243,7 @@ class FileOutcome:
     items: int = 0
     zones: int = 0
     rerouted: int = 0
+    replanned: int = 0
     lost: tuple[str, ...] = ()
     gap_m: float = math.inf
     clearance_m: float = 0.0
@@ -275,7 +291,8 @@ def evaluate(path: Path, planner: Planner, *, count: int = 2) -> FileOutcome:
         items=len(mission.entries),
         zones=len(crossed.no_fly) - len(mission.no_fly),
         rerouted=route.rerouted,
-        lost=tuple(lost_items(mission, route.mission)),
+        replanned=len(route.regenerated),
+        lost=tuple(lost_items(mission, route.mission, route.regenerated)),
         gap_m=closest_approach(route.mission),
         clearance_m=route.clearance_m,
         near=any("within the" in w for w in route.warnings),

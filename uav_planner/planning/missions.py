@@ -31,7 +31,7 @@ from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
+from ..track import Leg, insert_entries, legs, new_indices, repeats_forever, replace_run
 from ..vocabulary import Command, Frame
 from .planners import Planner
 from .route_report import LegReport, MissionRoute
@@ -83,6 +83,7 @@ def route_mission(
         A leg cannot be made free (named by its items, and why); exit code 1.
     """
     warnings = list(mission.info.notes)
+    original = mission
     lengths_frame = _frame_for(mission)
     if not has_zones(mission) or not any(e.item.has_position for e in mission.entries):
         kept = tuple(
@@ -110,6 +111,7 @@ def route_mission(
             [tuple(p) for p in ws.frame.to_local(_positions(mission))],
             list(ws.zones.values()),
         )
+    mission, regenerated = _surveys(mission, ws, warnings)
     router = _Router(mission, ws, planner)
     near = router.check_points(warnings)
     before: dict[int, list[Entry]] = {}
@@ -139,8 +141,9 @@ def route_mission(
     routed = replace(mission, entries=entries)
     router.final_check(routed, near)
     return MissionRoute(
-        mission, routed, tuple(reports), tuple(warnings), clearance,
+        original, routed, tuple(reports), tuple(warnings), clearance,
         mission.clearance_source, margin, False, planner.name, router.planning_time_s, ws,
+        regenerated,
     )  # fmt: skip
 
 
@@ -185,6 +188,35 @@ def check_legs(
         status, reason = ("kept", "") if free else ("crosses", f"crosses {router._blocker(a, b)}")
         out.append(LegReport(leg.kind, *_ends(mission, leg), status, length, length, reason=reason))
     return out, warnings
+
+
+def _surveys(
+    mission: Mission, ws: Workspace, warnings: list[str]
+) -> tuple[Mission, tuple[int, ...]]:
+    """``mission`` with every survey whose area meets a zone planned anew around the zones.
+
+    Its items are replaced by the zone-aware pattern of
+    :func:`~.regenerate.regenerate_survey` (the survey's own camera, angle and options), whose
+    legs keep the clearance; jumps are renumbered. Returns the mission and the groups replanned.
+    """
+    from .regenerate import regenerate_survey, survey_blocked
+
+    done: list[int] = []
+    for group, complex_item in enumerate(mission.complex_items):
+        if not survey_blocked(mission, group, ws):
+            continue
+        where = [k for k, e in enumerate(mission.entries) if e.group == group]
+        entries, result = regenerate_survey(mission, group, ws)
+        mission = replace(
+            mission, entries=replace_run(mission.entries, where[0], where[-1] + 1, entries)
+        )
+        done.append(group)
+        warnings.append(
+            f"{complex_item.label} ({complex_item.kind}) meets a zone: planned anew around the "
+            f"zones, {len(where)} → {len(entries)} items, {result.photo_count} photos, "
+            f"{100 * result.coverage:.1f} % of its free area covered"
+        )
+    return mission, tuple(done)
 
 
 def _check_reach(mission: Mission) -> None:

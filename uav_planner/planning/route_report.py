@@ -118,6 +118,9 @@ class MissionRoute:
         Seconds spent planning the rerouted legs.
     workspace
         The workspace the legs were planned in (local metres); ``None`` with nothing to avoid.
+    regenerated
+        The complex items (indices into the mission's ``complex_items``) planned anew around
+        the zones: surveys whose area meets a zone. Their items are replaced, not kept.
     """
 
     original: Mission
@@ -131,6 +134,7 @@ class MissionRoute:
     planner: str
     planning_time_s: float = 0.0
     workspace: Workspace | None = None
+    regenerated: tuple[int, ...] = ()
 
     def tracks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The original and the routed track, ``(N, 2)`` ``(lat, lon)`` degrees each."""
@@ -150,6 +154,7 @@ class MissionRoute:
             "clearance_m": self.clearance_m,
             "clearance_source": self.clearance_source,
             "area_margin_m": None if self.area_margin_m is None else round(self.area_margin_m, 3),
+            "surveys_replanned": [self.original.complex_items[g].label for g in self.regenerated],
             "items_in": len(self.original.entries),
             "items_out": len(self.mission.entries),
             "legs": [leg.to_dict() for leg in self.legs],
