@@ -231,26 +231,29 @@ def test_a_zero_clearance_still_never_touches() -> None:
 def test_the_readme_example_routes_the_real_sample(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """README's worked example: MAVSDK's sample survey around three obstacles, every item kept."""
+    """README's worked example: MAVSDK's sample survey around four obstacles."""
+    from uav_planner.bench.corpus import closest_approach
     from uav_planner.cli import main
-    from uav_planner.io import load_mission, read_mission
+    from uav_planner.io import add_no_fly, read_mission
 
     examples = Path(__file__).resolve().parents[1] / "missions" / "examples"
+    plan, zones = examples / "mavsdk_survey.plan", examples / "mavsdk_survey_obstacles.geojson"
     out = tmp_path / "routed.plan"
-    argv = ["plan", str(examples / "mavsdk_survey.plan"), "--no-fly",
-            str(examples / "mavsdk_survey_obstacles.geojson"), "--clearance", "1.5",
-            "--out", str(out), "--json"]  # fmt: skip
+    argv = ["plan", str(plan), "--no-fly", str(zones), "--clearance", "1.5", "--out", str(out),
+            "--json"]  # fmt: skip
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["rerouted"] == 4 and report["items_in"] == 44
+    assert report["surveys_replanned"] == ["mission.items[1]"]
     assert {leg["kind"] for leg in report["legs"] if leg["status"] == "rerouted"} == {"leg", "rtl"}
-    before = read_mission(examples / "mavsdk_survey.plan")
-    assert load_mission(examples / "mavsdk_survey.plan", check=False) == before
     after = read_mission(out)
-    assert not lost_items(before, after)
     assert after.info.firmware_type == 12 and after.info.vehicle_type == 2
-    zones = read_mission(out).no_fly  # the written plan keeps the input's (empty) geofence
-    assert zones == ()
+    assert after.no_fly == ()  # the written plan keeps the input's (empty) geofence
+    # Every item but the replanned survey's is kept; no leg comes near the obstacles.
+    mission = add_no_fly(read_mission(plan, clearance_m=1.5), zones)
+    route = route_mission(mission, Planner("neural-informed-rrt-star", seed=0))
+    assert lost_items(mission, route.mission, route.regenerated) == []
+    assert closest_approach(add_no_fly(replace(after, clearance_m=1.5), zones)) >= 1.5 - 0.02
 
 
 def test_the_routed_mission_is_plotted_and_recorded(tmp_path: Path) -> None:
