@@ -473,7 +473,9 @@ def _kept_groups(
         saved = load_json(complex_item.raw)["TransectStyleComplexItem"]["Items"]
         reason = ""
         inserted = any(entries[n].raw is None for n in where)
-        if inserted or where != list(range(where[0], where[0] + len(where))):
+        if all(entries[n].raw is None for n in where):
+            reason = "it was planned anew around the zones"
+        elif inserted or where != list(range(where[0], where[0] + len(where))):
             reason = "waypoints were inserted among its items"
         elif len(where) != len(saved):
             reason = "items of it were removed"
