@@ -420,7 +420,8 @@ def insert_edges(g: EdgeGrid, ids: NDArray[np.int64], top: int) -> int:
                     cap = max(4, 2 * n)
                     if top + cap > g.pool.shape[0]:
                         return -1
-                    g.pool[top : top + n] = g.pool[s : s + n]
+                    for j in range(n):  # by element: a slice copy compiles a shape check
+                        g.pool[top + j] = g.pool[s + j]
                     g.cells[c, 0] = top
                     g.cells[c, 2] = cap
                     s = top

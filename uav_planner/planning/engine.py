@@ -272,12 +272,18 @@ def _grow(  # noqa: PLR0915
                         nb_feas[k] = 1 if j == near else -1
                         k += 1
                     j = nxt[j]
-        # Choose the parent: cheapest cost-to-come first, first free motion wins.
-        order = np.argsort(nb_cost[:k])
+        # Choose the parent: cheapest cost-to-come first, first free motion wins. The cheapest
+        # untried one is found by a scan (ties: the first listed, as a stable sort orders them),
+        # not by np.argsort, whose sort compiles for about 1.2 s and usually serves one try.
         best_p = -1
         best_c = math.inf
-        for oi in range(k):
-            q = order[oi]
+        while True:
+            q = -1
+            for i in range(k):
+                if nb_feas[i] != 0 and (q < 0 or nb_cost[i] < nb_cost[q]):
+                    q = i
+            if q < 0:
+                break
             j = nb[q]
             if nb_feas[q] < 0:
                 nb_feas[q] = 1 if segment_free(g, pos[j, 0], pos[j, 1], xn, yn) else 0

@@ -551,7 +551,10 @@ def _compile_once(planner: Planner) -> None:
     warm = copy.copy(planner)
     warm._finish_s = deque(maxlen=FINISH_HISTORY)  # the warm-up's finish says nothing of a query
     warm.options = replace(
-        planner.options, time_budget_s=None, iterations=min(planner.options.iterations, 1000)
+        planner.options,
+        time_budget_s=None,
+        iterations=min(planner.options.iterations, 1000),
+        exact_floor=False,  # a warm-up without a path must not compile the exact planner (18 s)
     )
     if planner.model is not None:
         warm.model = ConstantHeatmap()

@@ -170,13 +170,14 @@ def _expand(
     t, j, root, flags = ni[0], ni[1], ni[2], ni[3]
     lx, ly, qx, qy, rx, ry, g = nf[0], nf[1], nf[2], nf[3], nf[4], nf[5], nf[6]
     k = m.poly_start[t + 1] - m.poly_start[t]
+    none = np.int64(0)  # a count, not the literal 0, for which numba would compile _emit again
     if flags & _COLLINEAR:  # the root is a corner of t: it sees all of t
-        return _emit(m, t, j, 0.0, k - 1.0, root, rx, ry, g, out_f, out_i, 0)
+        return _emit(m, t, j, 0.0, k - 1.0, root, rx, ry, g, out_f, out_i, none)
     vl, vr = _vertex(m, t, j), _vertex(m, t, j + 1)
     a, b = m.vertices[vl], m.vertices[vr]
     p_r = _hit(m, t, j, rx, ry, qx, qy)
     p_l = max(_hit(m, t, j, rx, ry, lx, ly), p_r)
-    n = _emit(m, t, j, p_r, p_l, root, rx, ry, g, out_f, out_i, 0)
+    n = _emit(m, t, j, p_r, p_l, root, rx, ry, g, out_f, out_i, none)
     if flags & _L_VERTEX and m.corner[vl]:
         g_l = g + _dist(rx, ry, a[0], a[1])
         n = _emit(m, t, j, p_l, k - 1.0, vl, a[0], a[1], g_l, out_f, out_i, n)
@@ -235,16 +236,25 @@ def _new_open() -> _Open:
 def _push(op: _Open, nf: NDArray[np.float64], ni: NDArray[np.int64]) -> _Open:
     """Store a node (its rows; ``nf[7]`` is its f) and put it on the heap."""
     h, n = op.size[0], op.size[1]
+    # Copies by element: an array assignment compiles a shape check (seconds on a first run).
     if n == len(op.nf):
         big_f = np.empty((2 * n, 8))
         big_i = np.empty((2 * n, 4), dtype=np.int64)
-        big_f[:n], big_i[:n] = op.nf, op.ni
+        for r in range(n):
+            for c in range(8):
+                big_f[r, c] = op.nf[r, c]
+            for c in range(4):
+                big_i[r, c] = op.ni[r, c]
         op = _Open(op.keys, op.ids, big_f, big_i, op.size)
     if h == len(op.keys):
         keys, ids = np.empty(2 * h), np.empty(2 * h, dtype=np.int64)
-        keys[:h], ids[:h] = op.keys, op.ids
+        for r in range(h):
+            keys[r], ids[r] = op.keys[r], op.ids[r]
         op = _Open(keys, ids, op.nf, op.ni, op.size)
-    op.nf[n], op.ni[n] = nf, ni
+    for c in range(8):
+        op.nf[n, c] = nf[c]
+    for c in range(4):
+        op.ni[n, c] = ni[c]
     f = nf[7]
     i = h
     while i > 0:  # sift up
@@ -296,8 +306,11 @@ def _start_nodes(m: NavMesh, sx: float, sy: float, tx: float, ty: float, op: _Op
                 continue
             # Seen from the start, the neighbour's left end of the edge is b.
             nf[0], nf[1], nf[2], nf[3], nf[4], nf[5], nf[6] = b[0], b[1], a[0], a[1], sx, sy, 0.0
-            nf[7] = _heuristic(sx, sy, b[0], b[1], a[0], a[1], tx, ty, False)
             ni[0], ni[1], ni[2], ni[3] = q, m.poly_back[base + i], -1, _L_VERTEX | _R_VERTEX
+            # The flag as the search computes it, not a literal False: numba would compile
+            # _heuristic again for the literal.
+            collinear = (ni[3] & _COLLINEAR) != 0
+            nf[7] = _heuristic(sx, sy, b[0], b[1], a[0], a[1], tx, ty, collinear)
             op = _push(op, nf, ni)
     return op
 
@@ -339,7 +352,9 @@ def _search(  # noqa: PLR0915
             return _dist(sx, sy, tx, ty), none, 0
     op = _start_nodes(m, sx, sy, tx, ty, _new_open())
     # A node has at most one successor per far edge from each of its three parts.
-    most = 3 * int(np.diff(m.poly_start).max())
+    most = 0  # (a loop: np.diff compiles a shape check, seconds on a first run)
+    for t in range(m.poly_start.shape[0] - 1):
+        most = max(most, 3 * (m.poly_start[t + 1] - m.poly_start[t]))
     buf_f = np.empty((most, 8))
     buf_i = np.empty((most, 4), dtype=np.int64)
     cur_f = np.empty(8)
@@ -349,7 +364,10 @@ def _search(  # noqa: PLR0915
     expanded = 0
     while op.size[0] > 0:
         k = _pop(op)
-        cur_f[:], cur_i[:] = op.nf[k], op.ni[k]
+        for c in range(8):  # rows by element, as in _push
+            cur_f[c] = op.nf[k, c]
+        for c in range(4):
+            cur_i[c] = op.ni[k, c]
         root = cur_i[2]
         if root >= 0 and cur_f[6] > best[root] + eps:
             continue  # a shorter way to this root was found since
@@ -376,10 +394,16 @@ def _search(  # noqa: PLR0915
                     if g2 < best[r2]:
                         best[r2], pred[r2] = g2, root
                 if kept < s:
-                    buf_f[kept], buf_i[kept] = buf_f[s], buf_i[s]
+                    for c in range(8):
+                        buf_f[kept, c] = buf_f[s, c]
+                    for c in range(4):
+                        buf_i[kept, c] = buf_i[s, c]
                 kept += 1
             if kept == 1 and buf_i[0, 2] == root:
-                cur_f[:], cur_i[:] = buf_f[0], buf_i[0]
+                for c in range(8):
+                    cur_f[c] = buf_f[0, c]
+                for c in range(4):
+                    cur_i[c] = buf_i[0, c]
                 continue
             for s in range(kept):
                 # f only for the nodes that wait in the queue (a followed node needs none).

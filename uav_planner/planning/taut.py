@@ -93,7 +93,7 @@ def _length(q: NDArray[np.float64]) -> float:
 def _pull(g: EdgeGrid, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """One pass: drop each vertex its neighbours bypass, else move it towards their chord."""
     out = np.empty_like(q)
-    out[0] = q[0]
+    out[0, 0], out[0, 1] = q[0, 0], q[0, 1]  # by element: a row copy compiles a shape check
     m = 1
     for i in range(1, q.shape[0] - 1):
         ax, ay = out[m - 1, 0], out[m - 1, 1]
@@ -119,7 +119,7 @@ def _pull(g: EdgeGrid, q: NDArray[np.float64]) -> NDArray[np.float64]:
         out[m, 0] = vx + lo * tx
         out[m, 1] = vy + lo * ty
         m += 1
-    out[m] = q[-1]
+    out[m, 0], out[m, 1] = q[-1, 0], q[-1, 1]
     return out[: m + 1].copy()
 
 
@@ -134,7 +134,7 @@ def _cut(g: EdgeGrid, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """
     k = q.shape[0]
     out = np.empty((2 * k, 2))
-    out[0] = q[0]
+    out[0, 0], out[0, 1] = q[0, 0], q[0, 1]  # by element: a row copy compiles a shape check
     m = 1
     for i in range(1, k - 1):
         ax, ay = out[m - 1, 0], out[m - 1, 1]
@@ -164,7 +164,7 @@ def _cut(g: EdgeGrid, q: NDArray[np.float64]) -> NDArray[np.float64]:
             out[m + 1, 0], out[m + 1, 1] = vx + lo * wx, vy + lo * wy
             m += 2
         else:
-            out[m] = q[i]
+            out[m, 0], out[m, 1] = q[i, 0], q[i, 1]
             m += 1
-    out[m] = q[k - 1]
+    out[m, 0], out[m, 1] = q[k - 1, 0], q[k - 1, 1]
     return out[: m + 1].copy()
