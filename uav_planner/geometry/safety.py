@@ -348,8 +348,9 @@ def _near_track(
         starts = np.cumsum([0] + [len(r) for r in no_fly[:-1]])
         lo, hi = np.minimum.reduceat(xy, starts), np.maximum.reduceat(xy, starts)
         boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-        near = shapely.distance(boxes, line) <= reach
-        keep_rings = [r for r, k in zip(geofence.no_fly, near, strict=True) if k]
+        # A tree query, not every box's distance to the track: 4 000 boxes took 0.14 s.
+        near = np.sort(shapely.STRtree(boxes).query(line, predicate="dwithin", distance=reach))
+        keep_rings = [geofence.no_fly[i] for i in near]
     keep_circles: list[GeoCircle] = []
     if len(centres):
         radii = np.array([c.radius_m for c in geofence.no_fly_circles])

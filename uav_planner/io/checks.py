@@ -236,6 +236,11 @@ def read_json(path: Path) -> Any:
     return doc
 
 
+_SEQUENCES = (list, tuple)
+_NUMBERS = (int, float)
+"""The exact types :func:`pair` takes without a closer look (not bool, no subclass)."""
+
+
 def number(
     path: Path, where: str, value: Any, low: float = -math.inf, high: float = math.inf
 ) -> float:
@@ -320,8 +325,41 @@ def array(path: Path, where: str, value: Any, limit: int | None = None) -> list[
     return value
 
 
+def _plain_pair(value: Any, bound: float) -> tuple[float, float] | None:
+    """:func:`pair`'s answer for two plain numbers in range, else ``None``.
+
+    Plain: a list or tuple of a finite int or float (not bool, no subclass) each; otherwise
+    :func:`pair` looks closer and names what is wrong.
+    """
+    if type(value) in _SEQUENCES and len(value) >= 2:
+        a, b = value[0], value[1]
+        if type(a) in _NUMBERS and type(b) in _NUMBERS:
+            x, y = float(a), float(b)
+            if -bound <= x <= bound and -bound <= y <= bound and math.isfinite(x + y):
+                return x, y
+    return None
+
+
+def pairs(
+    path: Path, where: str, values: list[Any], bound: float = math.inf
+) -> list[tuple[float, float]]:
+    """:func:`pair` of each of ``values`` (named ``where[i]``): a polygon's vertices.
+
+    The name of a vertex is made only for one that is wrong: a city's 60 000 vertices took
+    0.1 s of formatting.
+    """
+    out = []
+    for i, v in enumerate(values):
+        p = _plain_pair(v, bound)
+        out.append(p if p is not None else pair(path, f"{where}[{i}]", v, bound))
+    return out
+
+
 def pair(path: Path, where: str, value: Any, bound: float = math.inf) -> tuple[float, float]:
     """Two finite numbers, each within ``±bound``."""
+    plain = _plain_pair(value, bound)
+    if plain is not None:
+        return plain
     if not isinstance(value, list | tuple) or len(value) < 2:
         raise MissionFileError(path, where, f"expected a pair of numbers, got {shown(value)}")
     return (

@@ -47,7 +47,7 @@ def parse_local_map(path: Path, doc: dict[str, Any]) -> Mission:
         if not isinstance(value, list):
             raise MissionFileError(path, where, "expected a list of [x, y] vertices")
         budget.zone(where, len(value))
-        return where, [xy(f"{where}[{i}]", p) for i, p in enumerate(value)]
+        return where, checks.pairs(path, where, value, checks.MAX_DISTANCE_M)
 
     no_fly = doc.get("no_fly", [])
     if not isinstance(no_fly, list):

@@ -170,7 +170,7 @@ def _expand(
     t, j, root, flags = ni[0], ni[1], ni[2], ni[3]
     lx, ly, qx, qy, rx, ry, g = nf[0], nf[1], nf[2], nf[3], nf[4], nf[5], nf[6]
     k = m.poly_start[t + 1] - m.poly_start[t]
-    none = np.int64(0)  # a count, not the literal 0, for which numba would compile _emit again
+    none = int(np.int64(0))  # a count, not the literal 0, for which numba compiles _emit again
     if flags & _COLLINEAR:  # the root is a corner of t: it sees all of t
         return _emit(m, t, j, 0.0, k - 1.0, root, rx, ry, g, out_f, out_i, none)
     vl, vr = _vertex(m, t, j), _vertex(m, t, j + 1)
