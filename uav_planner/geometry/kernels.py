@@ -284,20 +284,18 @@ def _row_columns(g: EdgeGrid, k: int, iy: int) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def _count_cells(g: EdgeGrid, n: int) -> NDArray[np.int64]:
-    """How many cells each of the first ``n`` edges is listed in."""
-    out = np.zeros(n, dtype=np.int64)
+def _pairs(g: EdgeGrid, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every (edge, cell) listing of the first ``n`` edges, in edge order.
+
+    One kernel that counts, then fills: each kernel called from Python costs its own
+    compilation on a first run (0.3-0.8 s), and these two shared everything.
+    """
+    total = 0
     for k in range(n):
         for iy in range(g.edge_cells[k, 1], g.edge_cells[k, 3] + 1):
             lo, hi = _row_columns(g, k, iy)
             if hi >= lo:
-                out[k] += hi - lo + 1
-    return out
-
-
-@njit(cache=True)
-def _pairs(g: EdgeGrid, n: int, total: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Every (edge, cell) listing of the first ``n`` edges, ``total`` of them, in edge order."""
+                total += hi - lo + 1
     edge = np.empty(total, dtype=np.int64)
     cell = np.empty(total, dtype=np.int64)
     m = 0
@@ -344,7 +342,7 @@ def build_edge_grid(
         ref_free=np.zeros(nx * ny, dtype=np.bool_),
     )
     # Every (edge, cell) listing, sorted by cell: a CSR layout, then room to spare in each block.
-    k, cells = _pairs(grid, len(edges), int(_count_cells(grid, len(edges)).sum()))
+    k, cells = _pairs(grid, len(edges))
     order = np.argsort(cells, kind="stable")
     counts = np.bincount(cells, minlength=nx * ny).astype(np.int64)
     cap = counts + np.maximum(4, counts // 2)
