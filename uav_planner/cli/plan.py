@@ -571,12 +571,12 @@ def _add_terrain_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--terrain-frame",
         action="store_true",
-        help="ArduPilot: write every item in the terrain frame (with --terrain; default: "
-        "keep each item's frame; PX4 always gets AMSL heights)",
+        help="ArduPilot: write every item in the terrain frame, with --terrain; PX4 always gets "
+        "AMSL heights (default: keep each item's frame)",
     )
     p.add_argument(
         "--profile",
         type=file_type(".png"),
-        help="write the vertical profile (ground, route, AGL band) as a PNG (with --terrain; "
-        "default: none)",
+        help="write the vertical profile (ground, route, AGL band) as a PNG, with --terrain "
+        "(default: none)",
     )
