@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,10 @@ from hypothesis import settings
 from uav_planner.geometry.workspace import Query, Workspace
 from uav_planner.io import load_mission
 from uav_planner.mission import Mission
+
+# pymavlink's mavwp (the WPL oracle) and MAVProxy's modules build messages from the dialect mavutil
+# loads for the process: MAVLink 2, as MAVProxy itself selects. The package needs nothing of it.
+os.environ.setdefault("MAVLINK20", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "missions" / "bench"

@@ -44,7 +44,7 @@ def test_the_core_does_not_import_mavproxy() -> None:
 
 
 def test_vocabulary_does_not_import_mavutil() -> None:
-    # uav_planner.mavlink selects MAVLink 2 before mavutil is first imported.
+    # The dialect module is imported directly: planning and file I/O need no mavutil.
     loaded = _modules_after("uav_planner.vocabulary")
     assert "pymavlink.dialects.v20.common" in loaded and "pymavlink.mavutil" not in loaded
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import socket
+import subprocess
+import sys
 
 import pytest
 
@@ -86,3 +89,35 @@ def test_malformed_link_urls_are_refused_before_opening(url: str, message: str) 
         parse_link_url(url)
     with pytest.raises(MavlinkError, match="CONNECTION_FAILED"):
         open_link(url, source_system=1, source_component=1)
+
+
+_MAVLINK1_FIRST = """
+import os
+os.environ.pop("MAVLINK20", None)
+from pymavlink import mavutil
+before = mavutil.mavlink.WIRE_PROTOCOL_VERSION
+from uav_planner.items import fence_items
+from uav_planner.mavlink.discovery import connect
+from uav_planner.shipped import shipped_path
+from uav_planner.io import load_mission
+from uav_planner.sim.vehicle import SimVehicle
+from uav_planner.vocabulary import MissionType
+fence = fence_items(load_mission(shipped_path("missions", "bench", "sparse_1.json")))
+with SimVehicle() as sim, connect(sim.client_url, timeout_s=5) as vehicle:
+    vehicle.upload(fence, MissionType.FENCE)
+    held = len(sim.items(MissionType.FENCE))
+print(before, mavutil.mavlink.WIRE_PROTOCOL_VERSION, os.environ.get("MAVLINK20"), held, len(fence))
+"""
+
+
+def test_the_package_leaves_pymavlinks_dialect_as_it_was_and_speaks_mavlink_2() -> None:
+    # pymavlink imported first, as MAVLink 1; the fence's mission_type (a MAVLink 2 field) still
+    # reaches the vehicle, which stores it as a fence.
+    env = {k: v for k, v in os.environ.items() if k != "MAVLINK20"}
+    run = subprocess.run(
+        [sys.executable, "-c", _MAVLINK1_FIRST], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert run.returncode == 0, run.stderr
+    before, after, variable, held, sent = run.stdout.split()
+    assert (before, after, variable) == ("1.0", "1.0", "None")
+    assert held == sent and int(held) > 0

@@ -7,7 +7,6 @@ from pathlib import Path
 import pytest
 from pymavlink import mavwp
 
-from uav_planner import mavlink as _mavlink2  # noqa: F401  (selects MAVLink 2, as mavwp needs)
 from uav_planner.errors import MissionFileError
 from uav_planner.io.mavproxy_files import (
     is_point_fence,

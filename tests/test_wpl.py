@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink import mavwp
 
-from uav_planner import mavlink as _mavlink2  # noqa: F401  (selects MAVLink 2, as mavwp needs)
 from uav_planner.errors import MissionFileError
 from uav_planner.io.wpl import read_wpl, wpl_text, write_wpl
 from uav_planner.items import RouteStyle, fence_items, route_items

@@ -5,7 +5,7 @@ Mission types, frames, commands and autopilots.
 The values are pymavlink's own constants, taken from the generated MAVLink 2 ``common`` dialect
 module. That module is imported directly, never through ``pymavlink.mavutil``, so this module (and
 everything in ``io/`` and ``planning/`` that uses it) neither imports ``mavutil`` nor needs
-``MAVLINK20`` set: :mod:`uav_planner.mavlink` selects MAVLink 2 before ``mavutil`` is imported.
+``MAVLINK20`` set; :mod:`uav_planner.mavlink` gives each link a MAVLink 2 codec of its own.
 
 The members are ints, so they compare equal to the numbers on the wire and in files. Items read
 from a vehicle or a file may carry values outside these enums (a command this package does not

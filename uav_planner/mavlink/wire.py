@@ -1,9 +1,8 @@
 """What the client and the simulated vehicle share on the wire.
 
-Links, signing keys, item conversion and item comparison.
-
-Import this module (or :mod:`uav_planner.mavlink`) before anything else imports pymavlink, so that
-MAVLink 2 is selected.
+Links, signing keys, item conversion and item comparison. ``mavlink`` is pymavlink's MAVLink 2
+ArduPilot dialect, imported directly: the dialect ``mavutil`` loaded for the process (MAVLink 1
+unless ``MAVLINK20`` was set before it was imported) is neither used nor changed.
 """
 
 from __future__ import annotations
@@ -19,13 +18,12 @@ from collections.abc import Callable
 from typing import Any
 
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from ..errors import LinkError, MavlinkError, MavlinkResult
 from ..mission import MissionItem
 from ..vocabulary import position_scale
 from .links import is_serial, parse_link_url, serial_problem
-
-mavlink = mavutil.mavlink
 
 GCS_SYSTEM_ID = 255
 """The ground station's MAVLink system id (the usual one)."""
@@ -106,9 +104,25 @@ def open_link(url: str, *, source_system: int, source_component: int) -> Any:
         )
         if device.startswith("udpin:"):
             _bind_exclusive(link, int(device.rsplit(":", 1)[1]))
-    except (OSError, ValueError, mavutil.mavlink.MAVError) as e:
+    except (OSError, ValueError, mavlink.MAVError, mavutil.mavlink.MAVError) as e:
         raise MavlinkError(MavlinkResult.CONNECTION_FAILED, call, str(e)) from None
+    _speak_mavlink2(link)
     return link
+
+
+def _speak_mavlink2(link: Any) -> None:
+    """Give a pymavlink connection a MAVLink 2 codec of its own.
+
+    ``mavlink_connection`` builds its codec from the dialect ``mavutil`` holds for the whole
+    process, and switches that dialect for everyone when it first hears a MAVLink 2 frame; with
+    a codec of its own (and the switch off) this link speaks MAVLink 2 and nothing else changes.
+    """
+    link.mav = mavlink.MAVLink(
+        link, srcSystem=link.source_system, srcComponent=link.source_component
+    )
+    link.mav.robust_parsing = link.robust_parsing
+    link.WIRE_PROTOCOL_VERSION = mavlink.WIRE_PROTOCOL_VERSION
+    link.first_byte = False  # pymavlink's auto_mavlink_version would reload the global dialect
 
 
 def _bind_exclusive(link: Any, port: int) -> None:
