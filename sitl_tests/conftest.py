@@ -1,6 +1,8 @@
 """Fixtures for the tests against the simulated vehicle.
 
-Each test gets its own vehicles on free 127.0.0.1 ports, stopped (bounded) at the end.
+Each test gets its own vehicles: on free 127.0.0.1 ports (``make_sim``), stopped (bounded) at the
+end, or on in-memory links in fake time (``memory_sim``), for the protocol tests that need no
+socket.
 """
 
 from __future__ import annotations
@@ -9,9 +11,10 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-from sitl_helpers import ROOT, MakeSim
+from sitl_helpers import ROOT, MakeMemorySim, MakeSim
 
 from uav_planner.io import load_mission
+from uav_planner.mavlink.transport import FakeClock, MemoryLink
 from uav_planner.mission import Mission
 from uav_planner.sim.vehicle import SimConfig, SimVehicle
 
@@ -29,6 +32,24 @@ def make_sim() -> Iterator[MakeSim]:
     yield make
     for vehicle in started:
         vehicle.stop(timeout_s=2.0)
+
+
+@pytest.fixture
+def memory_sim() -> Iterator[MakeMemorySim]:
+    """``memory_sim(clock=None, **SimConfig fields)`` → ``(vehicle, ground station's end)``.
+
+    The vehicle runs whenever the end waits; no socket, thread or sleep (:meth:`SimVehicle.in_memory`).
+    """
+    made: list[SimVehicle] = []
+
+    def make(clock: FakeClock | None = None, **config: Any) -> tuple[SimVehicle, MemoryLink]:
+        vehicle, link = SimVehicle.in_memory(SimConfig(**config), clock=clock)
+        made.append(vehicle)
+        return vehicle, link
+
+    yield make
+    for vehicle in made:
+        vehicle.stop()
 
 
 @pytest.fixture(scope="session")

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
-from uav_planner.mavlink.wire import item_from_msg, mavlink, send_item
+from uav_planner.mavlink.wire import item_from_msg, item_message, mavlink
 from uav_planner.mission import MissionItem
 
 UPLOAD_KINDS = ("past_end", "ack_flood", "same_item", "cycle", "garbage", "fence_refuser", "honest")
@@ -253,7 +253,7 @@ class HostilePeer:
 
     @property
     def mav(self) -> Any:
-        """The encoder, for :func:`send_item`."""
+        """The encoder."""
         return self._mav
 
     def _on_count(self, n: int, mt: int) -> None:
@@ -334,7 +334,9 @@ class HostilePeer:
             item = replace(item, z=math.nan)
 
         def answer() -> None:
-            self._reply(lambda: send_item(self, item, seq, self._gcs_ids, as_float=as_float))
+            self._reply(
+                lambda: self._mav.send(item_message(item, seq, self._gcs_ids, as_float=as_float))
+            )
 
         if flood:
             self._flooding = answer

@@ -9,6 +9,7 @@ import numpy as np
 
 from uav_planner.items import RouteStyle, route_items
 from uav_planner.mavlink.readback import readback_differences
+from uav_planner.mavlink.transport import MemoryLink
 from uav_planner.mavlink.wire import item_differences
 from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.sim.vehicle import SimVehicle
@@ -17,6 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 MakeSim = Callable[..., SimVehicle]
 """The ``make_sim`` fixture: ``make_sim(listen="udpin:127.0.0.1:0", **SimConfig fields)``."""
+MakeMemorySim = Callable[..., tuple[SimVehicle, MemoryLink]]
+"""The ``memory_sim`` fixture: ``memory_sim(clock=None, **SimConfig fields)`` → vehicle, link end."""
 
 
 def same_items(a: Sequence[MissionItem], b: Sequence[MissionItem]) -> bool:

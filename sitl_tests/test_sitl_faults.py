@@ -1,7 +1,8 @@
 """A lossy, duplicating, reordering link: the upload completes and verifies.
 
 A vehicle that falls silent times out within the bound, with a clear error; ArduPilot then holds
-the items it took.
+the items it took. These run on an in-memory link in fake time, so the bounds are exact; the
+connection errors run on sockets.
 """
 
 from __future__ import annotations
@@ -11,25 +12,24 @@ import socket
 import time
 
 import pytest
-from sitl_helpers import MakeSim, held_as_sent, straight_route
+from sitl_helpers import MakeMemorySim, held_as_sent, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
-from uav_planner.mavlink.discovery import connect
+from uav_planner.mavlink.discovery import connect, connect_link
 from uav_planner.mission import Flavour, Mission
 from uav_planner.sim.faults import Faults
 
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_upload_under_20_percent_loss_and_duplicates(
-    make_sim: MakeSim, sparse_mission: Mission, seed: int
+    memory_sim: MakeMemorySim, sparse_mission: Mission, seed: int
 ) -> None:
     # With 11 tries a step fails only if ~11 round trips are lost (0.36**11 ≈ 1e-5 per step), so
-    # both uploads must complete and verify; the failure paths have their own tests below. A try
-    # waits 0.25 s: a loaded machine answers within it, so only lost messages cost tries.
-    sim = make_sim(faults=Faults(drop_in=0.2, drop_out=0.2, duplicate=0.1), seed=seed)
+    # both uploads must complete and verify; the failure paths have their own tests below.
+    sim, link = memory_sim(faults=Faults(drop_in=0.2, drop_out=0.2, duplicate=0.1), seed=seed)
     old = straight_route(sparse_mission, 3, Flavour.ARDUPILOT)
     new = straight_route(sparse_mission, 27, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.25, retries=10) as vehicle:
+    with connect_link(link, timeout_s=3, step_timeout_s=0.25, retries=10) as vehicle:
         vehicle.upload(old)
         assert held_as_sent(sim.items(0), old, Flavour.ARDUPILOT)
         vehicle.upload(new)
@@ -38,37 +38,40 @@ def test_upload_under_20_percent_loss_and_duplicates(
     assert stats.dropped_in > 0 and stats.dropped_out > 0 and stats.duplicated > 0
 
 
-def test_upload_with_delay_and_reordering(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim(
+def test_upload_with_delay_and_reordering(
+    memory_sim: MakeMemorySim, sparse_mission: Mission
+) -> None:
+    sim, link = memory_sim(
         faults=Faults(delay_s=0.005, reorder=0.2, reorder_delay_s=0.03, duplicate=0.2), seed=5
     )
     items = straight_route(sparse_mission, 30, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.5) as vehicle:
+    with connect_link(link, timeout_s=3, step_timeout_s=0.5) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, Flavour.ARDUPILOT)
 
 
-def test_vehicle_that_stops_answering_times_out(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim()
+def test_vehicle_that_stops_answering_times_out(
+    memory_sim: MakeMemorySim, sparse_mission: Mission
+) -> None:
+    sim, link = memory_sim()
     items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.1, retries=3) as vehicle:
+    with connect_link(link, timeout_s=3, step_timeout_s=0.1, retries=3) as vehicle:
         sim.silent = True
-        start = time.monotonic()
+        start = link.clock()
         with pytest.raises(MavlinkError) as e:
             vehicle.upload(items)
-        elapsed = time.monotonic() - start
+        elapsed = link.clock() - start
     assert e.value.result is MavlinkResult.TIMEOUT
     assert "no request for item 0 after 4 tries of 0.1 s" in str(e.value)
-    assert 0.35 < elapsed < 2.0  # 4 tries of 0.1 s, with room for a loaded machine
+    assert elapsed == pytest.approx(0.4, abs=0.01)  # 4 tries of 0.1 s, in the link's time
 
 
 def test_vehicle_silent_mid_transfer_times_out_holding_what_it_took(
-    make_sim: MakeSim, sparse_mission: Mission
+    memory_sim: MakeMemorySim, sparse_mission: Mission
 ) -> None:
-    sim = make_sim(force_nack=None)
+    sim, link = memory_sim(force_nack=None)
     items = straight_route(sparse_mission, 40, Flavour.ARDUPILOT)
-    # Steps long enough that the items before the silence never time out on a loaded machine.
-    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.4, retries=2) as vehicle:
+    with connect_link(link, timeout_s=3, step_timeout_s=0.4, retries=2) as vehicle:
 
         def go_silent(done: int, total: int) -> None:
             if done == 20:

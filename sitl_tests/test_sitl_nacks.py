@@ -1,6 +1,7 @@
 """Every refusal from the vehicle comes back as a MavlinkError naming the result and the item.
 
-ArduPilot keeps the items it took before the refusal (it stores them as they arrive).
+ArduPilot keeps the items it took before the refusal (it stores them as they arrive). The vehicle
+is on an in-memory link: no socket, no sleep, fake time.
 """
 
 from __future__ import annotations
@@ -9,12 +10,12 @@ import math
 from dataclasses import replace
 
 import pytest
-from sitl_helpers import MakeSim, held_as_sent, straight_route
+from sitl_helpers import MakeMemorySim, held_as_sent, straight_route
 
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.items import fence_items
-from uav_planner.mavlink.discovery import connect
-from uav_planner.mavlink.wire import mavlink, open_link
+from uav_planner.mavlink.discovery import connect_link
+from uav_planner.mavlink.wire import mavlink
 from uav_planner.mission import Flavour, Mission, MissionItem
 
 NACKS = [r for r in MavlinkResult if 0 < r < MavlinkResult.TIMEOUT]
@@ -22,15 +23,15 @@ NACKS = [r for r in MavlinkResult if 0 < r < MavlinkResult.TIMEOUT]
 
 @pytest.mark.parametrize("result", NACKS, ids=lambda r: r.name)
 def test_every_nack_is_named(
-    make_sim: MakeSim, sparse_mission: Mission, result: MavlinkResult
+    memory_sim: MakeMemorySim, sparse_mission: Mission, result: MavlinkResult
 ) -> None:
     # ArduPilot's INVALID_SEQUENCE does not end an upload (the client waits on), so a vehicle
     # that ends one with it is a PX4.
     wrong_seq = result is MavlinkResult.MAV_MISSION_INVALID_SEQUENCE
     flavour = Flavour.PX4 if wrong_seq else Flavour.ARDUPILOT
-    sim = make_sim(force_nack=(int(result), 3), flavour=flavour)
+    sim, link = memory_sim(force_nack=(int(result), 3), flavour=flavour)
     items = straight_route(sparse_mission, 8, flavour)
-    with connect(sim.client_url, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
+    with connect_link(link, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
         vehicle.upload(items)
     assert e.value.result is result
     assert e.value.call == "upload(mission)"
@@ -40,9 +41,9 @@ def test_every_nack_is_named(
     assert held_as_sent(sim.items(0), held, flavour)
 
 
-def test_refused_count_is_reported(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim(force_nack=(int(MavlinkResult.MAV_MISSION_DENIED), -1))
-    with connect(sim.client_url, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
+def test_refused_count_is_reported(memory_sim: MakeMemorySim, sparse_mission: Mission) -> None:
+    _, link = memory_sim(force_nack=(int(MavlinkResult.MAV_MISSION_DENIED), -1))
+    with connect_link(link, timeout_s=3) as vehicle, pytest.raises(MavlinkError) as e:
         vehicle.upload(straight_route(sparse_mission, 4, Flavour.ARDUPILOT))
     assert e.value.result is MavlinkResult.MAV_MISSION_DENIED
     assert "refused the count of 7 items" in str(e.value)
@@ -55,9 +56,9 @@ def _mission_with(items: list[MissionItem], k: int, **change: float | int) -> li
 
 
 def test_real_refusals_and_the_old_mission_stays(
-    make_sim: MakeSim, sparse_mission: Mission
+    memory_sim: MakeMemorySim, sparse_mission: Mission
 ) -> None:
-    sim = make_sim(capacity=(12, 8, 2))
+    sim, link = memory_sim(capacity=(12, 8, 2))
     items = straight_route(sparse_mission, 5, Flavour.ARDUPILOT)
     fence = fence_items(sparse_mission)
     cases: list[tuple[list[MissionItem], MavlinkResult, str]] = [
@@ -92,7 +93,7 @@ def test_real_refusals_and_the_old_mission_stays(
             "vehicle said: Invalid vertex count (2); Fence validation failed)",
         ),
     ]
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+    with connect_link(link, timeout_s=3) as vehicle:
         vehicle.upload(items)
         for bad, result, where in cases:
             with pytest.raises(MavlinkError) as e:
@@ -103,15 +104,16 @@ def test_real_refusals_and_the_old_mission_stays(
         assert held_as_sent(vehicle.download(0), items, vehicle.flavour)
 
 
-def test_out_of_range_item_gets_invalid_sequence(make_sim: MakeSim) -> None:
-    sim = make_sim()
-    raw = open_link(sim.client_url, source_system=250, source_component=190)
-    try:
-        raw.mav.mission_count_send(1, 1, 2, 0)
-        request = ["MISSION_REQUEST", "MISSION_REQUEST_INT"]  # ArduPilot asks with the first
-        assert raw.recv_match(type=request, blocking=True, timeout=1.0).seq == 0
-        raw.mav.mission_item_int_send(1, 1, 5, 6, 16, 0, 1, 0, 0, 0, 0, 473977420, 85455940, 30, 0)
-        ack = raw.recv_match(type="MISSION_ACK", blocking=True, timeout=1.0)
-        assert ack.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
-    finally:
-        raw.close()
+def test_out_of_range_item_gets_invalid_sequence(memory_sim: MakeMemorySim) -> None:
+    _, link = memory_sim()
+    link.send(mavlink.MAVLink_mission_count_message(1, 1, 2, 0))
+    request = ["MISSION_REQUEST", "MISSION_REQUEST_INT"]  # ArduPilot asks with the first
+    asked = link.recv(request, 1.0)
+    assert asked is not None and asked.seq == 0
+    link.send(
+        mavlink.MAVLink_mission_item_int_message(
+            1, 1, 5, 6, 16, 0, 1, 0, 0, 0, 0, 473977420, 85455940, 30, 0
+        )
+    )
+    ack = link.recv(["MISSION_ACK"], 1.0)
+    assert ack is not None and ack.type == mavlink.MAV_MISSION_INVALID_SEQUENCE

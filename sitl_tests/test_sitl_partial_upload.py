@@ -2,27 +2,29 @@
 
 ArduPilot stores items as they arrive (``MissionItemProtocol_Waypoints``: the count cuts the list,
 each item overwrites its place), so the vehicle keeps a mixed mission; PX4 fills its other storage
-slot and switches only when the last item is in, so it keeps the old one whole.
+slot and switches only when the last item is in, so it keeps the old one whole. The protocol
+cases run on an in-memory link in fake time (the vehicle's own upload timeout passes without a
+sleep); the command line's report runs on a socket.
 """
 
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from sitl_helpers import MakeSim, held_as_sent, straight_route
+from sitl_helpers import MakeMemorySim, MakeSim, held_as_sent, straight_route
 
 from uav_planner.cli import main
 from uav_planner.errors import MavlinkError, MavlinkResult
 from uav_planner.io.wpl import write_wpl
 from uav_planner.items import fence_items
 from uav_planner.mavlink.client import Vehicle
-from uav_planner.mavlink.discovery import connect
+from uav_planner.mavlink.discovery import connect, connect_link
+from uav_planner.mavlink.transport import FakeClock
 from uav_planner.mavlink.upload import upload_sets
-from uav_planner.mavlink.wire import mavlink, open_link
+from uav_planner.mavlink.wire import mavlink
 from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.sim.faults import Faults
 from uav_planner.sim.vehicle import SimVehicle
@@ -35,7 +37,7 @@ VEHICLE_TIMEOUT_S = 3.0
 """The simulated vehicle's upload timeout (ArduPilot's real one is 8 s, PX4's 5 s)."""
 STEP_S = 0.5
 """The ground station's wait per step: it gives up a silent link after 2 tries (1 s), well before
-the vehicle's timeout, and a loaded machine answers each step well within it."""
+the vehicle's timeout."""
 MISSION = MissionType.MISSION
 
 
@@ -73,7 +75,11 @@ def _refused(vehicle: Vehicle, old: list[MissionItem], new: list[MissionItem]) -
 
 
 def _link_lost(
-    sim: SimVehicle, vehicle: Vehicle, old: list[MissionItem], new: list[MissionItem]
+    sim: SimVehicle,
+    vehicle: Vehicle,
+    clock: FakeClock,
+    old: list[MissionItem],
+    new: list[MissionItem],
 ) -> None:
     """The link goes quiet as item 6 is asked for; the ground station gives up and cancels."""
 
@@ -83,13 +89,13 @@ def _link_lost(
     with pytest.raises(MavlinkError) as e:
         upload_sets(vehicle, [(MISSION, new)], progress=cut)
     sim.silent = False
-    given_up = time.monotonic()
+    given_up = clock()
     if vehicle.flavour is Flavour.ARDUPILOT:
         # It ignores the cancel and goes on receiving until its own timeout: no download yet.
         with pytest.raises(MavlinkError) as busy:
             vehicle.download(MISSION)
         assert busy.value.result is MavlinkResult.MAV_MISSION_DENIED
-        time.sleep(max(0.0, VEHICLE_TIMEOUT_S + 0.1 - (time.monotonic() - given_up)))
+        clock.advance(max(0.0, VEHICLE_TIMEOUT_S + 0.1 - (clock() - given_up)))
     held = vehicle.download(MISSION)
     # Item 6 went out as the link went quiet: the vehicle may have taken it, and even asked for
     # item 7 (and then taken that) before it fell silent.
@@ -113,21 +119,33 @@ def _link_lost(
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS, ids=lambda f: f.value)
-def test_failed_uploads_then_a_download_and_the_cli_line(
+def test_failed_uploads_then_a_download(
+    memory_sim: MakeMemorySim, sparse_mission: Mission, flavour: Flavour
+) -> None:
+    clock = FakeClock()
+    sim, link = memory_sim(clock, flavour=flavour, upload_timeout_s=VEHICLE_TIMEOUT_S)
+    old = straight_route(sparse_mission, 10, flavour)
+    new = straight_route(sparse_mission, 5, flavour)  # shorter: ArduPilot cuts the old one
+    with connect_link(link, timeout_s=3, step_timeout_s=STEP_S, retries=1) as vehicle:
+        vehicle.upload(old)
+        _refused(vehicle, old, new)
+        vehicle.upload(old)
+        _link_lost(sim, vehicle, clock, old, straight_route(sparse_mission, 7, flavour))
+        vehicle.upload(old)
+        assert held_as_sent(sim.items(MISSION), old, flavour)
+
+
+@pytest.mark.parametrize("flavour", FLAVOURS, ids=lambda f: f.value)
+def test_a_refusal_from_the_cli_is_one_line_and_clear_clears(
     make_sim: MakeSim,
     sparse_mission: Mission,
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
     flavour: Flavour,
 ) -> None:
-    sim = make_sim(flavour=flavour, upload_timeout_s=VEHICLE_TIMEOUT_S)
+    sim = make_sim(flavour=flavour)
     old = straight_route(sparse_mission, 10, flavour)
-    new = straight_route(sparse_mission, 5, flavour)  # shorter: ArduPilot cuts the old one
-    with connect(sim.client_url, timeout_s=3, step_timeout_s=STEP_S, retries=1) as vehicle:
-        vehicle.upload(old)
-        _refused(vehicle, old, new)
-        vehicle.upload(old)
-        _link_lost(sim, vehicle, old, straight_route(sparse_mission, 7, flavour))
+    with connect(sim.client_url, timeout_s=3) as vehicle:
         vehicle.upload(old)
     # The same refusal from the command line: one line, exit code 1. A WPL file has ArduPilot's
     # layout (home at row 0); PX4 gets it without the home row.
@@ -164,47 +182,49 @@ def test_failed_uploads_then_a_download_and_the_cli_line(
 
 @pytest.mark.parametrize("flavour", FLAVOURS, ids=lambda f: f.value)
 def test_an_item_out_of_sequence_does_not_end_the_upload(
-    make_sim: MakeSim, sparse_mission: Mission, flavour: Flavour
+    memory_sim: MakeMemorySim, sparse_mission: Mission, flavour: Flavour
 ) -> None:
     # ArduPilot answers it with INVALID_SEQUENCE, PX4 ignores it; both go on receiving.
-    sim = make_sim(flavour=flavour)
+    sim, link = memory_sim(flavour=flavour)
     items = straight_route(sparse_mission, 1, flavour)[:3]
-    raw = open_link(sim.client_url, source_system=250, source_component=190)
     requests = ["MISSION_REQUEST", "MISSION_REQUEST_INT"]
     acks: list[int] = []
 
     def send(seq: int) -> None:
         it = items[min(seq, 2)]
         p = (it.param1, it.param2, it.param3, it.param4)
-        raw.mav.mission_item_int_send(
-            1, 1, seq, it.frame, it.command, 0, 1, *p, it.x, it.y, it.z, 0
+        link.send(
+            mavlink.MAVLink_mission_item_int_message(
+                1, 1, seq, it.frame, it.command, 0, 1, *p, it.x, it.y, it.z, 0
+            )
         )
 
     def listen(seconds: float) -> list[int]:
         """Requests (their seq) heard for ``seconds``; MISSION_ACKs go to ``acks``."""
-        asked, end = [], time.monotonic() + seconds
-        while (left := end - time.monotonic()) > 0:
-            msg = raw.recv_match(type=[*requests, "MISSION_ACK"], blocking=True, timeout=left)
+        asked, end = [], link.clock() + seconds
+        while (left := end - link.clock()) > 0:
+            msg = link.recv([*requests, "MISSION_ACK"], left)
             if msg is not None and msg.get_type() == "MISSION_ACK":
                 acks.append(int(msg.type))
             elif msg is not None:
                 asked.append(int(msg.seq))
         return asked
 
-    try:
-        raw.mav.mission_count_send(1, 1, 3, 0)
-        assert raw.recv_match(type=requests, blocking=True, timeout=1.0).seq == 0
-        send(0)
-        assert raw.recv_match(type=requests, blocking=True, timeout=1.0).seq == 1
-        send(0)  # a repeat
-        send(7)  # past the end
-        listen(0.15)
-        send(1)
-        assert 2 in listen(0.15)
-        send(2)
-        listen(0.15)
-    finally:
-        raw.close()
+    def asked_for() -> int | None:
+        msg = link.recv(requests, 1.0)
+        return None if msg is None else int(msg.seq)
+
+    link.send(mavlink.MAVLink_mission_count_message(1, 1, 3, 0))
+    assert asked_for() == 0
+    send(0)
+    assert asked_for() == 1
+    send(0)  # a repeat
+    send(7)  # past the end
+    listen(0.15)
+    send(1)
+    assert 2 in listen(0.15)
+    send(2)
+    listen(0.15)
     wrong_seq = mavlink.MAV_MISSION_INVALID_SEQUENCE
     if flavour is Flavour.ARDUPILOT:
         assert acks == [wrong_seq, wrong_seq, mavlink.MAV_MISSION_ACCEPTED]
@@ -214,11 +234,11 @@ def test_an_item_out_of_sequence_does_not_end_the_upload(
 
 
 def test_ardupilot_answers_every_duplicate_and_the_upload_still_verifies(
-    make_sim: MakeSim, sparse_mission: Mission
+    memory_sim: MakeMemorySim, sparse_mission: Mission
 ) -> None:
-    sim = make_sim(faults=Faults(duplicate=1.0), seed=3)
+    sim, link = memory_sim(faults=Faults(duplicate=1.0), seed=3)
     items = straight_route(sparse_mission, 12, Flavour.ARDUPILOT)
-    with connect(sim.client_url, timeout_s=3, step_timeout_s=0.2) as vehicle:
+    with connect_link(link, timeout_s=3, step_timeout_s=0.2) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(MISSION), items, Flavour.ARDUPILOT)
     assert sim.stats().duplicated > 2 * len(items)

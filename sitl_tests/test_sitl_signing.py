@@ -84,7 +84,7 @@ def test_a_recorded_upload_replayed_into_a_restarted_vehicle_is_refused(
     items = straight_route(sparse_mission, 4, Flavour.ARDUPILOT)
     recorded: list[bytes] = []
     with connect(first.client_url, timeout_s=3, signing_key=KEY) as vehicle:
-        link = vehicle.link
+        link = vehicle.link.connection  # type: ignore[attr-defined]
         send = link.write
 
         def record(buf: bytes) -> None:
@@ -143,7 +143,9 @@ def test_vehicle_refuses_a_wrong_key_mid_session(
     with connect(
         sim.client_url, timeout_s=3, signing_key=KEY, step_timeout_s=0.4, retries=2
     ) as vehicle:
-        vehicle.link.setup_signing(signing_key("not the key"), sign_outgoing=True)
+        vehicle.link.connection.setup_signing(  # type: ignore[attr-defined]
+            signing_key("not the key"), sign_outgoing=True
+        )
         before = sim.stats().rejected_signature
         with pytest.raises(MavlinkError) as e:
             vehicle.upload(straight_route(sparse_mission, 3, Flavour.ARDUPILOT))

@@ -152,7 +152,7 @@ def test_concurrent_ground_stations_each_complete(
     def upload(system: int) -> None:
         try:
             with connect(sim.client_url, timeout_s=5, step_timeout_s=0.5, retries=8) as vehicle:
-                vehicle.link.mav.srcSystem = system  # a ground station of its own
+                vehicle.link.mav.srcSystem = system  # type: ignore[attr-defined]  # a ground station of its own
                 vehicle.upload(items, verify=False)
             results[system] = "ok"
         except Exception as e:  # each failure is reported by the assert below

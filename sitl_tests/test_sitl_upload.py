@@ -1,27 +1,30 @@
-"""Upload, read back, clear: missions, geofences and rally points over UDP and TCP."""
+"""Upload, read back, clear: missions, geofences and rally points.
+
+The protocol cases run on an in-memory link in fake time; the geofence and rally points go over
+TCP, so that a socket link is tested too.
+"""
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import pytest
-from sitl_helpers import MakeSim, held_as_sent, straight_route
+from sitl_helpers import MakeMemorySim, MakeSim, held_as_sent, straight_route
 
 from uav_planner.errors import ActionError, ActionResult
 from uav_planner.items import fence_items, rally_items
-from uav_planner.mavlink.discovery import connect
-from uav_planner.mavlink.wire import mavlink, open_link
+from uav_planner.mavlink.discovery import connect, connect_link
+from uav_planner.mavlink.wire import mavlink
 from uav_planner.mission import Flavour, Mission
 from uav_planner.vocabulary import Command, MissionType
 
 
 @pytest.mark.parametrize("flavour", [Flavour.ARDUPILOT, Flavour.PX4])
 def test_100_item_mission_uploads_and_verifies(
-    make_sim: MakeSim, sparse_mission: Mission, flavour: Flavour
+    memory_sim: MakeMemorySim, sparse_mission: Mission, flavour: Flavour
 ) -> None:
-    sim = make_sim(flavour=flavour)
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+    sim, link = memory_sim(flavour=flavour)
+    with connect_link(link, timeout_s=3) as vehicle:
         assert vehicle.flavour is flavour and vehicle.target == (1, 1)
         items = straight_route(sparse_mission, 100 - 2 - (flavour is Flavour.ARDUPILOT), flavour)
         assert len(items) == 100
@@ -51,9 +54,11 @@ def test_fence_and_rally_points(make_sim: MakeSim, sparse_mission: Mission) -> N
         assert sim.items(MissionType.MISSION) == []
 
 
-def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim()
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+def test_clear_and_empty_upload_use_clear_all(
+    memory_sim: MakeMemorySim, sparse_mission: Mission
+) -> None:
+    sim, link = memory_sim()
+    with connect_link(link, timeout_s=3) as vehicle:
         items = straight_route(sparse_mission, 5, vehicle.flavour)
         vehicle.upload(items)
         vehicle.clear(0)
@@ -63,64 +68,71 @@ def test_clear_and_empty_upload_use_clear_all(make_sim: MakeSim, sparse_mission:
         assert sim.items(MissionType.FENCE) == []
 
 
-def test_deprecated_mission_request_is_answered(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim(legacy_requests=True)
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+def test_deprecated_mission_request_is_answered(
+    memory_sim: MakeMemorySim, sparse_mission: Mission
+) -> None:
+    sim, link = memory_sim(legacy_requests=True)
+    with connect_link(link, timeout_s=3) as vehicle:
         items = straight_route(sparse_mission, 20, vehicle.flavour)
         vehicle.upload(items)
         assert held_as_sent(sim.items(0), items, sim.config.flavour)
 
 
 def test_vehicle_that_ignores_float_items_still_works(
-    make_sim: MakeSim, sparse_mission: Mission
+    memory_sim: MakeMemorySim, sparse_mission: Mission
 ) -> None:
     """The client uses the _INT messages throughout.
 
     Real vehicles drop float MISSION_ITEM uploads silently and answer only MISSION_REQUEST_INT.
     """
-    sim = make_sim(accept_float_items=False, answer_float_requests=False)
+    sim, link = memory_sim(accept_float_items=False, answer_float_requests=False)
     items = straight_route(sparse_mission, 10, Flavour.ARDUPILOT)
     # A float item is ignored: no ACK, nothing stored.
-    raw = open_link(sim.client_url, source_system=250, source_component=190)
-    try:
-        raw.mav.mission_count_send(1, 1, 1, 0)
-        raw.recv_match(type="MISSION_REQUEST_INT", blocking=True, timeout=1.0)
-        raw.mav.mission_item_send(1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 47.4, 8.5, 30, 0)
-        assert raw.recv_match(type="MISSION_ACK", blocking=True, timeout=0.3) is None
-        raw.mav.mission_request_send(1, 1, 0, 0)  # the deprecated request gets no answer either
-        assert raw.recv_match(type="MISSION_ITEM", blocking=True, timeout=0.3) is None
-        assert sim.items(0) == []
-        # Finish the upload: until then (or its 8 s timeout) ArduPilot refuses other transfers.
-        raw.mav.mission_item_int_send(1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 474000000, 85000000, 30, 0)
-        ack = raw.recv_match(type="MISSION_ACK", blocking=True, timeout=1.0)
-        assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED
-    finally:
-        raw.close()
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+    link.send(mavlink.MAVLink_mission_count_message(1, 1, 1, 0))
+    asked = link.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT"], 1.0)
+    assert asked is not None and asked.seq == 0
+    link.send(
+        mavlink.MAVLink_mission_item_message(1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 47.4, 8.5, 30, 0)
+    )
+    assert link.recv(["MISSION_ACK"], 0.3) is None
+    link.send(mavlink.MAVLink_mission_request_message(1, 1, 0, 0))  # unanswered either
+    assert link.recv(["MISSION_ITEM"], 0.3) is None
+    assert sim.items(0) == []
+    # Finish the upload: until then (or its 8 s timeout) ArduPilot refuses other transfers.
+    link.send(
+        mavlink.MAVLink_mission_item_int_message(
+            1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 474000000, 85000000, 30, 0
+        )
+    )
+    ack = link.recv(["MISSION_ACK"], 1.0)
+    assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED
+    with connect_link(link, timeout_s=3) as vehicle:
         vehicle.upload(items)
     assert held_as_sent(sim.items(0), items, sim.config.flavour)
 
 
-def test_mission_current_and_set_current(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim()
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+def test_mission_current_and_set_current(
+    memory_sim: MakeMemorySim, sparse_mission: Mission
+) -> None:
+    _, link = memory_sim()
+    with connect_link(link, timeout_s=3) as vehicle:
         vehicle.upload(straight_route(sparse_mission, 6, vehicle.flavour))
         vehicle.set_current(4)
-        deadline = time.monotonic() + 3
+        deadline = link.clock() + 3
         seq = None
-        while time.monotonic() < deadline and seq != 4:
-            msg = vehicle.link.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
+        while link.clock() < deadline and seq != 4:
+            msg = vehicle.link.recv(["MISSION_CURRENT"], 0.5)
             seq = None if msg is None else msg.seq
-        assert seq == 4 and msg.total == 9
+        assert seq == 4 and msg is not None and msg.total == 9
         with pytest.raises(ActionError) as e:
             vehicle.set_current(99)
         assert e.value.result is ActionResult.MAV_RESULT_DENIED
         assert str(e.value).startswith("set_current(99) failed: MAV_RESULT_DENIED")
 
 
-def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) -> None:
-    sim = make_sim()
-    with connect(sim.client_url, timeout_s=3) as vehicle:
+def test_mission_start_needs_arming(memory_sim: MakeMemorySim, sparse_mission: Mission) -> None:
+    sim, link = memory_sim()
+    with connect_link(link, timeout_s=3) as vehicle:
         vehicle.upload(straight_route(sparse_mission, 3, vehicle.flavour))
         with pytest.raises(ActionError) as e:
             vehicle.start_mission()
@@ -131,9 +143,9 @@ def test_mission_start_needs_arming(make_sim: MakeSim, sparse_mission: Mission) 
         assert sim.armed
 
 
-def test_unsupported_command_is_an_action_error(make_sim: MakeSim) -> None:
-    sim = make_sim()
-    with connect(sim.client_url, timeout_s=3) as vehicle, pytest.raises(ActionError) as e:
+def test_unsupported_command_is_an_action_error(memory_sim: MakeMemorySim) -> None:
+    _, link = memory_sim()
+    with connect_link(link, timeout_s=3) as vehicle, pytest.raises(ActionError) as e:
         vehicle.command(mavlink.MAV_CMD_DO_SET_HOME, 1.0)
     assert e.value.result is ActionResult.MAV_RESULT_UNSUPPORTED
     assert e.value.call == "command(DO_SET_HOME)" and "DO_SET_HOME refused" in str(e.value)

@@ -21,7 +21,6 @@ MAV_MISSION_OPERATION_CANCELLED), so that the vehicle keeps its old items.
 from __future__ import annotations
 
 import logging
-import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -33,12 +32,14 @@ from numpy.typing import NDArray
 
 from ..errors import ActionError, ActionResult, MavlinkError, MavlinkResult
 from ..mission import Flavour, MissionItem
-from ..vocabulary import Autopilot, Command, MissionType, mission_type_name
+from ..vocabulary import Command, MissionType, mission_type_name
 from .readback import verify_readback
 from .transfer import Download, Upload
+from .transport import Link
 from .wire import (
     Progress,
     command_name,
+    gcs_heartbeat,
     is_signed,
     mavlink,
     mission_result,
@@ -132,7 +133,7 @@ class Vehicle:
 
     def __init__(
         self,
-        link: Any,
+        link: Link,
         url: str,
         heartbeat: Any,
         *,
@@ -143,6 +144,7 @@ class Vehicle:
         unsigned_heartbeats: int = 0,
     ) -> None:
         self._link = link
+        self._clock = link.clock
         self.url = url
         self.target: tuple[int, int] = (heartbeat.get_srcSystem(), heartbeat.get_srcComponent())
         self.autopilot = int(heartbeat.autopilot)
@@ -157,10 +159,10 @@ class Vehicle:
         self._unsigned_seen = unsigned_heartbeats
         self._next_heartbeat = 0.0
         self._texts: deque[tuple[float, str]] = deque(maxlen=32)
-        """The vehicle's recent STATUSTEXTs with their arrival (monotonic seconds)."""
+        """The vehicle's recent STATUSTEXTs with their arrival (the link's clock, seconds)."""
 
     def texts_since(self, since: float) -> list[str]:
-        """The STATUSTEXTs the vehicle sent since ``since`` (``time.monotonic()``), oldest first.
+        """The STATUSTEXTs the vehicle sent since ``since`` (the link's clock), oldest first.
 
         Only those that came while a call of this class was listening are kept (the last 32).
         """
@@ -172,8 +174,8 @@ class Vehicle:
         return f" (the vehicle said: {'; '.join(texts)})" if texts else ""
 
     @property
-    def link(self) -> Any:
-        """The pymavlink connection, for messages this class does not wrap."""
+    def link(self) -> Link:
+        """The link (:class:`~.transport.Link`), for messages this class does not wrap."""
         return self._link
 
     # -- context manager -------------------------------------------------------------------
@@ -196,11 +198,9 @@ class Vehicle:
     # -- waiting ---------------------------------------------------------------------------
 
     def _heartbeat(self) -> None:
-        now = time.monotonic()
+        now = self._clock()
         if now >= self._next_heartbeat:
-            self._link.mav.heartbeat_send(
-                mavlink.MAV_TYPE_GCS, Autopilot.INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
-            )
+            self._link.send(gcs_heartbeat())
             self._next_heartbeat = now + 1.0
 
     def _wait(
@@ -213,15 +213,15 @@ class Vehicle:
         as signed or unsigned, and refused signatures only when the frame names the vehicle's
         system, so that junk on the link says nothing about signing.
         """
-        deadline = time.monotonic() + timeout_s
+        deadline = self._clock() + timeout_s
         wanted = [*types, "BAD_DATA", "HEARTBEAT", "STATUSTEXT"]
-        own = self._link.mav.srcSystem
+        own = self._link.source[0]
         while True:
             self._heartbeat()
-            left = deadline - time.monotonic()
+            left = deadline - self._clock()
             if left <= 0:
                 return None
-            msg = self._link.recv_match(type=wanted, blocking=True, timeout=min(left, 0.05))
+            msg = self._link.recv(wanted, min(left, 0.05))
             if msg is None:
                 continue
             if msg.get_type() == "BAD_DATA":
@@ -236,7 +236,7 @@ class Vehicle:
             else:
                 self._unsigned_seen += 1
             if msg.get_type() == "STATUSTEXT":
-                self._texts.append((time.monotonic(), str(msg.text).rstrip("\x00")))
+                self._texts.append((self._clock(), str(msg.text).rstrip("\x00")))
             if msg.get_type() not in types:
                 continue
             if getattr(msg, "target_system", own) not in (0, own):
@@ -261,7 +261,7 @@ class Vehicle:
         return MavlinkError(MavlinkResult.TIMEOUT, call, detail)
 
     def _end(self, timeout_s: float | None, n_items: int, started: float | None = None) -> float:
-        """The monotonic time by which a transfer of ``n_items`` items must end.
+        """The time (the link's clock) by which a transfer of ``n_items`` items must end.
 
         That is ``started`` (default: now) plus its :func:`transfer_deadline_s`, or plus
         ``timeout_s`` if sooner.
@@ -269,10 +269,10 @@ class Vehicle:
         budget = transfer_deadline_s(n_items, self.step_timeout_s, self.retries)
         if timeout_s is not None:
             budget = min(budget, max(0.0, timeout_s))
-        return (time.monotonic() if started is None else started) + budget
+        return (self._clock() if started is None else started) + budget
 
     def _overdue(self, call: str, started: float, waiting_for: str) -> MavlinkError:
-        spent = time.monotonic() - started
+        spent = self._clock() - started
         return MavlinkError(
             MavlinkResult.TIMEOUT,
             call,
@@ -284,7 +284,8 @@ class Vehicle:
 
         PX4 then ends it at once; ArduPilot ignores it and ends an upload by its own timeout.
         """
-        self._link.mav.mission_ack_send(*self.target, mavlink.MAV_MISSION_OPERATION_CANCELLED, mt)
+        cancel = mavlink.MAV_MISSION_OPERATION_CANCELLED
+        self._link.send(mavlink.MAVLink_mission_ack_message(*self.target, cancel, mt))
 
     # -- mission protocol ------------------------------------------------------------------
 
@@ -343,13 +344,13 @@ class Vehicle:
                     call,
                     f"item {seq} has mission_type {item.mission_type}, not {mt}",
                 )
-        started = time.monotonic()
+        started = self._clock()
         if not items:
             self.clear(mt, timeout_s=timeout_s)
         else:
             self._upload(items, mt, call, progress, self._end(timeout_s, len(items)))
         if verify:
-            left = None if timeout_s is None else timeout_s - (time.monotonic() - started)
+            left = None if timeout_s is None else timeout_s - (self._clock() - started)
             reading = Download(self, mt, None, left, expected=len(items))
             try:
                 got = reading.run()
@@ -372,7 +373,7 @@ class Vehicle:
     ) -> None:
         """Send ``items`` (MISSION_COUNT, then each item as asked) and wait for the accepting ACK.
 
-        ``end`` is the monotonic time by which the transfer must end; :class:`~.transfer.Upload` does the
+        ``end`` is the time (the link's clock) by which the transfer must end; :class:`~.transfer.Upload` does the
         work.
         """
         n = len(items)
@@ -449,18 +450,18 @@ class Vehicle:
         """
         mt = mission_type
         call = f"clear({mission_type_name(mt)})"
-        started = time.monotonic()
+        started = self._clock()
         end = self._end(timeout_s, 0)
-        own = (self._link.mav.srcSystem, self._link.mav.srcComponent)
+        own = self._link.source
 
         def answers(m: Any) -> bool:  # the ACK of this request: its type, addressed to us
             return bool(m.mission_type == mt and (m.target_system, m.target_component) == own)
 
         for _ in range(self.retries + 1):
-            left = end - time.monotonic()
+            left = end - self._clock()
             if left <= 0:
                 raise self._overdue(call, started, "MISSION_ACK")
-            self._link.mav.mission_clear_all_send(*self.target, mt)
+            self._link.send(mavlink.MAVLink_mission_clear_all_message(*self.target, mt))
             msg = self._wait(("MISSION_ACK",), answers, min(self.step_timeout_s, left))
             if msg is None:
                 continue
@@ -470,7 +471,7 @@ class Vehicle:
                 )
             self._check_cleared(mt, call, end)
             return
-        if time.monotonic() >= end:
+        if self._clock() >= end:
             raise self._overdue(call, started, "MISSION_ACK")
         raise self._timeout(call, "MISSION_ACK")
 
@@ -493,7 +494,7 @@ class Vehicle:
         for mt in kinds:
             home = self.flavour.conventions.first_seq if mt == MissionType.MISSION else 0
             try:
-                held = len(self.download(mt, timeout_s=max(end - time.monotonic(), 1e-3)))
+                held = len(self.download(mt, timeout_s=max(end - self._clock(), 1e-3)))
             except MavlinkError as e:
                 if mt == MissionType.RALLY and e.result < MavlinkResult.TIMEOUT:
                     continue
@@ -531,9 +532,11 @@ class Vehicle:
 
     def _command(self, call: str, command: int, *params: float) -> None:
         p = [*params, *([0.0] * (7 - len(params)))]
-        sent = time.monotonic()
+        sent = self._clock()
         for confirmation in range(self.retries + 1):
-            self._link.mav.command_long_send(*self.target, command, confirmation, *p)
+            self._link.send(
+                mavlink.MAVLink_command_long_message(*self.target, command, confirmation, *p)
+            )
             msg = self._wait(("COMMAND_ACK",), lambda m: m.command == command, self.step_timeout_s)
             if msg is None:
                 continue
@@ -577,12 +580,12 @@ class Vehicle:
         """
         positions: list[tuple[float, float, float]] = []
         reached: list[int] = []
-        deadline = time.monotonic() + timeout_s
+        deadline = self._clock() + timeout_s
         while True:
             msg = self._wait(
                 ("GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED"),
                 lambda m: True,
-                max(0.0, deadline - time.monotonic()),
+                max(0.0, deadline - self._clock()),
             )
             if msg is None:
                 raise MavlinkError(

@@ -1,10 +1,13 @@
-"""Connecting to a vehicle: the heartbeats heard on a link, the one vehicle to talk to."""
+"""Connecting to a vehicle: the heartbeats heard on a link, the one vehicle to talk to.
+
+:func:`connect` opens a MAVLink address; :func:`connect_link` does the same on any
+:class:`~.transport.Link` (an in-memory one in the protocol tests).
+"""
 
 from __future__ import annotations
 
 import logging
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -12,10 +15,12 @@ from typing import Any
 from ..errors import MavlinkError, MavlinkResult
 from ..vocabulary import Autopilot
 from .client import Vehicle
+from .transport import Link, PymavlinkLink
 from .wire import (
     GCS_COMPONENT_ID,
     GCS_SYSTEM_ID,
     enable_signing,
+    gcs_heartbeat,
     is_signed,
     mavlink,
     open_link,
@@ -129,9 +134,9 @@ class _Heard:
 
 
 def _listen(
-    link: Any, timeout_s: float, target_system: int | None, target_component: int | None
+    link: Link, timeout_s: float, target_system: int | None, target_component: int | None
 ) -> tuple[Any | None, _Heard]:
-    """Send heartbeats and listen for vehicles' for :func:`connect`.
+    """Send heartbeats and listen for vehicles' for :func:`connect_link`.
 
     The wait ends at the first heartbeat from ``target_system``, which comes back with what was
     heard; without a target system, once :data:`HEARTBEAT_WINDOW_S` has passed and a vehicle was
@@ -139,23 +144,17 @@ def _listen(
     heartbeat when the wait did not end at one.
     """
     heard = _Heard()
-    start = time.monotonic()
+    start = link.clock()
     deadline = start + timeout_s
     settled = start + min(HEARTBEAT_WINDOW_S, timeout_s)
     next_beat = 0.0
-    while time.monotonic() < deadline:
-        if target_system is None and heard.vehicles and time.monotonic() >= settled:
+    while link.clock() < deadline:
+        if target_system is None and heard.vehicles and link.clock() >= settled:
             break
-        if time.monotonic() >= next_beat:
-            link.mav.heartbeat_send(
-                mavlink.MAV_TYPE_GCS,
-                Autopilot.INVALID,
-                0,
-                0,
-                mavlink.MAV_STATE_ACTIVE,
-            )
-            next_beat = time.monotonic() + 1.0
-        msg = link.recv_match(type=["HEARTBEAT", "BAD_DATA"], blocking=True, timeout=0.05)
+        if link.clock() >= next_beat:
+            link.send(gcs_heartbeat())
+            next_beat = link.clock() + 1.0
+        msg = link.recv(["HEARTBEAT", "BAD_DATA"], 0.05)
         if msg is None or not heard.add(msg, target_component):
             continue
         if msg.get_srcSystem() == target_system:
@@ -219,15 +218,73 @@ def connect(
         signature came).
     """
     call = f"connect({url})"
+    _check_steps(call, step_timeout_s, retries)
+    key = _key(signing_key)
+    connection = open_link(url, source_system=source_system, source_component=source_component)
+    try:
+        if key is not None:
+            enable_signing(connection, key)
+    except BaseException:
+        connection.close()
+        raise
+    return connect_link(
+        PymavlinkLink(connection),
+        url,
+        timeout_s=timeout_s,
+        step_timeout_s=step_timeout_s,
+        retries=retries,
+        target_system=target_system,
+        target_component=target_component,
+        signed=key is not None,
+    )
+
+
+def _check_steps(call: str, step_timeout_s: float, retries: int) -> None:
     if not (step_timeout_s > 0 and math.isfinite(step_timeout_s)) or retries < 0:
         raise MavlinkError(
             MavlinkResult.PROTOCOL, call, "step timeout must be > 0 and retries >= 0"
         )
-    key = _key(signing_key)
-    link = open_link(url, source_system=source_system, source_component=source_component)
+
+
+def connect_link(
+    link: Link,
+    name: str = "link",
+    *,
+    timeout_s: float = 10.0,
+    step_timeout_s: float = 1.5,
+    retries: int = 5,
+    target_system: int | None = None,
+    target_component: int | None = None,
+    signed: bool = False,
+) -> Vehicle:
+    """Wait for a vehicle's heartbeat on an open ``link`` and talk to it, as :func:`connect`.
+
+    Parameters
+    ----------
+    link
+        Any :class:`~.transport.Link`: a :class:`~.transport.PymavlinkLink`, or one end of a
+        :func:`~.transport.memory_pair`. It is closed if no vehicle is found.
+    name
+        What the errors and :attr:`Vehicle.url` call the link.
+    timeout_s, step_timeout_s, retries, target_system, target_component
+        As :func:`connect` (seconds of the link's clock).
+    signed
+        Whether the link signs what it sends (:func:`connect` with a key): the timeout errors
+        then suspect a wrong key.
+
+    Returns
+    -------
+    Vehicle
+        Connected, with its system/component ids and flavour learned from the heartbeat.
+
+    Raises
+    ------
+    MavlinkError
+        As :func:`connect`.
+    """
+    call = f"connect({name})"
+    _check_steps(call, step_timeout_s, retries)
     try:
-        if key is not None:
-            enable_signing(link, key)
         chosen, heard = _listen(link, timeout_s, target_system, target_component)
         if chosen is None and target_system is None and heard.vehicles:
             chosen = heard.only_vehicle(call)
@@ -238,15 +295,15 @@ def connect(
             "connected to system %d component %d (autopilot %d) on %s",
             *src,
             chosen.autopilot,
-            url,
+            name,
         )
         return Vehicle(
             link,
-            url,
+            name,
             chosen,
             step_timeout_s=step_timeout_s,
             retries=retries,
-            signed=key is not None,
+            signed=signed,
             signed_heartbeats=heard.signs[src][0],
             unsigned_heartbeats=heard.signs[src][1],
         )

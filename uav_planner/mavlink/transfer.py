@@ -2,14 +2,15 @@
 
 Each answers the vehicle's messages one at a time (a request, an item, an ACK), keeps the step
 timer that only progress resets and the counts of answers without progress, and cancels the
-transfer on every error the ground station raises (:class:`~.client.Vehicle` runs them).
+transfer on every error the ground station raises (:class:`~.client.Vehicle` runs them). They
+talk through the vehicle's :class:`~.transport.Link` and read its clock, so that they run the same
+on a socket and on an in-memory link.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
@@ -24,10 +25,10 @@ from .wire import (
     Progress,
     command_name,
     item_from_msg,
+    item_message,
     mavlink,
     mission_result,
     result_name,
-    send_item,
 )
 
 log = logging.getLogger(__name__)
@@ -57,7 +58,7 @@ class Transfer(ABC):
 
     def _on_silence(self) -> None:
         """No progress in the step: send again, or fail if no retries are left."""
-        if time.monotonic() >= self.end:
+        if self.vehicle._clock() >= self.end:
             return  # the loop raises the overall deadline
         if self.tries_left == 0:
             raise self._fail(self.vehicle._timeout(self.call, self._waiting_for(), self._chatter()))
@@ -66,7 +67,7 @@ class Transfer(ABC):
         self._resend()
 
     def _restart_step(self) -> None:
-        self.step_end = time.monotonic() + self.vehicle.step_timeout_s
+        self.step_end = self.vehicle._clock() + self.vehicle.step_timeout_s
 
     def _fail(self, error: MavlinkError) -> MavlinkError:
         """``error``, after cancelling the transfer (:meth:`Vehicle._cancel`)."""
@@ -105,7 +106,7 @@ class Upload(Transfer):
         self.call = call
         self.progress = progress
         self.end = end
-        self.started = time.monotonic()
+        self.started = self.vehicle._clock()
         self.limit = vehicle.repeat_limit
         self.highest = -1  # the highest item number sent so far
         self.tries_left = vehicle.retries
@@ -131,7 +132,7 @@ class Upload(Transfer):
         self._send_count()
         self._restart_step()
         while True:
-            now = time.monotonic()
+            now = self.vehicle._clock()
             if now >= self.end:
                 overdue = self.vehicle._overdue(
                     self.call, self.started, self._waiting_for() + self._chatter()
@@ -153,9 +154,8 @@ class Upload(Transfer):
         if self.highest < 0:
             self._send_count()
         else:
-            send_item(
-                self.vehicle._link, self.items[self.highest], self.highest, self.vehicle.target
-            )
+            item = self.items[self.highest]
+            self.vehicle._link.send(item_message(item, self.highest, self.vehicle.target))
 
     def _on_ack(self, msg: Any) -> bool:
         """Handle a MISSION_ACK; True when it accepts the whole upload."""
@@ -197,7 +197,7 @@ class Upload(Transfer):
         if not 0 <= seq < self.n:
             self._on_past_end(seq)
             return
-        send_item(self.vehicle._link, self.items[seq], seq, self.vehicle.target)
+        self.vehicle._link.send(item_message(self.items[seq], seq, self.vehicle.target))
         if seq > self.highest:
             self._advance(seq)
         else:
@@ -247,7 +247,8 @@ class Upload(Transfer):
         return bool(msg.mission_type == self.mt)
 
     def _send_count(self) -> None:
-        self.vehicle._link.mav.mission_count_send(*self.vehicle.target, self.n, self.mt)
+        count = mavlink.MAVLink_mission_count_message(*self.vehicle.target, self.n, self.mt)
+        self.vehicle._link.send(count)
 
     def _waiting_for(self) -> str:
         if self.highest == self.n - 1:
@@ -330,7 +331,7 @@ class Download(Transfer):
         self.progress = progress
         self.timeout_s = timeout_s
         self.expected = expected
-        self.started = time.monotonic()
+        self.started = self.vehicle._clock()
         # Until the count is known, the deadline is that of an empty transfer.
         self.end = vehicle._end(timeout_s, 0, self.started)
         self.limit = vehicle.repeat_limit
@@ -350,7 +351,7 @@ class Download(Transfer):
         self._ask()
         self._restart_step()
         while self.n is None or len(self.items) < self.n:
-            now = time.monotonic()
+            now = self.vehicle._clock()
             if now >= self.end:
                 overdue = self.vehicle._overdue(
                     self.call, self.started, self._waiting_for() + self._chatter()
@@ -363,8 +364,10 @@ class Download(Transfer):
                 self._on_silence()
             else:
                 self._on_message(msg)
-        self.vehicle._link.mav.mission_ack_send(
-            *self.vehicle.target, mavlink.MAV_MISSION_ACCEPTED, self.mt
+        self.vehicle._link.send(
+            mavlink.MAVLink_mission_ack_message(
+                *self.vehicle.target, mavlink.MAV_MISSION_ACCEPTED, self.mt
+            )
         )
         log.info("%s: %d items", self.call, self.n)
         return self.items
@@ -467,9 +470,11 @@ class Download(Transfer):
         """Send the request of the current step: the list, or the next item."""
         link, target = self.vehicle._link, self.vehicle.target
         if self.n is None:
-            link.mav.mission_request_list_send(*target, self.mt)
+            link.send(mavlink.MAVLink_mission_request_list_message(*target, self.mt))
         else:
-            link.mav.mission_request_int_send(*target, len(self.items), self.mt)
+            link.send(
+                mavlink.MAVLink_mission_request_int_message(*target, len(self.items), self.mt)
+            )
 
     def _waiting_for(self) -> str:
         if self.n is None:

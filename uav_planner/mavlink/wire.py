@@ -22,7 +22,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from ..errors import LinkError, MavlinkError, MavlinkResult
 from ..mission import MissionItem
-from ..vocabulary import position_scale
+from ..vocabulary import Autopilot, position_scale
 from .links import is_serial, parse_link_url, serial_problem
 
 GCS_SYSTEM_ID = 255
@@ -258,25 +258,31 @@ def through_float(item: MissionItem) -> MissionItem:
     return dataclasses.replace(item, x=round(x * scale), y=round(y * scale))
 
 
-def send_item(
-    link: Any,
+def gcs_heartbeat() -> Any:
+    """A ground station's HEARTBEAT (MAV_TYPE_GCS, no autopilot, active), to send."""
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_GCS, Autopilot.INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+    )
+
+
+def item_message(
     item: MissionItem,
     seq: int,
     target: tuple[int, int],
     *,
     current: int = 0,
     as_float: bool = False,
-) -> None:
-    """Send ``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``.
+) -> Any:
+    """``item`` as MISSION_ITEM_INT number ``seq`` to ``target`` ``(system, component)``.
 
-    With ``as_float``, it goes as the deprecated float MISSION_ITEM (positions in degrees).
+    With ``as_float``, as the deprecated float MISSION_ITEM (positions in degrees).
     """
     if as_float:
         scale = position_scale(item.frame)
-        send, x, y = link.mav.mission_item_send, item.x / scale, item.y / scale
+        kind, x, y = mavlink.MAVLink_mission_item_message, item.x / scale, item.y / scale
     else:
-        send, x, y = link.mav.mission_item_int_send, item.x, item.y
-    send(
+        kind, x, y = mavlink.MAVLink_mission_item_int_message, item.x, item.y
+    return kind(
         target[0],
         target[1],
         seq,

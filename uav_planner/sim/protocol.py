@@ -15,7 +15,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
-from ..mavlink.wire import item_from_msg, mavlink, send_item
+from ..mavlink.wire import item_from_msg, item_message, mavlink
 from ..mission import MissionItem
 from ..vocabulary import Command, MissionType
 from .kinematics import KinematicFlight
@@ -257,7 +257,7 @@ class ProtocolHandlers(KinematicFlight):
             return
         current = int(mt == MissionType.MISSION and seq == self._current)
         item = self._rules.read(stored, seq, mt)
-        send_item(self._link, item, seq, self._gcs, current=current, as_float=float_item)
+        self._link.send(item_message(item, seq, self._gcs, current=current, as_float=float_item))
 
     def _on_mission_clear_all(self, msg: Any, now: float) -> None:
         mt = int(msg.mission_type)

@@ -1,13 +1,15 @@
-"""A simulated MAVLink autopilot over a real pymavlink link on UDP or TCP.
+"""A simulated MAVLink autopilot over a real pymavlink link on UDP or TCP, or an in-memory one.
 
 It sends heartbeats, runs the vehicle side of the mission protocol for missions, geofences and
 rally points (with the refusals a real autopilot gives), and flies a simple kinematic flight of
 the mission.
 
 It runs in a background thread (:meth:`SimVehicle.start` / :meth:`SimVehicle.stop`) for tests,
-or in the foreground (:meth:`SimVehicle.run`) for ``uav-planner sim``. This module holds its
-configuration and the link loop (receive, fault injection, timers, heartbeat, dispatch); the
-vehicle side of the protocol is :mod:`.protocol`, the kinematic flight :mod:`.kinematics`.
+or in the foreground (:meth:`SimVehicle.run`) for ``uav-planner sim``; on an in-memory link
+(:meth:`SimVehicle.in_memory`) it runs a step whenever the ground station waits, in fake time.
+This module holds its configuration and the link loop (receive, fault injection, timers,
+heartbeat, dispatch); the vehicle side of the protocol is :mod:`.protocol`, the kinematic flight
+:mod:`.kinematics`.
 """
 
 from __future__ import annotations
@@ -16,7 +18,6 @@ import logging
 import math
 import struct
 import threading
-import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from types import TracebackType
@@ -27,6 +28,7 @@ import numpy as np
 from ..autopilots import Storage
 from ..geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
 from ..mavlink.peers import PeerTable, bound_udp_peers
+from ..mavlink.transport import FakeClock, MemoryLink, PymavlinkLink, WireLink, memory_pair
 from ..mavlink.wire import (
     GCS_COMPONENT_ID,
     GCS_SYSTEM_ID,
@@ -207,7 +209,8 @@ class SimVehicle(ProtocolHandlers):
     listen
         pymavlink connection string for the vehicle's side: ``udpin:127.0.0.1:0`` or
         ``tcpin:127.0.0.1:0`` (port 0: a free port; see :attr:`client_url`), or ``udpout:HOST:PORT``
-        towards a ground station that listens.
+        towards a ground station that listens; or a link already open (the vehicle's end of a
+        :func:`~uav_planner.mavlink.transport.memory_pair`: see :meth:`in_memory`).
     config
         Behaviour, faults, signing.
     rules
@@ -218,23 +221,24 @@ class SimVehicle(ProtocolHandlers):
     ------
     MavlinkError
         ``CONNECTION_FAILED`` if the address cannot be opened.
+    ValueError
+        ``config.signing_key`` on a link that is not a pymavlink connection.
     """
 
     def __init__(
         self,
-        listen: str = "udpin:127.0.0.1:0",
+        listen: str | WireLink = "udpin:127.0.0.1:0",
         config: SimConfig | None = None,
         *,
         rules: Personality | None = None,
     ) -> None:
         self.config = cfg = config or SimConfig()
-        self._link = open_link(
-            listen, source_system=cfg.system_id, source_component=cfg.component_id
-        )
-        self.listen = listen
-        self._peers = bound_udp_peers(self._link, PeerTable(cfg.max_peers))
-        if cfg.signing_key is not None:
-            enable_signing(self._link, cfg.signing_key, refuse_before_now=True)
+        self._peers = PeerTable(cfg.max_peers)
+        self._connection: Any = None
+        """The pymavlink connection, when the vehicle opened one."""
+        self._link = self._open(listen)
+        self.listen = listen if isinstance(listen, str) else "memory"
+        self._clock = self._link.clock
         rng = np.random.default_rng(cfg.seed)
         self._in: FaultyQueue[Any] = FaultyQueue(cfg.faults, cfg.faults.drop_in, rng)
         self._out: FaultyQueue[bytes] = FaultyQueue(cfg.faults, cfg.faults.drop_out, rng)
@@ -269,7 +273,7 @@ class SimVehicle(ProtocolHandlers):
         self._flying = False
         self._pos = np.zeros(3)
         self._here = self._pos
-        self._t0 = time.monotonic()
+        self._t0 = self._clock()
         self._next_beat = 0.0
         self._next_position = 0.0
         self._next_current = 0.0
@@ -277,6 +281,56 @@ class SimVehicle(ProtocolHandlers):
         self._last_step = self._t0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+
+    def _open(self, listen: str | WireLink) -> WireLink:
+        """The vehicle's link: ``listen`` opened (with its peer table and signing), or as it is."""
+        cfg = self.config
+        if not isinstance(listen, str):
+            if cfg.signing_key is not None:
+                raise ValueError("signing needs a pymavlink connection, not an in-memory link")
+            return listen
+        self._connection = open_link(
+            listen, source_system=cfg.system_id, source_component=cfg.component_id
+        )
+        bound_udp_peers(self._connection, self._peers)
+        if cfg.signing_key is not None:
+            enable_signing(self._connection, cfg.signing_key, refuse_before_now=True)
+        return PymavlinkLink(self._connection)
+
+    @classmethod
+    def in_memory(
+        cls,
+        config: SimConfig | None = None,
+        *,
+        rules: Personality | None = None,
+        clock: FakeClock | None = None,
+    ) -> tuple[SimVehicle, MemoryLink]:
+        """A vehicle on an in-memory link, and the ground station's end of that link.
+
+        No socket, no thread, no sleep: the vehicle takes a :meth:`step` whenever the ground
+        station's end waits for a message (its ``idle`` hook), and time is ``clock``, which
+        only those waits move on. Give the end to
+        :func:`~uav_planner.mavlink.discovery.connect_link`.
+
+        Parameters
+        ----------
+        config, rules
+            As the constructor (no signing key).
+        clock
+            The link's clock (default: a new :class:`~uav_planner.mavlink.transport.FakeClock`).
+
+        Returns
+        -------
+        tuple of SimVehicle and MemoryLink
+            The vehicle (not started) and the ground station's end, which sends as 255/190.
+        """
+        cfg = config or SimConfig()
+        gcs, own = memory_pair(
+            (GCS_SYSTEM_ID, GCS_COMPONENT_ID), (cfg.system_id, cfg.component_id), clock
+        )
+        vehicle = cls(own, cfg, rules=rules)
+        gcs.idle = vehicle.step
+        return vehicle, gcs
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -286,9 +340,9 @@ class SimVehicle(ProtocolHandlers):
         kind, _, rest = self.listen.partition(":")
         host = rest.rsplit(":", 1)[0]
         if kind == "udpin":
-            return f"udpout:{host}:{self._link.port.getsockname()[1]}"
+            return f"udpout:{host}:{self._connection.port.getsockname()[1]}"
         if kind == "tcpin":
-            return f"tcp:{host}:{self._link.listen.getsockname()[1]}"
+            return f"tcp:{host}:{self._connection.listen.getsockname()[1]}"
         if kind == "udpout":
             return f"udpin:{rest}"
         return self.listen
@@ -325,9 +379,13 @@ class SimVehicle(ProtocolHandlers):
 
     def run(self, duration_s: float | None = None) -> None:
         """Serve the link until :meth:`stop` (or for ``duration_s`` wall seconds)."""
-        end = None if duration_s is None else time.monotonic() + duration_s
-        while not self._stop.is_set() and (end is None or time.monotonic() < end):
-            self._tick()
+        end = None if duration_s is None else self._clock() + duration_s
+        while not self._stop.is_set() and (end is None or self._clock() < end):
+            self._tick(0.005)
+
+    def step(self) -> None:
+        """Take what has arrived, answer it and run the timers once, without waiting."""
+        self._tick(0.0)
 
     # -- state seen from tests -------------------------------------------------------------
 
@@ -350,15 +408,16 @@ class SimVehicle(ProtocolHandlers):
 
     # -- the loop --------------------------------------------------------------------------
 
-    def _tick(self) -> None:
+    def _tick(self, wait_s: float) -> None:
+        """One turn of the loop: wait up to ``wait_s`` seconds for a message, then serve."""
         link = self._link
-        msg = link.recv_match(blocking=True, timeout=0.005)
-        now = time.monotonic()
+        msg = link.recv(None, wait_s)
+        now = self._clock()
         for _ in range(_MAX_MESSAGES_PER_TICK):
             if msg is None:
                 break
             self._arrive(msg, now)
-            msg = link.recv_match(blocking=False)
+            msg = link.recv(None, 0.0)
         else:
             if msg is not None:
                 self._arrive(msg, now)
@@ -366,7 +425,7 @@ class SimVehicle(ProtocolHandlers):
             if not self.silent:
                 self._handle(m, now)
         self._timers(now)
-        for buf in self._out.due(time.monotonic()):
+        for buf in self._out.due(self._clock()):
             link.write(buf)
 
     def _arrive(self, msg: Any, now: float) -> None:
@@ -381,7 +440,7 @@ class SimVehicle(ProtocolHandlers):
 
     def _send_raw(self, buf: bytes) -> None:
         if not self.silent:
-            self._out.put(buf, time.monotonic())
+            self._out.put(buf, self._clock())
 
     def _timers(self, now: float) -> None:
         cfg = self.config
