@@ -40,7 +40,7 @@ from time_limit import Hung, time_limit
 
 from uav_planner.errors import MavlinkError
 from uav_planner.mavlink.discovery import connect
-from uav_planner.mavlink.wire import item_differences, item_from_msg, mavlink, send_item
+from uav_planner.mavlink.wire import item_differences, item_from_msg, item_message, mavlink
 from uav_planner.mission import MissionItem
 from uav_planner.vocabulary import Command, Frame
 
@@ -113,7 +113,7 @@ class FuzzPeer:
 
     @property
     def mav(self) -> Any:
-        """The encoder, for :func:`send_item`."""
+        """The encoder."""
         return self._mav
 
     def __enter__(self) -> FuzzPeer:
@@ -197,7 +197,10 @@ class FuzzPeer:
             stored, seq = self.stored.get(mt, []), int(msg.seq)
             if 0 <= seq < len(stored):
                 as_float = self.rng.random() < 0.2
-                self._answer(lambda: send_item(self, stored[seq], seq, GCS, as_float=as_float), mt)
+                self._answer(
+                    lambda: self._mav.send(item_message(stored[seq], seq, GCS, as_float=as_float)),
+                    mt,
+                )
         elif kind == "MISSION_CLEAR_ALL":
             self.stored[mt] = []
             self._answer(lambda: self._mav.mission_ack_send(*GCS, 0, mt), mt)
