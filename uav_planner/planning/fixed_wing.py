@@ -1,0 +1,537 @@
+"""Routes a fixed wing can fly, written so its firmware flies them, checked on the flown track.
+
+One call per leg, :func:`plan_leg_fixed_wing`: a curvature-bounded Dubins route from a pose to a
+point (:mod:`.dubins_rrt`), written as waypoints along its arcs (each turn at a waypoint small,
+so the firmware's turn anticipation, :meth:`~uav_planner.vehicle.Airframe.turn_lead_m`, keeps
+the aircraft on the arc), then flown through the firmware's guidance (:mod:`uav_planner.flown`)
+and checked: the predicted track, not the lines between waypoints, must keep the clearance.
+A route whose track would not is planned again with a wider track margin.
+
+:func:`check_flown` checks a whole item list as a plane flies it: the predicted track of every
+leg, and every loiter as its circle (:func:`loiter_breaches`). Touching the clearance is a breach.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+from shapely.geometry import LineString
+
+from ..errors import MissionError, PlanningError
+from ..flown import FlownTrack, NavTarget, fly
+from ..geometry.workspace import Workspace
+from ..mission import MissionItem
+from ..vehicle import Airframe
+from ..vocabulary import Command
+from .dubins import _KINDS, SAGITTA_M
+from .dubins_rrt import DubinsOptions, DubinsRoute, plan_dubins
+from .recipes import RECIPES, PlanContext
+from .samplers import Sampler
+
+if TYPE_CHECKING:
+    from .recipes import HeatmapPredictor
+
+
+@dataclass(frozen=True)
+class FixedWingOptions:
+    """How a fixed-wing leg is planned.
+
+    Attributes
+    ----------
+    search
+        The Dubins RRT*'s budget and parameters.
+    sampler
+        The sampling recipe positions are drawn with (``"informed-rrt-star"``, or a neural one
+        with ``model``).
+    radius_factor
+        Plan at this many minimum turn radii: the guidance needs bank in hand to hold an arc.
+    track_margin_m
+        Extra clearance the route keeps first, metres, for the flown track's departures from it.
+    attempts
+        Routes planned at most (each after a breach of the predicted track, with the margin
+        grown to the deviation seen).
+    encoding
+        How arcs are written: ``"corners"`` (a waypoint where the tangents meet, its param2 the
+        distance at which the turn must begin: the firmware's own anticipation flies the arc) or
+        ``"arcs"`` (waypoints on the arc every ``max_turn_deg``).
+    max_turn_deg
+        Most heading change per written waypoint, degrees (corners: up to 90).
+    check_lines
+        Also keep the lines between the waypoints in the free space (so a firmware that flew
+        to each corner would still be clear).
+    wind
+        ``(east, north)`` wind the track is predicted in, m/s.
+    seed
+        Seed of the search's generator.
+    """
+
+    search: DubinsOptions = field(default_factory=DubinsOptions)
+    sampler: str = "informed-rrt-star"
+    radius_factor: float = 1.2
+    track_margin_m: float = 5.0
+    attempts: int = 3
+    encoding: str = "corners"
+    max_turn_deg: float = 90.0
+    check_lines: bool = True
+    wind: tuple[float, float] = (0.0, 0.0)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius_factor) and self.radius_factor >= 1.0):
+            raise ValueError(f"radius factor must be ≥ 1, got {self.radius_factor}")
+        if not (math.isfinite(self.track_margin_m) and self.track_margin_m >= 0):
+            raise ValueError(f"track margin must be ≥ 0 m, got {self.track_margin_m}")
+        if self.attempts < 1:
+            raise ValueError("attempts must be ≥ 1")
+        if not 1.0 <= self.max_turn_deg <= 90.0:
+            raise ValueError(
+                f"max turn between waypoints must be in [1, 90]°, got {self.max_turn_deg}"
+            )
+        if self.encoding not in ("corners", "arcs"):
+            raise ValueError(f"encoding must be 'corners' or 'arcs', got {self.encoding!r}")
+
+
+@dataclass(frozen=True)
+class FixedWingLeg:
+    """A planned fixed-wing leg.
+
+    Attributes
+    ----------
+    route
+        The Dubins route (poses and pieces).
+    path
+        ``(k, 2)`` the planned curve, start to goal, metres.
+    waypoints
+        ``(m, 2)`` where to write WAYPOINT items, start and goal included, metres.
+    acceptance
+        ``(m,)`` each waypoint's acceptance radius (param2), metres; 0: the firmware's own.
+    track
+        The track the firmware is predicted to fly through them.
+    breaches
+        Indices of the track's legs that leave the free space (empty: safe).
+    lines_clear
+        Whether the lines between the waypoints are in the free space too (or not asked for).
+    margin_m
+        Track margin the route was planned with, metres.
+    attempts
+        Routes planned.
+    """
+
+    route: DubinsRoute
+    path: NDArray[np.float64]
+    waypoints: NDArray[np.float64]
+    acceptance: NDArray[np.float64]
+    track: FlownTrack
+    breaches: tuple[int, ...]
+    lines_clear: bool
+    margin_m: float
+    attempts: int
+
+    @property
+    def ok(self) -> bool:
+        """Whether a route was found, its predicted track keeps the clearance and its lines too."""
+        return self.route.solved and self.track.finished and not self.breaches and self.lines_clear
+
+    @property
+    def interior(self) -> NDArray[np.float64]:
+        """``(m − 2, 2)`` the waypoints between start and goal: what to insert into the leg."""
+        return self.waypoints[1:-1]
+
+
+def margin_workspace(ws: Workspace, margin_m: float) -> Workspace:
+    """``ws`` with ``margin_m`` more clearance (cached on ``ws``); ``ws`` itself for 0."""
+    if margin_m <= 0:
+        return ws
+    key = f"fixed-wing-margin-{margin_m:.3f}"
+
+    def make() -> Workspace:
+        return Workspace(
+            ws.frame,
+            ws.fence,
+            list(ws.zones.values()),
+            ws.clearance_m + margin_m,
+            geographic=ws.geographic,
+        )
+
+    return ws.cached(key, make)
+
+
+def recipe_sampler(
+    name: str,
+    ws: Workspace,
+    start: ArrayLike,
+    goal: ArrayLike,
+    model: HeatmapPredictor | None = None,
+) -> Sampler:
+    """The sampler a sampling recipe would use for this start and goal (neural ones need ``model``)."""
+    from ..geometry.raster import Raster, obstacle_mask, unet_image
+    from .planners import default_step
+
+    recipe = RECIPES.get(name)
+    if recipe is None or recipe.make_sampler is None:
+        raise PlanningError(f"{name!r} is no sampling planner for fixed-wing routes")
+    query = ws.query(start, goal)
+    raster = ws.cached("raster", lambda: Raster.for_workspace(ws))
+    predict = None
+    occ = None
+    if recipe.needs_model:
+        if model is None:
+            raise PlanningError(f"planner {name!r} needs a heatmap model")
+        occ = obstacle_mask(ws, raster)
+        image = unet_image(ws, query, raster, occ)
+        predict = lambda: model.predict(image)  # noqa: E731
+    ctx = PlanContext(
+        ws=ws,
+        query=query,
+        raster=raster,
+        step_m=default_step(ws, raster),
+        predict=predict,
+        obstacles=occ,
+    )
+    return recipe.make_sampler(ctx)
+
+
+def arc_waypoints(route: DubinsRoute, max_turn_deg: float) -> NDArray[np.float64]:
+    """``(m, 2)`` waypoints of a route: piece ends, and arcs cut every ``max_turn_deg`` or less."""
+    if not route.solved:
+        return np.zeros((0, 2))
+    step = math.radians(max_turn_deg)
+    out = [route.poses[0, :2]]
+    r = route.radius_m
+    for pose, (code, t, p, q) in zip(route.poses[:-1], route.pieces, strict=True):
+        x, y, th = pose
+        for kind, s in zip(_KINDS[int(code)], (t, p, q), strict=True):
+            if s <= 1e-9:
+                continue
+            m = 1 if kind == 0 else max(1, math.ceil(s / step))
+            for _ in range(m):
+                ds = s / m
+                if kind == 0:
+                    x, y = x + ds * r * math.cos(th), y + ds * r * math.sin(th)
+                elif kind == 1:
+                    x, y = (
+                        x + r * (math.sin(th + ds) - math.sin(th)),
+                        y - r * (math.cos(th + ds) - math.cos(th)),
+                    )
+                    th += ds
+                else:
+                    x, y = (
+                        x - r * (math.sin(th - ds) - math.sin(th)),
+                        y + r * (math.cos(th - ds) - math.cos(th)),
+                    )
+                    th -= ds
+                out.append(np.array([x, y]))
+    pts = np.array(out)
+    keep = np.r_[True, np.hypot(*np.diff(pts, axis=0).T) > 0.5]
+    keep[-1] = True
+    return pts[keep]
+
+
+def corner_waypoints(
+    route: DubinsRoute, max_turn_deg: float = 90.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Waypoints at the corners of a route's tangent lines, with the acceptance that flies its arcs.
+
+    Each arc is cut into equal parts of at most ``max_turn_deg``; each part becomes one waypoint
+    where the tangents at its ends meet, with acceptance radius (param2) ``r·tan(Δ/2)``: the
+    distance from that corner to where the arc begins. ArduPlane then starts the turn where the
+    planned arc starts (param2 replaces its own turn distance); PX4 at the larger of it and its
+    NPFG switch distance.
+
+    Returns
+    -------
+    tuple
+        ``(m, 2)`` waypoints (start and goal included) and ``(m,)`` their acceptance radii, metres
+        (0 at the start and goal).
+    """
+    if not route.solved:
+        return np.zeros((0, 2)), np.zeros(0)
+    r = route.radius_m
+    limit = math.radians(max_turn_deg)
+    pts, acc = [route.poses[0, :2].copy()], [0.0]
+    for pose, (code, t, p, q) in zip(route.poses[:-1], route.pieces, strict=True):
+        x, y, th = pose
+        for kind, s in zip(_KINDS[int(code)], (t, p, q), strict=True):
+            if s <= 1e-9:
+                continue
+            if kind == 0:
+                x, y = x + s * r * math.cos(th), y + s * r * math.sin(th)
+                continue
+            m = max(1, math.ceil(s / limit - 1e-9))
+            ds = s / m
+            half = r * math.tan(ds / 2.0)
+            for _ in range(m):
+                pts.append(np.array([x + half * math.cos(th), y + half * math.sin(th)]))
+                acc.append(half)
+                th += kind * ds
+                x, y = pts[-1][0] + half * math.cos(th), pts[-1][1] + half * math.sin(th)
+    pts.append(route.poses[-1, :2].copy())
+    acc.append(0.0)
+    return np.array(pts), np.array(acc)
+
+
+def predict_track(
+    waypoints: ArrayLike,
+    airframe: Airframe,
+    heading: float,
+    wind: tuple[float, float] = (0.0, 0.0),
+    acceptance: ArrayLike | None = None,
+) -> FlownTrack:
+    """The track the firmware flies from ``waypoints[0]`` at ``heading`` through the rest.
+
+    ``acceptance`` gives each waypoint's param2 (metres; default 0, the firmware's own).
+    """
+    w = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+    acc = np.zeros(len(w)) if acceptance is None else np.asarray(acceptance, dtype=np.float64)
+    targets = [
+        NavTarget(i, Command.NAV_WAYPOINT, w[i], acceptance_m=float(acc[i]))
+        for i in range(1, len(w))
+    ]
+    return fly(targets, airframe, (float(w[0, 0]), float(w[0, 1]), heading), wind=wind)
+
+
+def _deviation(track: NDArray[np.float64], path: NDArray[np.float64]) -> float:
+    line = LineString(path)
+    return float(shapely.distance(shapely.points(track), line).max())
+
+
+def plan_leg_fixed_wing(
+    ws: Workspace,
+    a: ArrayLike,
+    heading_a: float | None,
+    b: ArrayLike,
+    airframe: Airframe,
+    options: FixedWingOptions | None = None,
+    *,
+    heading_b: float | None = None,
+    model: HeatmapPredictor | None = None,
+) -> FixedWingLeg:
+    """Plan one leg a fixed wing can fly from ``a`` (heading ``heading_a``) to ``b``.
+
+    Parameters
+    ----------
+    ws
+        The workspace (fence, zones, clearance).
+    a, b
+        ``(2,)`` start and end, metres.
+    heading_a, heading_b
+        Course at ``a`` and at ``b``, radians anticlockwise from east (``None``: free).
+    airframe
+        Turn radius and firmware.
+    options
+        Budget, sampler, margins.
+    model
+        Heatmap model for a neural sampler.
+
+    Returns
+    -------
+    FixedWingLeg
+        The route, its waypoints and its predicted track; :attr:`FixedWingLeg.ok` says whether
+        it is safe (a route whose track breaches after every attempt comes back with its
+        breaches, for the caller to report).
+
+    Raises
+    ------
+    MissionError
+        ``a`` or ``b`` is not in the free space.
+    """
+    o = options or FixedWingOptions()
+    start = np.asarray(a, dtype=np.float64).reshape(2)
+    goal = np.asarray(b, dtype=np.float64).reshape(2)
+    ws.query(start, goal)  # names a start or goal outside the free space
+    radius = airframe.turn_radius_m * o.radius_factor
+    rng = np.random.default_rng(o.seed)
+    margin = o.track_margin_m
+    leg: FixedWingLeg | None = None
+    for attempt in range(1, o.attempts + 1):
+        plan_ws = margin_workspace(ws, margin)
+        try:
+            plan_ws.query(start, goal)
+            usable = True
+        except MissionError:  # a or b lies within the margin
+            usable = False
+        route = None
+        if usable:
+            sampler = recipe_sampler(o.sampler, plan_ws, start, goal, model)
+            route = plan_dubins(
+                plan_ws.grid,
+                start,
+                goal,
+                radius,
+                sampler,
+                rng,
+                start_heading=heading_a,
+                goal_heading=heading_b,
+                options=o.search,
+            )
+        if route is None or not route.solved:
+            if margin > 0:  # narrow: try without the margin, trusting the track check
+                margin = 0.0
+                continue
+            empty = DubinsRoute(
+                False, np.zeros((0, 3)), np.zeros((0, 4)), math.inf, radius, 0, 0, 0.0, math.inf
+            )
+            track = FlownTrack(start[None].copy(), np.zeros(1), (), 0.1, False)
+            none = np.zeros((0, 2))
+            return FixedWingLeg(empty, none, none, np.zeros(0), track, (), True, margin, attempt)
+        path = route.polyline()[:, :2]
+        if o.encoding == "corners":
+            wps, acc = corner_waypoints(route, o.max_turn_deg)
+        else:
+            wps = arc_waypoints(route, o.max_turn_deg)
+            acc = np.zeros(len(wps))
+        track = predict_track(wps, airframe, float(route.poses[0, 2]), o.wind, acc)
+        bad = ws.path_violations(track.xy)
+        lines = not (o.check_lines and ws.path_violations(wps))
+        leg = FixedWingLeg(route, path, wps, acc, track, tuple(bad), lines, margin, attempt)
+        if leg.ok:
+            return leg
+        dev = _deviation(track.xy, path)
+        if not lines:
+            dev = max(dev, _deviation(wps, path))
+        margin = max(margin, dev) + 2.0
+    assert leg is not None
+    return leg
+
+
+@dataclass(frozen=True)
+class Breach:
+    """One place the flown mission leaves the free space.
+
+    Attributes
+    ----------
+    seq
+        Index of the item (in the list checked) whose leg or circle it is.
+    what
+        ``"track"`` or ``"loiter"``.
+    message
+        One line for the user.
+    """
+
+    seq: int
+    what: str
+    message: str
+
+
+def _targets(items: list[MissionItem], ws: Workspace) -> list[NavTarget]:
+    out = []
+    for i, it in enumerate(items):
+        if not it.has_position:
+            continue
+        xy = ws.frame.to_local(np.array([[it.lat, it.lon]]))[0]
+        cmd = int(it.command)
+        if cmd == 31:  # LOITER_TO_ALT: param2 is the radius
+            out.append(NavTarget(i, cmd, xy, radius_m=float(it.param2)))
+        elif cmd in (17, 18, 19):
+            out.append(
+                NavTarget(
+                    i,
+                    cmd,
+                    xy,
+                    radius_m=float(it.param3),
+                    turns=float(it.param1) if cmd == 18 else 1.0,
+                    time_s=float(it.param1) if cmd == 19 else 0.0,
+                )
+            )
+        else:
+            acc = (
+                float(it.param2)
+                if cmd == Command.NAV_WAYPOINT and math.isfinite(it.param2)
+                else 0.0
+            )
+            out.append(NavTarget(i, cmd, xy, acceptance_m=max(acc, 0.0)))
+    return out
+
+
+def loiter_breaches(items: list[MissionItem], airframe: Airframe, ws: Workspace) -> list[Breach]:
+    """Every LOITER_* item whose circle, at the radius flown, is not clear of the zones and fence.
+
+    The circle is checked by chords within :data:`~.dubins.SAGITTA_M` of it against the
+    planning free space, so touching the clearance is a breach.
+    """
+    out = []
+    for t in _targets(items, ws):
+        if not t.loiter:
+            continue
+        r = airframe.loiter_radius(t.radius_m)
+        n = max(16, math.ceil(math.pi / math.acos(1.0 - SAGITTA_M / r)))
+        ang = np.linspace(0.0, 2.0 * math.pi, n + 1)
+        ring = t.xy + r * np.column_stack([np.cos(ang), np.sin(ang)])
+        if not ws.segments_free(ring[:-1], ring[1:]).all():
+            out.append(
+                Breach(
+                    t.seq,
+                    "loiter",
+                    f"item {t.seq}: its loiter circle of {r:.0f} m radius around "
+                    f"{ws.describe(t.xy)} is not clear of the zones and the fence "
+                    f"(clearance {ws.clearance_m:g} m)",
+                )
+            )
+    return out
+
+
+def check_flown(
+    items: list[MissionItem],
+    airframe: Airframe,
+    ws: Workspace,
+    *,
+    home: ArrayLike = (0.0, 0.0),
+    heading: float | None = None,
+    wind: tuple[float, float] = (0.0, 0.0),
+) -> tuple[FlownTrack, list[Breach]]:
+    """Fly ``items`` as the plane's firmware would and list where it leaves the free space.
+
+    Parameters
+    ----------
+    items
+        The mission items, in order (DO and condition items are passed over).
+    airframe
+        Speed, bank limit, firmware.
+    ws
+        The workspace the items are in.
+    home
+        ``(2,)`` start position, metres.
+    heading
+        Course at the start, radians (default: towards the first item).
+    wind
+        ``(east, north)`` wind, m/s.
+
+    Returns
+    -------
+    tuple
+        The predicted track, and every breach: each loiter circle that is not clear, and each
+        item whose flown leg leaves the free space.
+    """
+    targets = _targets(items, ws)
+    h = np.asarray(home, dtype=np.float64).reshape(2)
+    if heading is None:
+        first = targets[0].xy if targets else h + np.array([1.0, 0.0])
+        heading = math.atan2(first[1] - h[1], first[0] - h[0])
+    track = fly(targets, airframe, (float(h[0]), float(h[1]), heading), wind=wind)
+    breaches = loiter_breaches(items, airframe, ws)
+    bad = ws.path_violations(track.xy)
+    if bad:
+        ends = [n for _, n in track.reached]
+        seqs = [s for s, _ in track.reached]
+        seen = set()
+        for leg in bad:
+            k = int(np.searchsorted(ends, leg, side="right"))
+            seq = seqs[k] if k < len(seqs) else (targets[-1].seq if targets else 0)
+            if seq in seen:
+                continue
+            seen.add(seq)
+            where = ws.describe(track.xy[leg])
+            breaches.append(
+                Breach(
+                    seq,
+                    "track",
+                    f"item {seq}: the flown track leaves the free space at {where} "
+                    f"(clearance {ws.clearance_m:g} m)",
+                )
+            )
+    return track, breaches
