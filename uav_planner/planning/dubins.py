@@ -40,11 +40,15 @@ margin (:data:`~uav_planner.geometry.workspace.PLANNING_MARGIN_M`, 5 cm), so a p
 are in the planning free space has its arcs in the free space with the clearance."""
 
 _TWO_PI = 2.0 * math.pi
+_ROUND = 1e-10
+"""Rounding a word's feasibility test forgives (a tangent of length 0 is a path, not none)."""
 
 
 @njit(cache=True, inline="always")
 def _mod2pi(a: float) -> float:
-    return a - _TWO_PI * math.floor(a / _TWO_PI)
+    """``a`` in ``[0, 2π)``; within rounding of 2π is 0 (a piece of −1e-16 rad is no full turn)."""
+    m = a - _TWO_PI * math.floor(a / _TWO_PI)
+    return 0.0 if m > _TWO_PI - 1e-9 else m
 
 
 @njit(cache=True)
@@ -55,42 +59,48 @@ def _word(code: int, a: float, b: float, d: float) -> tuple[float, float, float]
     cab = math.cos(a - b)
     if code == 0:  # LSL
         p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
-        if p2 < 0.0:
+        if p2 < -_ROUND:
             return -1.0, -1.0, -1.0
+        p2 = max(p2, 0.0)
         phi = math.atan2(cb - ca, d + sa - sb)
         return _mod2pi(phi - a), math.sqrt(p2), _mod2pi(b - phi)
     if code == 1:  # RSR
         p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
-        if p2 < 0.0:
+        if p2 < -_ROUND:
             return -1.0, -1.0, -1.0
+        p2 = max(p2, 0.0)
         phi = math.atan2(ca - cb, d - sa + sb)
         return _mod2pi(a - phi), math.sqrt(p2), _mod2pi(phi - b)
     if code == 2:  # LSR
         p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
-        if p2 < 0.0:
+        if p2 < -_ROUND:
             return -1.0, -1.0, -1.0
+        p2 = max(p2, 0.0)
         p = math.sqrt(p2)
         phi = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
         return _mod2pi(phi - a), p, _mod2pi(phi - b)
     if code == 3:  # RSL
         p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb)
-        if p2 < 0.0:
+        if p2 < -_ROUND:
             return -1.0, -1.0, -1.0
+        p2 = max(p2, 0.0)
         p = math.sqrt(p2)
         phi = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
         return _mod2pi(a - phi), p, _mod2pi(b - phi)
     if code == 4:  # RLR
         c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
-        if abs(c) > 1.0:
+        if abs(c) > 1.0 + _ROUND:
             return -1.0, -1.0, -1.0
+        c = min(max(c, -1.0), 1.0)
         phi = math.atan2(ca - cb, d - sa + sb)
         p = _mod2pi(_TWO_PI - math.acos(c))
         t = _mod2pi(a - phi + p / 2.0)
         return t, p, _mod2pi(a - b - t + p)
     # LRL
     c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
-    if abs(c) > 1.0:
+    if abs(c) > 1.0 + _ROUND:
         return -1.0, -1.0, -1.0
+    c = min(max(c, -1.0), 1.0)
     phi = math.atan2(ca - cb, d + sa - sb)
     p = _mod2pi(_TWO_PI - math.acos(c))
     t = _mod2pi(-a - phi + p / 2.0)
