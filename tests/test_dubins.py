@@ -1,5 +1,8 @@
-"""Dubins paths: known lengths, every word reaches its goal, the shortest against tangent geometry,
-the arc check, and the Dubins RRT* on a walled map."""
+"""Dubins paths and the Dubins RRT*.
+
+Known lengths, every word reaching its goal, the shortest against tangent geometry, the arc
+check, and the search on a walled map.
+"""
 
 from __future__ import annotations
 

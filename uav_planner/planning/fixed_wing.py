@@ -37,6 +37,10 @@ if TYPE_CHECKING:
     from .recipes import HeatmapPredictor
 
 
+MAX_ACCEPTANCE_M = 255
+"""Largest acceptance radius ArduPlane stores (one byte of whole metres, ``AP_Mission``)."""
+
+
 @dataclass(frozen=True)
 class FixedWingOptions:
     """How a fixed-wing leg is planned.
@@ -239,7 +243,8 @@ def corner_waypoints(
 
     Each arc is cut into equal parts of at most ``max_turn_deg``; each part becomes one waypoint
     where the tangents at its ends meet, with acceptance radius (param2) ``r·tan(Δ/2)``: the
-    distance from that corner to where the arc begins. ArduPlane then starts the turn where the
+    distance from that corner to where the arc begins, in the whole metres ArduPlane stores (at
+    most :data:`MAX_ACCEPTANCE_M`: longer arcs are cut finer). ArduPlane then starts the turn where the
     planned arc starts (param2 replaces its own turn distance); PX4 at the larger of it and its
     NPFG switch distance.
 
@@ -264,12 +269,18 @@ def corner_waypoints(
                 continue
             m = max(1, math.ceil(s / limit - 1e-9))
             ds = s / m
-            half = r * math.tan(ds / 2.0)
+            half: float = round(r * math.tan(ds / 2.0))  # ArduPlane keeps whole metres
+            if half > MAX_ACCEPTANCE_M:
+                m = math.ceil(s / (2.0 * math.atan(MAX_ACCEPTANCE_M / r)))
+                ds = s / m
+                half = round(r * math.tan(ds / 2.0))
+            half = r * math.tan(ds / 2.0) if half == 0 else half
+            exact = r * math.tan(ds / 2.0)
             for _ in range(m):
-                pts.append(np.array([x + half * math.cos(th), y + half * math.sin(th)]))
-                acc.append(half)
+                pts.append(np.array([x + exact * math.cos(th), y + exact * math.sin(th)]))
+                acc.append(float(half))
                 th += kind * ds
-                x, y = pts[-1][0] + half * math.cos(th), pts[-1][1] + half * math.sin(th)
+                x, y = pts[-1][0] + exact * math.cos(th), pts[-1][1] + exact * math.sin(th)
     pts.append(route.poses[-1, :2].copy())
     acc.append(0.0)
     return np.array(pts), np.array(acc)

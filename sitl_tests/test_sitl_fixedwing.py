@@ -1,0 +1,108 @@
+"""A planned fixed-wing route, uploaded and flown by the fixed-wing simulator, both firmwares.
+
+The route is a Dubins route written as corner waypoints whose param2 makes the firmware start
+each turn where the planned arc starts; the simulator flies it at 20 m/s, banking at most 30°, in
+still air and in a 10 m/s wind, and the streamed track must keep the clearance. It must also be
+the track :func:`~uav_planner.planning.fixed_wing.predict_track` predicted.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString
+
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import load_mission
+from uav_planner.mavlink.discovery import connect
+from uav_planner.mission import Flavour, MissionItem, deg_e7
+from uav_planner.planning.fixed_wing import FixedWingOptions, plan_leg_fixed_wing
+from uav_planner.sim.fixedwing import FixedWingSimVehicle, sim_vehicle
+from uav_planner.sim.flight import check_flight
+from uav_planner.sim.vehicle import SimConfig
+from uav_planner.vehicle import Airframe, Firmware
+from uav_planner.vocabulary import Command, Frame
+
+ALT = 100.0
+
+
+@pytest.fixture(scope="module")
+def walls(tmp_path_factory: pytest.TempPathFactory) -> Workspace:
+    doc = {
+        "name": "walls",
+        "frame": "local",
+        "fence": [[0, 0], [2000, 0], [2000, 1200], [0, 1200]],
+        "no_fly": [
+            [[800, 0], [1000, 0], [1000, 800], [800, 800]],
+            [[1300, 400], [1500, 400], [1500, 1200], [1300, 1200]],
+        ],
+        "start": [200, 200],
+        "goal": [1800, 200],
+        "altitude_m": ALT,
+        "clearance_m": 10.0,
+    }
+    path = tmp_path_factory.mktemp("fw") / "walls.json"
+    path.write_text(json.dumps(doc))
+    return Workspace.from_mission(load_mission(path))
+
+
+def _items(ws: Workspace, waypoints: np.ndarray, acceptance: np.ndarray, home: bool) -> list:
+    ll = ws.frame.to_geo(waypoints)
+    rel = Frame.GLOBAL_RELATIVE_ALT_INT
+    out = []
+    if home:  # ArduPilot: item 0 is home
+        out.append(
+            MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL, deg_e7(ll[0, 0]), deg_e7(ll[0, 1]))
+        )
+    out.append(MissionItem(Command.NAV_TAKEOFF, rel, deg_e7(ll[0, 0]), deg_e7(ll[0, 1]), ALT))
+    for (lat, lon), acc in zip(ll[1:], acceptance[1:], strict=True):
+        out.append(
+            MissionItem(Command.NAV_WAYPOINT, rel, deg_e7(lat), deg_e7(lon), ALT, param2=acc)
+        )
+    return out
+
+
+@pytest.mark.parametrize("wind", [(0.0, 0.0), (0.0, 10.0)], ids=["still", "wind10"])
+@pytest.mark.parametrize("firmware", [Firmware.ARDUPLANE, Firmware.PX4], ids=lambda f: f.value)
+def test_fixed_wing_flies_the_planned_route(walls: Workspace, firmware: Firmware, wind) -> None:
+    airframe = Airframe(
+        firmware=firmware, cruise_m_s=20.0, max_bank_deg=30.0, wind_m_s=abs(wind[1])
+    )
+    leg = plan_leg_fixed_wing(
+        walls, (200, 200), 0.0, (1800, 200), airframe, FixedWingOptions(wind=wind)
+    )
+    assert leg.ok
+    flavour = Flavour.PX4 if firmware is Firmware.PX4 else Flavour.ARDUPILOT
+    ll0 = walls.frame.to_geo(leg.waypoints[:1])[0]
+    cfg = SimConfig(
+        flavour=flavour, home=(ll0[0], ll0[1], 0.0), time_scale=50.0, position_rate_hz=50.0
+    )
+    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe, wind=wind)
+    assert isinstance(sim, FixedWingSimVehicle)
+    sim.start()
+    try:
+        items = _items(walls, leg.waypoints, leg.acceptance, flavour is Flavour.ARDUPILOT)
+        with connect(sim.client_url, timeout=3, target_system=1) as vehicle:
+            vehicle.upload(items, verify=False)
+            vehicle.arm()
+            vehicle.start_mission()
+            flight = vehicle.follow(len(items) - 1, timeout_s=60.0)
+    finally:
+        sim.stop(timeout_s=2.0)
+    check = check_flight(flight, walls)
+    assert check.ok, f"legs {check.violations} of the flown track leave the free space"
+    assert check.reached[-1] == len(items) - 1
+    # The flown track is the predicted one (streamed samples lie on it within a few metres).
+    gap = shapely.distance(shapely.points(check.track), LineString(leg.track.xy))
+    assert float(np.max(gap)) < 5.0
+
+
+def test_copters_keep_the_copter_simulator() -> None:
+    sim = sim_vehicle("udpin:127.0.0.1:0", SimConfig(), Airframe.for_mav_type(2))
+    try:
+        assert not isinstance(sim, FixedWingSimVehicle)
+    finally:
+        sim.stop(timeout_s=1.0)
