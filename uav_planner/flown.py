@@ -207,7 +207,9 @@ class FixedWingState:
         self.loiter_last = None
 
     def step(self, dt: float) -> None:
-        """Fly ``dt`` seconds."""
+        """Fly ``dt`` seconds: move on to the next item if this one is done, then steer for it."""
+        if not self.done:
+            self._check_done(dt)
         if self.done:
             self.pos = self.pos + self.ground_velocity * dt
             return
@@ -218,34 +220,42 @@ class FixedWingState:
         else:
             period, zeta = af.l1_period_s, af.l1_damping
         if t.loiter:
+            acc = self._circle_accel(
+                t.xy, af.loiter_radius(t.radius_m), t.radius_m >= 0, period, zeta
+            )
+        else:
+            acc = self._line_accel(self.prev, t.xy, period, zeta)
+        amax = G * math.tan(math.radians(af.max_bank_deg))
+        acc = max(-amax, min(amax, acc))
+        self.psi += acc / af.cruise_m_s * dt
+        self.pos = self.pos + self.ground_velocity * dt
+
+    def _check_done(self, dt: float) -> None:
+        """Advance past the active item if the firmware would count it done here."""
+        af = self.airframe
+        t = self.targets[self.index]
+        if t.loiter:
             r = af.loiter_radius(t.radius_m)
-            cw = t.radius_m >= 0
-            acc = self._circle_accel(t.xy, r, cw, period, zeta)
             rel = self.pos - t.xy
-            rho = float(np.hypot(*rel))
-            if rho < r * 1.05 + 5.0:  # on the circle: count the turn
+            if float(np.hypot(*rel)) < r * 1.05 + 5.0:  # on the circle: count the turn
                 ang = math.atan2(rel[1], rel[0])
                 if self.loiter_last is not None:
                     self.loiter_angle += abs(_wrap(ang - self.loiter_last))
                 self.loiter_last = ang
                 self.loiter_time += dt
-            need = 2.0 * math.pi * (t.turns if t.command == LOITER_TURNS else 1.0)
             if t.command == LOITER_TIME:
                 if self.loiter_time >= t.time_s:
                     self._advance()
-            elif self.loiter_angle >= need:
+            elif self.loiter_angle >= 2.0 * math.pi * (
+                t.turns if t.command == LOITER_TURNS else 1.0
+            ):
                 self._advance()
-        else:
-            acc = self._line_accel(self.prev, t.xy, period, zeta)
-            d = float(np.hypot(*(t.xy - self.pos)))
-            ab = t.xy - self.prev
-            past = float((self.pos - t.xy) @ ab) > 0 and float(np.hypot(*ab)) > 1e-6
-            if d <= max(self._switch_distance(t), 0.5 * af.cruise_m_s * dt) or past:
-                self._advance()
-        amax = G * math.tan(math.radians(af.max_bank_deg))
-        acc = max(-amax, min(amax, acc))
-        self.psi += acc / af.cruise_m_s * dt
-        self.pos = self.pos + self.ground_velocity * dt
+            return
+        d = float(np.hypot(*(t.xy - self.pos)))
+        ab = t.xy - self.prev
+        past = float((self.pos - t.xy) @ ab) > 0 and float(np.hypot(*ab)) > 1e-6
+        if d <= max(self._switch_distance(t), 0.5 * af.cruise_m_s * dt) or past:
+            self._advance()
 
 
 def fly(

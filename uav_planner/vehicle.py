@@ -24,8 +24,14 @@ from enum import Enum
 G = 9.80665
 """Standard gravity, m/s²."""
 
-ISA_SCALE_HEIGHT_M = 8434.0
-"""Scale height of the density model behind EAS2TAS (exponential atmosphere), metres."""
+ISA_LAPSE_PER_M = 2.25577e-5
+"""ISA troposphere: ``T/T0 = 1 − this·h`` (h metres)."""
+
+ISA_DENSITY_EXPONENT = 4.2559
+"""ISA troposphere: density ratio ``σ = (T/T0)^this``."""
+
+ISA_TROPOPAUSE_M = 11000.0
+"""Top of the ISA troposphere, metres: EAS2TAS is held there above it."""
 
 
 class VehicleKind(Enum):
@@ -82,11 +88,13 @@ def kind_of_mav_type(mav_type: int | None) -> VehicleKind:
 
 
 def eas2tas(altitude_amsl_m: float) -> float:
-    """True over equivalent airspeed at an altitude (ISA, exponential density), ≥ 1 below 0 m too.
+    """True over equivalent airspeed at an altitude (metres AMSL).
 
-    About 1.105 at 2000 m, so that EAS2TAS² (ArduPlane's loiter and WP_RADIUS scale) is ≈1.22.
+    ``1/√σ`` of the ISA troposphere, 1 at or below sea level. About 1.103 at 2000 m, so that EAS2TAS² (ArduPlane's loiter and WP_RADIUS scale) is 1.22.
     """
-    return math.exp(max(altitude_amsl_m, 0.0) / (2.0 * ISA_SCALE_HEIGHT_M))
+    h = min(max(altitude_amsl_m, 0.0), ISA_TROPOPAUSE_M)
+    sigma = (1.0 - ISA_LAPSE_PER_M * h) ** ISA_DENSITY_EXPONENT
+    return 1.0 / math.sqrt(sigma)
 
 
 class Firmware(Enum):
