@@ -233,3 +233,25 @@ def test_plan_leg_names_a_goal_inside_a_zone() -> None:
     ws = _box_ws([box(800, 0, 1000, 1400)])
     with pytest.raises(MissionError, match="goal"):
         plan_leg_fixed_wing(ws, (200, 200), 0.0, (900, 500), Airframe())
+
+
+def test_the_heatmap_samplers_guide_the_dubins_search() -> None:
+    from uav_planner.planning.recipes import ConstantHeatmap
+
+    ws = _box_ws([box(800, 0, 1000, 1400)])
+    opts = FixedWingOptions(sampler="neural-informed-rrt-star")
+    leg = plan_leg_fixed_wing(
+        ws, (200, 200), 0.0, (2800, 200), Airframe(), opts, model=ConstantHeatmap()
+    )
+    assert leg.ok
+
+
+@pytest.mark.parametrize("name", ["shortest", "no-such-planner"])
+def test_a_planner_that_cannot_sample_is_refused(name: str) -> None:
+    from uav_planner.errors import PlanningError
+
+    ws = _box_ws([box(800, 0, 1000, 1400)])
+    with pytest.raises(PlanningError, match="no sampling planner"):
+        plan_leg_fixed_wing(
+            ws, (200, 200), 0.0, (2800, 200), Airframe(), FixedWingOptions(sampler=name)
+        )

@@ -1,0 +1,264 @@
+"""Fixed-wing routes: success, breaches of the flown track, length and time, both firmwares.
+
+Maps: 4 km plane maps (the scale set's region generator, :func:`uav_planner.bench.scale.
+region_zones`, on a 4 km square: about 160 zones, passages of 30–200 m), the scale set's 20 km
+region, and the bundled sites (``missions/*.plan``). Queries: each map's own start and goal and
+random free pairs, each with a random start heading. Airframes: minimum turn radius 40, 80 and
+150 m in still air (30° bank; cruise 15.0, 21.3, 29.1 m/s); with a 10 m/s wind the route is
+planned for the worst-case ground speed (radius 110, 174, 276 m) and predicted in that wind.
+
+Per run: :func:`~uav_planner.planning.fixed_wing.plan_leg_fixed_wing` (default options), then
+the route's waypoints are flown by the fixed-wing model (:mod:`uav_planner.flown`, the
+simulator's flight: ``sitl_tests/test_sitl_fixedwing.py`` shows the MAVLink simulator streams the
+same track) and the track is checked against the free space. Length is compared with the best
+Dubins route of a long run (``--long-s`` seconds, same planner, same radius and wind); a query
+counts as feasible when either run found a route.
+
+``--tune`` instead sweeps the radius factor and the track margin on held-out maps (other seeds)
+for the defaults.
+
+OMPL's Dubins RRT* is not compared: ``ompl`` is not importable in this environment.
+
+    PYTHONPATH=. python benchmarks/plane_bench.py --out /tmp/plane_bench.json
+    PYTHONPATH=. python benchmarks/plane_bench.py --tune
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import shapely.affinity
+from numpy.typing import ArrayLike
+
+from uav_planner.bench.scale import SCALE_SEED_BASE, free_pairs, region, region_zones
+from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from uav_planner.geometry.workspace import Workspace
+from uav_planner.io import load_mission
+from uav_planner.io.localmap import parse_local_map
+from uav_planner.planning.dubins_rrt import DubinsOptions
+from uav_planner.planning.fixed_wing import FixedWingOptions, plan_leg_fixed_wing
+from uav_planner.vehicle import Airframe, Firmware, G
+
+ROOT = Path(__file__).resolve().parents[1]
+RADII_M = (40.0, 80.0, 150.0)
+BANK_DEG = 30.0
+WIND_M_S = 10.0
+TEST_SEEDS = (101, 102, 103)
+HELD_OUT_SEEDS = (201, 202)
+
+
+def plane_map(seed: int, side: float = 4000.0) -> Workspace:
+    """A ``side`` metre window of a 20 km region's zones (the scale set's generator), clearance 10 m.
+
+    The first window, scanning the region, that leaves 40–85 % of it free: reserves and towns
+    of 80–800 m, airports of 1–4 km, narrow passages of 30–200 m.
+    """
+    rng = np.random.default_rng(seed)
+    zones = region_zones(rng, 20_000.0)
+    fence = shapely.box(0, 0, side, side)
+    for x0 in np.arange(0, 20_000 - side + 1, side / 2):
+        for y0 in np.arange(0, 20_000 - side + 1, side / 2):
+            window = shapely.box(x0, y0, x0 + side, y0 + side)
+            near = [z for z in zones if z.intersects(window)]
+            if not near:
+                continue
+            blocked = shapely.intersection(shapely.union_all(near), window)
+            if 0.15 <= blocked.area / window.area <= 0.6:
+                shifted = shapely.affinity.translate(blocked, -x0, -y0)
+                parts = [g for g in getattr(shifted, "geoms", [shifted]) if g.area > 1.0]
+                return Workspace(
+                    LocalFrame(*LOCAL_MAP_ORIGIN), fence, parts, 10.0, geographic=False
+                )
+    raise RuntimeError(f"no window of seed {seed} is 40–85 % free")
+
+
+def maps(seeds: tuple[int, ...], *, sites: bool) -> list[tuple[str, Workspace, list]]:
+    """``(name, workspace, [(start, goal)])`` for each map, 3 queries each (fixed seed)."""
+    out = []
+    for seed in seeds:
+        ws = plane_map(seed)
+        qs = free_pairs(ws, 3, np.random.default_rng(seed))
+        out.append((f"plane4km_{seed}", ws, [(q.start, q.goal) for q in qs]))
+    if sites:
+        doc = region(20.0, SCALE_SEED_BASE + 5)
+        mission = parse_local_map(Path("region_20.json"), doc)
+        ws = Workspace.from_mission(mission)
+        q = ws.mission_query(mission)
+        extra = free_pairs(ws, 2, np.random.default_rng(1))
+        out.append(("region_20", ws, [(q.start, q.goal)] + [(e.start, e.goal) for e in extra]))
+        for plan in sorted((ROOT / "missions").glob("*.plan")):
+            mission = load_mission(plan)
+            ws = Workspace.from_mission(mission)
+            q = ws.mission_query(mission)
+            out.append((plan.stem, ws, [(q.start, q.goal)]))
+    return out
+
+
+def _heading(start: ArrayLike, goal: ArrayLike, rng: np.random.Generator) -> float:
+    """A start heading within 45° of the goal's bearing (a plane arriving from its last leg)."""
+    d = np.asarray(goal) - np.asarray(start)
+    return float(math.atan2(d[1], d[0]) + rng.uniform(-math.pi / 4, math.pi / 4))
+
+
+def airframe(radius_m: float, firmware: Firmware, wind: float) -> Airframe:
+    """The airframe whose still-air turn radius at 30° bank is ``radius_m``."""
+    v = math.sqrt(radius_m * G * math.tan(math.radians(BANK_DEG)))
+    return Airframe(firmware=firmware, cruise_m_s=v, max_bank_deg=BANK_DEG, wind_m_s=wind)
+
+
+def run(
+    ws: Workspace,
+    start: ArrayLike,
+    goal: ArrayLike,
+    heading: float,
+    af: Airframe,
+    wind: tuple[float, float],
+    options: FixedWingOptions,
+) -> dict[str, Any]:
+    """One planned, flown and checked leg."""
+    t0 = time.perf_counter()
+    leg = plan_leg_fixed_wing(ws, start, heading, goal, af, options)
+    dt = time.perf_counter() - t0
+    breaches = len(leg.breaches) if leg.route.solved else 0
+    return {
+        "solved": leg.route.solved,
+        "ok": leg.ok,
+        "breaches": breaches,
+        "length_m": leg.route.length_m,
+        "flown_m": leg.track.length_m,
+        "time_s": dt,
+        "attempts": leg.attempts,
+        "waypoints": len(leg.waypoints),
+    }
+
+
+def main() -> int:
+    """Run the benchmark (or, with --tune, the sweep) and print its table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, help="write the rows as JSON here")
+    parser.add_argument("--long-s", type=float, default=8.0, help="long run's budget, s")
+    parser.add_argument("--tune", action="store_true", help="sweep the defaults on held-out maps")
+    args = parser.parse_args()
+    if args.tune:
+        return tune()
+    rows = []
+    rng = np.random.default_rng(0)
+    for name, ws, queries in maps(TEST_SEEDS, sites=True):
+        for qi, (start, goal) in enumerate(queries):
+            heading = _heading(start, goal, rng)
+            wind_dir = float(rng.uniform(0, 2 * math.pi))
+            for radius in RADII_M:
+                for w in (0.0, WIND_M_S):
+                    wind = (w * math.cos(wind_dir), w * math.sin(wind_dir))
+                    long_opts = FixedWingOptions(
+                        search=DubinsOptions(time_s=args.long_s, iterations=200_000), wind=wind
+                    )
+                    long_af = airframe(radius, Firmware.ARDUPLANE, w)
+                    best = run(ws, start, goal, heading, long_af, wind, long_opts)
+                    for firmware in (Firmware.ARDUPLANE, Firmware.PX4):
+                        af = airframe(radius, firmware, w)
+                        row = run(ws, start, goal, heading, af, wind, FixedWingOptions(wind=wind))
+                        row.update(
+                            map=name,
+                            query=qi,
+                            radius_m=radius,
+                            planned_radius_m=af.turn_radius_m,
+                            firmware=firmware.value,
+                            wind_m_s=w,
+                            best_m=best["length_m"],
+                        )
+                        rows.append(row)
+                        print(
+                            f"{name} q{qi} R{radius:.0f} {firmware.value:9s} wind {w:2.0f}: "
+                            f"ok {row['ok']} breaches {row['breaches']} "
+                            f"len {row['length_m']:.0f} (long {best['length_m']:.0f}) "
+                            f"{row['time_s']:.2f} s",
+                            file=sys.stderr,
+                        )
+    print(table(rows))
+    if args.out:
+        args.out.write_text(json.dumps(rows, indent=1, default=float) + "\n")
+    return 0
+
+
+def table(rows: list[dict]) -> str:
+    """Markdown: per map family, firmware and wind — success, breaches, length ratio, time."""
+    out = [
+        "| maps | firmware | wind m/s | runs | feasible | solved | safe (0 breaches) | breaches | "
+        "length / long run (median) | time s (median, max) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    fams = {
+        "4 km plane maps": lambda m: m.startswith("plane4km"),
+        "20 km region": lambda m: m == "region_20",
+        "bundled sites": lambda m: not m.startswith(("plane4km", "region")),
+    }
+    for fam, pick in fams.items():
+        for fw in ("arduplane", "px4"):
+            for w in (0.0, WIND_M_S):
+                sel = [
+                    r for r in rows if pick(r["map"]) and r["firmware"] == fw and r["wind_m_s"] == w
+                ]
+                if not sel:
+                    continue
+                solved = [r for r in sel if r["solved"]]
+                feasible = [r for r in sel if r["solved"] or math.isfinite(r["best_m"])]
+                ratio = [r["length_m"] / r["best_m"] for r in solved if math.isfinite(r["best_m"])]
+                times = [r["time_s"] for r in sel]
+                out.append(
+                    f"| {fam} | {fw} | {w:g} | {len(sel)} | {len(feasible)} | {len(solved)} | "
+                    f"{sum(r['ok'] for r in sel)} | {sum(r['breaches'] for r in sel)} | "
+                    f"{statistics.median(ratio):.3f} |"
+                    if ratio
+                    else f"| {fam} | {fw} | {w:g} | {len(sel)} | {len(feasible)} | {len(solved)} | "
+                    f"{sum(r['ok'] for r in sel)} | {sum(r['breaches'] for r in sel)} | — |"
+                )
+                out[-1] += f" {statistics.median(times):.2f}, {max(times):.2f} |"
+    return "\n".join(out)
+
+
+def tune() -> int:
+    """Radius factor × track margin on the held-out maps: safe runs and median length."""
+    rng = np.random.default_rng(1)
+    cases = []
+    for _, ws, queries in maps(HELD_OUT_SEEDS, sites=False):
+        for start, goal in queries:
+            cases.append((ws, start, goal, _heading(start, goal, rng)))
+    print("| radius factor | margin m | encoding | runs | safe | median length m | median time s |")
+    print("|---|---|---|---|---|---|---|")
+    for encoding in ("corners", "arcs"):
+        for factor in (1.0, 1.2, 1.5):
+            for margin in (0.0, 5.0, 10.0):
+                opts = FixedWingOptions(
+                    radius_factor=factor,
+                    track_margin_m=margin,
+                    encoding=encoding,
+                    max_turn_deg=90.0 if encoding == "corners" else 15.0,
+                )
+                res = [
+                    run(ws, s, g, h, airframe(80.0, fw, 0.0), (0.0, 0.0), opts)
+                    for ws, s, g, h in cases
+                    for fw in (Firmware.ARDUPLANE, Firmware.PX4)
+                ]
+                lengths = [r["length_m"] for r in res if r["solved"]]
+                print(
+                    f"| {factor:g} | {margin:g} | {encoding} | {len(res)} | "
+                    f"{sum(r['ok'] for r in res)} | "
+                    f"{statistics.median(lengths) if lengths else float('nan'):.0f} | "
+                    f"{statistics.median(r['time_s'] for r in res):.2f} |",
+                    flush=True,
+                )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
