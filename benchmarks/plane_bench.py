@@ -21,6 +21,7 @@ OMPL's Dubins RRT* is not compared: ``ompl`` is not importable in this environme
 
     PYTHONPATH=. python benchmarks/plane_bench.py --out /tmp/plane_bench.json
     PYTHONPATH=. python benchmarks/plane_bench.py --tune
+    PYTHONPATH=. python benchmarks/plane_bench.py --figure /tmp/plane_route.png
 """
 
 from __future__ import annotations
@@ -147,9 +148,12 @@ def main() -> int:
     parser.add_argument("--out", type=Path, help="write the rows as JSON here")
     parser.add_argument("--long-s", type=float, default=8.0, help="long run's budget, s")
     parser.add_argument("--tune", action="store_true", help="sweep the defaults on held-out maps")
+    parser.add_argument("--figure", type=Path, help="draw one route and its flown tracks (PNG)")
     args = parser.parse_args()
     if args.tune:
         return tune()
+    if args.figure:
+        return figure(args.figure)
     rows = []
     rng = np.random.default_rng(0)
     for name, ws, queries in maps(TEST_SEEDS, sites=True):
@@ -257,6 +261,34 @@ def tune() -> int:
                     f"{statistics.median(r['time_s'] for r in res):.2f} |",
                     flush=True,
                 )
+    return 0
+
+
+def figure(path: Path) -> int:
+    """The first 4 km map's first query at R = 80 m: route, waypoints, both firmwares' tracks."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    name, ws, queries = maps(TEST_SEEDS[:1], sites=False)[0]
+    start, goal = queries[0]
+    heading = _heading(start, goal, np.random.default_rng(0))
+    fig, ax = plt.subplots(figsize=(8, 8))
+    for zone in ws.zones.values():
+        ax.fill(*zone.exterior.xy, color="0.75", lw=0)
+    for firmware, colour in ((Firmware.ARDUPLANE, "tab:green"), (Firmware.PX4, "tab:red")):
+        af = airframe(80.0, firmware, 0.0)
+        leg = plan_leg_fixed_wing(ws, start, heading, goal, af)
+        if firmware is Firmware.ARDUPLANE:
+            ax.plot(*leg.path.T, color="tab:blue", lw=2.5, alpha=0.5, label="planned Dubins route")
+            ax.plot(*leg.waypoints.T, "k^", ms=5, label="written waypoints (corners)")
+        ax.plot(*leg.track.xy.T, color=colour, lw=1, label=f"{firmware.value} flown track")
+    ax.set_aspect("equal")
+    ax.set_title(f"{name}: R = 80 m (planned at 96 m), clearance 10 m")
+    ax.legend(loc="best", fontsize=8)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    print(path)
     return 0
 
 

@@ -51,7 +51,8 @@ class DubinsOptions:
         Most samples drawn.
     step_m
         Most straight-line distance from the nearest node to a new one, metres (``None``: four
-        turn radii).
+        turn radii; :func:`~.fixed_wing.plan_leg_fixed_wing` takes the engine's default step
+        for the map when that is longer).
     k_near
         Neighbours considered for the parent and rewired (``None``: ``e·(1 + 1/3)·log n``).
     headings

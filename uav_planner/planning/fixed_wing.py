@@ -14,7 +14,7 @@ leg, and every loiter as its circle (:func:`loiter_breaches`). Touching the clea
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -171,8 +171,12 @@ def recipe_sampler(
     start: ArrayLike,
     goal: ArrayLike,
     model: HeatmapPredictor | None = None,
-) -> Sampler:
-    """The sampler a sampling recipe would use for this start and goal (neural ones need ``model``)."""
+) -> tuple[Sampler, float]:
+    """The sampler a sampling recipe would use for this start and goal, and the engine's step.
+
+    Neural recipes need ``model``. The step is the engine's default for this map
+    (:func:`~.planners.default_step`, metres).
+    """
     from ..geometry.raster import Raster, obstacle_mask, unet_image
     from .planners import default_step
 
@@ -197,7 +201,7 @@ def recipe_sampler(
         predict=predict,
         obstacles=occ,
     )
-    return recipe.make_sampler(ctx)
+    return recipe.make_sampler(ctx), ctx.step_m
 
 
 def arc_waypoints(route: DubinsRoute, max_turn_deg: float) -> NDArray[np.float64]:
@@ -368,7 +372,10 @@ def plan_leg_fixed_wing(
             usable = False
         route = None
         if usable:
-            sampler = recipe_sampler(o.sampler, plan_ws, start, goal, model)
+            sampler, map_step = recipe_sampler(o.sampler, plan_ws, start, goal, model)
+            search = o.search
+            if search.step_m is None:  # four turn radii, or the engine's step on a large map
+                search = replace(search, step_m=max(4.0 * radius, map_step))
             route = plan_dubins(
                 plan_ws.grid,
                 start,
@@ -378,7 +385,7 @@ def plan_leg_fixed_wing(
                 rng,
                 start_heading=heading_a,
                 goal_heading=heading_b,
-                options=o.search,
+                options=search,
             )
         if route is None or not route.solved:
             if margin > 0:  # narrow: try without the margin, trusting the track check
