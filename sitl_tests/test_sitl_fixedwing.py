@@ -85,7 +85,7 @@ def test_fixed_wing_flies_the_planned_route(walls: Workspace, firmware: Firmware
     sim.start()
     try:
         items = _items(walls, leg.waypoints, leg.acceptance, flavour is Flavour.ARDUPILOT)
-        with connect(sim.client_url, timeout=3, target_system=1) as vehicle:
+        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
             vehicle.upload(items, verify=False)
             vehicle.arm()
             vehicle.start_mission()

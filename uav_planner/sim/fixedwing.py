@@ -23,6 +23,7 @@ from ..flown import LOITERS, FixedWingState, NavTarget
 from ..mission import Flavour, MissionItem
 from ..vehicle import Airframe
 from ..vocabulary import Command
+from .kinematics import _Leg
 from .personalities import ArduPilot
 from .vehicle import SimConfig, SimVehicle
 
@@ -79,39 +80,56 @@ class FixedWingSimVehicle(SimVehicle):
         self._state: FixedWingState | None = None
         self._psi: float | None = None
         self._carry = 0.0
+        self._queue: list[_Leg] = []
 
-    def _targets(self) -> list[NavTarget]:
-        out = []
+    def _nav_target(self, leg: _Leg) -> NavTarget:
+        """How the fixed-wing model flies a leg with a target."""
+        assert leg.target is not None
+        xy = np.asarray(leg.target[:2], dtype=np.float64)
+        if leg.seq >= len(self._mission):  # flown out after the list was cut
+            return NavTarget(leg.seq, int(Command.NAV_WAYPOINT), xy)
+        item = self._mission[leg.seq]
+        cmd = int(item.command)
+        if cmd in LOITERS:
+            radius = item.param2 if cmd == 31 else item.param3
+            return NavTarget(
+                leg.seq,
+                cmd,
+                xy,
+                radius_m=float(radius) if math.isfinite(radius) else 0.0,
+                turns=float(item.param1) if cmd == 18 else 1.0,
+                time_s=float(item.param1) if cmd == 19 else 0.0,
+            )
+        acc = item.param2 if cmd == Command.NAV_WAYPOINT and math.isfinite(item.param2) else 0.0
+        return NavTarget(leg.seq, cmd, xy, acceptance_m=max(float(acc), 0.0))
+
+    def _sync(self) -> None:
+        """Queue to the model every leg with a target the copter's planner has added since.
+
+        The legs are planned a few ahead as the vehicle flies (DO_JUMP loops repeat items), so
+        each leg object is queued once, in order.
+        """
+        st = self._state
+        assert st is not None
+        queued = {id(leg) for leg in self._queue[st.index :]}
         for leg in self._legs:
-            if leg.target is None or leg.seq >= len(self._mission):
-                continue
-            item = self._mission[leg.seq]
-            cmd = int(item.command)
-            xy = np.asarray(leg.target[:2], dtype=np.float64)
-            if cmd in LOITERS:
-                radius = item.param2 if cmd == 31 else item.param3
-                out.append(
-                    NavTarget(
-                        leg.seq,
-                        cmd,
-                        xy,
-                        radius_m=float(radius) if math.isfinite(radius) else 0.0,
-                        turns=float(item.param1) if cmd == 18 else 1.0,
-                        time_s=float(item.param1) if cmd == 19 else 0.0,
-                    )
-                )
-            else:
-                acc = item.param2 if cmd == 16 and math.isfinite(item.param2) else 0.0
-                out.append(NavTarget(leg.seq, cmd, xy, acceptance_m=max(float(acc), 0.0)))
-        return out
+            if leg.target is not None and id(leg) not in queued:
+                self._queue.append(leg)
+                st.targets.append(self._nav_target(leg))
 
     def _start_state(self) -> None:
-        targets = self._targets()
+        here = self._pos[:2]
         if self._psi is None:  # on the ground: facing the first item away from here
-            away = [t.xy - self._pos[:2] for t in targets if np.hypot(*(t.xy - self._pos[:2])) > 1]
+            away = [
+                leg.target[:2] - here
+                for leg in self._legs
+                if leg.target is not None and np.hypot(*(leg.target[:2] - here)) > 1
+            ]
             self._psi = math.atan2(away[0][1], away[0][0]) if away else 0.0
-        pose = (float(self._pos[0]), float(self._pos[1]), self._psi)
-        self._state = FixedWingState.start(self.airframe, targets, pose, self.wind)
+        pose = (float(here[0]), float(here[1]), self._psi)
+        self._state = FixedWingState.start(self.airframe, [], pose, self.wind)
+        self._queue = []
+        self._sync()
 
     def _plan_legs(self) -> None:
         super()._plan_legs()
@@ -123,10 +141,9 @@ class FixedWingSimVehicle(SimVehicle):
 
     def _fly(self, now: float) -> None:
         cfg = self.config
-        st = self._state
-        if st is None:
+        if self._state is None:
             self._start_state()
-            st = self._state
+        st = self._state
         assert st is not None
         # Whole steps only, the rest carried over: the same steps as the planner's prediction.
         self._carry += (now - self._last_step) * cfg.time_scale
@@ -136,29 +153,28 @@ class FixedWingSimVehicle(SimVehicle):
             self._current = leg.seq
             if leg.target is None:
                 self._reached(leg)
+                self._sync()
                 continue
-            dt = STEP_S
-            self._carry -= dt
-            before = len(st.reached)
-            st.step(dt)
+            self._carry -= STEP_S
+            before = st.index
+            st.step(STEP_S)
             self._psi = st.psi
             dz = float(leg.target[2] - self._pos[2])
             rate = af.climb_m_s if dz > 0 else af.sink_m_s
-            z = self._pos[2] + math.copysign(min(abs(dz), rate * dt), dz)
+            z = self._pos[2] + math.copysign(min(abs(dz), rate * STEP_S), dz)
             self._pos = np.array([st.pos[0], st.pos[1], z])
-            for seq in st.reached[before:]:
-                while self._legs and self._legs[0].seq != seq:
+            for done in self._queue[before : st.index]:
+                while self._legs and self._legs[0] is not done:  # DO items on the way
                     self._reached(self._legs[0])
                 if self._legs:
-                    done = self._legs[0]
                     if done.then_land:  # down on the spot: no flare or roll-out
                         self._pos = np.array([st.pos[0], st.pos[1], 0.0])
-                    self._reached(done)
+                    self._reached(self._legs[0])
+                self._sync()
         if not self._legs:
             self._flying = False
             self._complete = True
-            if self._pos[2] <= 0.0 or self._state is None or self._state.done:
-                self.armed = self.armed and self._pos[2] > 0.0
+            self.armed = self.armed and self._pos[2] > 0.0
 
 
 def sim_vehicle(
