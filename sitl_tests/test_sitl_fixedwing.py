@@ -106,3 +106,47 @@ def test_copters_keep_the_copter_simulator() -> None:
         assert not isinstance(sim, FixedWingSimVehicle)
     finally:
         sim.stop(timeout_s=1.0)
+
+
+@pytest.mark.parametrize("firmware", [Firmware.ARDUPLANE, Firmware.PX4], ids=lambda f: f.value)
+def test_loiter_turns_are_flown_as_check_flown_predicts(
+    walls: Workspace, firmware: Firmware
+) -> None:
+    airframe = Airframe(firmware=firmware)
+    flavour = Flavour.PX4 if firmware is Firmware.PX4 else Flavour.ARDUPILOT
+    home_xy = np.array([200.0, 200.0])
+    ll = walls.frame.to_geo(np.array([home_xy, [500.0, 1000.0], [1150.0, 1000.0], [1150.0, 200.0]]))
+    rel = Frame.GLOBAL_RELATIVE_ALT_INT
+    items = [MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL, deg_e7(ll[0, 0]), deg_e7(ll[0, 1]))]
+    items = items if flavour is Flavour.ARDUPILOT else []
+    items += [
+        MissionItem(Command.NAV_TAKEOFF, rel, deg_e7(ll[0, 0]), deg_e7(ll[0, 1]), ALT),
+        MissionItem(Command.NAV_WAYPOINT, rel, deg_e7(ll[1, 0]), deg_e7(ll[1, 1]), ALT),
+        MissionItem(18, rel, deg_e7(ll[2, 0]), deg_e7(ll[2, 1]), ALT, param1=2.0, param3=120.0),
+        MissionItem(Command.NAV_WAYPOINT, rel, deg_e7(ll[3, 0]), deg_e7(ll[3, 1]), ALT),
+    ]
+    from uav_planner.planning.fixed_wing import check_flown
+
+    flown_items = [it for it in items if it.frame != Frame.GLOBAL]
+    predicted, breaches = check_flown(flown_items, airframe, walls, home=home_xy)
+    assert breaches == []  # a 120 m circle around (1150, 1000) between the walls is clear
+    cfg = SimConfig(
+        flavour=flavour, home=(ll[0, 0], ll[0, 1], 0.0), time_scale=50.0, position_rate_hz=50.0
+    )
+    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe).start()
+    try:
+        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
+            vehicle.upload(items, verify=False)
+            vehicle.arm()
+            vehicle.start_mission()
+            flight = vehicle.follow(len(items) - 1, timeout_s=60.0)
+    finally:
+        sim.stop(timeout_s=2.0)
+    check = check_flight(flight, walls)
+    assert check.ok
+    gap = shapely.distance(shapely.points(check.track), LineString(predicted.xy))
+    assert float(np.max(gap)) < 5.0
+    # Two turns on the circle: many streamed points 120 m (scaled: ArduPlane) from the centre.
+    r = airframe.loiter_radius(120.0)
+    on = np.abs(np.hypot(*(check.track - (1150.0, 1000.0)).T) - r) < 3.0
+    assert on.sum() > 50

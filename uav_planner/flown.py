@@ -23,10 +23,11 @@ loop (altitude is not modelled), take-off and landing flare.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .vehicle import Airframe, Firmware, G
 
@@ -256,6 +257,19 @@ class FixedWingState:
         past = float((self.pos - t.xy) @ ab) > 0 and float(np.hypot(*ab)) > 1e-6
         if d <= max(self._switch_distance(t), 0.5 * af.cruise_m_s * dt) or past:
             self._advance()
+
+
+def initial_heading(start: ArrayLike, points: Sequence[ArrayLike]) -> float:
+    """The course a plane starts on, radians: towards the first of ``points`` over 1 m away.
+
+    0 (east) if none is.
+    """
+    here = np.asarray(start, dtype=np.float64).reshape(2)
+    for p in points:
+        d = np.asarray(p, dtype=np.float64).reshape(2) - here
+        if float(np.hypot(*d)) > 1.0:
+            return math.atan2(d[1], d[0])
+    return 0.0
 
 
 def fly(

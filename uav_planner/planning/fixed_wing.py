@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString
 
 from ..errors import MissionError, PlanningError
-from ..flown import FlownTrack, NavTarget, fly
+from ..flown import FlownTrack, NavTarget, fly, initial_heading
 from ..geometry.workspace import Workspace
 from ..mission import MissionItem
 from ..vehicle import Airframe
@@ -515,7 +515,7 @@ def check_flown(
     home
         ``(2,)`` start position, metres.
     heading
-        Course at the start, radians (default: towards the first item).
+        Course at the start, radians (default: towards the first item more than 1 m away).
     wind
         ``(east, north)`` wind, m/s.
 
@@ -528,8 +528,7 @@ def check_flown(
     targets = _targets(items, ws)
     h = np.asarray(home, dtype=np.float64).reshape(2)
     if heading is None:
-        first = targets[0].xy if targets else h + np.array([1.0, 0.0])
-        heading = math.atan2(first[1] - h[1], first[0] - h[0])
+        heading = initial_heading(h, [t.xy for t in targets])
     track = fly(targets, airframe, (float(h[0]), float(h[1]), heading), wind=wind)
     breaches = loiter_breaches(items, airframe, ws)
     bad = ws.path_violations(track.xy)

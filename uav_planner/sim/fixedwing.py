@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..autopilots import ARDUPILOT_SITL, Storage
-from ..flown import LOITERS, FixedWingState, NavTarget
+from ..flown import LOITERS, FixedWingState, NavTarget, initial_heading
 from ..mission import Flavour, MissionItem
 from ..vehicle import Airframe
 from ..vocabulary import Command
@@ -120,12 +120,9 @@ class FixedWingSimVehicle(SimVehicle):
     def _start_state(self) -> None:
         here = self._pos[:2]
         if self._psi is None:  # on the ground: facing the first item away from here
-            away = [
-                leg.target[:2] - here
-                for leg in self._legs
-                if leg.target is not None and np.hypot(*(leg.target[:2] - here)) > 1
-            ]
-            self._psi = math.atan2(away[0][1], away[0][0]) if away else 0.0
+            self._psi = initial_heading(
+                here, [leg.target[:2] for leg in self._legs if leg.target is not None]
+            )
         pose = (float(here[0]), float(here[1]), self._psi)
         self._state = FixedWingState.start(self.airframe, [], pose, self.wind)
         self._queue = []
