@@ -57,8 +57,9 @@ class FixedWingOptions:
     track_margin_m
         Extra clearance the route keeps first, metres, for the flown track's departures from it.
     attempts
-        Routes planned at most (each after a breach of the predicted track, with the margin
-        grown to the deviation seen).
+        Searches run at most: after a breach of the predicted track the margin grows to the
+        deviation seen (+2 m); after a search that found nothing with a margin it is halved
+        (below 4 m: none).
     encoding
         How arcs are written: ``"corners"`` (a waypoint where the tangents meet, its param2 the
         distance at which the turn must begin: the firmware's own anticipation flies the arc) or
@@ -78,7 +79,7 @@ class FixedWingOptions:
     sampler: str = "informed-rrt-star"
     radius_factor: float = 1.2
     track_margin_m: float = 5.0
-    attempts: int = 3
+    attempts: int = 4
     encoding: str = "corners"
     max_turn_deg: float = 90.0
     check_lines: bool = True
@@ -388,8 +389,8 @@ def plan_leg_fixed_wing(
                 options=search,
             )
         if route is None or not route.solved:
-            if margin > 0:  # narrow: try without the margin, trusting the track check
-                margin = 0.0
+            if margin > 0:  # narrow: try half the margin (none below 2 m), trusting the track check
+                margin = margin / 2 if margin >= 4.0 else 0.0
                 continue
             empty = DubinsRoute(
                 False, np.zeros((0, 3)), np.zeros((0, 4)), math.inf, radius, 0, 0, 0.0, math.inf
