@@ -1,9 +1,11 @@
 """Fixed-wing routes: success, breaches of the flown track, length and time, both firmwares.
 
-Maps: 4 km plane maps (the scale set's region generator, :func:`uav_planner.bench.scale.
-region_zones`, on a 4 km square: about 160 zones, passages of 30–200 m), the scale set's 20 km
-region, and the bundled sites (``missions/*.plan``). Queries: each map's own start and goal and
-random free pairs, each with a random start heading. Airframes: minimum turn radius 40, 80 and
+Maps: 4 km plane maps (a 4 km window of a 20 km region of the scale set's generator,
+:func:`uav_planner.bench.scale.region_zones`: reserves and towns of 80–800 m, airports, narrow
+passages), the scale set's 20 km region, and the bundled sites (``missions/*.plan``). Queries:
+on the 4 km maps, random free pairs over 1 km apart whose straight line is blocked; on the
+region, its own start and goal and two random pairs; on the sites, their own. Each starts on a
+heading within 45° of the goal's bearing. Airframes: minimum turn radius 40, 80 and
 150 m in still air (30° bank; cruise 15.0, 21.3, 29.1 m/s); with a 10 m/s wind the route is
 planned for the worst-case ground speed (radius 110, 174, 276 m) and predicted in that wind.
 
@@ -82,13 +84,22 @@ def plane_map(seed: int, side: float = 4000.0) -> Workspace:
     raise RuntimeError(f"no window of seed {seed} is 40–85 % free")
 
 
+def blocked_pairs(ws: Workspace, n: int, rng: np.random.Generator) -> list[tuple[Any, Any]]:
+    """``n`` random free start/goal pairs over 1 km apart whose straight line is blocked."""
+    out: list[tuple[Any, Any]] = []
+    while len(out) < n:
+        for q in free_pairs(ws, 4 * n, rng):
+            if q.straight_m > 1000 and not ws.segments_free(q.start[None], q.goal[None])[0]:
+                out.append((q.start, q.goal))
+    return out[:n]
+
+
 def maps(seeds: tuple[int, ...], *, sites: bool) -> list[tuple[str, Workspace, list]]:
     """``(name, workspace, [(start, goal)])`` for each map, 3 queries each (fixed seed)."""
     out = []
     for seed in seeds:
         ws = plane_map(seed)
-        qs = free_pairs(ws, 3, np.random.default_rng(seed))
-        out.append((f"plane4km_{seed}", ws, [(q.start, q.goal) for q in qs]))
+        out.append((f"plane4km_{seed}", ws, blocked_pairs(ws, 3, np.random.default_rng(seed))))
     if sites:
         doc = region(20.0, SCALE_SEED_BASE + 5)
         mission = parse_local_map(Path("region_20.json"), doc)
@@ -149,6 +160,9 @@ def main() -> int:
     parser.add_argument("--long-s", type=float, default=8.0, help="long run's budget, s")
     parser.add_argument("--tune", action="store_true", help="sweep the defaults on held-out maps")
     parser.add_argument("--figure", type=Path, help="draw one route and its flown tracks (PNG)")
+    parser.add_argument(
+        "--no-sites", action="store_true", help="only the 4 km maps (not the region and sites)"
+    )
     args = parser.parse_args()
     if args.tune:
         return tune()
@@ -156,7 +170,7 @@ def main() -> int:
         return figure(args.figure)
     rows = []
     rng = np.random.default_rng(0)
-    for name, ws, queries in maps(TEST_SEEDS, sites=True):
+    for name, ws, queries in maps(TEST_SEEDS, sites=not args.no_sites):
         for qi, (start, goal) in enumerate(queries):
             heading = _heading(start, goal, rng)
             wind_dir = float(rng.uniform(0, 2 * math.pi))
