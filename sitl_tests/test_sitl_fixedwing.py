@@ -67,7 +67,9 @@ def _items(ws: Workspace, waypoints: np.ndarray, acceptance: np.ndarray, home: b
 
 @pytest.mark.parametrize("wind", [(0.0, 0.0), (0.0, 10.0)], ids=["still", "wind10"])
 @pytest.mark.parametrize("firmware", [Firmware.ARDUPLANE, Firmware.PX4], ids=lambda f: f.value)
-def test_fixed_wing_flies_the_planned_route(walls: Workspace, firmware: Firmware, wind) -> None:
+def test_fixed_wing_flies_the_planned_route(
+    walls: Workspace, firmware: Firmware, wind: tuple[float, float]
+) -> None:
     airframe = Airframe(
         firmware=firmware, cruise_m_s=20.0, max_bank_deg=30.0, wind_m_s=abs(wind[1])
     )

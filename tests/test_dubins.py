@@ -48,7 +48,13 @@ def _angle_diff(a: float, b: float) -> float:
         ((0, 0, 0), (0, 0, PI), 1.0, None, 7 * PI / 3),  # about-turn on the spot: a CCC word
     ],
 )
-def test_known_lengths(start, goal, r, first, length) -> None:
+def test_known_lengths(
+    start: tuple[float, float, float],
+    goal: tuple[float, float, float],
+    r: float,
+    first: str | None,
+    length: float,
+) -> None:
     w, got, poses = dubins_path(start, goal, r)
     assert got == pytest.approx(length, abs=1e-9)
     if first is not None:
@@ -69,16 +75,16 @@ def test_every_word_reaches_its_goal() -> None:
     for _ in range(600):
         s, g = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
         r = rng.uniform(0.5, 2.0)
-        a, b, d = _normalise(*s, *g, r)
+        a, b, d = _normalise(*s, *g, r)  # type: ignore[call-arg]
         for code in range(6):
             t, p, q = _word(code, a, b, d)
             if t < 0:
                 continue
             seen[WORDS[code]] += 1
-            end = sample(*s, code, t, p, q, r, 1e-3)[-1]
+            end = sample(*s, code, t, p, q, r, 1e-3)[-1]  # type: ignore[call-arg]
             assert np.hypot(*(end[:2] - g[:2])) < 1e-9, WORDS[code]
             assert _angle_diff(end[2], g[2]) < 1e-9, WORDS[code]
-            assert word_length(code, *s, *g, r) == pytest.approx((t + p + q) * r)
+            assert word_length(code, *s, *g, r) == pytest.approx((t + p + q) * r)  # type: ignore[call-arg]
     assert all(n > 100 for n in seen.values()), seen  # every word was exercised
 
 
@@ -120,7 +126,7 @@ def test_shortest_matches_tangent_geometry_when_far() -> None:
         s = np.array([0.0, 0.0, rng.uniform(0, 2 * PI)])
         ang, dist = rng.uniform(0, 2 * PI), rng.uniform(4.5 * r, 20 * r)  # no CCC beyond 4r
         g = np.array([dist * math.cos(ang), dist * math.sin(ang), rng.uniform(0, 2 * PI)])
-        code, *_, length = shortest(*s, *g, r)
+        code, *_, length = shortest(*s, *g, r)  # type: ignore[call-arg]
         assert WORDS[code][1] == "S"
         assert length == pytest.approx(_csc_by_tangents(s, g, r), rel=1e-9)
 
@@ -129,7 +135,7 @@ def test_mirror_swaps_left_and_right() -> None:
     rng = np.random.default_rng(5)
     for _ in range(200):
         s, g, r = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3), 1.3
-        code, *_, length = shortest(*s, *g, r)
+        code, *_, length = shortest(*s, *g, r)  # type: ignore[call-arg]
         ms = (s[0], -s[1], -s[2])
         mg = (g[0], -g[1], -g[2])
         mcode, *_, mlength = shortest(*ms, *mg, r)
@@ -193,7 +199,7 @@ def test_rrt_finds_a_free_curvature_bounded_route() -> None:
     for pose, nxt, (code, t, p, q) in zip(
         route.poses[:-1], route.poses[1:], route.pieces, strict=True
     ):
-        end = sample(*pose, int(code), t, p, q, r, 1.0)[-1]
+        end = sample(*pose, int(code), t, p, q, r, 1.0)[-1]  # type: ignore[call-arg]
         assert np.hypot(*(end[:2] - nxt[:2])) < 1e-6
         assert _angle_diff(end[2], nxt[2]) < 1e-6
     line = route.polyline()

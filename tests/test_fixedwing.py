@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -70,7 +72,7 @@ def test_turn_lead_is_arduplanes_scaled_distance_and_px4s_switch() -> None:
         (99, VehicleKind.OTHER),
     ],
 )
-def test_kind_from_mav_type(mav_type, kind) -> None:
+def test_kind_from_mav_type(mav_type: int | None, kind: VehicleKind) -> None:
     assert kind_of_mav_type(mav_type) is kind
     af = Airframe.for_mav_type(mav_type, 12)
     assert af.kind is kind and af.firmware is Firmware.PX4
@@ -89,9 +91,9 @@ def test_kind_from_mav_type(mav_type, kind) -> None:
         {"wp_radius_m": float("nan")},
     ],
 )
-def test_bad_airframe_options_are_refused(bad) -> None:
+def test_bad_airframe_options_are_refused(bad: dict[str, float]) -> None:
     with pytest.raises(ValueError):
-        Airframe(**bad)
+        Airframe(**bad)  # type: ignore[arg-type]
 
 
 def test_turns_are_bank_limited_and_start_early() -> None:
@@ -144,17 +146,16 @@ def test_wind_drifts_the_track_but_it_still_reaches_the_line() -> None:
     assert np.abs(track.xy[len(track.xy) // 2 :, 1]).max() < 5.0  # crabs along the line
 
 
-def _box_ws(zones, clearance: float = 10.0) -> Workspace:
+def _box_ws(zones: list[Any], clearance: float = 10.0) -> Workspace:
     return Workspace(
         LocalFrame(*LOCAL_MAP_ORIGIN), box(0, 0, 3000, 2000), zones, clearance, geographic=False
     )
 
 
-def _item(ws: Workspace, cmd: int, xy, **params: float) -> MissionItem:
+def _item(ws: Workspace, cmd: int, xy: tuple[float, float], **params: float) -> MissionItem:
     lat, lon = ws.frame.to_geo(np.array([xy], dtype=float))[0]
-    return MissionItem(
-        cmd, Frame.GLOBAL_RELATIVE_ALT_INT, deg_e7(lat), deg_e7(lon), 100.0, **params
-    )
+    item = MissionItem(cmd, Frame.GLOBAL_RELATIVE_ALT_INT, deg_e7(lat), deg_e7(lon), 100.0)
+    return replace(item, **params)  # type: ignore[arg-type]
 
 
 def test_a_loiter_whose_centre_is_clear_but_whose_circle_is_not_is_a_breach() -> None:
