@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -26,14 +26,17 @@ from shapely.ops import nearest_points
 
 from ..autopilots import firmware_conventions
 from ..errors import MissionError, PlanningError
-from ..geometry.frames import MAX_DISTANCE_M
 from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs, new_indices, repeats_forever, replace_run
+from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
 from ..vocabulary import Command, Frame
+from .mission_edits import check_reach, jump_block, replan_surveys
 from .planners import Planner
+
+if TYPE_CHECKING:
+    from ..vehicle import Airframe
 from .route_report import LegReport, MissionRoute
 
 TOUCH_GAP_M = 0.01
@@ -56,7 +59,11 @@ def has_zones(mission: Mission) -> bool:
 
 
 def route_mission(
-    mission: Mission, planner: Planner, *, workspace: Workspace | None = None
+    mission: Mission,
+    planner: Planner,
+    *,
+    workspace: Workspace | None = None,
+    airframe: Airframe | None = None,
 ) -> MissionRoute:
     """Route every leg of ``mission`` around its zones (the module's text says how).
 
@@ -68,6 +75,12 @@ def route_mission(
         Plans the legs that are not free.
     workspace
         ``mission``'s workspace when one is built already; else it is built here.
+    airframe
+        A fixed wing's (:class:`~uav_planner.vehicle.Airframe`): rerouted legs are then
+        curvature-bounded Dubins routes whose waypoints the firmware's own turn anticipation
+        flies (:func:`~.fixed_wing.plan_leg_fixed_wing`), and the final check flies the whole
+        item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks and loiter
+        circles). ``None``: legs are shaped for a multicopter.
 
     Returns
     -------
@@ -95,7 +108,7 @@ def route_mission(
             mission, mission, kept, tuple(warnings), mission.clearance_m,
             mission.clearance_source, None, True, planner.name,
         )  # fmt: skip
-    _check_reach(mission)
+    check_reach(mission)
     clearance = max(mission.clearance_m, TOUCH_GAP_M)
     if clearance != mission.clearance_m:
         warnings.append(
@@ -111,8 +124,8 @@ def route_mission(
             [tuple(p) for p in ws.frame.to_local(_positions(mission))],
             list(ws.zones.values()),
         )
-    mission, regenerated = _surveys(mission, ws, warnings)
-    router = _Router(mission, ws, planner)
+    mission, regenerated = replan_surveys(mission, ws, warnings)
+    router = _Router(mission, ws, planner, airframe)
     near = router.check_points(warnings)
     before: dict[int, list[Entry]] = {}
     reports: list[LegReport] = []
@@ -137,7 +150,7 @@ def route_mission(
     where = new_indices(len(mission.entries), before)
     forever = firmware_conventions(mission.info.firmware_type).forever
     for via, waypoints in sorted(detours, key=lambda d: -d[0]):
-        entries = _jump_block(entries, where[via], waypoints, forever)
+        entries = jump_block(entries, where[via], waypoints, forever)
     routed = replace(mission, entries=entries)
     router.final_check(routed, near)
     return MissionRoute(
@@ -190,90 +203,6 @@ def check_legs(
     return out, warnings
 
 
-def _surveys(
-    mission: Mission, ws: Workspace, warnings: list[str]
-) -> tuple[Mission, tuple[int, ...]]:
-    """``mission`` with every survey whose area meets a zone planned anew around the zones.
-
-    Its items are replaced by the zone-aware pattern of
-    :func:`~.regenerate.regenerate_survey` (the survey's own camera, angle and options), whose
-    legs keep the clearance; jumps are renumbered. Returns the mission and the groups replanned.
-    """
-    from .regenerate import regenerate_survey, survey_blocked
-
-    done: list[int] = []
-    for group, complex_item in enumerate(mission.complex_items):
-        if not survey_blocked(mission, group, ws):
-            continue
-        where = [k for k, e in enumerate(mission.entries) if e.group == group]
-        entries, result = regenerate_survey(mission, group, ws)
-        mission = replace(
-            mission, entries=replace_run(mission.entries, where[0], where[-1] + 1, entries)
-        )
-        done.append(group)
-        warnings.append(
-            f"{complex_item.label} ({complex_item.kind}) meets a zone: planned anew around the "
-            f"zones, {len(where)} → {len(entries)} items, {result.photo_count} photos, "
-            f"{100 * result.coverage:.1f} % of its free area covered"
-        )
-    return mission, tuple(done)
-
-
-def _check_reach(mission: Mission) -> None:
-    """Refuse a positioned item further from home than the local frame holds exactly.
-
-    Without zones nothing is projected (the mission is written back as it is); with them every
-    leg is, in one frame at home.
-
-    Raises
-    ------
-    MissionError
-        Naming the item and its distance.
-    """
-    frame = _frame_for(mission)
-    placed = [(k, e) for k, e in enumerate(mission.entries) if e.item.has_position]
-    if not placed:
-        return
-    far = frame.range_m(np.asarray([(e.item.lat, e.item.lon) for _, e in placed]))
-    worst = int(np.argmax(far))
-    if far[worst] > MAX_DISTANCE_M:
-        k, e = placed[worst]
-        raise MissionError(
-            _label(mission, k),
-            f"({e.item.lat:.7f}, {e.item.lon:.7f}) lies {far[worst] / 1000:.0f} km from home, "
-            f"more than the {MAX_DISTANCE_M / 1000:g} km a mission may span with zones to avoid",
-            "check its coordinates (a latitude or longitude of 0?)",
-        )
-
-
-def _jump_block(
-    entries: tuple[Entry, ...], at: int, waypoints: list[Entry], forever: float
-) -> tuple[Entry, ...]:
-    """Reroute the DO_JUMP at ``at`` through ``waypoints``, leaving its last pass as it was.
-
-    Just after the jump come: a DO_JUMP that repeats forever to the item after this block (what
-    the vehicle reaches once the user's jump has run its repeats, as before), the detour's
-    waypoints, and a DO_JUMP that repeats forever to the user's jump's own target. The user's
-    jump then lands on the first waypoint of the detour: every pass it makes flies the detour,
-    and the pass after it flies on as it did. A jump that repeats forever has no pass after it:
-    its block is the detour and the jump back only.
-    """
-    jump = entries[at]
-    target = int(jump.item.param1)
-    back = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(target), param2=forever))
-    block = [*waypoints, back]
-    if not repeats_forever(jump.item):  # a last pass, which flies on past the jump
-        skip = Entry(
-            MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(at + 1), param2=forever)
-        )
-        block.insert(0, skip)
-    out = list(insert_entries(entries, {at + 1: block}))
-    user = out[at]
-    first = at + 1 + (len(block) - len(waypoints) - 1)
-    out[at] = replace(user, item=replace(user.item, param1=float(first)))
-    return tuple(out)
-
-
 def _positions(mission: Mission) -> NDArray[np.float64]:
     geo = [mission.home] + [
         (e.item.lat, e.item.lon) for e in mission.entries if e.item.has_position
@@ -305,8 +234,15 @@ def _ends(mission: Mission, leg: Leg) -> tuple[str, str]:
 class _Router:
     """The per-mission state of :func:`route_mission`: zones, near points, the planner."""
 
-    def __init__(self, mission: Mission, ws: Workspace, planner: Planner | None) -> None:
+    def __init__(
+        self,
+        mission: Mission,
+        ws: Workspace,
+        planner: Planner | None,
+        airframe: Airframe | None = None,
+    ) -> None:
         self.mission = mission
+        self.airframe = airframe
         self.ws = ws
         self.planner = planner
         self.planning_time_s = 0.0
@@ -439,6 +375,8 @@ class _Router:
             ), []  # fmt: skip
         pa = self._escape(a) if k_start in near else a
         pb = self._escape(b) if k_end in near else b
+        if self.airframe is not None and self.airframe.fixed_wing:
+            return self._fixed_wing(leg, a, b, pa, pb, length, blocked)
         assert self.planner is not None, "a route needs a planner"
         try:
             result = self.planner.plan(self.ws, start=pa, goal=pb)
@@ -469,6 +407,73 @@ class _Router:
             reason=f"the straight leg crosses {blocked}",
         )  # fmt: skip
         return report, entries
+
+    def _fixed_wing(
+        self,
+        leg: Leg,
+        a: NDArray[np.float64],
+        b: NDArray[np.float64],
+        pa: NDArray[np.float64],
+        pb: NDArray[np.float64],
+        length: float,
+        blocked: str,
+    ) -> tuple[LegReport, list[Entry]]:
+        """A fixed wing's reroute: a Dubins route from the course it arrives on."""
+        from .fixed_wing import plan_leg_fixed_wing
+
+        assert self.airframe is not None
+        start, end = _ends(self.mission, leg)
+        heading = self._course_into(leg)
+        try:
+            flown = plan_leg_fixed_wing(self.ws, pa, heading, pb, self.airframe)
+        except MissionError as e:
+            return LegReport(
+                leg.kind, start, end, "impossible", length, math.nan, reason=str(e)
+            ), []
+        if not flown.ok:
+            why = (
+                f"no route a fixed wing of {self.airframe.turn_radius_m:.0f} m turn radius can "
+                f"fly around {blocked} keeps the {self.ws.clearance_m:g} m clearance on its track"
+            )
+            return LegReport(leg.kind, start, end, "impossible", length, math.nan, reason=why), []
+        points = np.asarray(flown.interior, dtype=np.float64).reshape(-1, 2)
+        full = np.vstack([a, *points, b]) if len(points) else np.vstack([a, b])
+        entries = self._waypoints(leg, points, full, set(), 0.0)
+        radii = flown.acceptance[1:-1]
+        entries = [
+            replace(e, item=replace(e.item, param2=float(r)))
+            for e, r in zip(entries, radii, strict=True)
+        ]
+        report = LegReport(
+            leg.kind, start, end, "rerouted", length, float(flown.route.length_m), len(entries),
+            reason=f"the straight leg crosses {blocked}; a {self.airframe.turn_radius_m:.0f} m "
+            "turn radius route",
+        )  # fmt: skip
+        return report, entries
+
+    def _course_into(self, leg: Leg) -> float | None:
+        """The course the vehicle flies as it reaches the leg's start, radians from east."""
+        before = [
+            (e.item.lat, e.item.lon)
+            for e in self.mission.entries[: (leg.start or 0) + (0 if leg.start is None else 1)]
+            if e.item.has_position
+        ]
+        track = [self.mission.home, *before] if leg.start is not None else []
+        if len(track) < 2:
+            return None
+        p, q = (np.asarray(self.ws.frame.point_to_local(t), dtype=np.float64) for t in track[-2:])
+        d = q - p
+        return float(math.atan2(d[1], d[0])) if np.hypot(*d) > 1.0 else None
+
+    def _check_flown(self, routed: Mission) -> None:
+        """Raise if the firmware would fly ``routed`` (tracks, loiter circles) out of the clear."""
+        breaches = _flown_breaches(self, routed)
+        if breaches:
+            more = f" (and {len(breaches) - 1} more)" if len(breaches) > 1 else ""
+            raise PlanningError(
+                f"safety check failed: as the firmware flies it, {breaches[0]}{more}; "
+                "nothing was written"
+            )
 
     def _blocker(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> str:
         seg = LineString([a, b])
@@ -566,6 +571,8 @@ class _Router:
             near_items=bool(near),
             autopilot=routed.info.firmware_type,
         )
+        if self.airframe is not None and self.airframe.fixed_wing:
+            self._check_flown(routed)
         for leg in legs(routed):
             a, b = (
                 np.asarray(self.ws.frame.point_to_local(p), dtype=np.float64)
@@ -584,6 +591,16 @@ _GLOBAL_ALT = frozenset(
     {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_INT,
      Frame.GLOBAL_RELATIVE_ALT_INT, Frame.GLOBAL_TERRAIN_ALT_INT}
 )  # fmt: skip
+
+
+def _flown_breaches(router: _Router, routed: Mission) -> list[str]:
+    """Where the firmware's flown track of ``routed`` leaves the free space, one line each."""
+    from .fixed_wing import check_flown
+
+    assert router.airframe is not None
+    home = np.asarray(router.ws.frame.point_to_local(routed.home), dtype=np.float64)
+    _, breaches = check_flown(list(routed.items), router.airframe, router.ws, home=home)
+    return [b.message for b in breaches]
 
 
 def _near_positions(
