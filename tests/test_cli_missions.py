@@ -156,4 +156,20 @@ def test_terrain_with_a_start_and_goal_is_one_line_exit_2(
     default = Path(__file__).resolve().parents[1] / "missions" / "default.plan"
     assert main(["plan", str(default), "--terrain", str(tile)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "whole mission" in err[0]
+    assert len(err) == 1 and "shape a whole mission" in err[0]
+
+
+def test_a_plane_file_is_routed_for_a_plane(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--vehicle file`` with a fixed wing's file: its rerouted leg is a Dubins route."""
+    fence = _exclusion_fence(tmp_path / "fence.waypoints", CMAC, (1, 2), 20.0)
+    out = tmp_path / "out.waypoints"
+    argv = ["plan", str(CMAC), "--no-fly", str(fence), "--vehicle", "plane", "--out", str(out),
+            "--json"]  # fmt: skip
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    rerouted = [leg for leg in report["legs"] if leg["status"] == "rerouted"]
+    assert rerouted and all("turn radius route" in leg["reason"] for leg in rerouted)
+    assert lost_items(read_mission(CMAC), read_mission(out)) == []
+    assert main(["plan", str(CMAC), "--vehicle", "plane", "--max-bank", "90"]) == 2

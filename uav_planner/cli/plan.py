@@ -59,6 +59,7 @@ if TYPE_CHECKING:
     from ..planning.result import PlanResult
     from ..planning.route_report import MissionRoute
     from ..terrain import TerrainReport
+    from ..vehicle import Airframe
 
 
 def _validate_one(
@@ -281,13 +282,21 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     planner = Planner(args.planner, options, seed=args.seed, weights=weights)
     if mission.entries:
         return _plan_whole(args, planner, mission)
-    if args.terrain or args.profile:
+    given = [
+        flag
+        for flag, on in (
+            ("--terrain", args.terrain),
+            ("--profile", args.profile),
+            ("--vehicle", args.vehicle != "multicopter"),
+        )
+        if on
+    ]
+    if given:
         from ..errors import OptionsError
 
         raise OptionsError(
-            "--terrain and --profile set the heights of a whole mission's items: give a .plan "
-            "or .waypoints file with its items (not --goal, a local map or a GeoJSON start and "
-            "goal)"
+            f"{', '.join(given)} shape a whole mission's items: give a .plan or .waypoints "
+            "file with its items (not --goal, a local map or a GeoJSON start and goal)"
         )
     ws = check_start_goal(Path(args.mission), mission, goal_given=args.goal is not None)
     result, report = _plan_drawn(args, planner, mission, ws)
@@ -353,7 +362,7 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
 
         report = assess(zones, mission, flight_of(args, mission))
         mission = report.mission()
-    route = route_mission(mission, planner)
+    route = route_mission(mission, planner, airframe=_airframe(args, mission))
     heights = _terrain(args, route) if args.terrain else None
     if heights is not None:
         route = replace(route, mission=heights[0])
@@ -394,6 +403,27 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         + uploaded
     )
     return 0
+
+
+def _airframe(args: argparse.Namespace, mission: Mission) -> Airframe | None:
+    """A fixed wing's airframe for ``--vehicle plane`` (or ``file`` with a plane's file)."""
+    from ..errors import OptionsError
+    from ..vehicle import Airframe, VehicleKind
+
+    if args.vehicle == "multicopter":
+        return None
+    kind = VehicleKind.FIXED_WING
+    if args.vehicle == "file":
+        kind = Airframe.for_mav_type(mission.info.vehicle_type).kind
+        if kind not in (VehicleKind.FIXED_WING, VehicleKind.VTOL):
+            return None
+    base = Airframe.for_mav_type(1, mission.info.firmware_type)
+    try:
+        return base.with_options(
+            kind=kind, cruise_m_s=args.cruise_speed, max_bank_deg=args.max_bank
+        )
+    except ValueError as e:
+        raise OptionsError(f"--cruise-speed/--max-bank: {e}") from None
 
 
 def _terrain(args: argparse.Namespace, route: MissionRoute) -> tuple[Mission, TerrainReport]:
@@ -532,8 +562,36 @@ def add_plan(sub: Commands) -> None:
     p.add_argument("--plot", type=file_type(".png"), help="write a PNG figure (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _add_terrain_options(p)
+    _add_vehicle_options(p)
     add_zone_options(p)
     add_link_options(p, "--upload", own_output=False)
+
+
+def _add_vehicle_options(p: argparse.ArgumentParser) -> None:
+    """``--vehicle`` and a fixed wing's turn: how a whole mission's rerouted legs are shaped."""
+    p.add_argument(
+        "--vehicle",
+        choices=("multicopter", "plane", "file"),
+        default="multicopter",
+        help="shape rerouted legs for a multicopter, for a fixed wing (Dubins routes checked "
+        "on the track the firmware flies), or as the file's vehicleType says (default: "
+        "multicopter)",
+    )
+    p.add_argument(
+        "--cruise-speed",
+        type=POSITIVE,
+        metavar="M_S",
+        default=20.0,
+        help="a fixed wing's cruise airspeed, m/s (default: %(default)s)",
+    )
+    p.add_argument(
+        "--max-bank",
+        type=POSITIVE,
+        metavar="DEG",
+        default=30.0,
+        help="a fixed wing's largest bank angle, degrees; the turn radius is "
+        "V²/(g·tan φ) (default: %(default)s)",
+    )
 
 
 def _add_terrain_options(p: argparse.ArgumentParser) -> None:
