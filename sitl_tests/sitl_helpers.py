@@ -8,8 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from uav_planner.items import RouteStyle, route_items
+from uav_planner.mavlink.client import FlightLog
+from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.readback import readback_differences
 from uav_planner.mavlink.transport import MemoryLink
+from uav_planner.mavlink.upload import upload_mission
 from uav_planner.mavlink.wire import item_differences
 from uav_planner.mission import Flavour, Mission, MissionItem
 from uav_planner.sim.vehicle import SimVehicle
@@ -49,3 +52,27 @@ def straight_route(mission: Mission, n_waypoints: int, flavour: Flavour) -> list
     lat = np.linspace(mission.home[0], mission.goal[0], n_waypoints + 1)
     lon = np.linspace(mission.home[1], mission.goal[1], n_waypoints + 1)
     return route_items(np.c_[lat, lon], mission, style=RouteStyle(flavour=flavour))
+
+
+def fly_mission(
+    make_sim: MakeSim, mission: Mission, flavour: Flavour, home_m: float, timeout_s: float = 30.0
+) -> FlightLog:
+    """Upload a whole ``mission`` to a fast simulated ``flavour`` vehicle and fly it to its end.
+
+    The vehicle flies at 15 m/s (climbs at 5 m/s) and 1000× real time, streaming positions at
+    50 Hz; home is the mission's, at ``home_m`` AMSL. Every wait is bounded by ``timeout_s``.
+    """
+    sim = make_sim(
+        flavour=flavour,
+        home=(*mission.home, home_m),
+        speed_m_s=15.0,
+        climb_m_s=5.0,
+        time_scale=1000.0,
+        position_rate_hz=50.0,
+    )
+    offset = flavour.conventions.first_seq
+    with connect(sim.client_url, timeout_s=5, target_system=1) as vehicle:
+        upload_mission(vehicle, mission, timeout_s=timeout_s)
+        vehicle.arm()
+        vehicle.start_mission()
+        return vehicle.follow(len(mission.entries) - 1 + offset, timeout_s=timeout_s)

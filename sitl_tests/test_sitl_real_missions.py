@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import shapely
 from shapely.geometry import LineString
-from sitl_helpers import ROOT, MakeSim
+from sitl_helpers import ROOT, MakeSim, fly_mission
 
 from uav_planner.bench.corpus import zones_across
 from uav_planner.geometry.frames import LocalFrame
@@ -167,20 +167,7 @@ def _fly(make_sim: MakeSim, mission: Mission, flavour: Flavour) -> tuple[int, ..
     Breaches are against the mission's own zones and area at clearance 0.
     """
     ws = Workspace.from_mission(replace(mission, clearance_m=0.0))
-    sim = make_sim(
-        flavour=flavour,
-        home=(*mission.home, mission.home_amsl_m),
-        speed_m_s=15.0,
-        climb_m_s=5.0,
-        time_scale=1000.0,
-        position_rate_hz=50.0,
-    )
-    offset = 1 if flavour is Flavour.ARDUPILOT else 0
-    with connect(sim.client_url, timeout_s=5, target_system=1) as vehicle:
-        upload_mission(vehicle, mission, timeout_s=30.0)
-        vehicle.arm()
-        vehicle.start_mission()
-        flight = vehicle.follow(len(mission.entries) - 1 + offset, timeout_s=30.0)
+    flight = fly_mission(make_sim, mission, flavour, mission.home_amsl_m)
     return check_flight(flight, ws).violations
 
 

@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from sitl_helpers import MakeSim
+from sitl_helpers import MakeSim, fly_mission
 
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_mission
@@ -51,20 +51,7 @@ def _mission(flavour: Flavour) -> Mission:
 
 
 def _fly(make_sim: MakeSim, mission: Mission, flavour: Flavour, home_m: float) -> GroundCheck:
-    sim = make_sim(
-        flavour=flavour,
-        home=(*mission.home, home_m),
-        speed_m_s=15.0,
-        climb_m_s=5.0,
-        time_scale=1000.0,
-        position_rate_hz=50.0,
-    )
-    offset = 1 if flavour is Flavour.ARDUPILOT else 0
-    with connect(sim.client_url, timeout_s=5, target_system=1) as vehicle:
-        upload_mission(vehicle, mission, timeout_s=30.0)
-        vehicle.arm()
-        vehicle.start_mission()
-        flight = vehicle.follow(len(mission.entries) - 1 + offset, timeout_s=60.0)
+    flight = fly_mission(make_sim, mission, flavour, home_m, timeout_s=60.0)
     return check_ground(flight, _hill(), home_m, 30.0, 120.0)
 
 
