@@ -78,7 +78,8 @@ def seeds() -> list[tuple[str, Any]]:
             geo = Path(tmp) / f"{path.stem}.geojson"
             write_geojson(geo, mission, [[*mission.home, mission.altitude_m]])
             out.append(("geojson", json.loads(geo.read_text())))
-            items, fence, rally = read_plan_items(path)
+            # The bundled plans hold a start and goal: read their items, do not send them.
+            items, fence, rally = read_plan_items(path, check_mission=False)
             for its in (items, fence, rally):
                 if its:
                     out.append(("waypoints", wpl_text(its)))
