@@ -173,3 +173,15 @@ def test_a_plane_file_is_routed_for_a_plane(
     assert rerouted and all("turn radius route" in leg["reason"] for leg in rerouted)
     assert lost_items(read_mission(CMAC), read_mission(out)) == []
     assert main(["plan", str(CMAC), "--vehicle", "plane", "--max-bank", "90"]) == 2
+
+
+def test_a_waypoints_mission_written_as_a_plan_reads_back_whole(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Mission Planner's file out as a .plan (a WPL row is no plan item): the same items."""
+    fence = _exclusion_fence(tmp_path / "fence.waypoints", CMAC, (1, 2), 20.0)
+    out = tmp_path / "out.plan"
+    assert main(["plan", str(CMAC), "--no-fly", str(fence), "--out", str(out)]) == 0
+    back = read_mission(out)
+    assert back.entries and back.info.firmware_type == 3  # ArduPilot's, as WPL 110 is
+    assert lost_items(read_mission(CMAC), back) == []

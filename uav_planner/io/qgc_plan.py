@@ -316,7 +316,10 @@ def write_plan_mission(
     ValueError
         A DO_JUMP entry's target is no entry of the mission.
     """
-    items, notes = write_items(mission.entries, mission.complex_items)
+    entries = mission.entries
+    if mission.info.format != "plan":  # another format's raw text (a WPL row) is no plan item
+        entries = tuple(replace(e, raw=None) for e in entries)
+    items, notes = write_items(entries, mission.complex_items)
     info = mission.info
     if info.doc is not None:
         doc = load_json(info.doc)
@@ -338,6 +341,9 @@ def write_plan_mission(
             cruise_speed=info.cruise_speed_m_s,
             hover_speed=info.hover_speed_m_s,
         )
+        # A whole mission: no goal of ours, so that the plan reads back as its items.
+        for key in ("goal", "altitude_m"):
+            doc[EXTENSION_KEY].pop(key)
     write_text(Path(path), json.dumps(doc, indent=4, allow_nan=False) + "\n")
     return notes
 
