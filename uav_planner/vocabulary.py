@@ -94,6 +94,13 @@ GLOBAL_FRAMES = frozenset(
 )
 """Frames whose x/y are latitude and longitude."""
 
+INT_FRAMES: dict[int, int] = {
+    Frame.GLOBAL: Frame.GLOBAL_INT,
+    Frame.GLOBAL_RELATIVE_ALT: Frame.GLOBAL_RELATIVE_ALT_INT,
+    Frame.GLOBAL_TERRAIN_ALT: Frame.GLOBAL_TERRAIN_ALT_INT,
+}
+"""A float global frame (as files and MISSION_ITEM carry them) → its MISSION_ITEM_INT twin."""
+
 LOCAL_FRAMES = frozenset(
     {
         Frame.LOCAL_NED,

@@ -34,18 +34,14 @@ from typing import Any
 
 from ..errors import MissionFileError
 from ..mission import ComplexItem, Entry, MissionItem, deg_e7
-from ..vocabulary import Command, Frame
+from ..vocabulary import INT_FRAMES, Command, Frame
 from . import checks
 
-FILE_FRAME: dict[int, int] = {
-    Frame.GLOBAL_INT: Frame.GLOBAL,
-    Frame.GLOBAL_RELATIVE_ALT_INT: Frame.GLOBAL_RELATIVE_ALT,
-    Frame.GLOBAL_TERRAIN_ALT_INT: Frame.GLOBAL_TERRAIN_ALT,
-}
-"""MISSION_ITEM_INT frame → the frame QGroundControl writes in a ``.plan``."""
-
-ITEM_FRAME: dict[int, int] = {v: k for k, v in FILE_FRAME.items()}
+ITEM_FRAME: dict[int, int] = INT_FRAMES
 """``.plan`` frame → the MISSION_ITEM_INT frame it is uploaded with."""
+
+FILE_FRAME: dict[int, int] = {v: k for k, v in ITEM_FRAME.items()}
+"""MISSION_ITEM_INT frame → the frame QGroundControl writes in a ``.plan``."""
 
 ALTITUDE_MODE: dict[int, int] = {
     Frame.GLOBAL: 2,  # Absolute

@@ -26,12 +26,13 @@ from shapely.ops import nearest_points
 
 from ..autopilots import firmware_conventions
 from ..errors import MissionError, PlanningError
+from ..geometry.frames import LocalFrame
 from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
 from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
-from ..vocabulary import Command, Frame
+from ..vocabulary import GLOBAL_FRAMES, INT_FRAMES, Command, Frame
 from .mission_edits import check_reach, jump_block, replan_surveys
 from .planners import Planner
 
@@ -45,12 +46,6 @@ touches a zone or the fence (PX4's mission checks count touching as a breach).""
 
 ESCAPE_STEP_M = 0.05
 """How far past the edge of the clearance an escape from a waypoint within it ends, metres."""
-
-_FLOAT_FRAMES: dict[int, int] = {
-    Frame.GLOBAL: Frame.GLOBAL_INT,
-    Frame.GLOBAL_RELATIVE_ALT: Frame.GLOBAL_RELATIVE_ALT_INT,
-    Frame.GLOBAL_TERRAIN_ALT: Frame.GLOBAL_TERRAIN_ALT_INT,
-}
 
 
 def has_zones(mission: Mission) -> bool:
@@ -97,13 +92,8 @@ def route_mission(
     """
     warnings = list(mission.info.notes)
     original = mission
-    lengths_frame = _frame_for(mission)
     if not has_zones(mission) or not any(e.item.has_position for e in mission.entries):
-        kept = tuple(
-            LegReport(leg.kind, *_ends(mission, leg), "kept", _geo_length(lengths_frame, leg),
-                      _geo_length(lengths_frame, leg))
-            for leg in legs(mission)
-        )  # fmt: skip
+        kept = tuple(_all_kept(mission))
         return MissionRoute(
             mission, mission, kept, tuple(warnings), mission.clearance_m,
             mission.clearance_source, None, True, planner.name,
@@ -177,13 +167,8 @@ def check_legs(
         As :func:`route_mission`: a positioned item in a zone or outside the fence.
     """
     warnings = list(mission.info.notes)
-    frame = _frame_for(mission)
     if not has_zones(mission):
-        return [
-            LegReport(leg.kind, *_ends(mission, leg), "kept", _geo_length(frame, leg),
-                      _geo_length(frame, leg))
-            for leg in legs(mission)
-        ], warnings  # fmt: skip
+        return _all_kept(mission), warnings
     mission = replace(mission, clearance_m=max(mission.clearance_m, TOUCH_GAP_M))
     router = _Router(mission, workspace or Workspace.from_mission(mission), None)
     near = router.check_points(warnings)
@@ -210,13 +195,21 @@ def _positions(mission: Mission) -> NDArray[np.float64]:
     return np.asarray(geo, dtype=np.float64)
 
 
-def _frame_for(mission: Mission) -> Any:
-    from ..geometry.frames import LocalFrame
-
+def _frame_for(mission: Mission) -> LocalFrame:
     return LocalFrame(*mission.frame_origin)
 
 
-def _geo_length(frame: Any, leg: Leg) -> float:
+def _all_kept(mission: Mission) -> list[LegReport]:
+    """Every leg of ``mission`` reported as kept (there is nothing to avoid)."""
+    frame = _frame_for(mission)
+    return [
+        LegReport(leg.kind, *_ends(mission, leg), "kept", length, length)
+        for leg in legs(mission)
+        for length in (_geo_length(frame, leg),)
+    ]
+
+
+def _geo_length(frame: LocalFrame, leg: Leg) -> float:
     a, b = frame.to_local(np.asarray([leg.a, leg.b], dtype=np.float64))
     return float(np.hypot(*(b - a)))
 
@@ -497,16 +490,16 @@ class _Router:
         entries = self.mission.entries
         target = entries[leg.end].item if leg.end is not None else None
         source = entries[leg.start].item if leg.start is not None else None
-        ref = target if target is not None and target.frame in _GLOBAL_ALT else source
+        ref = target if target is not None and target.frame in GLOBAL_FRAMES else source
         frame = (
-            _FLOAT_FRAMES.get(ref.frame, ref.frame)
+            INT_FRAMES.get(ref.frame, ref.frame)
             if ref is not None
             else Frame.GLOBAL_RELATIVE_ALT_INT
         )
         za = _altitude_at(self.mission, leg.start, leg.end, frame)
         zb = (
             target.z
-            if target is not None and _FLOAT_FRAMES.get(target.frame, target.frame) == frame
+            if target is not None and INT_FRAMES.get(target.frame, target.frame) == frame
             else za
         )
         if not math.isfinite(zb):
@@ -587,12 +580,6 @@ class _Router:
                 )
 
 
-_GLOBAL_ALT = frozenset(
-    {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_INT,
-     Frame.GLOBAL_RELATIVE_ALT_INT, Frame.GLOBAL_TERRAIN_ALT_INT}
-)  # fmt: skip
-
-
 def _flown_breaches(router: _Router, routed: Mission) -> list[str]:
     """Where the firmware's flown track of ``routed`` leaves the free space, one line each."""
     from .fixed_wing import check_flown
@@ -628,7 +615,7 @@ def _altitude_at(mission: Mission, start: int | None, end: int | None, frame: in
     upto = start + 1 if start is not None else (len(mission.entries) if end is None else end)
     for e in reversed(mission.entries[:upto]):
         it = e.item
-        same = _FLOAT_FRAMES.get(it.frame, it.frame) == frame and math.isfinite(it.z)
+        same = INT_FRAMES.get(it.frame, it.frame) == frame and math.isfinite(it.z)
         if same and (it.has_position or it.command == Command.NAV_TAKEOFF):
             return float(it.z)
     return math.nan

@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import MissionError
 from ..mission import Entry, Mission, MissionItem, deg_e7
 from ..track import Leg, insert_entries, legs
-from ..vocabulary import Autopilot, Command, Frame
+from ..vocabulary import INT_FRAMES, Autopilot, Command, Frame
 from .check import LegCheck, check_mission, home_ground, leg_ends, leg_name, takeoff_before
 from .model import GroundBounds, Terrain
 from .options import CALC_ABOVE_TERRAIN, TERRAIN_FRAMES, TerrainOptions
@@ -275,13 +275,6 @@ def _leg_frame(mission: Mission, leg: Leg, px4: bool) -> Frame:
     return Frame.GLOBAL_RELATIVE_ALT_INT
 
 
-_INT: Mapping[int, int] = {
-    Frame.GLOBAL: Frame.GLOBAL_INT,
-    Frame.GLOBAL_RELATIVE_ALT: Frame.GLOBAL_RELATIVE_ALT_INT,
-    Frame.GLOBAL_TERRAIN_ALT: Frame.GLOBAL_TERRAIN_ALT_INT,
-}
-
-
 def _frame_for(entry: Entry, px4: bool, terrain_frame: bool) -> int:
     """The frame an item is written in: AMSL for PX4 and QGC's mode 3, else its own (or terrain)."""
     frame = entry.item.frame
@@ -291,7 +284,7 @@ def _frame_for(entry: Entry, px4: bool, terrain_frame: bool) -> int:
         float_frames = (Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_TERRAIN_ALT)
         return Frame.GLOBAL if frame in float_frames else Frame.GLOBAL_INT
     if terrain_frame and entry.item.has_position:
-        return Frame.GLOBAL_TERRAIN_ALT if frame in _INT else Frame.GLOBAL_TERRAIN_ALT_INT
+        return Frame.GLOBAL_TERRAIN_ALT if frame in INT_FRAMES else Frame.GLOBAL_TERRAIN_ALT_INT
     return frame
 
 
