@@ -55,7 +55,7 @@ def sets_from_file(
         A leg of the mission leaves the free space.
     """
     from .errors import MissionFileError, OptionsError
-    from .geometry.safety import check_items
+    from .geometry.safety import check_mission
     from .io import read_item_file, read_mission
     from .items import fence_items, rally_items, wire_items
     from .mavlink.upload import fence_sets
@@ -83,14 +83,7 @@ def sets_from_file(
     mission = read_mission(path, start_goal=False)
     geofence = fence_items(mission)
     if "mission" in parts:  # a mission not sent is not checked (its fence still makes a space)
-        route = wire_items(mission, Flavour.ARDUPILOT)  # home first: the track starts there
-        check_items(
-            route,
-            geofence,
-            clearance_m=mission.clearance_m,
-            near_items=True,
-            autopilot=mission.info.firmware_type,
-        )
+        check_mission(mission)
 
     def plan_sets(flavour: Flavour) -> tuple[list[tuple[int, list[Any]]], list[str]]:
         items = wire_items(mission, flavour)

@@ -19,9 +19,10 @@ from numpy.typing import NDArray
 from shapely.geometry import Point
 
 from ..errors import MissionError, PlanningError
-from ..items import is_home_item
+from ..items import fence_items, is_home_item, wire_items
 from ..mission import (
     Entry,
+    Flavour,
     GeoCircle,
     GeoZone,
     LatLon,
@@ -319,6 +320,47 @@ def check_items(
             i,
             len(flown),
         )
+
+
+def check_mission(
+    mission: Mission,
+    *,
+    upload: bool = True,
+    autopilot: int | None = None,
+    consequence: str = "nothing was uploaded",
+) -> None:
+    """:func:`check_items` on a whole mission's items, as they fly, against its own zones.
+
+    The items go in ArduPilot's layout (home first, jump targets as sequence numbers:
+    :func:`~uav_planner.items.wire_items`), with the mission's fence and zones and clearance;
+    the user's own waypoints may lie within the clearance (``near_items``).
+
+    Parameters
+    ----------
+    mission
+        The mission, with its entries.
+    upload
+        Whether the items are to be uploaded: an item with no altitude is then an error.
+    autopilot
+        Whose take-offs the items fly (default: the mission file's firmware type).
+    consequence
+        The end of the error's line.
+
+    Raises
+    ------
+    MissionError
+        ``upload``, and an item has no altitude.
+    PlanningError
+        A leg leaves the free space.
+    """
+    check_items(
+        wire_items(mission, Flavour.ARDUPILOT, upload=upload),
+        fence_items(mission),
+        clearance_m=mission.clearance_m,
+        near_items=True,
+        autopilot=mission.info.firmware_type if autopilot is None else autopilot,
+        consequence=consequence,
+    )
 
 
 NEAR_TRACK_SPARE_M = 1.0

@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import MissionFileError, UavPlannerError
-from ..geometry.safety import check_items
-from ..items import DEFAULT_STYLE, RouteStyle, fence_items, wire_items
+from ..geometry.safety import check_items, check_mission
+from ..items import DEFAULT_STYLE, RouteStyle, fence_items
 from ..mission import Flavour, Mission, MissionItem
 from . import load_mission
 from .atomic import write_bytes
@@ -133,15 +133,7 @@ def write_routed(
         raise MissionFileError(
             path, "", "a whole mission is written as a .plan or .waypoints file", "change --out"
         )
-    items = wire_items(mission, Flavour.ARDUPILOT, upload=False)  # home first, jumps as seq
-    check_items(
-        items,
-        fence_items(mission),
-        clearance_m=mission.clearance_m,
-        consequence="nothing was written",
-        near_items=True,
-        autopilot=mission.info.firmware_type,
-    )
+    check_mission(mission, upload=False, consequence="nothing was written")
     if suffix == ".plan":
         from .qgc_plan import write_plan_mission
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MissionError, MissionFileError, PlanningError
-from ..geometry.safety import check_items
+from ..geometry import safety
 from ..geometry.workspace import Workspace
 from ..items import fence_items, rally_items, wire_items
 from ..mission import (
@@ -175,16 +175,7 @@ def read_plan_items(
     checks.span(path, mission)
     try:
         if check_mission:
-            # The one item check, on the items as they fly (home first, jumps as sequence
-            # numbers), as every writer and upload makes it.
-            check_items(
-                wire_items(mission, Flavour.ARDUPILOT),
-                fence_items(mission),
-                clearance_m=mission.clearance_m,
-                near_items=True,
-                autopilot=mission.info.firmware_type,
-                consequence="nothing was uploaded",
-            )
+            safety.check_mission(mission)  # the one item check
         elif mission.fence or mission.fence_circles or mission.no_fly or mission.no_fly_circles:
             Workspace.from_mission(mission)
         mission_items = wire_items(mission, flavour)

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import MavlinkError, MavlinkResult
 from ..geometry.fence_fit import fit_fence
-from ..geometry.safety import check_items, route_track
+from ..geometry.safety import check_items, check_mission, route_track
 from ..items import (
     DEFAULT_STYLE,
     RouteStyle,
@@ -215,15 +215,7 @@ def upload_mission(
         As :func:`upload_sets`.
     """
     items = wire_items(mission, vehicle.flavour)
-    # The check's track starts at home, which ArduPilot's layout holds.
-    check = wire_items(mission, Flavour.ARDUPILOT)
-    check_items(
-        check,
-        fence_items(mission),
-        clearance_m=mission.clearance_m,
-        near_items=True,
-        autopilot=vehicle.flavour.autopilot,
-    )
+    check_mission(mission, autopilot=vehicle.flavour.autopilot)
     sets: list[tuple[int, list[MissionItem]]] = [(MissionType.MISSION, items)]
     notes: list[str] = []
     if fence:

@@ -30,7 +30,7 @@ from ..geometry.frames import LocalFrame
 from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
-from ..mission import Entry, Flavour, Mission, MissionItem, deg_e7
+from ..mission import Entry, Mission, MissionItem, deg_e7
 from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
 from ..vocabulary import GLOBAL_FRAMES, INT_FRAMES, Command, Frame
 from .mission_edits import check_reach, jump_block, replan_surveys
@@ -549,21 +549,12 @@ class _Router:
 
     def final_check(self, routed: Mission, near: dict[int, float]) -> None:
         """The last check of every leg of ``routed`` before it leaves: raise on any violation."""
-        from ..geometry.safety import check_items
-        from ..items import fence_items, wire_items
+        from ..geometry.safety import check_mission
 
         shifted = _near_positions(routed, self.mission, near)
-        items = wire_items(routed, Flavour.ARDUPILOT, upload=False)  # home first
         # The independent checker: its own frame and workspace, every leg and the RTL home; no
         # leg may touch a zone, and the clearance holds but near the user's own waypoints.
-        check_items(
-            items,
-            fence_items(routed),
-            clearance_m=self.ws.clearance_m,
-            consequence="nothing was written",
-            near_items=bool(near),
-            autopilot=routed.info.firmware_type,
-        )
+        check_mission(routed, upload=False, consequence="nothing was written")
         if self.airframe is not None and self.airframe.fixed_wing:
             self._check_flown(routed)
         for leg in legs(routed):
