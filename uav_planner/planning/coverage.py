@@ -20,6 +20,7 @@ and the best few are planned whole; the shortest route wins.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -60,13 +61,19 @@ NEAREST_ENTRIES = 8
 
 
 class PointKind(IntEnum):
-    """What a point of a coverage path is (QGC's ``CoordType``)."""
+    """What a point of a coverage path is (QGC's ``CoordType``).
+
+    ``INTERIOR`` is a vertex of a polyline transect (a corridor's), flown through;
+    ``VERTEX_PHOTO`` one where the camera also takes a photo.
+    """
 
     TURNAROUND = 0
     ENTRY = 1
     EXIT = 2
     HOVER = 3
     TRANSIT = 4
+    INTERIOR = 5
+    VERTEX_PHOTO = 6
 
 
 @dataclass(frozen=True)
@@ -82,7 +89,9 @@ class CoveragePath:
     cells
         ``(N,)`` the cell each point belongs to (a transit point: the cell it leads to).
     transects
-        ``(T, 2, 2)`` each transect's entry and exit in the order flown, metres.
+        ``(T, 2, 2)`` each transect's entry and exit in the order flown, metres; a transect
+        along a polyline (a corridor's) is its straight rows, each one's exit the next one's
+        entry.
     angle_deg
         The sweep angle, degrees clockwise from north (0: north–south transects).
     cell_count
@@ -126,13 +135,17 @@ class Sweep:
     hover_every_m: float = 0.0
 
 
-def _cell_transects(
-    cell: Cell, lines: Lines, corner: int, alternate: bool, parts: Parts
-) -> NDArray[np.float64]:
-    """``(m, 2, 2)`` the entry and exit of each transect of ``cell`` flown from ``corner``.
+Piece = Callable[[int, float, bool], list[tuple[NDArray[np.float64], NDArray[np.float64]]]]
+"""The straight rows ``(entry, exit)`` that fly the span of line ``k`` starting at ``t0``, forward
+or backward along the line (one row for a straight line's piece; several for a joined span or
+a polyline), metres."""
 
-    Corner bit 0 reverses the order of the lines, bit 1 the direction of the first transect. A
-    line's span gives one transect per piece (:func:`join_gaps`), in the order flown.
+
+def cell_transects(cell: Cell, corner: int, alternate: bool, piece: Piece) -> NDArray[np.float64]:
+    """``(m, 2, 2)`` the rows of ``cell``'s transects flown from ``corner``.
+
+    Corner bit 0 reverses the order of the lines, bit 1 the direction of the first transect (as
+    QGC's corridor ``EntryPoint``); every other transect runs back (a lawnmower).
     """
     order = list(range(len(cell)))
     if alternate:  # QGC's flyAlternateTransects: every other line out, the rest back
@@ -143,11 +156,22 @@ def _cell_transects(
     forward = not corner & 2
     for i in order:
         k, t0, _ = cell[i]
-        base = lines.centre + lines.offsets[k] * lines.normal
-        segs = parts[k, t0] if forward else [(b, a) for a, b in reversed(parts[k, t0])]
-        out += [(base + a * lines.direction, base + b * lines.direction) for a, b in segs]
+        out += piece(k, t0, forward)
         forward = not forward
     return np.asarray(out, dtype=np.float64).reshape(-1, 2, 2)
+
+
+def line_piece(lines: Lines, parts: Parts) -> Piece:
+    """:data:`Piece` of straight sweep lines: a joined span gives one row per part (:func:`join_gaps`)."""
+
+    def piece(
+        k: int, t0: float, forward: bool
+    ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        base = lines.centre + lines.offsets[k] * lines.normal
+        segs = parts[k, t0] if forward else [(b, a) for a, b in reversed(parts[k, t0])]
+        return [(base + a * lines.direction, base + b * lines.direction) for a, b in segs]
+
+    return piece
 
 
 def _free_run(
@@ -242,13 +266,47 @@ def plan_sweep(
     cells = decompose(spans)
     if not cells:
         raise MissionError("survey", "no transect fits in the free part of the survey area")
+    piece = line_piece(lines, parts)
+    ways = [[cell_transects(c, k, sweep.alternate, piece) / scale for k in range(4)] for c in cells]
+    counts = None if sweep.alternate else [len(c) for c in cells]
+    return route_cells(ws, ways, counts, sweep, lines.angle_deg, start=start)
+
+
+def route_cells(
+    ws: Workspace,
+    ways: list[list[NDArray[np.float64]]],
+    line_counts: list[int] | None,
+    sweep: Sweep,
+    angle_deg: float,
+    *,
+    start: NDArray[np.float64] | None = None,
+) -> CoveragePath:
+    """The coverage path of the cells ``ways``: ordered, oriented and joined by shortest routes.
+
+    Parameters
+    ----------
+    ws
+        The workspace: its planning free space holds every leg and turnaround.
+    ways
+        ``ways[c][k]``: cell ``c``'s ``(m, 2, 2)`` rows flown from corner ``k``
+        (:func:`cell_transects`), local metres.
+    line_counts
+        Each cell's number of lines (for 2-opt's reversals); ``None``: order kept as greedy.
+    sweep
+        Turnarounds and hover points.
+    angle_deg
+        The sweep angle recorded on the path, degrees.
+    start
+        Where the vehicle comes from; ``None``: cell 0 from corner 0.
+
+    Raises
+    ------
+    MissionError
+        A cell cannot be reached.
+    """
     router = _Router(ws)
-    ways = [
-        [_cell_transects(c, lines, k, sweep.alternate, parts) / scale for k in range(4)]
-        for c in cells
-    ]
     order: list[tuple[int, int]] = []
-    todo = set(range(len(cells)))
+    todo = set(range(len(ways)))
     here = start
     entries = np.asarray([[w[0, 0] for w in cell] for cell in ways])  # (cells, 4, 2)
     while todo:
@@ -271,12 +329,11 @@ def plan_sweep(
         order.append(best)
         todo.discard(best[0])
         here = ways[best[0]][best[1]][-1, 1]
-    greedy = _assemble(ws, router, ways, order, sweep, lines.angle_deg, len(cells))
-    counts = None if sweep.alternate else [len(c) for c in cells]
-    better = orient(two_opt(order, ways, start, counts), ways, start)
+    greedy = _assemble(ws, router, ways, order, sweep, angle_deg, len(ways))
+    better = orient(two_opt(order, ways, start, line_counts), ways, start)
     if better == order:
         return greedy
-    improved = _assemble(ws, router, ways, better, sweep, lines.angle_deg, len(cells))
+    improved = _assemble(ws, router, ways, better, sweep, angle_deg, len(ways))
     return improved if improved.length_m < greedy.length_m else greedy
 
 
@@ -296,12 +353,17 @@ def _assemble(
     d = transects[:, 1] - transects[:, 0]
     unit = d / np.maximum(np.hypot(*d.T), 1e-12)[:, None]
     # A transect that goes on along the same line after a zone (join_gaps) turns neither
-    # before nor after the zone: the route around it joins the two.
+    # before nor after the zone: the route around it joins the two. A polyline transect's rows
+    # (one's exit is the next one's entry) fly through their shared vertex, an interior point.
     gap = transects[1:, 0] - transects[:-1, 1]
-    same = (np.einsum("ij,ij->i", unit[1:], unit[:-1]) > 1 - 1e-9) & (
-        np.abs(unit[:-1, 0] * gap[:, 1] - unit[:-1, 1] * gap[:, 0]) < 1e-6
+    chained = np.hypot(*gap.T) < 1e-9
+    same = chained | (
+        (np.einsum("ij,ij->i", unit[1:], unit[:-1]) > 1 - 1e-9)
+        & (np.abs(unit[:-1, 0] * gap[:, 1] - unit[:-1, 1] * gap[:, 0]) < 1e-6)
     )
     goes_on = np.concatenate([same, [False]])
+    linked_in = np.concatenate([[False], chained])
+    linked_out = np.concatenate([chained, [False]])
     before = np.where(
         np.concatenate([[False], same]), 0.0, _free_run(ws, transects[:, 0], -unit, turnaround_m)
     )
@@ -313,14 +375,15 @@ def _assemble(
         row: list[tuple[NDArray[np.float64], PointKind]] = []
         if before[i] > MIN_TRANSECT_M:
             row.append((seg[0] - before[i] * u, PointKind.TURNAROUND))
-        row.append((seg[0], PointKind.ENTRY))
+        if not linked_in[i]:
+            row.append((seg[0], PointKind.ENTRY))
         if hover_every_m > 0:
             length = float(np.hypot(*(seg[1] - seg[0])))
             row += [
                 (seg[0] + s * u, PointKind.HOVER)
                 for s in np.arange(hover_every_m, length, hover_every_m)
             ]
-        row.append((seg[1], PointKind.EXIT))
+        row.append((seg[1], PointKind.INTERIOR if linked_out[i] else PointKind.EXIT))
         if after[i] > MIN_TRANSECT_M:
             row.append((seg[1] + after[i] * u, PointKind.TURNAROUND))
         for p, kind in row:

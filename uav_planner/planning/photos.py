@@ -90,7 +90,8 @@ def qgc_shots(
 ) -> int:
     """QGroundControl's ``CameraShots`` count of the passes (``_recalcCameraShots``).
 
-    Per transect the ceiling of its length over the trigger distance; per cell, of its path's
+    Per transect (a polyline's rows together) the ceiling of its length over the trigger
+    distance; per cell, of its path's
     length, when the camera triggers in the turnarounds; the photo points with hover and capture.
     """
     d = trigger_distance_m
@@ -105,6 +106,10 @@ def qgc_shots(
                 pts = p.points[p.cells == c]
                 total += math.ceil(float(np.hypot(*np.diff(pts, axis=0).T).sum()) / d)
         else:
-            lengths = np.hypot(*(p.transects[:, 1] - p.transects[:, 0]).T)
-            total += int(np.ceil(lengths / d).sum())
+            rows = p.transects
+            lengths = np.hypot(*(rows[:, 1] - rows[:, 0]).T)
+            # A polyline transect's rows (each exit the next entry) count as one transect.
+            starts = np.concatenate([[True], np.hypot(*(rows[1:, 0] - rows[:-1, 1]).T) >= 1e-9])
+            per = np.add.reduceat(lengths, np.flatnonzero(starts)) if len(rows) else lengths
+            total += int(np.ceil(per / d).sum())
     return total

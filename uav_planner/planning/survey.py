@@ -227,6 +227,28 @@ def plan_survey(
         passes.append(
             plan_sweep(ws, free, area, first.angle_deg + 90.0, sweep, start=first.points[-1])
         )
+    return survey_result(
+        ws, area, passes, camera, options, altitude=altitude, speed_m_s=speed_m_s, t0=t0
+    )
+
+
+def survey_result(
+    ws: Workspace,
+    area: BaseGeometry,
+    passes: list[CoveragePath],
+    camera: CameraCalc,
+    options: SurveyOptions,
+    *,
+    altitude: Altitude | None,
+    speed_m_s: float,
+    t0: float,
+) -> SurveyResult:
+    """The items, photos and coverage of planned ``passes`` over ``area`` (local metres of ``ws``).
+
+    Shared by surveys (:func:`plan_survey`) and corridor scans
+    (:func:`~.corridor.plan_corridor`); ``t0`` is the ``time.perf_counter()`` the planning
+    started at (the coverage check is not timed).
+    """
     alt = altitude or Altitude(
         int(Frame.GLOBAL_RELATIVE_ALT_INT if camera.relative else Frame.GLOBAL_INT),
         camera.distance_to_surface_m,
@@ -258,7 +280,7 @@ def plan_survey(
         flight_time_s=length / speed_m_s + hover_s,
         transect_count=sum(len(p.transects) for p in passes),
         cell_count=sum(p.cell_count for p in passes),
-        angle_deg=first.angle_deg,
+        angle_deg=passes[0].angle_deg,
         planning_time_s=planning,
         covered=covered,
         free=checked,
@@ -276,8 +298,15 @@ def _items(
     """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`)."""
     path = np.concatenate([p.points for p in passes])
     kinds = np.concatenate([p.kinds for p in passes])
-    turn, entry, exit_, hover = (
-        int(k) for k in (PointKind.TURNAROUND, PointKind.ENTRY, PointKind.EXIT, PointKind.HOVER)
+    turn, entry, exit_, hover, vertex = (
+        int(k)
+        for k in (
+            PointKind.TURNAROUND,
+            PointKind.ENTRY,
+            PointKind.EXIT,
+            PointKind.HOVER,
+            PointKind.VERTEX_PHOTO,
+        )
     )
     cells = np.concatenate([p.cells + 10**6 * n for n, p in enumerate(passes)])
     geo = frame.to_geo(path)
@@ -344,15 +373,19 @@ def _items(
     n = len(path)
     for i, kind in enumerate(kinds.tolist()):
         first, last = (i, True) in ends, (i, False) in ends
-        if kind == hover or (shoot and options.hover_and_capture and kind in (entry, exit_)):
+        if kind == hover or (
+            shoot and options.hover_and_capture and kind in (entry, exit_, vertex)
+        ):
             waypoint(i, hold)
             capture(i)
         elif kind == turn and in_turn and (first or last):
             waypoint(i)
             trigger(i, d if first else 0.0)
-        elif kind == entry and shoot:
+        elif kind in (entry, vertex) and shoot:
             # QGC starts the trigger at every entry, even while it runs in the turns (so that a
-            # resumed mission can refly a transect).
+            # resumed mission can refly a transect); a restart at a corridor's bend takes a photo
+            # there, whose footprint is turned to the next leg (the photos before and after it
+            # are turned to their own legs and leave the bend's outer side open).
             waypoint(i)
             trigger(i, d)
         elif kind == exit_ and shoot and (not in_turn or last):
