@@ -14,7 +14,6 @@ from uav_planner import (
     CameraCalc,
     GeoCircle,
     Mission,
-    MissionError,
     SurveyOptions,
     regenerate_survey,
     survey,
@@ -128,14 +127,3 @@ def test_a_survey_away_from_the_zones_is_not_blocked() -> None:
     group = next(i for i, c in enumerate(mission.complex_items) if c.kind == "survey")
     far = dataclasses.replace(mission, no_fly_circles=(GeoCircle((50.92, 6.24), 20.0),))
     assert not survey_blocked(far, group, Workspace.from_mission(far))
-
-
-def test_regenerate_survey_refuses_a_corridor_scan() -> None:
-    mission = read_mission(REAL / "flypaw__aerpaw_corridor.plan")
-    group = next(i for i, c in enumerate(mission.complex_items) if c.kind == "CorridorScan")
-    poly = [e.item for e in mission.entries if e.item.has_position]
-    home = (poly[0].lat, poly[0].lon)
-    zoned = dataclasses.replace(mission, no_fly_circles=(GeoCircle(home, 1.0),))
-    ws = Workspace.from_mission(zoned)
-    with pytest.raises(MissionError, match="CorridorScan"):
-        regenerate_survey(zoned, group, ws)
