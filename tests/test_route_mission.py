@@ -243,13 +243,15 @@ def test_the_readme_example_routes_the_real_sample(
             "--json"]  # fmt: skip
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["rerouted"] == 4 and report["items_in"] == 44
-    assert report["surveys_replanned"] == ["mission.items[1]"]
-    assert {leg["kind"] for leg in report["legs"] if leg["status"] == "rerouted"} == {"leg", "rtl"}
+    assert report["rerouted"] == 1 and report["items_in"] == 44
+    # The survey holds a tree, the corridor scan meets two obstacles: both are planned anew;
+    # the return home crosses the last obstacle.
+    assert report["surveys_replanned"] == ["mission.items[1]", "mission.items[2]"]
+    assert {leg["kind"] for leg in report["legs"] if leg["status"] == "rerouted"} == {"rtl"}
     after = read_mission(out)
     assert after.info.firmware_type == 12 and after.info.vehicle_type == 2
     assert after.no_fly == ()  # the written plan keeps the input's (empty) geofence
-    # Every item but the replanned survey's is kept; no leg comes near the obstacles.
+    # Every item but the replanned patterns' is kept; no leg comes near the obstacles.
     mission = add_no_fly(read_mission(plan, clearance_m=1.5), zones)
     route = route_mission(mission, Planner("neural-informed-rrt-star", seed=0))
     assert lost_items(mission, route.mission, route.regenerated) == []
