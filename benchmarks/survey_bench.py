@@ -2,6 +2,7 @@
 
     python benchmarks/survey_bench.py              # the held-out maps (seeds 1000 …)
     python benchmarks/survey_bench.py --tune       # the tuning maps (seeds 0 …), parameter grid
+    python benchmarks/survey_bench.py --corridors  # seeded corridor scans (seeds 3000 …)
 
 Areas of 0.1–5 km², convex and concave, with 0–30 zones (buildings, masts and trees as circles,
 on some maps a no-fly strip across the area), from :mod:`uav_planner.bench.surveymaps`. The
@@ -22,6 +23,13 @@ Reported per map class, medians of one run:
 - time: the whole :func:`~uav_planner.planning.survey.survey` call (workspace, navigation mesh,
   planning, items and the coverage check) and the planning alone (angle search, cells, order,
   routes, items).
+
+``--corridors``: corridor scans (:func:`~uav_planner.planning.corridor.corridor`) along seeded
+polylines of 3–6 edges of 150–500 m turning up to 70°, 40–120 m wide, with 0–10 zones on the
+corridor (masts and trees as circles, buildings) and on some a no-fly strip across it; every
+other map has a manual camera whose footprint is the spacing (no overlap to spare). Zone-free
+maps are QGC's own pattern; maps with zones take a photo at each bend as ``plan`` does. The
+same figures, against QGC's pattern of the same corridor ignoring the zones.
 """
 
 from __future__ import annotations
@@ -44,6 +52,8 @@ from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.mission import GeoCircle, LatLon, Ring
 from uav_planner.planning import cell_order, coverage, sweep
+from uav_planner.planning.camera import CameraCalc
+from uav_planner.planning.corridor import CorridorOptions, corridor, corridor_area
 from uav_planner.planning.survey import SurveyOptions, SurveyResult, survey
 from uav_planner.planning.sweep import clip_lines, qgc_scale, sweep_lines
 
@@ -54,6 +64,10 @@ TIMING_SEEDS = range(2000, 2010)
 """Held-out maps of the time goal: 1 km² with 20 zones (half of them concave)."""
 SIZES_KM2 = (0.1, 0.5, 1.0, 2.0, 5.0)
 ZONES = (0, 5, 10, 20, 30)
+CORRIDOR_SEEDS = range(3000, 3040)
+CORRIDOR_ZONES = (0, 1, 3, 6, 10)
+MANUAL_CAMERA = CameraCalc.manual(BENCH_CAMERA.spacing_m, BENCH_CAMERA.trigger_distance_m, 80.0)
+"""A camera whose footprint is the spacing and the trigger distance: no overlap to spare."""
 
 
 def map_of(seed: int) -> SurveyMap:
@@ -219,14 +233,143 @@ def table(rows: list[dict[str, float]]) -> str:
     return "\n".join(out)
 
 
+def corridor_map(seed: int) -> tuple[list[LatLon], float, list[Ring | GeoCircle], bool]:
+    """A seeded corridor: polyline, width, zones on it, and whether a strip crosses it."""
+    rng = np.random.default_rng(seed)
+    heading = rng.uniform(0, 2 * math.pi)
+    pts = [np.zeros(2)]
+    for _ in range(int(rng.integers(3, 7))):
+        pts.append(
+            pts[-1] + rng.uniform(150, 500) * np.array([math.sin(heading), math.cos(heading)])
+        )
+        heading += math.radians(rng.uniform(-70, 70))
+    xy = np.asarray(pts)
+    width = float(rng.choice((40.0, 80.0, 120.0)))
+    count = int(rng.choice(CORRIDOR_ZONES))
+    line = shapely.linestrings(xy)
+    frame = LocalFrame(*ORIGIN)
+
+    def ring(poly: Polygon) -> Ring:
+        coords = np.asarray(poly.exterior.coords)[:-1]
+        return tuple((float(a), float(b)) for a, b in frame.to_geo(coords))
+
+    zones: list[Ring | GeoCircle] = []
+    strip = bool(count and rng.random() < 0.3)
+    if strip:  # 15 m wide, square across an edge and 20 m past the corridor's sides
+        at = line.interpolate(rng.uniform(0.3, 0.7) * line.length)
+        ahead = line.interpolate(min(line.project(at) + 1.0, line.length))
+        d = np.asarray(ahead.coords[0]) - np.asarray(at.coords[0])
+        d /= np.hypot(*d)
+        n = np.array([-d[1], d[0]]) * (width / 2 + 20.0)
+        c = np.asarray(at.coords[0])
+        zones.append(
+            ring(Polygon([c - n - 7.5 * d, c - n + 7.5 * d, c + n + 7.5 * d, c + n - 7.5 * d]))
+        )
+    while len(zones) < count:
+        at = np.asarray(line.interpolate(rng.uniform(0.05, 0.95) * line.length).coords[0])
+        c = at + rng.uniform(-width / 2, width / 2, 2)
+        if rng.random() < 0.5:
+            lat, lon = frame.to_geo(c)
+            zones.append(GeoCircle((float(lat), float(lon)), float(rng.uniform(3.0, 15.0))))
+        else:
+            w, h = rng.uniform(8, 30, 2)
+            zones.append(ring(Polygon(c + np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2)))
+    geo = [(float(a), float(b)) for a, b in frame.to_geo(xy)]
+    return geo, width, zones, strip
+
+
+def run_corridors(seeds: range) -> list[dict[str, float]]:
+    """One row of figures per corridor map of ``seeds``."""
+    rows = []
+    for seed in seeds:
+        polyline, width, zones, strip = corridor_map(seed)
+        camera = MANUAL_CAMERA if seed % 2 else BENCH_CAMERA
+        options = CorridorOptions(width, photo_at_bends=bool(zones))
+        frame = LocalFrame(*polyline[0])
+        area = corridor_area(frame.to_local(np.asarray(polyline)), width, frame.lat0)
+        ring = np.asarray(area.buffer(60.0).exterior.coords)[:-1]
+        fence = [tuple((float(a), float(b)) for a, b in frame.to_geo(ring))]
+        t0 = time.perf_counter()
+        r = corridor(polyline, camera, options, zones, clearance_m=CLEARANCE_M, fence=fence)
+        total = time.perf_counter() - t0
+        edge = [(float(a), float(b)) for a, b in frame.to_geo(np.asarray(area.exterior.coords))]
+        bad, passed = unsafe_legs(edge, zones, r)
+        qgc = corridor(polyline, camera, CorridorOptions(width), [], clearance_m=0.0, fence=fence)
+        lb = r.free_area_m2 / camera.spacing_m
+        rows.append(
+            {
+                "seed": seed,
+                "zones": len(zones),
+                "strip": strip,
+                "manual": camera is MANUAL_CAMERA,
+                "coverage": r.coverage,
+                "qgc_coverage": qgc.coverage,
+                "unsafe_legs": bad,
+                "check_items": passed,
+                "length_over_area_lb": r.length_m / lb,
+                "length_over_qgc": r.length_m / qgc.length_m,
+                "photos_over_qgc": r.photo_count / max(qgc.photo_count, 1),
+                "cells": r.cell_count,
+                "time_ms": total * 1e3,
+                "planning_ms": r.planning_time_s * 1e3,
+            }
+        )
+    return rows
+
+
+def corridor_table(rows: list[dict[str, float]]) -> str:
+    """The medians of each corridor map class, as a Markdown table."""
+    keys = [
+        "coverage",
+        "qgc_coverage",
+        "unsafe_legs",
+        "length_over_area_lb",
+        "length_over_qgc",
+        "photos_over_qgc",
+        "cells",
+        "time_ms",
+        "planning_ms",
+    ]
+    groups = {
+        "all": rows,
+        "zone-free": [r for r in rows if r["zones"] == 0],
+        "with zones": [r for r in rows if r["zones"] > 0],
+        "with zones, sensor camera": [r for r in rows if r["zones"] > 0 and not r["manual"]],
+        "with zones, manual camera": [r for r in rows if r["zones"] > 0 and r["manual"]],
+        "with strip": [r for r in rows if r["strip"]],
+    }
+    out = [
+        "| maps | n | " + " | ".join(keys) + " | check_items failures |",
+        "|---" * (len(keys) + 3) + "|",
+    ]
+    for name, rs in groups.items():
+        if rs:
+            med = [statistics.median(r[k] for r in rs) for k in keys]
+            fails = sum(not r["check_items"] for r in rs)
+            cells = " | ".join(f"{v:.4g}" for v in med)
+            out.append(f"| {name} | {len(rs)} | {cells} | {fails} |")
+    zoned = [r for r in rows if r["zones"] > 0]
+    worst = min(zoned, key=lambda r: r["coverage"])
+    out.append(
+        f"\nwith zones: lowest coverage {worst['coverage']:.4f} (seed {worst['seed']}), "
+        f"slowest {max(r['time_ms'] for r in zoned):.0f} ms; unsafe legs in all maps: "
+        f"{sum(r['unsafe_legs'] for r in rows)}"
+    )
+    return "\n".join(out)
+
+
 def main() -> int:
     """Run the held-out maps (or the tuning grid) and print the table."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tune", action="store_true", help="grid of parameters on the tuning maps")
+    ap.add_argument("--corridors", action="store_true", help="seeded corridor scans instead")
     args = ap.parse_args()
     options = SurveyOptions()
     warm_area, warm_zones = map_of(0).geo()
     survey(warm_area, BENCH_CAMERA, warm_zones)  # JIT-compiled kernels loaded before timing
+    if args.corridors:
+        print(corridor_table(run_corridors(CORRIDOR_SEEDS)))
+        return 0
     if args.tune:
         grid: list[dict[str, float]] = [
             {"PLANNED_CANDIDATES": p, "NEAREST_ENTRIES": n} for p, n in product((1, 3, 5), (4, 8))

@@ -15,9 +15,17 @@ from typing import Any
 
 import numpy as np
 import pytest
-from shapely.geometry import Polygon
+import shapely
+from shapely.geometry import Point, Polygon
 
-from uav_planner import CameraCalc, GeoCircle, Mission, regenerate_survey, survey_blocked
+from uav_planner import (
+    CameraCalc,
+    GeoCircle,
+    Mission,
+    MissionError,
+    regenerate_survey,
+    survey_blocked,
+)
 from uav_planner.bench.corpus import closest_approach, lost_items
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items, check_mission
@@ -25,6 +33,7 @@ from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import read_mission
 from uav_planner.planning.corridor import (
     CorridorOptions,
+    corridor,
     corridor_offsets,
     offset_polyline,
     plan_corridor,
@@ -73,10 +82,8 @@ def test_a_corridor_without_zones_is_qgcs_own_pattern(name: str) -> None:
     ts = item["TransectStyleComplexItem"]
     line = np.array(item["polyline"])
     frame = LocalFrame(*line[0])
-    xy = frame.to_local(line)
-    ws = Workspace.from_local(Polygon(xy).buffer(500.0), [], clearance_m=0.0, frame=frame)
     camera = CameraCalc.from_qgc(ts["CameraCalc"])
-    r = plan_corridor(ws, xy, camera, _options(item))
+    r = corridor([(a, b) for a, b in line], camera, _options(item), clearance_m=0.0)
     saved = ts["Items"]
     theirs = frame.to_local(np.array([s["params"][4:6] for s in saved if s["command"] == 16]))
     # Every waypoint in QGC's order, within 5 cm (QGC's sphere against WGS84 ENU).
@@ -118,6 +125,11 @@ def _zoned(mission: Mission, **zones: Any) -> tuple[Mission, int, LocalFrame]:
     group = next(i for i, c in enumerate(mission.complex_items) if c.kind == "CorridorScan")
     line = np.array(json.loads(mission.complex_items[group].raw)["polyline"])
     return dataclasses.replace(mission, **zones), group, LocalFrame(*line[0])
+
+
+def _mast_local() -> Polygon:
+    """The mast in metres of the polyline's first vertex."""
+    return Point(-32.0, -31.7).buffer(12.0)
 
 
 def _mast(frame: LocalFrame) -> GeoCircle:
@@ -245,3 +257,18 @@ def test_plan_replans_a_corridor_scan_across_a_zone(
     assert all(c.kind != "CorridorScan" for c in after.complex_items)
     shots = [e.item for e in after.entries if e.item.command == Command.DO_SET_CAM_TRIGG_DIST]
     assert {i.param1 for i in shots} == {0.0, 25.0}
+
+
+def test_the_api_plans_a_corridor_around_a_mast() -> None:
+    """``corridor``: WGS84 in, metres east and north of the polyline's first vertex out."""
+    line = [(float(a), float(b)) for a, b in _corridor_doc(FLYPAW)["polyline"]]
+    frame = LocalFrame(*line[0])
+    camera = CameraCalc.manual(25.0, 25.0, 30.0)
+    options = CorridorOptions(50.0, photo_at_bends=True)
+    r = corridor(line, camera, options, [_mast(frame)], clearance_m=5.0)
+    assert r.cell_count == 2 and r.coverage >= 0.99
+    assert not Polygon(_mast_local()).buffer(5.0 - 0.01).intersects(shapely.linestrings(r.path))
+    check_items(list(r.items), [], zones=[_mast(frame)], clearance_m=5.0)
+    assert r.flight_time_s == pytest.approx(r.length_m / 5.0)
+    with pytest.raises(MissionError, match="2 vertices"):
+        corridor(line[:1], camera, options)

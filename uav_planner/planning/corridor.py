@@ -1,5 +1,9 @@
 """Corridor scans around no-fly zones: QGroundControl's ``CorridorScan`` pattern, cut at the zones.
 
+:func:`corridor` plans one along a WGS84 polyline for a ground station; :func:`plan_corridor`
+in a workspace (``plan`` replans a ``.plan``'s CorridorScan with it,
+:func:`~.regenerate.regenerate_survey`).
+
 QGC (``CorridorScanComplexItem::_rebuildTransectsPhase1``) flies ``ceil(width / spacing)``
 transects along the corridor's polyline, each the polyline offset sideways
 (:func:`offset_polyline`) by ``width/2 − spacing/2 − i·spacing`` (the polyline itself when there is
@@ -22,6 +26,7 @@ import dataclasses
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,10 +36,19 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import MissionError
+from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace
+from ..mission import DEFAULT_CLEARANCE_M, GeoCircle, LatLon, Ring
 from .camera import CameraCalc
 from .coverage import PointKind, Sweep, cell_transects, route_cells
-from .survey import DEFAULT_SPEED_M_S, Altitude, SurveyOptions, SurveyResult, survey_result
+from .survey import (
+    DEFAULT_SPEED_M_S,
+    Altitude,
+    SurveyOptions,
+    SurveyResult,
+    geo_workspace,
+    survey_result,
+)
 from .sweep import INSET_M, MIN_TRANSECT_M, decompose, qgc_scale, scaled
 
 MIN_SPACING_M = 0.5
@@ -289,3 +303,61 @@ def plan_corridor(
         speed_m_s=speed_m_s,
         t0=t0,
     )
+
+
+def corridor(
+    polyline: Sequence[LatLon],
+    camera: CameraCalc,
+    options: CorridorOptions,
+    zones: Sequence[Ring | GeoCircle] = (),
+    *,
+    clearance_m: float = DEFAULT_CLEARANCE_M,
+    fence: Sequence[Ring] = (),
+    start: LatLon | None = None,
+    speed_m_s: float = DEFAULT_SPEED_M_S,
+) -> SurveyResult:
+    """Plan a corridor scan along a polyline around no-fly zones.
+
+    Parameters
+    ----------
+    polyline
+        The corridor's centre line, ``(lat, lon)`` degrees, at least 2 vertices.
+    camera
+        The camera (:class:`~uav_planner.planning.camera.CameraCalc`).
+    options
+        The corridor's width and QGC's options (:class:`CorridorOptions`).
+    zones
+        No-fly zones: polygons of ``(lat, lon)`` or :class:`~uav_planner.mission.GeoCircle`.
+    clearance_m
+        Distance kept from every zone and from the fence's edge, metres.
+    fence
+        Inclusion polygons; default: the corridor grown by the turnaround distance and the
+        clearance.
+    start
+        Where the vehicle comes from, ``(lat, lon)``; default: QGC's ``EntryPoint``.
+    speed_m_s
+        Ground speed for the flight-time estimate, m/s.
+
+    Returns
+    -------
+    SurveyResult
+        The items, photos, coverage, length and flight time; ``path`` and ``photos`` are in
+        metres east and north of the polyline's first vertex.
+
+    Raises
+    ------
+    MissionError
+        A bad polyline, zone or value, or a corridor with no free part.
+    """
+    if len(polyline) < 2:
+        raise MissionError(
+            "corridor", f"its polyline needs at least 2 vertices, got {len(polyline)}"
+        )
+    if not (math.isfinite(speed_m_s) and speed_m_s > 0):
+        raise MissionError("speed", f"must be > 0 m/s, got {speed_m_s}")
+    frame = LocalFrame(float(polyline[0][0]), float(polyline[0][1]))
+    xy = frame.to_local(np.asarray(polyline, dtype=np.float64))
+    area = corridor_area(xy, options.width_m, frame.lat0)
+    ws = geo_workspace(frame, area, zones, clearance_m, fence, options.turnaround_m)
+    here = None if start is None else np.asarray(frame.point_to_local(start))
+    return plan_corridor(ws, xy, camera, options, start=here, speed_m_s=speed_m_s)

@@ -454,6 +454,24 @@ def survey(
         raise MissionError("speed", f"must be > 0 m/s, got {speed_m_s}")
     frame = LocalFrame(float(area[0][0]), float(area[0][1]))
     poly = Polygon(frame.to_local(np.asarray(area, dtype=np.float64)))
+    ws = geo_workspace(frame, poly, zones, clearance_m, fence, opts.turnaround_m)
+    here = None if start is None else np.asarray(frame.point_to_local(start))
+    return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
+
+
+def geo_workspace(
+    frame: LocalFrame,
+    area: BaseGeometry,
+    zones: Sequence[Ring | GeoCircle],
+    clearance_m: float,
+    fence: Sequence[Ring],
+    turnaround_m: float,
+) -> Workspace:
+    """The workspace of a survey or corridor given in WGS84, in ``frame``'s metres.
+
+    ``fence`` (inclusion polygons) bounds it, or else ``area`` (metres) grown by the turnaround
+    distance and the clearance, so that turnarounds may leave the area as QGC's do.
+    """
     local: list[Zone] = []
     for z in zones:
         if isinstance(z, GeoCircle):
@@ -463,8 +481,6 @@ def survey(
     bound = (
         shapely.union_all([Polygon(frame.to_local(np.asarray(r, dtype=np.float64))) for r in fence])
         if fence
-        else poly.buffer(opts.turnaround_m + clearance_m + 1.0, join_style="mitre")
+        else area.buffer(turnaround_m + clearance_m + 1.0, join_style="mitre")
     )
-    ws = Workspace(frame, bound, local, clearance_m, geographic=True, geo_zones=list(zones))
-    here = None if start is None else np.asarray(frame.point_to_local(start))
-    return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
+    return Workspace(frame, bound, local, clearance_m, geographic=True, geo_zones=list(zones))
