@@ -6,8 +6,8 @@ in a workspace (``plan`` replans a ``.plan``'s CorridorScan with it,
 
 QGC (``CorridorScanComplexItem::_rebuildTransectsPhase1``) flies ``ceil(width / spacing)``
 transects along the corridor's polyline, each the polyline offset sideways
-(:func:`offset_polyline`) by ``width/2 − spacing/2 − i·spacing`` (the polyline itself when there is
-one), with its interior vertices as plain waypoints, turnarounds extending its first and last
+(:func:`offset_polyline`) by ``width/2 − spacing/2 − i·spacing`` (a single transect is the
+polyline itself), with its interior vertices as plain waypoints, turnarounds extending its first and last
 edges, and every other transect flown back; ``EntryPoint`` reverses the order of the transects
 (bit 0) and the direction of the first (bit 1). The corridor's area is the polyline offset by
 ±width/2, joined.
@@ -17,7 +17,8 @@ grouped into cells by the survey's boustrophedon decomposition (:func:`~.sweep.d
 positions along the centre polyline), and the cells are ordered, flown and joined by the exact
 shortest routes as a survey's are (:func:`~.coverage.route_cells`); turnarounds stop short of the
 zones. The items, photos and coverage are a survey's (:func:`~.survey.survey_result`). Without
-zones the pattern is QGC's own.
+zones the pattern is QGC's own; planned anew around zones it also takes a photo at each bend
+(:attr:`CorridorOptions.photo_at_bends`).
 """
 
 from __future__ import annotations
@@ -53,6 +54,9 @@ from .sweep import INSET_M, MIN_TRANSECT_M, decompose, qgc_scale, scaled
 
 MIN_SPACING_M = 0.5
 """Below this spacing QGC flies a single transect on the polyline (``_calcTransectSpacing``)."""
+
+_SAME_S_M = 1e-9
+"""Positions along the centre polyline this close, metres, are one (rounding of the clipping)."""
 
 
 @dataclass(frozen=True)
@@ -173,7 +177,8 @@ class _Line:
         """The polyline from ``s0`` to ``s1``; a cut end moved :data:`INSET_M` inwards."""
         inner = [self.xy[j] for j in range(len(self.s)) if s0 < self.s[j] < s1]
         pts = np.asarray([self.at(s0), *inner, self.at(s1)])
-        for end, nxt, cut in ((0, 1, s0 > self.s[0]), (-1, -2, s1 < self.s[-1])):
+        cuts = (s0 > self.s[0] + _SAME_S_M, s1 < self.s[-1] - _SAME_S_M)
+        for end, nxt, cut in ((0, 1, cuts[0]), (-1, -2, cuts[1])):
             if cut:
                 step = pts[nxt] - pts[end]
                 pts[end] = pts[end] + step * min(INSET_M / max(np.hypot(*step), 1e-12), 0.5)
@@ -197,16 +202,18 @@ def _clip(
                 continue
             xy = shapely.get_coordinates(part)
             f = np.sort(np.clip((xy[[0, -1]] - a) @ ab / max(n2, 1e-12), 0.0, 1.0))
-            s0, s1 = (float(s_a + x * (s_b - s_a)) for x in f)
-            if spans[k] and abs(spans[k][-1][1] - s0) < 1e-9:
-                spans[k][-1] = (spans[k][-1][0], s1)
-            else:
-                spans[k].append((s0, s1))
+            spans[k].append((float(s_a + f[0] * (s_b - s_a)), float(s_a + f[1] * (s_b - s_a))))
     pieces: list[list[tuple[float, float]]] = []
     points: dict[tuple[int, float], NDArray[np.float64]] = {}
     for k, line in enumerate(spans):
+        merged: list[tuple[float, float]] = []
+        for s0, s1 in sorted(line):  # parts that meet (at a vertex) are one piece
+            if merged and s0 - merged[-1][1] < _SAME_S_M:
+                merged[-1] = (merged[-1][0], max(s1, merged[-1][1]))
+            else:
+                merged.append((s0, s1))
         kept = []
-        for s0, s1 in sorted(line):
+        for s0, s1 in merged:
             pts = lines[k].points(s0, s1)
             if np.hypot(*np.diff(pts, axis=0).T).sum() >= MIN_TRANSECT_M:
                 kept.append((s0, s1))
