@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -152,6 +154,25 @@ def test_registry_refuses_a_name_twice() -> None:
     with pytest.raises(ValueError, match="already registered"):
         register(Recipe("rrt-star", "again", lambda c: UniformSampler(c.ws)))
     assert before == RECIPES
+
+
+def test_the_planners_are_listed_in_one_order_whatever_imported_first() -> None:
+    """``--planner``'s choices do not move when a module that registers some is imported early."""
+    code = (
+        "import uav_planner.planning.shortest, uav_planner.planning.neural;"
+        "from uav_planner.planning.planners import list_planners; print(list_planners())"
+    )
+    first = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
+    assert first == str(up.list_planners()) + "\n"
+    assert up.list_planners()[:5] == [
+        "rrt-star",
+        "informed-rrt-star",
+        "neural-rrt-star",
+        "neural-informed-rrt-star",
+        "shortest",
+    ]
 
 
 def test_lazy_submodules() -> None:

@@ -45,6 +45,7 @@ from .mission import (
     MissionItem,
 )
 from .planning.camera import CameraCalc
+from .planning.corridor import CorridorOptions, corridor
 from .planning.missions import check_legs, route_mission
 from .planning.planners import Planner, PlannerOptions, get_recipe, list_planners
 from .planning.recipes import Recipe
@@ -77,6 +78,7 @@ __all__ = [
     "Command",
     "ComplexItem",
     "Conventions",
+    "CorridorOptions",
     "Entry",
     "FinalAction",
     "Flavour",
@@ -121,6 +123,7 @@ __all__ = [
     "apply_terrain",
     "check_legs",
     "connect",
+    "corridor",
     "fence_items",
     "get_recipe",
     "legs",

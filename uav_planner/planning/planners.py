@@ -67,9 +67,24 @@ MAX_FINISH_SHARE = 0.5
 gets the rest."""
 
 
+PLANNER_ORDER = (
+    "rrt-star",
+    "informed-rrt-star",
+    "neural-rrt-star",
+    "neural-informed-rrt-star",
+    "shortest",
+)
+"""How the package's own planners are listed: the paper's order, then the exact planner."""
+
+
 def list_planners() -> list[str]:
-    """The names of every registered planner (``--planner``'s choices), in registration order."""
-    return list(RECIPES)
+    """The names of every registered planner (``--planner``'s choices).
+
+    The package's own come in :data:`PLANNER_ORDER`, whichever module registered them first;
+    any other registered planner follows, in registration order.
+    """
+    known = [name for name in PLANNER_ORDER if name in RECIPES]
+    return known + [name for name in RECIPES if name not in PLANNER_ORDER]
 
 
 def get_recipe(name: str) -> Recipe:
@@ -81,7 +96,7 @@ def get_recipe(name: str) -> Recipe:
         No planner of that name is registered (the message lists the names).
     """
     if name not in RECIPES:
-        raise PlanningError(f"unknown planner {name!r}; choose one of {', '.join(RECIPES)}")
+        raise PlanningError(f"unknown planner {name!r}; choose one of {', '.join(list_planners())}")
     return RECIPES[name]
 
 
