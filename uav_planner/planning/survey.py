@@ -35,6 +35,7 @@ from shapely.geometry.base import BaseGeometry
 from ..errors import MissionError
 from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace, Zone
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import (
     DEFAULT_CLEARANCE_M,
     GeoCircle,
@@ -47,6 +48,7 @@ from ..vocabulary import Command, Frame
 from .camera import CameraCalc
 from .coverage import CoveragePath, PointKind, Sweep, best_sweep, plan_sweep
 from .photos import covered_by, distance_photos, heading, qgc_shots
+from .waypoints import corner_stops
 
 HOVER_DELAY_S = 4.0
 """How long the vehicle holds at a hover-and-capture point, seconds (QGC's
@@ -231,7 +233,16 @@ def plan_survey(
         int(Frame.GLOBAL_RELATIVE_ALT_INT if camera.relative else Frame.GLOBAL_INT),
         camera.distance_to_surface_m,
     )
-    items, photos = _items(ws.frame, passes, camera, options, alt)
+    path = np.concatenate([p.points for p in passes])
+    # Where the vehicle, turning early within its acceptance radius, would cut a corner out of
+    # the free space (a detour hugging a zone's clearance), it holds at the waypoint instead;
+    # hover-and-capture points hold already.
+    kinds = np.concatenate([p.kinds for p in passes])
+    shots = (PointKind.HOVER, PointKind.ENTRY, PointKind.EXIT)
+    hover = camera.trigger_distance_m > 0 and options.hover_and_capture
+    held = np.flatnonzero(np.isin(kinds, shots)).tolist() if hover else []
+    stops = set(corner_stops(ws, path, DEFAULT_ACCEPTANCE_RADIUS_M, held))
+    items, photos = _items(ws.frame, passes, camera, options, alt, stops)
     planning = time.perf_counter() - t0
     checked = shapely.intersection(area, ws.free)
     covered = covered_by(photos, passes, camera.footprint_side_m, camera.footprint_frontal_m)
@@ -239,7 +250,6 @@ def plan_survey(
         photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m
     )
     hover_s = HOVER_DELAY_S * sum(i.command == Command.IMAGE_START_CAPTURE for i in items)
-    path = np.concatenate([p.points for p in passes])
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
     return SurveyResult(
         items=tuple(items),
@@ -272,8 +282,13 @@ def _items(
     camera: CameraCalc,
     options: SurveyOptions,
     alt: Altitude,
+    stops: set[int],
 ) -> tuple[list[MissionItem], list[tuple[NDArray[np.float64], float, int]]]:
-    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`)."""
+    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`).
+
+    The waypoints at ``stops`` (indices into the passes' points) hold :data:`STOP_HOLD_S` (at
+    least), so that the vehicle flies to them exactly.
+    """
     path = np.concatenate([p.points for p in passes])
     kinds = np.concatenate([p.kinds for p in passes])
     turn, entry, exit_, hover = (
@@ -301,7 +316,7 @@ def _items(
                 deg_e7(lat),
                 deg_e7(lon),
                 alt.z,
-                hold_s,
+                max(hold_s, STOP_HOLD_S) if i in stops else hold_s,
                 0.0,
                 0.0,
                 nan,
@@ -328,9 +343,12 @@ def _items(
         on_since = i if distance > 0 else None
 
     def capture(i: int) -> None:
+        # QGC's item (camera 0, no interval, 1 photo) with 0, not QGC's NaN, in params 4–7:
+        # ArduPilot refuses NaN in param4 (``sanity_check_params``: MAV_MISSION_INVALID_PARAM4,
+        # QGC issue #12546), and PX4 reads a NaN param7 back as it was sent.
         out.append(
             MissionItem(
-                int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, nan, 0.0, 0.0, 1.0, nan
+                int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, 0.0, 0.0, 0.0, 1.0, 0.0
             )
         )
         photos.append((path[i], heading(path, i), -1))

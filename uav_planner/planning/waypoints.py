@@ -87,20 +87,23 @@ def flown_path(
     return np.array(track)
 
 
-def corner_stops(ws: Workspace, path: ArrayLike, acceptance_radius_m: float) -> tuple[int, ...]:
+def corner_stops(
+    ws: Workspace, path: ArrayLike, acceptance_radius_m: float, held: Sequence[int] = ()
+) -> tuple[int, ...]:
     """The waypoints a vehicle must fly to exactly so that its track stays free.
 
     Where the track :func:`flown_path` predicts leaves free space, the waypoint the blocked
     segment starts from becomes a stop (the vehicle then flies that leg as planned), until the
-    track is free: at worst every waypoint stops and the track is the route itself.
+    track is free: at worst every waypoint stops and the track is the route itself. ``held``
+    are waypoints flown to exactly already (a hold time of their own).
 
     Returns
     -------
     tuple of int
-        Indices into ``path`` (interior waypoints only), ascending.
+        Indices into ``path`` (interior waypoints only, ``held`` among them), ascending.
     """
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    stops: set[int] = set()
+    stops: set[int] = set(held)
     while True:
         track = flown_path(p, acceptance_radius_m, tuple(stops))
         # A segment from a stop lies on its planned leg; the start is a stop of its own.
