@@ -1,17 +1,26 @@
-"""Check a flown mission against the environment it was planned in, and against the ground."""
+"""Check a flown mission: against its environment, the ground, and the area its photos cover."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from ..planning.photos import covered_by
 
 if TYPE_CHECKING:
+    from ..geometry.frames import LocalFrame
     from ..geometry.workspace import Workspace
     from ..mavlink.client import FlightLog
+    from ..planning.camera import CameraCalc
     from ..terrain.model import Terrain
+    from .camera import Photo
 
 
 @dataclass(frozen=True)
@@ -150,3 +159,65 @@ def check_ground(
         float(finite.min()) if len(finite) else float("nan"),
         float(finite.max()) if len(finite) else float("nan"),
     )
+
+
+@dataclass(frozen=True)
+class PhotoCheck:
+    """How much of a survey's free area the photos a flight took cover.
+
+    Attributes
+    ----------
+    count
+        Photos taken.
+    coverage
+        Fraction of the free area inside the union of their footprints.
+    covered
+        That union, local metres of the frame checked in.
+    """
+
+    count: int
+    coverage: float
+    covered: BaseGeometry
+
+
+def check_photos(
+    photos: Sequence[Photo], camera: CameraCalc, free: BaseGeometry, frame: LocalFrame
+) -> PhotoCheck:
+    """The coverage of ``free`` by the footprints of the photos taken, as a survey's is measured.
+
+    Each photo sees the camera's footprint (:class:`~uav_planner.planning.camera.CameraCalc`:
+    side across, frontal along the heading) scaled to the height it was taken at, over flat
+    ground; all are taken as at the lowest height of any (the smallest footprint), so the
+    figure never overstates. The union is that of
+    :func:`~uav_planner.planning.photos.covered_by`, the planner's own measure, with every photo
+    a rectangle of its own.
+
+    Parameters
+    ----------
+    photos
+        What the vehicle took (:meth:`~uav_planner.sim.vehicle.SimVehicle.photos`).
+    camera
+        The survey's camera; its ``distance_to_surface_m`` is the height its footprint is for.
+    free
+        The free survey area (:attr:`~uav_planner.planning.survey.SurveyResult.free`), metres
+        of ``frame``.
+    frame
+        The local frame of ``free``.
+
+    Returns
+    -------
+    PhotoCheck
+        Count, coverage (0 without photos or below the ground) and the covered area.
+    """
+    if not photos or free.area <= 0:
+        return PhotoCheck(len(photos), 0.0, shapely.Polygon())
+    scale = min(p.alt_m for p in photos) / camera.distance_to_surface_m
+    if scale <= 0:
+        return PhotoCheck(len(photos), 0.0, shapely.Polygon())
+    xy = frame.to_local(np.asarray([(p.lat, p.lon) for p in photos], dtype=np.float64))
+    shots = [(xy[k], math.radians(90.0 - p.heading_deg), -1) for k, p in enumerate(photos)]
+    covered = covered_by(
+        shots, [], camera.footprint_side_m * scale, camera.footprint_frontal_m * scale
+    )
+    share = float(shapely.intersection(covered, free).area / free.area)
+    return PhotoCheck(len(photos), share, covered)

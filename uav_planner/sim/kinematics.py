@@ -15,7 +15,10 @@ position and mission state. What each item flies:
   climbing on the way (the same track seen from above);
 - LAND and VTOL_LAND: to their position at the present altitude, then down; RETURN_TO_LAUNCH:
   home at the present altitude, then down. Either ends the flight;
-- DO and condition items, and NAV items with no location: reached at once, nothing flown;
+- DO and condition items, and NAV items with no location: reached at once, nothing flown; the
+  camera's commands (``DO_SET_CAM_TRIGG_DIST``, ``IMAGE_START_CAPTURE``, ``DO_DIGICAM_CONTROL``)
+  run there, and the camera takes the photos due as the vehicle flies (:mod:`.camera`), each
+  reported in a CAMERA_FEEDBACK (ArduPilot) or CAMERA_TRIGGER (PX4);
 - DO_JUMP: followed as the personality's autopilot does (:meth:`~.personalities.Personality.
   next_item`: ArduPilot's ``AP_Mission::get_next_cmd``, PX4's ``MissionBase::getNonJumpItem``),
   never reached itself. Legs are planned a few ahead as the flight goes, so that a jump that
@@ -26,6 +29,7 @@ A mixin of :class:`~.vehicle.SimVehicle`, whose loop calls :meth:`KinematicFligh
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -39,6 +43,7 @@ from ..track import TAKEOFF_COMMANDS
 from ..vocabulary import LOCATION_COMMANDS, Command, Frame, MissionType
 
 if TYPE_CHECKING:
+    from .camera import SimCamera
     from .personalities import Personality
     from .vehicle import SimConfig
 
@@ -80,6 +85,13 @@ class KinematicFlight:
     _pos: np.ndarray
     _t0: float
     _last_step: float
+    _camera: SimCamera
+    _flown_s: float
+    """Simulated seconds flown (moving) since the vehicle started."""
+    _heading_deg: float
+    """Direction of the last horizontal move, degrees clockwise from north."""
+    _photos_told: int
+    """Photos already reported to the ground station."""
 
     @property
     def position(self) -> tuple[float, float, float]:
@@ -176,7 +188,7 @@ class KinematicFlight:
                 horizontal -= radius
             need = max(horizontal / cfg.speed_m_s, abs(delta[2]) / cfg.climb_m_s)
             if need <= budget:
-                self._pos = self._pos + delta if radius > 0 else leg.target.copy()
+                self._move(self._pos + delta if radius > 0 else leg.target.copy(), need)
                 budget -= need
                 if leg.then_land:
                     leg.target = np.array([self._pos[0], self._pos[1], 0.0])
@@ -184,13 +196,52 @@ class KinematicFlight:
                     continue
                 self._reached(leg)
             else:
-                self._pos = self._pos + delta * (budget / need)
+                self._move(self._pos + delta * (budget / need), budget)
                 budget = 0.0
         if not self._legs:
             self._flying = False
             self._complete = True
             if self._pos[2] <= 0.0:
                 self.armed = False
+
+    def _move(self, to: np.ndarray, seconds: float) -> None:
+        """Fly straight to ``to`` (local metres) in ``seconds``, taking the photos due."""
+        step = to[:2] - self._pos[:2]
+        if float(np.hypot(*step)) > 1e-9:
+            self._heading_deg = math.degrees(math.atan2(step[0], step[1])) % 360.0
+        t = self._flown_s
+        self._camera.moved(self._pos, to, t, t + seconds, self._heading_deg)
+        self._pos = to
+        self._flown_s = t + seconds
+        self._tell_photos()
+
+    def _tell_photos(self) -> None:
+        """Report the new photos: CAMERA_FEEDBACK (ArduPilot), CAMERA_TRIGGER (PX4)."""
+        shots = self._camera.shots
+        for k in range(self._photos_told, len(shots)):
+            shot = shots[k]
+            usec = round(shot.time_s * 1e6)
+            if self._camera.flavour is Flavour.ARDUPILOT:
+                lat, lon = self._frame.to_geo(shot.at[:2])
+                self._link.mav.camera_feedback_send(
+                    usec,
+                    0,
+                    0,
+                    k,
+                    deg_e7(float(lat)),
+                    deg_e7(float(lon)),
+                    float(self.config.home[2] + shot.at[2]),
+                    float(shot.at[2]),
+                    0.0,
+                    0.0,
+                    shot.heading_deg,
+                    0.0,
+                    mavlink.CAMERA_FEEDBACK_PHOTO,
+                    k + 1,
+                )
+            else:
+                self._link.mav.camera_trigger_send(usec, k)
+        self._photos_told = len(shots)
 
     def _turn_radius(self, leg: _Leg, vertical: float) -> float:
         """How near a leg's WAYPOINT counts as reached (its acceptance radius), metres; else 0.
@@ -212,6 +263,11 @@ class KinematicFlight:
         return self.config.acceptance_radius_m
 
     def _reached(self, leg: _Leg) -> None:
+        if leg.target is None and leg.seq < len(self._mission):
+            self._camera.command(
+                self._mission[leg.seq], self._pos, self._flown_s, self._heading_deg
+            )
+            self._tell_photos()
         # Send the position at the waypoint itself, so that the streamed track has the corners.
         self._send_position()
         self._link.mav.mission_item_reached_send(leg.seq)

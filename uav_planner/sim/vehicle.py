@@ -38,6 +38,7 @@ from ..mavlink.wire import (
 )
 from ..mission import DEFAULT_FLAVOUR, Flavour, MissionItem
 from ..vocabulary import MissionType
+from .camera import Photo, SimCamera
 from .faults import Faults, FaultyQueue
 from .personalities import Personality, PX4Params, personality
 from .protocol import ProtocolHandlers
@@ -279,6 +280,10 @@ class SimVehicle(ProtocolHandlers):
         self._next_current = 0.0
         self._complete = False
         self._last_step = self._t0
+        self._camera = SimCamera(self._rules.flavour)
+        self._flown_s = 0.0
+        self._heading_deg = 0.0
+        self._photos_told = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -392,6 +397,16 @@ class SimVehicle(ProtocolHandlers):
     def items(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
         """The items the vehicle holds for ``mission_type``."""
         return list(self._stored[mission_type])
+
+    def photos(self) -> tuple[Photo, ...]:
+        """The photos the camera took so far, in order (see :mod:`.camera`)."""
+        out = []
+        for k, shot in enumerate(list(self._camera.shots)):
+            lat, lon = self._frame.to_geo(shot.at[:2])
+            out.append(
+                Photo(k, shot.time_s, float(lat), float(lon), float(shot.at[2]), shot.heading_deg)
+            )
+        return tuple(out)
 
     def stats(self) -> SimStats:
         """Link counters so far."""
