@@ -143,7 +143,10 @@ def test_seeded_maps_are_covered_and_safe(
     check_items(list(r.items), [], zones=geo_zones, clearance_m=CLEARANCE_M)
     assert r.free_area_m2 < m.area.area
     assert r.photo_count > 0 and len(r.photos) >= r.photo_count * 0.9
-    assert r.flight_time_s == pytest.approx(r.length_m / 5.0)
+    # The flight time: the length at 5 m/s and the 1 s stops where a cut corner would breach.
+    stops = [i for i in r.items if i.command == Command.NAV_WAYPOINT and i.param1 > 0]
+    assert all(i.param1 == 1.0 for i in stops)
+    assert r.flight_time_s == pytest.approx(r.length_m / 5.0 + len(stops))
 
 
 def _square(side_m: float) -> list[tuple[float, float]]:

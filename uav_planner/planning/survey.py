@@ -125,7 +125,8 @@ class SurveyResult:
     length_m
         Length of the path, metres.
     flight_time_s
-        ``length_m`` at ``speed_m_s`` plus the hover time, seconds.
+        ``length_m`` at ``speed_m_s`` plus the waypoints' hold times (hover and capture's, and
+        the stops where a cut corner would leave the free space), seconds.
     transect_count, cell_count
         Transects flown and cells of the decomposition (both passes with refly at 90°).
     angle_deg
@@ -249,7 +250,8 @@ def plan_survey(
     strips = covered_by(
         photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m
     )
-    hover_s = HOVER_DELAY_S * sum(i.command == Command.IMAGE_START_CAPTURE for i in items)
+    # The holds: hover and capture's, and the stops at corners the vehicle must not cut.
+    hold_s = sum(i.param1 for i in items if i.command == Command.NAV_WAYPOINT)
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
     return SurveyResult(
         items=tuple(items),
@@ -265,7 +267,7 @@ def plan_survey(
         spacing_coverage=float(shapely.intersection(strips, checked).area / checked.area),
         free_area_m2=float(checked.area),
         length_m=length,
-        flight_time_s=length / speed_m_s + hover_s,
+        flight_time_s=length / speed_m_s + hold_s,
         transect_count=sum(len(p.transects) for p in passes),
         cell_count=sum(p.cell_count for p in passes),
         angle_deg=first.angle_deg,

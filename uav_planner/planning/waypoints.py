@@ -104,17 +104,58 @@ def corner_stops(
     """
     p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     stops: set[int] = set(held)
+    r = acceptance_radius_m
+    track = flown_path(p, r, tuple(stops))
+    free = ws.segments_free(track[:-1], track[1:])
+    start = 0
     while True:
-        track = flown_path(p, acceptance_radius_m, tuple(stops))
-        # A segment from a stop lies on its planned leg; the start is a stop of its own.
-        blocked = [
-            k
-            for k in np.flatnonzero(~ws.segments_free(track[:-1], track[1:])).tolist()
-            if 1 <= k < len(p) - 1 and k not in stops
-        ]
-        if not blocked:
+        # The first blocked segment that starts at an interior waypoint not yet a stop (a
+        # segment from a stop lies on its planned leg; the start is a stop of its own).
+        k = next(
+            (
+                k
+                for k in (start + np.flatnonzero(~free[start:])).tolist()
+                if 1 <= k < len(p) - 1 and k not in stops
+            ),
+            None,
+        )
+        if k is None:
             return tuple(sorted(stops))
-        stops.add(blocked[0])
+        stops.add(k)
+        # The track changes from point k on, until it meets the one before (each point hangs
+        # on the one before it only); the segments into and out of the changed points are
+        # checked again, and the search goes on from the first of them.
+        last = _retrack(p, track, r, stops, k)
+        free[k - 1 : last + 1] = ws.segments_free(track[k - 1 : last + 1], track[k : last + 2])
+        start = k - 1
+
+
+_RETRACK_TOLERANCE_M = 1e-12
+"""A recomputed track point this close to the one before it leaves the rest of the track as it
+was (:func:`_retrack`), metres."""
+
+
+def _retrack(
+    p: NDArray[np.float64], track: NDArray[np.float64], r: float, stops: set[int], k: int
+) -> int:
+    """Recompute :func:`flown_path`'s ``track`` in place from point ``k`` with ``stops``.
+
+    Returns the last index changed (the segments up to it and the one after it moved).
+    """
+    n = len(p)
+    px, py = p[:, 0], p[:, 1]
+    for j in range(k, n):
+        if j == n - 1 or j in stops or r <= 0 or n <= 2:
+            x, y = float(px[j]), float(py[j])
+        else:
+            bx, by = float(track[j - 1, 0]), float(track[j - 1, 1])
+            dx, dy = float(px[j]) - bx, float(py[j]) - by
+            dist = math.hypot(dx, dy)
+            x, y = (bx, by) if dist <= r else (px[j] - dx * (r / dist), py[j] - dy * (r / dist))
+        if j > k and math.hypot(x - track[j, 0], y - track[j, 1]) <= _RETRACK_TOLERANCE_M:
+            return min(j - 1, n - 2)
+        track[j] = (x, y)
+    return n - 2
 
 
 CUT_PUSH_STEPS = 6
