@@ -2,6 +2,7 @@
 
     python benchmarks/survey_bench.py              # the held-out maps (seeds 1000 …)
     python benchmarks/survey_bench.py --tune       # the tuning maps (seeds 0 …), parameter grid
+    python benchmarks/survey_bench.py --fly        # held-out maps flown in the simulator
 
 Areas of 0.1–5 km², convex and concave, with 0–30 zones (buildings, masts and trees as circles,
 on some maps a no-fly strip across the area), from :mod:`uav_planner.bench.surveymaps`. The
@@ -22,6 +23,13 @@ Reported per map class, medians of one run:
 - time: the whole :func:`~uav_planner.planning.survey.survey` call (workspace, navigation mesh,
   planning, items and the coverage check) and the planning alone (angle search, cells, order,
   routes, items).
+
+With ``--fly`` the held-out maps of at most 1 km² among the first 20, and two of the timing
+maps (1 km², 20 zones), are flown in the simulated vehicle under each personality
+(:func:`~uav_planner.bench.survey_flight.fly_survey`: uploaded with take-off and landing, the
+camera triggered as the autopilot does): per map the legs of the streamed track that leave the
+fence or a zone's clearance, the free area inside the footprints of the photos the vehicle
+took, and their count against QGC's.
 """
 
 from __future__ import annotations
@@ -37,12 +45,13 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from uav_planner.bench.survey_flight import fly_survey
 from uav_planner.bench.surveymaps import BENCH_CAMERA, ORIGIN, SurveyMap, survey_map
 from uav_planner.errors import PlanningError
 from uav_planner.geometry.frames import LocalFrame
 from uav_planner.geometry.safety import check_items
 from uav_planner.geometry.workspace import Workspace
-from uav_planner.mission import GeoCircle, LatLon, Ring
+from uav_planner.mission import Flavour, GeoCircle, LatLon, Ring
 from uav_planner.planning import cell_order, coverage, sweep
 from uav_planner.planning.survey import SurveyOptions, SurveyResult, survey
 from uav_planner.planning.sweep import clip_lines, qgc_scale, sweep_lines
@@ -52,6 +61,9 @@ TUNE_SEEDS = range(0, 24)
 HELD_OUT_SEEDS = range(1000, 1060)
 TIMING_SEEDS = range(2000, 2010)
 """Held-out maps of the time goal: 1 km² with 20 zones (half of them concave)."""
+FLY_SEEDS = [*HELD_OUT_SEEDS[:20], *TIMING_SEEDS[:2]]
+"""Maps flown with ``--fly``: those of at most :data:`FLY_MAX_KM2` among them."""
+FLY_MAX_KM2 = 1.0
 SIZES_KM2 = (0.1, 0.5, 1.0, 2.0, 5.0)
 ZONES = (0, 5, 10, 20, 30)
 
@@ -219,14 +231,58 @@ def table(rows: list[dict[str, float]]) -> str:
     return "\n".join(out)
 
 
+def fly(seeds: list[int], options: SurveyOptions) -> str:
+    """Each map flown under both personalities: breaches, photo coverage and count (Markdown)."""
+    out = [
+        "| seed | km² | zones | strip | convex | autopilot | breaches | photo coverage "
+        "| photos / QGC's | stops | flight s (wall) |",
+        "|---" * 11 + "|",
+    ]
+    worst: dict[str, list[float]] = {}
+    for seed in seeds:
+        m = map_of(seed)
+        if m.area.area > FLY_MAX_KM2 * 1e6 + 1:
+            continue
+        area, zones = m.geo()
+        for flavour in (Flavour.ARDUPILOT, Flavour.PX4):
+            t0 = time.perf_counter()
+            f = fly_survey(
+                area, BENCH_CAMERA, zones, flavour, options=options, clearance_m=CLEARANCE_M
+            )
+            wall = time.perf_counter() - t0
+            stops = sum(i.command == 16 and i.param1 > 0 for i in f.survey.items)
+            share = f.coverage.count / f.survey.photo_count
+            out.append(
+                f"| {seed} | {m.area.area / 1e6:.1f} | {m.zone_count} | {m.strip} | {m.convex} "
+                f"| {flavour.name} | {len(f.track.violations)} | {f.coverage.coverage:.4f} "
+                f"| {share:.3f} | {stops} | {wall:.1f} |"
+            )
+            row = worst.setdefault(flavour.name, [0.0, 1.0, math.inf, 0.0])
+            row[0] += len(f.track.violations)
+            row[1] = min(row[1], f.coverage.coverage)
+            row[2] = min(row[2], share)
+            row[3] = max(row[3], share)
+    out.append("")
+    for name, (breaches, cover, low, high) in worst.items():
+        out.append(
+            f"{name}: {breaches:g} breaching legs in all; lowest photo coverage {cover:.4f}; "
+            f"photos / QGC's {low:.3f} to {high:.3f}"
+        )
+    return "\n".join(out)
+
+
 def main() -> int:
     """Run the held-out maps (or the tuning grid) and print the table."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tune", action="store_true", help="grid of parameters on the tuning maps")
+    ap.add_argument("--fly", action="store_true", help="fly held-out maps in the simulator")
     args = ap.parse_args()
     options = SurveyOptions()
     warm_area, warm_zones = map_of(0).geo()
     survey(warm_area, BENCH_CAMERA, warm_zones)  # JIT-compiled kernels loaded before timing
+    if args.fly:
+        print(fly(FLY_SEEDS, options))
+        return 0
     if args.tune:
         grid: list[dict[str, float]] = [
             {"PLANNED_CANDIDATES": p, "NEAREST_ENTRIES": n} for p, n in product((1, 3, 5), (4, 8))

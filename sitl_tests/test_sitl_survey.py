@@ -9,14 +9,18 @@ the footprints of the photos the vehicle took cover the free survey area.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+from sitl_helpers import MakeMemorySim
 
 from uav_planner.bench.survey_flight import SurveyFlight, fly_survey
 from uav_planner.bench.surveymaps import BENCH_CAMERA, survey_map
-from uav_planner.mission import Flavour, GeoCircle
+from uav_planner.geometry.frames import LocalFrame
+from uav_planner.mavlink.discovery import connect_link
+from uav_planner.mission import Flavour, GeoCircle, MissionItem, deg_e7
 from uav_planner.planning.camera import CameraCalc
 from uav_planner.planning.survey import SurveyOptions
-from uav_planner.vocabulary import Command
+from uav_planner.vocabulary import Command, Frame
 
 MAP = survey_map(2, size_km2=0.1, zones=4, strip=True, convex=False)
 """Concave, 0.1 km²: the strip and three circles."""
@@ -71,3 +75,61 @@ def test_survey_over_udp() -> None:
     """The same survey over a UDP socket on 127.0.0.1, ArduPilot: as on the in-memory link."""
     f = _flown(Flavour.ARDUPILOT, SurveyOptions(), listen="udpin:127.0.0.1:0")
     _check(f)
+
+
+@pytest.mark.parametrize("flavour", FLAVOURS, ids=lambda f: f.name)
+def test_each_photo_is_reported_to_the_ground_station(
+    flavour: Flavour, memory_sim: MakeMemorySim
+) -> None:
+    """CAMERA_FEEDBACK (ArduPilot: where, height, heading) or CAMERA_TRIGGER (PX4) per photo.
+
+    Take-off, trigger every 10 m with one photo now, 45 m north, trigger off with one photo,
+    land: photos at 0, 10, 20, 30 and 40 m, and at 43 m, where the vehicle turns for the
+    landing within its 2 m acceptance radius.
+    """
+    home = (47.397742, 8.545594)
+    frame = LocalFrame(*home)
+    north = frame.to_geo(np.array([0.0, 45.0]))
+    rel = Frame.GLOBAL_RELATIVE_ALT_INT
+
+    def trigger(d: float) -> MissionItem:
+        return MissionItem(Command.DO_SET_CAM_TRIGG_DIST, Frame.MISSION, param1=d, param3=1.0)
+
+    items = [
+        MissionItem(Command.NAV_TAKEOFF, rel, deg_e7(home[0]), deg_e7(home[1]), 30.0),
+        trigger(10.0),
+        MissionItem(Command.NAV_WAYPOINT, rel, deg_e7(north[0]), deg_e7(north[1]), 30.0),
+        trigger(0.0),
+        MissionItem(Command.NAV_LAND, rel, deg_e7(north[0]), deg_e7(north[1]), 0.0),
+    ]
+    if flavour is Flavour.ARDUPILOT:
+        items.insert(0, MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL_INT, *map(deg_e7, home)))
+    sim, link = memory_sim(flavour=flavour, home=(*home, 488.0), time_scale=100.0)
+    told: list[object] = []
+    with connect_link(link, timeout_s=3) as vehicle:
+        vehicle.upload(items)
+        vehicle.arm()
+        vehicle.start_mission()
+        deadline = link.clock() + 30.0
+        kinds = ["CAMERA_FEEDBACK", "CAMERA_TRIGGER", "MISSION_ITEM_REACHED"]
+        while link.clock() < deadline:
+            msg = link.recv(kinds, 0.05)
+            if msg is None or msg.get_type() == "MISSION_ITEM_REACHED":
+                if msg is not None and msg.seq == len(items) - 1:
+                    break
+                continue
+            told.append(msg)
+    photos = sim.photos()
+    xy = frame.to_local(np.array([(p.lat, p.lon) for p in photos]))
+    assert np.allclose(xy[:, 1], [0, 10, 20, 30, 40, 43], atol=0.05)
+    assert all(p.alt_m == pytest.approx(30.0) for p in photos)
+    assert all(min(p.heading_deg, 360 - p.heading_deg) < 0.01 for p in photos[1:])  # north
+    assert len(told) == len(photos)
+    if flavour is Flavour.ARDUPILOT:
+        assert [m.get_type() for m in told] == ["CAMERA_FEEDBACK"] * 6
+        assert [m.img_idx for m in told] == list(range(6))
+        assert [m.lat for m in told] == [deg_e7(p.lat) for p in photos]
+        assert [m.alt_rel for m in told] == pytest.approx([30.0] * 6)
+    else:
+        assert [m.get_type() for m in told] == ["CAMERA_TRIGGER"] * 6
+        assert [m.seq for m in told] == list(range(6))

@@ -196,22 +196,26 @@ class SimCamera:
             return
         u = u / length
         d = self._distance
-        # One photo per turn of the firmware's loop at most (a tiny distance, a fast vehicle).
-        least = length / (t1 - t0) / LOOP_RATE_HZ[self.flavour] if t1 > t0 else 0.0
+        # One photo per turn of the firmware's loop at most (a tiny distance, a fast vehicle):
+        # the next no nearer along a → b than ``least``, ``step`` metres after the one before.
+        step = length / (t1 - t0) / LOOP_RATE_HZ[self.flavour] if t1 > t0 else 0.0
+        soonest = self._last_photo_s + 1.0 / LOOP_RATE_HZ[self.flavour]
+        least = (soonest - t0) / (t1 - t0) * length if t1 > t0 else 0.0
         done = 0.0  # metres of a → b flown
         while True:
-            # How far past the last point the vehicle is d from the last photo: the far root of
-            # |w + s·u| = d, w = (the point) − (the last photo); at once if it is already that far.
+            # How far on the vehicle is d from the last photo: the far root of |w + s·u| = d,
+            # w = (the point) − (the last photo); at once if it is that far already.
             w = a[:2] + done * u - self._last
             along = float(w @ u)
-            s = max(-along + math.sqrt(max(along * along - float(w @ w) + d * d, 0.0)), least)
-            if done + s > length:
+            s = max(-along + math.sqrt(max(along * along - float(w @ w) + d * d, 0.0)), 0.0)
+            done = max(done + s, least)
+            if done > length:
                 return
-            done += s
             f = done / length
             at = a + f * (b - a)
             self._take(at, t0 + f * (t1 - t0), heading)
             self._last = at[:2].copy()
+            least = done + step
 
     def _take(self, at: NDArray[np.float64], t: float, heading: float) -> None:
         """A photo here; ArduPilot's ``take_picture`` also counts the distance from it."""
