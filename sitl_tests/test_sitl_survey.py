@@ -9,6 +9,8 @@ the footprints of the photos the vehicle took cover the free survey area.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from sitl_helpers import MakeMemorySim
@@ -103,9 +105,12 @@ def test_each_photo_is_reported_to_the_ground_station(
         MissionItem(Command.NAV_LAND, rel, deg_e7(north[0]), deg_e7(north[1]), 0.0),
     ]
     if flavour is Flavour.ARDUPILOT:
-        items.insert(0, MissionItem(Command.NAV_WAYPOINT, Frame.GLOBAL_INT, *map(deg_e7, home)))
+        home_wp = MissionItem(
+            Command.NAV_WAYPOINT, Frame.GLOBAL_INT, deg_e7(home[0]), deg_e7(home[1])
+        )
+        items.insert(0, home_wp)
     sim, link = memory_sim(flavour=flavour, home=(*home, 488.0), time_scale=100.0)
-    told: list[object] = []
+    told: list[Any] = []
     with connect_link(link, timeout_s=3) as vehicle:
         vehicle.upload(items)
         vehicle.arm()
