@@ -23,8 +23,9 @@ publish_vehicle_command``)
     ``DO_DIGICAM_CONTROL`` takes one when param5 is 1. Each photo is reported in a
     CAMERA_TRIGGER.
 
-The firmware checks the distance at its loop rate (50 Hz and 20 Hz), so a real photo lands a
-few centimetres past the point this camera computes exactly; the minimum interval between
+The firmware checks the distance at its loop rate (50 Hz and 20 Hz), so a real photo lands up to
+one turn of it past the point this camera computes exactly (0.3 m at 15 m/s on ArduPilot), and
+never two in one turn (kept here: :data:`LOOP_RATE_HZ`); the minimum interval between
 photos (``CAM1_INTRVAL_MIN``, ``TRIG_MIN_INTERVA``) is taken as 0. ``DO_SET_CAM_TRIGG_INTERVAL``
 is not acted on: ArduPilot's camera does not take it, and PX4's takes it only in its interval
 modes (``TRIG_MODE`` 1 and 2), not with distance triggering.
