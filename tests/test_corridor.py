@@ -269,6 +269,9 @@ def test_the_api_plans_a_corridor_around_a_mast() -> None:
     assert r.cell_count == 2 and r.coverage >= 0.99
     assert not Polygon(_mast_local()).buffer(5.0 - 0.01).intersects(shapely.linestrings(r.path))
     check_items(list(r.items), [], zones=[_mast(frame)], clearance_m=5.0)
-    assert r.flight_time_s == pytest.approx(r.length_m / 5.0)
+    # The length at 5 m/s and the 1 s stops where a cut corner would leave the free space.
+    stops = [i for i in r.items if i.command == Command.NAV_WAYPOINT and i.param1 > 0]
+    assert stops and all(i.param1 == 1.0 for i in stops)
+    assert r.flight_time_s == pytest.approx(r.length_m / 5.0 + len(stops))
     with pytest.raises(MissionError, match="2 vertices"):
         corridor(line[:1], camera, options)
