@@ -259,6 +259,11 @@ class FixedWingState:
             self._advance()
 
 
+def track_name(airframe: Airframe) -> str:
+    """What figures and recordings call the track: ``"flown track (ArduPlane L1)"`` or PX4 NPFG."""
+    return f"flown track ({airframe.firmware.guidance})"
+
+
 def initial_heading(start: ArrayLike, points: Sequence[ArrayLike]) -> float:
     """The course a plane starts on, radians: towards the first of ``points`` over 1 m away.
 

@@ -103,6 +103,11 @@ class Firmware(Enum):
     ARDUPLANE = "arduplane"
     PX4 = "px4"
 
+    @property
+    def guidance(self) -> str:
+        """Its path-following guidance, as legends name it: ``"ArduPlane L1"``, ``"PX4 NPFG"``."""
+        return "PX4 NPFG" if self is Firmware.PX4 else "ArduPlane L1"
+
 
 @dataclass(frozen=True)
 class Airframe:

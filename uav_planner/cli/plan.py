@@ -362,7 +362,8 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
 
         report = assess(zones, mission, flight_of(args, mission))
         mission = report.mission()
-    route = route_mission(mission, planner, airframe=_airframe(args, mission))
+    airframe = _airframe(args, mission)
+    route = route_mission(mission, planner, airframe=airframe)
     heights = _terrain(args, route) if args.terrain else None
     if heights is not None:
         route = replace(route, mission=heights[0])
@@ -371,11 +372,11 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
     if args.plot:
         from ..viz.plot import plot_route
 
-        plot_route(route, args.plot)
+        plot_route(route, args.plot, airframe)
     if args.record:
         from ..viz.record import record_route
 
-        record_route(route, args.record)
+        record_route(route, args.record, airframe)
     notes: list[str] = []
     if args.out:
         out, notes = write_routed(args.out, route.mission, flavour=flavour)

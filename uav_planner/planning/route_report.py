@@ -9,14 +9,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
+from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace
 from ..mission import Mission
 from ..track import legs
+
+if TYPE_CHECKING:
+    from ..flown import FlownTrack
+    from ..vehicle import Airframe
+
+TRACK_AREA_MARGIN_M = 5000.0
+"""Without a workspace, the track of :meth:`MissionRoute.predicted_track` is flown in the
+mission's bounds grown by this much, metres (only its frame matters: nothing is checked)."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +149,34 @@ class MissionRoute:
     def tracks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The original and the routed track, ``(N, 2)`` ``(lat, lon)`` degrees each."""
         return flown_track(self.original), flown_track(self.mission)
+
+    def predicted_track(
+        self, airframe: Airframe, wind: tuple[float, float] = (0.0, 0.0)
+    ) -> FlownTrack:
+        """The track a fixed wing's firmware flies through the routed items, from home.
+
+        It is the track the routing checked (:func:`~.fixed_wing.check_flown`): turn
+        anticipation, loiters on their circles, in the workspace's local frame (without one, the
+        mission's frame), metres.
+
+        Parameters
+        ----------
+        airframe
+            Speed, bank limit and the firmware whose guidance flies it.
+        wind
+            ``(east, north)`` wind, m/s.
+        """
+        from .fixed_wing import check_flown
+
+        ws = self.workspace
+        if ws is None:
+            frame = LocalFrame(*self.mission.frame_origin)
+            seen = frame.to_local(flown_track(self.mission))
+            area = shapely.box(*seen.min(axis=0), *seen.max(axis=0)).buffer(TRACK_AREA_MARGIN_M)
+            ws = Workspace.from_local(area, frame=frame)
+        home = np.asarray(ws.frame.point_to_local(self.mission.home), dtype=np.float64)
+        track, _ = check_flown(list(self.mission.items), airframe, ws, home=home, wind=wind)
+        return track
 
     @property
     def rerouted(self) -> int:

@@ -14,13 +14,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 import shapely
 from matplotlib.axes import Axes
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..airspace.rules import AirspaceReport
+from ..flown import track_name
 from ..geometry.workspace import Query, Workspace
 from ..io.atomic import write_bytes
 from ..planning.result import PlanResult
 from ..planning.route_report import MissionRoute
+from ..vehicle import Airframe
 
 PLANNER_COLOURS = {
     "rrt-star": "tab:blue",
@@ -193,12 +195,33 @@ def plot_plan(result: PlanResult, out: str | Path, airspace: AirspaceReport | No
     save(fig, out)
 
 
-def plot_route(route: MissionRoute, out: str | Path) -> None:
-    """A whole mission's PNG: its zones, the legs as the file had them and as routed.
+def plot_route(route: MissionRoute, out: str | Path, airframe: Airframe | None = None) -> None:
+    """A whole mission's PNG (800 × 800 px): :func:`route_figure`, written to ``out``."""
+    save(route_figure(route, airframe), out)
+
+
+FLOWN_COLOUR = "tab:orange"
+"""Colour of a fixed wing's flown track."""
+
+
+def draw_flown(ax: Axes, route: MissionRoute, airframe: Airframe) -> NDArray[np.float64]:
+    """Draw the track ``airframe``'s firmware flies through the routed items; return it.
+
+    :meth:`~uav_planner.planning.route_report.MissionRoute.predicted_track`: the turns started
+    early, the loiters flown on their circles. ``(n, 2)`` local metres.
+    """
+    xy = route.predicted_track(airframe).xy
+    ax.plot(xy[:, 0], xy[:, 1], color=FLOWN_COLOUR, lw=1.4, label=track_name(airframe), zorder=3)
+    return xy
+
+
+def route_figure(route: MissionRoute, airframe: Airframe | None = None) -> plt.Figure:
+    """A whole mission's figure: its zones, the legs as the file had them and as routed.
 
     The original track is dashed grey, the routed one green; the user's positioned items are
     numbered as ground stations number them (1 for the first item after home), inserted
-    waypoints are small green dots.
+    waypoints are small green dots. With a fixed wing's ``airframe``, the track its firmware
+    flies is drawn too (:func:`draw_flown`, orange).
     """
     fig, ax = plt.subplots(figsize=(8, 8))
     if route.workspace is not None:
@@ -222,8 +245,10 @@ def plot_route(route: MissionRoute, out: str | Path) -> None:
             ax.annotate(str(k + 1), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
         else:
             ax.plot(x, y, ".", color="tab:green", ms=5, zorder=4)
-    # The view: the mission and the zones near it (the planning area may be far larger).
     seen = np.vstack([before, after])
+    if airframe is not None and airframe.fixed_wing:
+        seen = np.vstack([seen, draw_flown(ax, route, airframe)])
+    # The view: the mission, its flown track and the zones near it (the area may be far larger).
     lo, hi = seen.min(axis=0), seen.max(axis=0)
     if route.workspace is not None:
         grow = 0.3 * float(max(hi - lo)) + 10.0
@@ -241,7 +266,7 @@ def plot_route(route: MissionRoute, out: str | Path) -> None:
         fontsize=10,
     )
     fig.tight_layout()
-    save(fig, out)
+    return fig
 
 
 def _ellipse_ring(query: Query, c_best: float) -> np.ndarray:

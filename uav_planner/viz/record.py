@@ -12,7 +12,9 @@
   (one value per iteration);
 - at the end: ``world/path/raw``, ``world/path/smoothed``, ``world/mission/waypoints``, and for a
   plan among UAS zones ``world/airspace/applied`` and ``world/airspace/ignored``
-  (:meth:`RerunRecorder.log_airspace`).
+  (:meth:`RerunRecorder.log_airspace`);
+- for a whole mission (:func:`record_route`), its original and routed legs, and a fixed wing's
+  flown track ``world/mission/flown`` (:func:`log_flown`).
 
 Open a recording with ``rerun FILE.rrd``. It is written atomically: to a temporary file beside
 the target (:mod:`uav_planner.io.atomic`), renamed into place by :meth:`RerunRecorder.finish`;
@@ -30,6 +32,7 @@ import rerun as rr
 from numpy.typing import NDArray
 
 from ..airspace.rules import AirspaceReport
+from ..flown import track_name
 from ..geometry.frames import LocalFrame
 from ..geometry.raster import Raster, obstacle_mask
 from ..geometry.workspace import Query, Workspace
@@ -38,6 +41,7 @@ from ..planning.result import PlanResult
 from ..planning.route_report import MissionRoute
 from ..planning.samplers import Ellipse, Source
 from ..planning.search import Observer, SearchResult
+from ..vehicle import Airframe
 
 SOURCE_STYLE: dict[int, tuple[str, tuple[int, int, int]]] = {
     Source.UNIFORM: ("uniform", (150, 150, 150)),
@@ -286,13 +290,29 @@ class RerunRecorder(Observer):
         self.rec.disconnect()
 
 
-def record_route(route: MissionRoute, path: str | Path) -> None:
+def log_flown(rec: rr.RecordingStream, route: MissionRoute, airframe: Airframe) -> None:
+    """Log the track ``airframe``'s firmware flies through the routed items.
+
+    ``world/mission/flown`` (orange, local metres, labelled ``"flown track (ArduPlane L1)"`` or
+    ``"(PX4 NPFG)"``): :meth:`~uav_planner.planning.route_report.MissionRoute.predicted_track`,
+    with its turns started early and its loiters flown on their circles.
+    """
+    xy = route.predicted_track(airframe).xy
+    rec.log(
+        "world/mission/flown",
+        rr.LineStrips2D([xy], radii=0.8, colors=[(255, 140, 0)], labels=[track_name(airframe)]),
+        static=True,
+    )
+
+
+def record_route(route: MissionRoute, path: str | Path, airframe: Airframe | None = None) -> None:
     """Write a whole mission's recording: zones, the original legs beside the routed ones.
 
     Entities: ``world/zones``, ``world/fence``, ``world/mission/original`` (grey),
     ``world/mission/routed`` (green), ``world/mission/items`` (the user's positioned items) and
-    ``world/mission/inserted``, all in local metres, and one text line per leg that changed.
-    The file is written atomically.
+    ``world/mission/inserted``, all in local metres, and one text line per leg that changed;
+    with a fixed wing's ``airframe``, ``world/mission/flown`` too (:func:`log_flown`). The file
+    is written atomically.
     """
     from ..geometry.frames import LocalFrame
 
@@ -334,6 +354,8 @@ def record_route(route: MissionRoute, path: str | Path) -> None:
                     rr.Points2D(np.asarray(pts), radii=1.2, colors=[colour]),
                     static=True,
                 )
+        if airframe is not None and airframe.fixed_wing:
+            log_flown(rec, route, airframe)
         for line in route.lines():
             rec.log("log", rr.TextLog(line, level=rr.TextLogLevel.INFO), static=True)
         rec.flush()
