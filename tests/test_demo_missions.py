@@ -13,7 +13,7 @@ from shapely.geometry import Polygon
 
 from uav_planner.cli import main
 from uav_planner.errors import MissionFileError
-from uav_planner.io import load_mission, read_plan_items
+from uav_planner.io import load_mission, read_mission, read_plan_items
 from uav_planner.mission import Flavour
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
@@ -69,3 +69,32 @@ def test_committed_file_is_what_the_script_writes(make: object) -> None:
 def test_validate_reports_the_goal_blocked(name: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["validate", str(MISSIONS / name)]) == 0
     assert "(blocked)" in capsys.readouterr().out
+
+
+def _plane_script() -> ModuleType:
+    sys.path.insert(0, str(MISSIONS))  # it builds on make_demo_missions' farmland site
+    try:
+        spec = importlib.util.spec_from_file_location(
+            "make_plane_mission", MISSIONS / "make_plane_mission.py"
+        )
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(MISSIONS))
+    return module
+
+
+def test_the_plane_mission_is_a_plane_whose_legs_cross_zones(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    script = _plane_script()
+    committed = read_mission(script.FILE)
+    built = script.plane_mission()
+    assert (committed.info.vehicle_type, committed.info.firmware_type) == (1, 3)
+    assert committed.items == built.items and committed.clearance_m == built.clearance_m == 20.0
+    for a, b in zip(committed.no_fly + committed.fence, built.no_fly + built.fence, strict=True):
+        assert max(math.dist(p, q) for p, q in zip(a, b, strict=True)) < 1e-9
+    assert 18 in [int(it.command) for it in committed.items]  # a LOITER_TURNS
+    assert main(["validate", str(script.FILE)]) == 0
+    assert "5 legs, 3 crossing a zone" in capsys.readouterr().out

@@ -1,20 +1,34 @@
 """The main job end to end, as ``uav-planner demo`` runs it.
 
 Plan a mission, record, write and plot the route, upload it to a simulated vehicle, fly it there
-and check the flight.
+and check the flight. A fixed wing's whole mission (:func:`run_plane_demo`) is routed for the
+plane and flown by the fixed-wing simulator (:mod:`uav_planner.sim.fixedwing`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .io.checks import file_name
 from .options import DEFAULT_PLANNER
 from .shipped import shipped_path
 
+if TYPE_CHECKING:
+    from .geometry.workspace import Workspace
+    from .mavlink.client import FlightLog, Vehicle
+    from .mavlink.upload import UploadReport
+    from .mission import Mission
+    from .sim.vehicle import SimVehicle
+    from .vehicle import Airframe
+
 DEFAULT_MISSION = shipped_path("missions", "default.plan")
 """The bundled default mission (package data; the checkout's in a source tree)."""
+
+PLANE_MISSION = shipped_path("missions", "plane", "farmland_plane.plan")
+"""The bundled plane mission: ArduPilot, fixed wing, over the farmland site (its zones and
+fence), with a take-off, waypoints, a loiter and a return home."""
 
 
 DEMO_FENCE_NEAR_ROUTE_M = 150.0
@@ -61,16 +75,11 @@ def run_demo(
     PlanningError
         No path was found, or the simulated flight left the free space.
     """
-    import time
-
     from .errors import PlanningError
     from .io import load_mission
     from .io.export import write_mission
-    from .items import fence_items
-    from .mavlink.discovery import connect
     from .mavlink.upload import upload_plan
     from .planning.planners import Planner
-    from .sim.flight import check_flight
     from .sim.vehicle import SimConfig, SimVehicle
     from .viz.plot import plot_plan
     from .viz.record import RerunRecorder
@@ -104,31 +113,69 @@ def run_demo(
         position_rate_hz=20.0,
     )
     sim = SimVehicle("udpin:127.0.0.1:0", config).start()
+
+    def upload(vehicle: Vehicle) -> UploadReport:
+        return upload_plan(
+            vehicle, result, fence_near_route_m=_near_route_m(vehicle, mission), notify=say
+        )
+
+    flight = _upload_and_fly(sim, upload, fly=fly, flight_timeout_s=flight_timeout_s, say=say)
+    if flight is not None:
+        _check(flight, result.workspace, say)
+
+
+def _near_route_m(vehicle: Vehicle, mission: Mission) -> float | None:
+    """The upload's ``fence_near_route_m``: the zones near the route where the fence won't fit.
+
+    The default mission's 68 fence items overflow ArduPilot SITL's fence storage: the zones near
+    the route are sent, fitted (``--fence-near-route`` in plan and upload).
+    """
+    from .items import fence_items
+
+    fits = vehicle.flavour.conventions.storage.fence_room(fence_items(mission)) is None
+    return None if fits else DEMO_FENCE_NEAR_ROUTE_M
+
+
+def _upload_and_fly(
+    sim: SimVehicle,
+    upload: Callable[[Vehicle], UploadReport],
+    *,
+    fly: bool,
+    flight_timeout_s: float,
+    say: Callable[[str], None],
+) -> FlightLog | None:
+    """Upload to the started ``sim`` with ``upload``, then fly the whole mission.
+
+    Returns the streamed flight (``None`` without ``fly``); ``sim`` is stopped either way.
+    """
+    import time
+
+    from .mavlink.discovery import connect
+
     try:
         t0 = time.monotonic()
         with connect(sim.client_url, timeout_s=10) as vehicle:
-            # The default mission's 68 fence items overflow ArduPilot SITL's fence storage:
-            # send the zones near the route, fitted (--fence-near-route in plan and upload).
-            fits = vehicle.flavour.conventions.storage.fence_room(fence_items(mission)) is None
-            sent = upload_plan(
-                vehicle,
-                result,
-                fence_near_route_m=None if fits else DEMO_FENCE_NEAR_ROUTE_M,
-                notify=say,
-            )
+            sent = upload(vehicle)
             say(
                 f"uploaded to a simulated {sent.flavour} vehicle on {sim.client_url}: "
                 + ", ".join(f"{n} {k}" for k, n in sent.counts.items())
                 + f" items, each verified by download ({time.monotonic() - t0:.2f} s)"
             )
             if not fly:
-                return
+                return None
             vehicle.arm()
             vehicle.start_mission()
-            flight = vehicle.follow(sent.counts["mission"] - 1, timeout_s=flight_timeout_s)
+            return vehicle.follow(sent.counts["mission"] - 1, timeout_s=flight_timeout_s)
     finally:
         sim.stop()
-    check = check_flight(flight, result.workspace)
+
+
+def _check(flight: FlightLog, ws: Workspace, say: Callable[[str], None]) -> None:
+    """Check the streamed flight against the free space: report it, raise on a breach."""
+    from .errors import PlanningError
+    from .sim.flight import check_flight
+
+    check = check_flight(flight, ws)
     say(
         f"simulated flight: {len(check.track)} streamed positions over {check.flown_m:.0f} m, "
         f"items reached {list(check.reached)}; "
@@ -142,3 +189,110 @@ def run_demo(
         raise PlanningError(
             f"the simulated flight left the free space on {len(check.violations)} legs"
         )
+
+
+def run_plane_demo(
+    mission: Mission,
+    airframe: Airframe,
+    out: str | Path = "demo-out",
+    *,
+    wind: tuple[float, float] = (0.0, 0.0),
+    planner_name: str = DEFAULT_PLANNER,
+    seed: int = 0,
+    time_scale: float = 40.0,
+    flight_timeout_s: float = 60.0,
+    fly: bool = True,
+    say: Callable[[str], None] = print,
+) -> None:
+    """Route a fixed wing's whole mission, write it in ``out``, and fly it in the plane simulator.
+
+    ``out`` gets ``route.plan``, ``route.rrd`` and ``route.png`` (both with the track the
+    firmware flies). The route's turns are sized for the wind's speed; the simulator
+    (:func:`~uav_planner.sim.fixedwing.sim_vehicle`, the airframe's firmware) flies it in that
+    wind, and the streamed track is checked against the free space.
+
+    Parameters
+    ----------
+    mission
+        A whole mission (its :attr:`~uav_planner.mission.Mission.entries`).
+    airframe
+        The plane: speed, bank limit, firmware (ArduPlane or PX4: the simulator's personality).
+    out
+        The output folder (as :func:`run_demo`).
+    wind
+        ``(east, north)`` wind the simulator flies in, m/s.
+    planner_name, seed, time_scale, flight_timeout_s, fly, say
+        As :func:`run_demo`.
+
+    Raises
+    ------
+    PlanningError
+        A leg cannot be routed for the plane, or the simulated flight left the free space.
+    MissionError
+        The mission has no items, or one is in a zone.
+    OptionsError
+        The wind is not below the airspeed.
+    """
+    import math
+    import time
+
+    from .errors import MissionError, OptionsError
+    from .io.export import write_routed
+    from .mavlink.upload import upload_mission
+    from .mission import Flavour
+    from .planning.missions import route_mission
+    from .planning.planners import Planner
+    from .sim.fixedwing import sim_vehicle
+    from .sim.vehicle import SimConfig
+    from .vehicle import Firmware
+    from .viz.plot import plot_route
+    from .viz.record import record_route
+
+    if not mission.entries:
+        raise MissionError(
+            mission.name,
+            "a plane flies a whole mission's items",
+            "give a .plan or .waypoints file with its items, not a start-and-goal request",
+        )
+    out = Path(out)
+    speed = math.hypot(*wind)
+    try:
+        planned = airframe.with_options(wind_m_s=speed)
+    except ValueError as e:
+        raise OptionsError(f"the wind: {e}") from None
+    started = time.perf_counter()
+    route = route_mission(mission, Planner(planner_name, seed=seed), airframe=planned)
+    seconds = time.perf_counter() - started
+    flavour = Flavour.PX4 if airframe.firmware is Firmware.PX4 else Flavour.ARDUPILOT
+    write_routed(out / "route.plan", route.mission, flavour=flavour)
+    record_route(route, out / "route.rrd", airframe)
+    plot_route(route, out / "route.png", airframe)
+    track = route.predicted_track(airframe, wind)
+    say(
+        f"planned {mission.name!r} for a fixed wing ({airframe.cruise_m_s:g} m/s, "
+        f"{airframe.max_bank_deg:g}° bank, {planned.turn_radius_m:.0f} m turn radius, "
+        f"{airframe.firmware.guidance}) with {route.planner}: {route.rerouted} of "
+        f"{len(route.legs)} legs rerouted in {seconds:.2f} s; its flown track "
+        f"{track.length_m:.0f} m"
+    )
+    say(
+        f"wrote {file_name(out / 'route.plan')}, {file_name(out / 'route.rrd')} "
+        f"(open: rerun {file_name(out / 'route.rrd')}), {file_name(out / 'route.png')}"
+    )
+    config = SimConfig(
+        flavour=flavour,
+        home=(mission.home[0], mission.home[1], mission.home_amsl_m),
+        time_scale=time_scale,
+        position_rate_hz=50.0,  # 16 m apart at 40× and 20 m/s: chords of the turns hug them
+    )
+    sim = sim_vehicle("udpin:127.0.0.1:0", config, airframe, wind=wind).start()
+    routed = route.mission
+
+    def upload(vehicle: Vehicle) -> UploadReport:
+        near = _near_route_m(vehicle, routed)
+        return upload_mission(vehicle, routed, fence_near_route_m=near, notify=say)
+
+    flight = _upload_and_fly(sim, upload, fly=fly, flight_timeout_s=flight_timeout_s, say=say)
+    if flight is not None:
+        assert route.workspace is not None  # a mission with nothing to avoid is flown as it is
+        _check(flight, route.workspace, say)

@@ -32,6 +32,30 @@ def latlon(text: str) -> LatLon:
     return lat, lon
 
 
+def wind(text: str) -> tuple[float, float]:
+    """A ``SPEED,DIR`` wind: m/s (≥ 0), and where it blows from, degrees clockwise from north.
+
+    The direction is a weather report's: ``"10,270"`` blows from the west.
+
+    Returns
+    -------
+    tuple
+        ``(east, north)`` velocity of the air mass, m/s: ``"10,270"`` is ``(10, 0)``.
+    """
+    try:
+        speed, bearing = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected SPEED,DIR (m/s, degrees from north it blows from), got {text!r}"
+        ) from None
+    if not (math.isfinite(speed) and speed >= 0):
+        raise argparse.ArgumentTypeError(f"wind speed {speed:g} must be a finite number ≥ 0")
+    if not math.isfinite(bearing):
+        raise argparse.ArgumentTypeError(f"wind direction {bearing:g} must be a finite number")
+    a = math.radians(bearing)
+    return (-speed * math.sin(a) + 0.0, -speed * math.cos(a) + 0.0)
+
+
 def number(
     kind: type[float] | type[int],
     low: float,

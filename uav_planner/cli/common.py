@@ -8,13 +8,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ..io.checks import file_name
-from ..options import DURATION_MIN, NON_NEGATIVE
+from ..options import DURATION_MIN, NON_NEGATIVE, POSITIVE, wind
 
 if TYPE_CHECKING:
     from datetime import datetime
 
     from ..airspace import AirspaceReport, Flight, UasZone
     from ..mission import Mission
+    from ..vehicle import Airframe
 
 
 class Parser(argparse.ArgumentParser):
@@ -225,3 +226,101 @@ def add_report(summary: dict[str, Any], report: AirspaceReport | None) -> None:
         facts = report.to_dict()
         summary["zones"] = facts.pop("zones")
         summary["airspace"] = facts
+
+
+def add_vehicle_options(
+    p: argparse.ArgumentParser, *, mission: bool = True, vehicle: bool = True
+) -> None:
+    """``--vehicle`` and a fixed wing's airspeed and bank.
+
+    With ``mission``, ``--vehicle`` shapes a whole mission's rerouted legs and may be ``file``
+    (the file's ``vehicleType``); without, it picks the simulator's flight (no ``file``).
+    ``vehicle=False`` leaves ``--vehicle`` to the caller.
+    """
+    if vehicle and mission:
+        p.add_argument(
+            "--vehicle",
+            choices=("multicopter", "plane", "file"),
+            default="multicopter",
+            help="shape rerouted legs for a multicopter, for a fixed wing (Dubins routes checked "
+            "on the track the firmware flies), or as the file's vehicleType says (default: "
+            "multicopter)",
+        )
+    elif vehicle:
+        p.add_argument(
+            "--vehicle",
+            choices=("multicopter", "plane"),
+            default="multicopter",
+            help="fly as a multicopter (straight legs) or as a fixed wing (constant airspeed, "
+            "bank-limited turns, the firmware's turn anticipation and loiters: ArduPlane's or "
+            "PX4's, by --flavour)",
+        )
+    p.add_argument(
+        "--cruise-speed",
+        type=POSITIVE,
+        metavar="M_S",
+        default=20.0,
+        help="a fixed wing's cruise airspeed, m/s (default: %(default)s)",
+    )
+    p.add_argument(
+        "--max-bank",
+        type=POSITIVE,
+        metavar="DEG",
+        default=30.0,
+        help="a fixed wing's largest bank angle, degrees; the turn radius is "
+        "V²/(g·tan φ) (default: %(default)s)",
+    )
+
+
+def add_wind_option(p: argparse.ArgumentParser) -> None:
+    """``--wind SPEED,DIR``: the wind a simulated fixed wing flies in."""
+    p.add_argument(
+        "--wind",
+        type=wind,
+        metavar="SPEED,DIR",
+        help="wind a fixed wing flies in: m/s, and the direction it blows from, degrees "
+        "clockwise from north (default: still air)",
+    )
+
+
+def airframe_of(
+    args: argparse.Namespace, vehicle_type: int | None = None, firmware_type: int | None = None
+) -> Airframe | None:
+    """A fixed wing's airframe for ``--vehicle plane`` (or ``file`` with a plane's file).
+
+    Parameters
+    ----------
+    args
+        ``--vehicle``, ``--cruise-speed`` and ``--max-bank``.
+    vehicle_type
+        The file's MAV_TYPE (``--vehicle file``).
+    firmware_type
+        MAV_AUTOPILOT whose guidance the plane flies (12 PX4, else ArduPlane).
+
+    Returns
+    -------
+    Airframe or None
+        ``None`` for a multicopter (or a file of one).
+
+    Raises
+    ------
+    OptionsError
+        ``--cruise-speed`` or ``--max-bank`` out of range.
+    """
+    from ..errors import OptionsError
+    from ..vehicle import Airframe, VehicleKind
+
+    if args.vehicle == "multicopter":
+        return None
+    kind = VehicleKind.FIXED_WING
+    if args.vehicle == "file":
+        kind = Airframe.for_mav_type(vehicle_type).kind
+        if kind not in (VehicleKind.FIXED_WING, VehicleKind.VTOL):
+            return None
+    base = Airframe.for_mav_type(1, firmware_type)
+    try:
+        return base.with_options(
+            kind=kind, cruise_m_s=args.cruise_speed, max_bank_deg=args.max_bank
+        )
+    except ValueError as e:
+        raise OptionsError(f"--cruise-speed/--max-bank: {e}") from None

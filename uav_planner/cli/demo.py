@@ -3,33 +3,66 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
-from ..demo import DEFAULT_MISSION, run_demo
+from ..demo import DEFAULT_MISSION, PLANE_MISSION, run_demo, run_plane_demo
 from ..io.checks import file_name
 from ..io.outputs import check_folder, check_outputs
 from ..mission import DEFAULT_FLAVOUR, Flavour
-from ..options import COUNT, FRACTION, ITERATIONS, LOSS, NON_NEGATIVE, PLANNING, POSITIVE, SEED
-from .common import WEIGHTS_HELP, Commands, command
+from ..options import (
+    COUNT,
+    FRACTION,
+    ITERATIONS,
+    LOSS,
+    NON_NEGATIVE,
+    PLANNING,
+    POSITIVE,
+    SEED,
+    latlon,
+)
+from .common import (
+    WEIGHTS_HELP,
+    Commands,
+    add_vehicle_options,
+    add_wind_option,
+    airframe_of,
+    command,
+)
 from .link import add_signing_options, link_url, passphrase
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from ..errors import OptionsError
+    from ..io import read_mission
+
     out = Path(args.out)
+    mission_path = args.mission or (PLANE_MISSION if args.vehicle == "plane" else DEFAULT_MISSION)
     check_folder("--out", args.out, "route.plan")
     check_outputs(
-        {"--mission": args.mission},
+        {"--mission": str(mission_path)},
         {f"--out's {name}": str(out / name) for name in ("route.plan", "route.rrd", "route.png")},
     )
-    run_demo(
-        args.mission,
-        out,
+    mission = read_mission(mission_path)
+    flavour = Flavour(args.flavour) if args.flavour else None
+    firmware = flavour.autopilot if flavour is not None else mission.info.firmware_type
+    airframe = airframe_of(args, mission.info.vehicle_type, firmware)
+    common = dict(
         planner_name=args.planner,
         seed=args.seed,
         time_scale=args.time_scale,
         flight_timeout_s=args.flight_timeout,
         fly=not args.no_fly,
     )
+    if airframe is not None:
+        run_plane_demo(mission, airframe, out, wind=args.wind or (0.0, 0.0), **common)
+        return 0
+    given = [f for f, on in (("--wind", args.wind), ("--flavour", flavour)) if on is not None]
+    if given:
+        raise OptionsError(
+            f"{', '.join(given)}: for a plane only; give --vehicle plane, or a plane's mission"
+        )
+    run_demo(mission_path, out, **common)
     return 0
 
 
@@ -72,7 +105,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_sim(args: argparse.Namespace) -> int:
     from ..mavlink.wire import signing_key
     from ..sim.faults import Faults
-    from ..sim.vehicle import SimConfig, SimVehicle
+    from ..sim.fixedwing import sim_vehicle
+    from ..sim.vehicle import SimConfig
 
     faults = Faults(
         drop_in=args.loss, drop_out=args.loss, duplicate=args.duplicate, delay_s=args.delay
@@ -85,9 +119,18 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         speed_m_s=args.speed,
         time_scale=args.time_scale,
     )
-    vehicle = SimVehicle(args.listen, config)
+    if args.home is not None:
+        config = replace(config, home=(*args.home, 0.0))
+    airframe = airframe_of(args, firmware_type=config.flavour.autopilot)
+    if airframe is None and args.wind is not None:
+        from ..errors import OptionsError
+
+        raise OptionsError("--wind: for a plane only; give --vehicle plane")
+    vehicle = sim_vehicle(args.listen, config, airframe, wind=args.wind or (0.0, 0.0))
+    what = "" if airframe is None else f" fixed-wing ({airframe.firmware.guidance})"
     print(
-        f"simulated {args.flavour} vehicle on {args.listen}; connect with {vehicle.client_url}",
+        f"simulated {args.flavour}{what} vehicle on {args.listen}; connect with "
+        f"{vehicle.client_url}",
         flush=True,
     )
     try:
@@ -103,7 +146,11 @@ def add_demo(sub: Commands) -> None:
     """Add ``demo``."""
     text = "the main job end to end on the bundled default mission"
     p = command(sub, "demo", text, _cmd_demo)
-    p.add_argument("--mission", default=str(DEFAULT_MISSION), help="the mission to fly")
+    p.add_argument(
+        "--mission",
+        help="the mission to fly (default: the bundled default.plan; with --vehicle plane, the "
+        "bundled plane/farmland_plane.plan)",
+    )
     PLANNING["--planner"].add_to(p)
     p.add_argument("--seed", type=SEED, default=0, help="random seed")
     p.add_argument("--out", default="demo-out", help="output folder")
@@ -117,6 +164,21 @@ def add_demo(sub: Commands) -> None:
         "--flight-timeout", type=POSITIVE, default=60.0, help="longest simulated flight, s"
     )
     p.add_argument("--no-fly", action="store_true", help="stop after the upload")
+    p.add_argument(
+        "--vehicle",
+        choices=("file", "multicopter", "plane"),
+        default="file",
+        help="the vehicle, as the mission's vehicleType says, or given: a plane's whole mission "
+        "is routed for it and flown by the fixed-wing simulator",
+    )
+    add_vehicle_options(p, vehicle=False)
+    p.add_argument(
+        "--flavour",
+        choices=[f.value for f in Flavour],
+        help="a plane's autopilot (ArduPlane or PX4: its guidance and the simulator's "
+        "personality) (default: the mission's firmwareType)",
+    )
+    add_wind_option(p)
 
 
 def add_bench(sub: Commands) -> None:
@@ -191,7 +253,18 @@ def add_sim(sub: Commands) -> None:
     )
     p.add_argument("--seed", type=SEED, default=0, help="seed of the fault injection")
     add_signing_options(p, "require MAVLink 2 signing")
-    p.add_argument("--speed", type=POSITIVE, default=10.0, metavar="M/S", help="flight speed")
+    p.add_argument(
+        "--speed", type=POSITIVE, default=10.0, metavar="M/S", help="a multicopter's flight speed"
+    )
+    add_vehicle_options(p, mission=False)
+    add_wind_option(p)
+    p.add_argument(
+        "--home",
+        type=latlon,
+        metavar="LAT,LON",
+        help="where the vehicle stands, degrees, at 0 m AMSL (default: PX4 SITL's home, "
+        "Zurich, at 488 m)",
+    )
     p.add_argument(
         "--time-scale",
         type=POSITIVE,

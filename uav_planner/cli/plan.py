@@ -36,7 +36,9 @@ from .common import (
     add_fence_near_route,
     add_no_fly_option,
     add_report,
+    add_vehicle_options,
     add_zone_options,
+    airframe_of,
     command,
     file_type,
     flight_of,
@@ -59,7 +61,6 @@ if TYPE_CHECKING:
     from ..planning.result import PlanResult
     from ..planning.route_report import MissionRoute
     from ..terrain import TerrainReport
-    from ..vehicle import Airframe
 
 
 def _validate_one(
@@ -362,7 +363,7 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
 
         report = assess(zones, mission, flight_of(args, mission))
         mission = report.mission()
-    airframe = _airframe(args, mission)
+    airframe = airframe_of(args, mission.info.vehicle_type, mission.info.firmware_type)
     route = route_mission(mission, planner, airframe=airframe)
     heights = _terrain(args, route) if args.terrain else None
     if heights is not None:
@@ -404,27 +405,6 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         + uploaded
     )
     return 0
-
-
-def _airframe(args: argparse.Namespace, mission: Mission) -> Airframe | None:
-    """A fixed wing's airframe for ``--vehicle plane`` (or ``file`` with a plane's file)."""
-    from ..errors import OptionsError
-    from ..vehicle import Airframe, VehicleKind
-
-    if args.vehicle == "multicopter":
-        return None
-    kind = VehicleKind.FIXED_WING
-    if args.vehicle == "file":
-        kind = Airframe.for_mav_type(mission.info.vehicle_type).kind
-        if kind not in (VehicleKind.FIXED_WING, VehicleKind.VTOL):
-            return None
-    base = Airframe.for_mav_type(1, mission.info.firmware_type)
-    try:
-        return base.with_options(
-            kind=kind, cruise_m_s=args.cruise_speed, max_bank_deg=args.max_bank
-        )
-    except ValueError as e:
-        raise OptionsError(f"--cruise-speed/--max-bank: {e}") from None
 
 
 def _terrain(args: argparse.Namespace, route: MissionRoute) -> tuple[Mission, TerrainReport]:
@@ -563,36 +543,9 @@ def add_plan(sub: Commands) -> None:
     p.add_argument("--plot", type=file_type(".png"), help="write a PNG figure (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _add_terrain_options(p)
-    _add_vehicle_options(p)
+    add_vehicle_options(p)
     add_zone_options(p)
     add_link_options(p, "--upload", own_output=False)
-
-
-def _add_vehicle_options(p: argparse.ArgumentParser) -> None:
-    """``--vehicle`` and a fixed wing's turn: how a whole mission's rerouted legs are shaped."""
-    p.add_argument(
-        "--vehicle",
-        choices=("multicopter", "plane", "file"),
-        default="multicopter",
-        help="shape rerouted legs for a multicopter, for a fixed wing (Dubins routes checked "
-        "on the track the firmware flies), or as the file's vehicleType says (default: "
-        "multicopter)",
-    )
-    p.add_argument(
-        "--cruise-speed",
-        type=POSITIVE,
-        metavar="M_S",
-        default=20.0,
-        help="a fixed wing's cruise airspeed, m/s (default: %(default)s)",
-    )
-    p.add_argument(
-        "--max-bank",
-        type=POSITIVE,
-        metavar="DEG",
-        default=30.0,
-        help="a fixed wing's largest bank angle, degrees; the turn radius is "
-        "V²/(g·tan φ) (default: %(default)s)",
-    )
 
 
 def _add_terrain_options(p: argparse.ArgumentParser) -> None:
