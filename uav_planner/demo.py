@@ -268,9 +268,10 @@ def run_plane_demo(
     record_route(route, out / "route.rrd", airframe)
     plot_route(route, out / "route.png", airframe)
     track = route.predicted_track(airframe, wind)
+    in_wind = f" in a {speed:g} m/s wind" if speed > 0 else ""
     say(
         f"planned {mission.name!r} for a fixed wing ({airframe.cruise_m_s:g} m/s, "
-        f"{airframe.max_bank_deg:g}° bank, {planned.turn_radius_m:.0f} m turn radius, "
+        f"{airframe.max_bank_deg:g}° bank, {planned.turn_radius_m:.0f} m turn radius{in_wind}, "
         f"{airframe.firmware.guidance}) with {route.planner}: {route.rerouted} of "
         f"{len(route.legs)} legs rerouted in {seconds:.2f} s; its flown track "
         f"{track.length_m:.0f} m"

@@ -538,9 +538,16 @@ def add_plan(sub: Commands) -> None:
         help="write the route: .plan, .waypoints or .geojson (default: write nothing)",
     )
     p.add_argument(
-        "--record", type=file_type(".rrd"), help="write a rerun recording (.rrd) (default: none)"
+        "--record",
+        type=file_type(".rrd"),
+        help="write a rerun recording (.rrd); a plane's holds the track its firmware flies "
+        "(default: none)",
     )
-    p.add_argument("--plot", type=file_type(".png"), help="write a PNG figure (default: none)")
+    p.add_argument(
+        "--plot",
+        type=file_type(".png"),
+        help="write a PNG figure; a plane's shows the track its firmware flies (default: none)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _add_terrain_options(p)
     add_vehicle_options(p)
