@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -18,14 +19,14 @@ from shapely.geometry import LineString
 from sitl_helpers import ROOT
 
 from uav_planner.cli import main
-from uav_planner.demo import PLANE_MISSION
+from uav_planner.demo import PLANE_MISSION, run_plane_demo
 from uav_planner.io import read_mission
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mavlink.upload import upload_mission
 from uav_planner.planning.missions import route_mission
 from uav_planner.planning.planners import Planner
 from uav_planner.sim.flight import check_flight
-from uav_planner.vehicle import Airframe
+from uav_planner.vehicle import Airframe, Firmware
 
 
 @pytest.mark.parametrize(
@@ -86,3 +87,15 @@ def test_sim_command_flies_a_plane_in_the_wind() -> None:
     on_still = shapely.distance(shapely.points(check.track), LineString(still))
     assert float(np.max(on_windy)) < 5.0
     assert float(np.max(on_still)) > 20.0  # the wind moved it: not the still-air track
+
+
+def test_a_plane_mission_with_nothing_to_avoid_is_flown_as_it_is(tmp_path: Path) -> None:
+    mission = read_mission(PLANE_MISSION)
+    clear = replace(mission, fence=(), no_fly=(), no_fly_circles=())
+    said: list[str] = []
+    run_plane_demo(
+        clear, Airframe(firmware=Firmware.PX4), tmp_path, time_scale=100.0, say=said.append
+    )
+    assert "0 of 5 legs rerouted" in said[0] and "PX4 NPFG" in said[0]
+    assert said[-1].endswith("nothing to avoid, nothing to check")
+    assert (tmp_path / "route.png").stat().st_size > 0

@@ -294,6 +294,10 @@ def run_plane_demo(
         return upload_mission(vehicle, routed, fence_near_route_m=near, notify=say)
 
     flight = _upload_and_fly(sim, upload, fly=fly, flight_timeout_s=flight_timeout_s, say=say)
-    if flight is not None:
-        assert route.workspace is not None  # a mission with nothing to avoid is flown as it is
+    if flight is not None and route.workspace is not None:
         _check(flight, route.workspace, say)
+    elif flight is not None:
+        say(
+            f"simulated flight: {len(flight.positions)} streamed positions, items reached "
+            f"{list(flight.reached)}; nothing to avoid, nothing to check"
+        )
