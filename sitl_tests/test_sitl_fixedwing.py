@@ -152,3 +152,38 @@ def test_loiter_turns_are_flown_as_check_flown_predicts(
     r = airframe.loiter_radius(120.0)
     on = np.abs(np.hypot(*(check.track - (1150.0, 1000.0)).T) - r) < 3.0
     assert on.sum() > 50
+
+
+@pytest.mark.parametrize("firmware", [Firmware.ARDUPLANE, Firmware.PX4], ids=lambda f: f.value)
+def test_a_plane_photographs_by_distance_along_its_track(
+    walls: Workspace, firmware: Firmware
+) -> None:
+    """DO_SET_CAM_TRIGG_DIST on a plane: a photo every 100 m of the flown track, as a copter's."""
+    airframe = Airframe(firmware=firmware)
+    flavour = Flavour.PX4 if firmware is Firmware.PX4 else Flavour.ARDUPILOT
+    xy = np.array([[200.0, 200.0], [200.0, 1000.0], [700.0, 1000.0]])
+    items = _items(walls, xy, np.zeros(len(xy)), flavour is Flavour.ARDUPILOT)
+    at = 1 if flavour is Flavour.ARDUPILOT else 0  # the take-off
+    trigger = MissionItem(Command.DO_SET_CAM_TRIGG_DIST, Frame.MISSION, 0, 0, 0.0, param1=100.0)
+    items.insert(at + 1, trigger)
+    ll0 = walls.frame.to_geo(xy[:1])[0]
+    cfg = SimConfig(
+        flavour=flavour, home=(ll0[0], ll0[1], 0.0), time_scale=50.0, position_rate_hz=50.0
+    )
+    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe)
+    assert isinstance(sim, FixedWingSimVehicle)
+    sim.start()
+    try:
+        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
+            vehicle.upload(items, verify=False)
+            vehicle.arm()
+            vehicle.start_mission()
+            vehicle.follow(len(items) - 1, timeout_s=60.0)
+        photos = sim.photos()
+    finally:
+        sim.stop(timeout_s=2.0)
+    assert len(photos) >= 10  # 1 300 m of legs; the turn cut shortens the track a little
+    local = walls.frame.to_local(np.array([(p.lat, p.lon) for p in photos]))
+    gaps = np.hypot(*np.diff(local, axis=0).T)
+    assert np.all(gaps <= 100.0 + 20.0 * 0.05 + 1.0)  # one 20 m/s step past the distance at most
+    assert np.median(gaps) == pytest.approx(100.0, abs=2.0)

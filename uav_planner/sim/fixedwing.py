@@ -159,7 +159,7 @@ class FixedWingSimVehicle(SimVehicle):
             dz = float(leg.target[2] - self._pos[2])
             rate = af.climb_m_s if dz > 0 else af.sink_m_s
             z = self._pos[2] + math.copysign(min(abs(dz), rate * STEP_S), dz)
-            self._pos = np.array([st.pos[0], st.pos[1], z])
+            self._move(np.array([st.pos[0], st.pos[1], z]), STEP_S)
             for done in self._queue[before : st.index]:
                 while self._legs and self._legs[0] is not done:  # DO items on the way
                     self._reached(self._legs[0])
