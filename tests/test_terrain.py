@@ -242,7 +242,10 @@ def test_over_when_it_is_shorter_in_time_else_around() -> None:
     opts = TerrainOptions()
     over = over_or_around(a, b, 340.0, 340.0, band, t, 2 * direct, opts, speed_m_s=10.0)
     assert over.choice == "over" and over.waypoints
-    assert all(z >= 350.0 - 1e-6 for _, _, z in over.waypoints)
+    # It climbs from 340 m just before the zone to its ceiling + 10 m, holds, and descends.
+    zs = [z for _, _, z in over.waypoints]
+    assert max(zs) == pytest.approx(350.0) and min(zs) >= 340.0 - 1e-6
+    assert "over zone Z at 350 m AMSL" in over.reason
     assert over.time_s["over"] > direct / 10.0  # the climb of 10 m at 2.5 m/s costs time
     # A multicopter climbs 10 m at 2.5 m/s and descends at 1.5 m/s: about 9 s more than direct.
     near = over_or_around(

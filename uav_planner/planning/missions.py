@@ -38,6 +38,7 @@ from .planners import Planner
 
 if TYPE_CHECKING:
     from ..vehicle import Airframe
+    from .over_zones import VerticalZones
 from .route_report import LegReport, MissionRoute
 
 TOUCH_GAP_M = 0.01
@@ -59,6 +60,7 @@ def route_mission(
     *,
     workspace: Workspace | None = None,
     airframe: Airframe | None = None,
+    vertical: VerticalZones | None = None,
 ) -> MissionRoute:
     """Route every leg of ``mission`` around its zones (the module's text says how).
 
@@ -76,6 +78,9 @@ def route_mission(
         flies (:func:`~.fixed_wing.plan_leg_fixed_wing`), and the final check flies the whole
         item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks and loiter
         circles). ``None``: legs are shaped for a multicopter.
+    vertical
+        Zones with a ceiling (or a floor) that a leg may pass over (under) instead of around,
+        whichever is shorter in flight time (:mod:`.over_zones`); ``None``: around only.
 
     Returns
     -------
@@ -121,8 +126,17 @@ def route_mission(
     reports: list[LegReport] = []
     problems: list[str] = []
     detours: list[tuple[int, list[Entry]]] = []
+    passed: set[int] = set()
     for leg in legs(mission):
         report, inserted = router.route(leg, near)
+        if vertical is not None and report.status != "kept":
+            from .over_zones import pass_vertically
+
+            (report, inserted), ids = pass_vertically(
+                vertical, mission, ws, leg, (report, inserted),
+                lambda p, f, leg=leg: router._waypoints(leg, p, f, set(), math.nan),
+            )  # fmt: skip
+            passed.update(ids)
         reports.append(report)
         if report.status == "impossible":
             problems.append(report.line())
@@ -142,11 +156,21 @@ def route_mission(
     for via, waypoints in sorted(detours, key=lambda d: -d[0]):
         entries = jump_block(entries, where[via], waypoints, forever)
     routed = replace(mission, entries=entries)
+    bands: tuple[Any, ...] = ()
+    if vertical is not None and passed:
+        from .over_zones import check_passed, leave_out
+
+        routed, bands, warning = leave_out(routed, ws, passed, vertical)
+        warnings.append(warning)
+        router.zone_list = list(ws.zones.values())
+        router.tree = shapely.STRtree(router.zone_list)
     router.final_check(routed, near)
+    if vertical is not None and bands:
+        check_passed(routed, vertical, bands, clearance)
     return MissionRoute(
         original, routed, tuple(reports), tuple(warnings), clearance,
         mission.clearance_source, margin, False, planner.name, router.planning_time_s, ws,
-        regenerated,
+        regenerated, bands,
     )  # fmt: skip
 
 

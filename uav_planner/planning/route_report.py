@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +17,9 @@ from numpy.typing import NDArray
 from ..geometry.workspace import Workspace
 from ..mission import Mission
 from ..track import legs
+
+if TYPE_CHECKING:
+    from ..terrain.zones import ZoneBand
 
 
 @dataclass(frozen=True)
@@ -30,7 +33,8 @@ class LegReport:
     start, end
         Where it starts and ends, in the file's terms (``"home"``, ``"mission.items[3]"``, …).
     status
-        ``"kept"``, ``"rerouted"`` or ``"impossible"``.
+        ``"kept"``, ``"rerouted"``, ``"over"`` or ``"under"`` (a zone passed over or under,
+        :mod:`.over_zones`) or ``"impossible"``.
     length_m
         Its length as the file had it, metres.
     new_length_m
@@ -39,6 +43,9 @@ class LegReport:
         How many waypoints were inserted into it.
     reason
         Why it could not be kept (the zone it crosses), or why it is impossible; ``""`` when kept.
+    vertical
+        For a leg that a zone with a ceiling (or floor) blocks: ``"over zone X at N m AMSL (…)"``,
+        ``"under …"`` or ``"around zone X (…)"``, each option's flight time; ``""`` otherwise.
     """
 
     kind: str
@@ -49,6 +56,7 @@ class LegReport:
     new_length_m: float
     inserted: int = 0
     reason: str = ""
+    vertical: str = ""
 
     @property
     def added_m(self) -> float:
@@ -71,6 +79,7 @@ class LegReport:
             else None,
             "inserted": self.inserted,
             "reason": self.reason,
+            "vertical": self.vertical or None,
         }
 
     def line(self) -> str:
@@ -79,12 +88,19 @@ class LegReport:
         head = f"{what} {self.start} → {self.end}: "
         if self.status == "kept":
             return head + f"kept ({self.length_m:.1f} m)"
+        plural = "s" if self.inserted != 1 else ""
         if self.status == "rerouted":
             pct = f", +{100 * self.added_m / self.length_m:.1f} %" if self.length_m > 0 else ""
             return head + (
-                f"rerouted, {self.inserted} waypoint{'s' if self.inserted != 1 else ''} "
+                f"rerouted, {self.inserted} waypoint{plural} "
                 f"inserted ({self.length_m:.1f} → "
                 f"{self.new_length_m:.1f} m, +{self.added_m:.1f} m{pct}); {self.reason}"
+                + (f"; {self.vertical}" if self.vertical else "")
+            )
+        if self.status in ("over", "under"):
+            return head + (
+                f"{self.vertical}, {self.inserted} waypoint{plural} inserted "
+                f"({self.length_m:.1f} m); {self.reason}"
             )
         if self.status == "crosses":
             return head + f"{self.reason} ({self.length_m:.1f} m): a plan reroutes it"
@@ -121,6 +137,9 @@ class MissionRoute:
     regenerated
         The complex items (indices into the mission's ``complex_items``) planned anew around
         the zones: surveys whose area meets a zone. Their items are replaced, not kept.
+    passed
+        The zone volumes a leg passes over or under (:mod:`.over_zones`): they are left out of
+        :attr:`mission`'s no-fly zones (a geofence is 2D) and checked in 3D instead.
     """
 
     original: Mission
@@ -135,6 +154,7 @@ class MissionRoute:
     planning_time_s: float = 0.0
     workspace: Workspace | None = None
     regenerated: tuple[int, ...] = ()
+    passed: tuple[ZoneBand, ...] = ()
 
     def tracks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The original and the routed track, ``(N, 2)`` ``(lat, lon)`` degrees each."""
@@ -159,6 +179,8 @@ class MissionRoute:
             "items_out": len(self.mission.entries),
             "legs": [leg.to_dict() for leg in self.legs],
             "rerouted": self.rerouted,
+            "over": sum(leg.status == "over" for leg in self.legs),
+            "under": sum(leg.status == "under" for leg in self.legs),
             "length_m": round(sum(leg.length_m for leg in self.legs), 3),
             "new_length_m": round(sum(leg.new_length_m for leg in self.legs), 3),
             "planning_time_s": round(self.planning_time_s, 6),
@@ -192,13 +214,16 @@ class MissionRoute:
             if leg is not None:
                 out.append(leg.line())
         kept = sum(leg.status == "kept" for leg in self.legs)
+        passed = sum(leg.status in ("over", "under") for leg in self.legs)
+        vertical = f", {passed} over or under a zone" if passed else ""
         area = (
             ""
             if self.area_margin_m is None
             else f"; no fence: the area is the mission's bounds + {self.area_margin_m:.0f} m"
         )
         out.append(
-            f"{self.planner}: {len(self.legs)} legs, {kept} kept, {self.rerouted} rerouted; "
+            f"{self.planner}: {len(self.legs)} legs, {kept} kept, {self.rerouted} rerouted"
+            f"{vertical}; "
             f"{len(self.original.entries)} items in, {len(self.mission.entries)} out; "
             f"clearance {self.clearance_m:g} m ({_SOURCE[self.clearance_source]}){area}"
         )

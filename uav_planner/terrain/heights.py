@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from ..airspace.rules import DEFAULT_VERTICAL_MARGIN_M
 from ..errors import MissionError
 from ..mission import Entry, Mission, MissionItem, deg_e7
 from ..track import Leg, insert_entries, legs
@@ -40,6 +41,7 @@ from .model import GroundBounds, Terrain
 from .options import CALC_ABOVE_TERRAIN, TERRAIN_FRAMES, TerrainOptions
 from .profile import Infeasible, altitudes, feasible, fit, node_band
 from .targets import choose_altitudes, impossible
+from .zones import ZoneBand, ZoneCheck, check_zones, lift
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,9 @@ class TerrainReport:
         Items moved into the band, resolved or put in another frame, one line each.
     options
         The options used.
+    zones
+        The independent check of the zones the route passes over or under
+        (:func:`~.zones.check_zones`), one per leg and zone.
     """
 
     legs: tuple[LegCheck, ...]
@@ -74,6 +79,7 @@ class TerrainReport:
     terrain: tuple[str, ...]
     notes: tuple[str, ...]
     options: TerrainOptions = field(default_factory=TerrainOptions)
+    zones: tuple[ZoneCheck, ...] = ()
 
     def lines(self) -> list[str]:
         """The report as text, one line each."""
@@ -83,7 +89,13 @@ class TerrainReport:
             f"{o.max_agl_m:g} m AGL ({o.profile.value}), worst margin {self.worst_margin_m:.1f} m, "
             f"{self.added} waypoints added, {self.time_s:.2f} s"
         )
-        return [head, *(f"  DEM {t}" for t in self.terrain), *(f"  {n}" for n in self.notes)]
+        passes = [f"  {c.line()}" for c in self.zones]
+        return [
+            head,
+            *(f"  DEM {t}" for t in self.terrain),
+            *passes,
+            *(f"  {n}" for n in self.notes),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """The report as JSON-ready values."""
@@ -99,11 +111,21 @@ class TerrainReport:
             "terrain": list(self.terrain),
             "notes": list(self.notes),
             "legs": [c.to_dict() for c in self.legs],
+            "zones": [
+                {"leg": c.leg, "zone": c.zone, "margin_m": round(c.margin_m, 3)}
+                for c in self.zones
+            ],
         }
 
 
 def apply_terrain(
-    mission: Mission, terrain: Terrain, options: TerrainOptions | None = None
+    mission: Mission,
+    terrain: Terrain,
+    options: TerrainOptions | None = None,
+    *,
+    zones: Sequence[ZoneBand] = (),
+    clearance_m: float = 0.0,
+    zone_margin_m: float = DEFAULT_VERTICAL_MARGIN_M,
 ) -> tuple[Mission, TerrainReport]:
     """Give every item of ``mission`` a safe altitude over ``terrain``, adding waypoints as needed.
 
@@ -116,6 +138,14 @@ def apply_terrain(
         The DEM.
     options
         The band, the limits and the profile (default :class:`TerrainOptions`).
+    zones
+        Zone volumes the route passes over or under (:func:`~.zones.zone_bands`; the route's
+        waypoints put it there, :func:`uav_planner.planning.over_zones.route_over_or_around`):
+        every leg within ``clearance_m`` of one keeps ``zone_margin_m`` above its ceiling
+        (below its floor, when the leg is under it already), and :func:`~.zones.check_zones`
+        checks it.
+    clearance_m, zone_margin_m
+        The horizontal clearance and the vertical margin kept from those zones, metres.
 
     Returns
     -------
@@ -140,6 +170,13 @@ def apply_terrain(
     track = legs(mission)
     grounds = [terrain.bounds(leg.a, leg.b) for leg in track]
     _check_extent(mission, track, grounds)
+    if zones:
+        grounds = [
+            lift(g, leg.a, leg.b, zones, opts, under=_under(mission, leg, zones, terrain, home_m,
+                                                             zone_margin_m),
+                 clearance_m=clearance_m, margin_m=zone_margin_m)
+            for leg, g in zip(track, grounds, strict=True)
+        ]  # fmt: skip
     px4 = mission.info.firmware_type == Autopilot.PX4
     entries = list(mission.entries)
     follows = [_follows(mission, leg, opts) for leg in track]
@@ -153,6 +190,16 @@ def apply_terrain(
     bad = [c for c in checks if c.margin_m < -1e-3]
     if bad:  # a bug, not bad input: the fit and the check disagree
         raise AssertionError(f"terrain check failed after fitting: {bad[0].line()}")
+    passes = check_zones(
+        out, zones, terrain, home_m, clearance_m=clearance_m, margin_m=zone_margin_m
+    )
+    low = [c for c in passes if c.margin_m < -1e-3]
+    if low:
+        raise MissionError(
+            low[0].leg,
+            f"{low[0].line()}: its altitude cannot hold over (under) the zone",
+            "keep the leg in a frame other than the terrain frame, or widen the band",
+        )
     added = sum(len(v) for v in before.values())
     worst = min((c.margin_m for c in checks), default=math.inf)
     return out, TerrainReport(
@@ -164,7 +211,21 @@ def apply_terrain(
         tuple(terrain.describe()),
         tuple(notes),
         opts,
+        tuple(passes),
     )
+
+
+def _under(
+    mission: Mission,
+    leg: Leg,
+    bands: Sequence[ZoneBand],
+    terrain: Terrain,
+    home_m: float,
+    margin_m: float,
+) -> bool:
+    """Whether ``leg`` passes under the zones: it is flown below every floor less the margin."""
+    z0, z1, _ = leg_ends(mission, leg, terrain, home_m)
+    return max(z0, z1) <= min(v.floor_m for v in bands) - margin_m + 1e-3
 
 
 def _added(

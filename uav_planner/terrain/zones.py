@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -34,16 +35,23 @@ from ..airspace.model import Layer, Reference, UasZone, Volume
 from ..airspace.rules import DEFAULT_VERTICAL_MARGIN_M
 from ..geometry.frames import LocalFrame
 from ..geometry.sphere import circle_ring
-from ..mission import GeoCircle, LatLon, Ring
-from .dem import post_geo
+from ..mission import GeoCircle, LatLon, Mission, Ring
+from ..track import legs
+from .check import SAMPLES_PER_POST, leg_ends, leg_name
+from .dem import Grid, post_geo
 from .geoid import GRID_ERROR_M, undulation_m
-from .model import Terrain
+from .model import GroundBounds, Terrain
 from .options import TerrainOptions
 from .profile import Infeasible, altitudes, feasible, fit, node_band
 
 STEEPEST_GRADIENT = 1.0
 """Steepest climb or descent path over a zone, metres per metre (45°): a multicopter climbs
 steeper, but a profile this steep is already timed by its vertical speed, not its horizontal."""
+
+HUG_M = 2.0
+"""How far above the lowest feasible altitudes an over-flight's profile may run (below the
+highest, under), metres: it climbs just before the zone and descends just after it, in a few
+straight runs rather than one per DEM post."""
 
 
 @dataclass(frozen=True)
@@ -196,7 +204,7 @@ def over_or_around(
     b: LatLon,
     z_a: float,
     z_b: float,
-    band: ZoneBand,
+    band: ZoneBand | Sequence[ZoneBand],
     terrain: Terrain,
     around_m: float,
     options: TerrainOptions,
@@ -206,6 +214,7 @@ def over_or_around(
     margin_m: float = DEFAULT_VERTICAL_MARGIN_M,
     allow_under: bool = False,
     vehicle_type: int | None = None,
+    gradients: tuple[float, float] = (STEEPEST_GRADIENT, STEEPEST_GRADIENT),
 ) -> Crossing:
     """Whether the leg ``a`` → ``b`` passes over (or under) a zone's volume, or around it.
 
@@ -216,7 +225,8 @@ def over_or_around(
     z_a, z_b
         Its ends' altitudes, metres AMSL.
     band
-        The volume that blocks it (:func:`zone_bands`).
+        The volume that blocks it (:func:`zone_bands`), or every volume that does: the route
+        then passes over (under) all of them.
     terrain
         The DEM.
     around_m
@@ -235,6 +245,9 @@ def over_or_around(
     vehicle_type
         The mission's MAV_TYPE, for the default climb and descent rates
         (:meth:`TerrainOptions.rates`).
+    gradients
+        The steepest climb and descent of the profile, metres per metre (a fixed wing's
+        :meth:`TerrainOptions.gradients`; at most :data:`STEEPEST_GRADIENT`).
 
     Returns
     -------
@@ -242,27 +255,47 @@ def over_or_around(
         The choice, each option's time, the over (under) profile's waypoints and the reason.
     """
     climb_m_s, descent_m_s = options.rates(vehicle_type)
+    bands = (band,) if isinstance(band, ZoneBand) else tuple(band)
+    up, down = (min(g, STEEPEST_GRADIENT) for g in gradients)
     ground = terrain.bounds(a, b)
     s = ground.t * ground.length_m
     lo, hi = node_band(ground, options.min_agl_m, options.max_agl_m)
-    inside = crossed(a, b, ground.t, band.volume.shapes, clearance_m)
-    node_in = np.append(inside, False) | np.insert(inside, 0, False)
+    ceiling = np.full(len(s), -math.inf)
+    floor = np.full(len(s), math.inf)
+    for v in bands:
+        inside = crossed(a, b, ground.t, v.volume.shapes, clearance_m)
+        node_in = np.append(inside, False) | np.insert(inside, 0, False)
+        ceiling = np.where(node_in, np.maximum(ceiling, v.ceiling_m + margin_m), ceiling)
+        floor = np.where(node_in, np.minimum(floor, v.floor_m - margin_m), floor)
     times = {"over": math.inf, "around": around_m / speed_m_s}
     profiles: dict[str, tuple[tuple[float, float, float], ...]] = {}
     why: dict[str, str] = {}
-    tries = [("over", np.where(node_in, np.maximum(lo, band.ceiling_m + margin_m), lo), hi)]
+    # Off the straight line between the ends only where the zone needs it.
+    line = z_a + (z_b - z_a) * s / max(float(s[-1]), 1e-9)
+    tries = [("over", np.maximum.reduce([lo, ceiling, np.minimum(line, hi)]), hi)]
     if allow_under:
         times["under"] = math.inf
-        tries.append(("under", lo, np.where(node_in, np.minimum(hi, band.floor_m - margin_m), hi)))
+        tries.append(("under", lo, np.minimum.reduce([hi, floor, np.maximum(line, lo)])))
+    limits = {
+        "over": max(v.ceiling_m for v in bands),
+        "under": min(v.floor_m for v in bands),
+    }
     for name, lo_k, hi_k in tries:
-        if not math.isfinite(band.ceiling_m if name == "over" else band.floor_m):
+        if not math.isfinite(limits[name]):
             why[name] = "the zone has no " + ("ceiling" if name == "over" else "floor")
             continue
-        f = feasible(s, lo_k, hi_k, z_a, z_b, STEEPEST_GRADIENT, STEEPEST_GRADIENT)
+        f = feasible(s, lo_k, hi_k, z_a, z_b, up, down)
         if isinstance(f, Infeasible):
             why[name] = f.what
             continue
-        vertices = fit(s, *f, z_a, z_b, STEEPEST_GRADIENT, STEEPEST_GRADIENT)
+        # The least climb (over; the least descent under): the lowest (highest) feasible
+        # altitudes, within HUG_M of which the fit draws its few straight runs.
+        if name == "over":
+            near = (f[0], np.minimum(f[1], f[0] + HUG_M))
+        else:
+            near = (np.maximum(f[0], f[1] - HUG_M), f[1])
+        hug = feasible(s, *near, z_a, z_b, up, down)
+        vertices = fit(s, *(f if isinstance(hug, Infeasible) else hug), z_a, z_b, up, down)
         zs = altitudes(s, z_a, z_b, vertices)
         ks = [0, *(k for k, _ in vertices), len(s) - 1]
         times[name] = sum(
@@ -282,7 +315,7 @@ def over_or_around(
             for k, z in vertices
         )
     choice = min(times, key=lambda k: times[k])
-    zone = band.zone.identifier
+    zone = ", ".join(dict.fromkeys(v.zone.identifier for v in bands))
     if not math.isfinite(times[choice]):
         return Crossing("around", times, (), f"zone {zone}: no way over, under or around it")
     others = ", ".join(
@@ -292,5 +325,183 @@ def over_or_around(
         for k in times
         if k != choice
     )
-    reason = f"zone {zone}: {choice} ({times[choice]:.0f} s; {others})"
-    return Crossing(choice, times, profiles.get(choice, ()), reason)
+    waypoints = profiles.get(choice, ())
+    where = ""
+    if waypoints:
+        z = max(w[2] for w in waypoints) if choice == "over" else min(w[2] for w in waypoints)
+        where = f" at {z:.0f} m AMSL"
+    elif choice == "under":
+        where = f" at {min(z_a, z_b):.0f} m AMSL"
+    reason = f"{choice} zone {zone}{where} ({times[choice]:.0f} s; {others})"
+    return Crossing(choice, times, waypoints, reason)
+
+
+def lift(
+    ground: GroundBounds,
+    a: LatLon,
+    b: LatLon,
+    bands: Sequence[ZoneBand],
+    options: TerrainOptions,
+    *,
+    under: bool,
+    clearance_m: float = 0.0,
+    margin_m: float = DEFAULT_VERTICAL_MARGIN_M,
+) -> GroundBounds:
+    """The ground under a leg with the zones it passes over (under) standing on it.
+
+    On every chord within ``clearance_m`` of a volume, the ground's upper bound is raised so
+    that the band's lowest altitude is the volume's ceiling plus ``margin_m`` (with ``under``,
+    its lower bound is lowered so that the highest is the floor less the margin): every fit of
+    :mod:`.profile` over the result then clears the zone, as :func:`check_zones` checks.
+    """
+    upper, lower = ground.upper.copy(), ground.lower.copy()
+    for v in bands:
+        hit = crossed(a, b, ground.t, v.volume.shapes, clearance_m)
+        if under:
+            lower = np.where(hit, np.minimum(lower, v.floor_m - margin_m - options.max_agl_m), lower)
+        else:
+            upper = np.where(
+                hit, np.maximum(upper, v.ceiling_m + margin_m - options.min_agl_m), upper
+            )
+    return replace(ground, upper=upper, lower=lower)
+
+
+@dataclass(frozen=True)
+class ZoneCheck:
+    """One leg weighed against the zones it passes over or under.
+
+    Attributes
+    ----------
+    leg
+        The leg's name (:func:`~.check.leg_name`).
+    zone
+        The zone's identifier.
+    margin_m
+        Least vertical distance beyond the zone's ceiling plus the margin (over) or below its
+        floor less the margin (under) where the leg is within the clearance of it, metres
+        (negative: it enters the zone's band, or its margin).
+    worst
+        Where, ``(lat, lon)`` degrees.
+    """
+
+    leg: str
+    zone: str
+    margin_m: float
+    worst: LatLon
+
+    def line(self) -> str:
+        """One line of text."""
+        side = "clears" if self.margin_m >= 0 else "enters"
+        return (
+            f"{self.leg} {side} zone {self.zone} by {self.margin_m:.1f} m at "
+            f"({self.worst[0]:.6f}, {self.worst[1]:.6f})"
+        )
+
+
+def check_zones(
+    mission: Mission,
+    bands: Sequence[ZoneBand],
+    terrain: Terrain,
+    home_m: float,
+    *,
+    clearance_m: float = 0.0,
+    margin_m: float = DEFAULT_VERTICAL_MARGIN_M,
+) -> list[ZoneCheck]:
+    """The independent check of the zones passed over or under: every leg, every band.
+
+    Every leg is sampled as :func:`~.check.check_mission` samples it (16 per post spacing, the
+    altitude flown read from the items' frames; in ArduPilot's terrain frame, above the DEM's
+    surface less its margin). Where a sample lies within the clearance of a volume's shape, it
+    must be at least ``margin_m`` above the volume's ceiling or below its floor. The clearance
+    is that of the 2D check (:func:`~uav_planner.geometry.safety.check_items`): the least of
+    ``clearance_m`` and half the gap of any positioned item to the shape, so that a leg from a
+    user's waypoint kept within the clearance is weighed where it is, not before it.
+
+    Returns
+    -------
+    list of ZoneCheck
+        One per leg and zone that the leg comes within that distance of, in leg order.
+    """
+    out: list[ZoneCheck] = []
+    if not bands:
+        return out
+    track = legs(mission)
+    points = [mission.home] + [
+        (e.item.lat, e.item.lon) for e in mission.entries if e.item.has_position
+    ]
+    frame = LocalFrame(*mission.home)
+    xy = frame.to_local(np.asarray(points, dtype=np.float64))
+    polys = []
+    for v in bands:
+        poly = shapely.union_all([_shape_polygon(s, frame) for s in v.volume.shapes])
+        gap = float(np.min(shapely.distance(poly, shapely.points(xy))))
+        polys.append(poly.buffer(max(min(clearance_m, gap / 2), 0.0)))
+    margin = max(g.margin_m for g in terrain.grids)
+    for n, leg in enumerate(track):
+        z0, z1, follows = leg_ends(mission, leg, terrain, home_m)
+        count = 2
+        for g in terrain.grids:
+            c, r = g.from_geo(np.array([leg.a[0], leg.b[0]]), np.array([leg.a[1], leg.b[1]]))
+            count = max(
+                count, math.ceil(math.hypot(c[1] - c[0], r[1] - r[0]) * SAMPLES_PER_POST) + 1
+            )
+        t = np.linspace(0.0, 1.0, count)
+        lat = leg.a[0] + t * (leg.b[0] - leg.a[0])
+        lon = leg.a[1] + t * (leg.b[1] - leg.a[1])
+        if follows:
+            ground = terrain.heights_at(lat, lon)
+            alt = ground + (z0 - ground[0]) + t * ((z1 - ground[-1]) - (z0 - ground[0]))
+            low, high = alt - margin, alt + margin
+        else:
+            low = high = z0 + t * (z1 - z0)
+        pts = frame.to_local(np.stack([lat, lon], axis=-1))
+        for v, poly in zip(bands, polys, strict=True):
+            near = shapely.contains_xy(poly, pts[:, 0], pts[:, 1])
+            if not near.any():
+                continue
+            over = low - (v.ceiling_m + margin_m)
+            under = (v.floor_m - margin_m) - high
+            each = np.where(near, np.maximum(over, under), np.inf)
+            k = int(np.argmin(each))
+            out.append(
+                ZoneCheck(
+                    leg_name(mission, n, leg),
+                    v.zone.identifier,
+                    float(each[k]),
+                    (float(lat[k]), float(lon[k])),
+                )
+            )
+    return out
+
+
+def flat_terrain(height_m: float, points: Sequence[LatLon], pad_m: float = 2_000.0) -> Terrain:
+    """Flat ground at ``height_m`` AMSL around ``points``: the terrain of a mission without a DEM.
+
+    One WGS84 grid, exact (margin 0), ``pad_m`` beyond the points' box on every side, its posts
+    :data:`FLAT_POST_M` apart or more (at most :data:`FLAT_POSTS` a side): a profile over it
+    changes altitude where the zones need it, not the ground.
+    """
+    lat = np.array([p[0] for p in points], dtype=np.float64)
+    lon = np.array([p[1] for p in points], dtype=np.float64)
+    east = 111_320.0 * math.cos(math.radians(float(lat.mean())))
+    south, north = float(lat.min()) - pad_m / 111_320.0, float(lat.max()) + pad_m / 111_320.0
+    west, east_lon = float(lon.min()) - pad_m / east, float(lon.max()) + pad_m / east
+    span_m = max((north - south) * 111_320.0, (east_lon - west) * east)
+    posts = int(min(FLAT_POSTS, max(2, math.ceil(span_m / FLAT_POST_M) + 1)))
+    d_lat, d_lon = (north - south) / (posts - 1), (east_lon - west) / (posts - 1)
+    grid = Grid(
+        np.full((posts, posts), float(height_m)),
+        (d_lon, 0.0, west, 0.0, -d_lat, north),
+        None,
+        "flat ground at home",
+        0.0,
+    )
+    return Terrain([grid], lateral_m=0.0)
+
+
+FLAT_POST_M = 10.0
+"""Post spacing of :func:`flat_terrain`, metres: the over-flight's climb starts within a few
+metres of where the zone needs it."""
+
+FLAT_POSTS = 1_000
+"""Most posts a side of :func:`flat_terrain` (a 10 km box at 10 m)."""
