@@ -7,9 +7,11 @@ A zone in the mission area applies when all three say so:
   reported (a U-space airspace asks for U-space services, not for avoidance) and never blocks;
 - time: one of its applicability windows overlaps the flight window (:mod:`.schedule`);
 - vertical: one of its volumes' bands overlaps the flight band, the mission altitude ± a margin.
-  Heights are compared above the home's ground: AGL limits as they are (there is no terrain
-  model, so the ground is taken to be at the home's height everywhere), AMSL limits less the
-  home's altitude above mean sea level, and WGS84 ellipsoid heights with the geoid undulation N
+  Heights are compared above the home's ground: AGL limits as they are without a terrain model
+  (the ground is then taken to be at the home's height everywhere), and with one
+  (``assess(..., terrain=)``) over the DEM under the volume, the floor over its lowest ground and
+  the ceiling over its highest, the DEM's margin included (the bound that makes the zone larger);
+  AMSL limits less the home's altitude above mean sea level (the DEM's at home, with one), and WGS84 ellipsoid heights with the geoid undulation N
   unknown but within EGM96's global range (:data:`GEOID_UNDULATION_M`), each limit moved to the
   end of that range that makes the zone larger.
 
@@ -24,7 +26,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime, timedelta
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -39,6 +41,9 @@ from ..geometry.workspace import Workspace
 from ..mission import GeoCircle, GeoZone, LatLon, Mission, Ring
 from .model import Layer, Reference, Restriction, UasZone, Volume
 from .schedule import Window, active_window, describe, summary
+
+if TYPE_CHECKING:
+    from ..terrain.model import Terrain
 
 DEFAULT_VERTICAL_MARGIN_M = 10.0
 """Margin around the mission altitude, metres: GNSS and barometric height errors of a small UAS
@@ -61,7 +66,13 @@ FLIGHT_YEARS = (1900, 2199)
 day before, the next midnight) and the sun's ephemeris stay well inside what they handle."""
 
 AGL_NOTE = "AGL limits are taken against the home's ground: there is no terrain model"
-"""Said with every report that holds an AGL limit."""
+"""Said with every report that holds an AGL limit, without a terrain model."""
+
+AGL_DEM_NOTE = (
+    "AGL limits are taken against the DEM under each zone: its floor over the lowest ground, "
+    "its ceiling over the highest, the DEM's margin included; home's ground from the DEM"
+)
+"""Said with every report that holds an AGL limit, with a terrain model."""
 
 WGS84_NOTE = (
     f"WGS84 ellipsoid heights: geoid undulation taken anywhere in "
@@ -296,7 +307,9 @@ def _cut(line: str) -> str:
     return f"{line[:keep]}… ({len(line) - keep} more characters)"
 
 
-def assess(zones: Sequence[UasZone], mission: Mission, flight: Flight) -> AirspaceReport:
+def assess(
+    zones: Sequence[UasZone], mission: Mission, flight: Flight, *, terrain: Terrain | None = None
+) -> AirspaceReport:
     """Weigh every zone that meets the mission area against the flight.
 
     Parameters
@@ -308,6 +321,10 @@ def assess(zones: Sequence[UasZone], mission: Mission, flight: Flight) -> Airspa
         its workspace would fly in.
     flight
         When and how high it flies, and what it is authorised for.
+    terrain
+        The DEM (:class:`uav_planner.terrain.Terrain`): AGL limits then stand on the ground
+        under each volume and home's altitude is the DEM's there (the report says so); a volume
+        off the DEM is judged at home's ground, and a note names it. ``None``: flat ground.
 
     Returns
     -------
@@ -319,6 +336,13 @@ def assess(zones: Sequence[UasZone], mission: Mission, flight: Flight) -> Airspa
     MissionError
         A zone in the area has a band upside down at the home's ground.
     """
+    notes: list[str] = []
+    grounds: dict[int, tuple[float, float]] = {}
+    if terrain is not None:
+        from ..terrain.check import home_ground
+
+        home_m = home_ground(mission, terrain)
+        flight = replace(flight, home_amsl_m=round(home_m, 3))
     frame = LocalFrame(*mission.frame_origin)
     area = _area(mission, frame).buffer(mission.clearance_m)
     shapely.prepare(area)
@@ -332,13 +356,14 @@ def assess(zones: Sequence[UasZone], mission: Mission, flight: Flight) -> Airspa
             area.intersects(_local(s, frame)) for v in zone.volumes for s in v.shapes
         ):
             continue
-        _check_bands(zone, flight)
-        decisions.append(_decide(zone, flight))
+        if terrain is not None:
+            _grounds(zone, terrain, flight.home_amsl_m, grounds, notes)
+        _check_bands(zone, flight, grounds)
+        decisions.append(_decide(zone, flight, grounds))
         for v in zone.volumes:
             refs.update((v.layer.lower_ref, v.layer.upper_ref))
-    notes = [
-        n for ref, n in ((Reference.AGL, AGL_NOTE), (Reference.WGS84, WGS84_NOTE)) if ref in refs
-    ]
+    agl = AGL_NOTE if terrain is None else AGL_DEM_NOTE
+    notes[:0] = [n for ref, n in ((Reference.AGL, agl), (Reference.WGS84, WGS84_NOTE)) if ref in refs]
     return AirspaceReport(
         flight=flight,
         decisions=tuple(decisions),
@@ -389,14 +414,39 @@ _QUARTER_M = 0.5 * math.pi * sphere.EARTH_RADIUS_M
 its points."""
 
 
-def _check_bands(zone: UasZone, flight: Flight) -> None:
+def _grounds(
+    zone: UasZone,
+    terrain: Terrain,
+    home_m: float,
+    grounds: dict[int, tuple[float, float]],
+    notes: list[str],
+) -> None:
+    """The ground under each of ``zone``'s volumes with an AGL limit, metres above home.
+
+    Keyed by the volume's ``id`` in ``grounds``; a volume off the DEM gets none, and a note.
+    """
+    from ..terrain.zones import ground_under
+
+    for v in zone.volumes:
+        if Reference.AGL not in (v.layer.lower_ref, v.layer.upper_ref):
+            continue
+        lo, hi = ground_under(terrain, v.shapes)
+        if math.isfinite(lo) and math.isfinite(hi):
+            grounds[id(v)] = (lo - home_m, hi - home_m)
+        else:
+            notes.append(
+                f"zone {zone.identifier}: off the DEM, its AGL limits taken at home's ground"
+            )
+
+
+def _check_bands(zone: UasZone, flight: Flight, grounds: dict[int, tuple[float, float]]) -> None:
     """Refuse a volume whose upper limit lies below its lower one at the home's ground.
 
     With both limits from one reference the reader refuses that already; an upper limit AGL
     below a lower one AMSL shows only against the ground's height.
     """
     for v in zone.volumes:
-        lo, hi = band_above_home(v.layer, flight.home_amsl_m)
+        lo, hi = band_above_home(v.layer, flight.home_amsl_m, grounds.get(id(v)))
         if hi < lo:
             raise MissionError(
                 f"zone {zone.identifier}" + (f" ({zone.source})" if zone.source else ""),
@@ -407,7 +457,7 @@ def _check_bands(zone: UasZone, flight: Flight) -> None:
             )
 
 
-def _decide(zone: UasZone, flight: Flight) -> ZoneDecision:
+def _decide(zone: UasZone, flight: Flight, grounds: dict[int, tuple[float, float]]) -> ZoneDecision:
     kind = zone.restriction.value
     if zone.restriction is Restriction.NO_RESTRICTION:
         return ZoneDecision(zone, False, f"{kind}: never blocks")
@@ -422,8 +472,8 @@ def _decide(zone: UasZone, flight: Flight) -> ZoneDecision:
         return ZoneDecision(zone, False, f"{kind}: not active during the flight ({summary(zone)})")
     when = "permanent" if not zone.periods else f"active {describe(active)}"
     lo, hi = flight.band_m
-    hits = [v for v in zone.volumes if _overlaps(v.layer, flight)]
-    bands = ", ".join(_band(v.layer, flight) for v in zone.volumes)
+    hits = [v for v in zone.volumes if _overlaps(v.layer, flight, grounds.get(id(v)))]
+    bands = ", ".join(_band(v.layer, flight, grounds.get(id(v))) for v in zone.volumes)
     if not hits:
         return ZoneDecision(
             zone,
@@ -431,14 +481,16 @@ def _decide(zone: UasZone, flight: Flight) -> ZoneDecision:
             f"{kind}, {when}, but its band {bands} misses the flight band {lo:g}–{hi:g} m above home",
         )
     shown = ", ".join(v.layer.describe() for v in hits)
-    missed = [_band(v.layer, flight) for v in zone.volumes if v not in hits]
+    missed = [_band(v.layer, flight, grounds.get(id(v))) for v in zone.volumes if v not in hits]
     rest = f" (band {', '.join(missed)} does not)" if missed else ""
     return ZoneDecision(
         zone, True, f"{kind}, {when}, band {shown} meets the flight band{rest}", tuple(hits)
     )
 
 
-def band_above_home(layer: Layer, home_amsl_m: float) -> tuple[float, float]:
+def band_above_home(
+    layer: Layer, home_amsl_m: float, ground_m: tuple[float, float] | None = None
+) -> tuple[float, float]:
     """A layer's limits as heights above the home's ground, metres, widened where unsure.
 
     Parameters
@@ -447,6 +499,9 @@ def band_above_home(layer: Layer, home_amsl_m: float) -> tuple[float, float]:
         The limits and their references.
     home_amsl_m
         The home's altitude above mean sea level, metres.
+    ground_m
+        The lowest and highest ground under the volume, metres above home (from a DEM): an
+        AGL floor stands on the lowest, an AGL ceiling on the highest. ``None``: at home's.
 
     Returns
     -------
@@ -459,7 +514,7 @@ def band_above_home(layer: Layer, home_amsl_m: float) -> tuple[float, float]:
         if v is None:
             return -math.inf if lower else math.inf
         if ref is Reference.AGL:
-            return v
+            return v + (0.0 if ground_m is None else ground_m[0 if lower else 1])
         if ref is Reference.AMSL:
             return v - home_amsl_m
         # Ellipsoid height h = H + N: the lowest H for a lower limit, the highest for an upper.
@@ -470,17 +525,18 @@ def band_above_home(layer: Layer, home_amsl_m: float) -> tuple[float, float]:
     )
 
 
-def _band(layer: Layer, flight: Flight) -> str:
+def _band(layer: Layer, flight: Flight, ground_m: tuple[float, float] | None) -> str:
     """A layer as given, and as metres above home where its reference is not AGL in metres."""
     text = layer.describe()
-    if layer.uom == "m" and layer.lower_ref is layer.upper_ref is Reference.AGL:
+    agl = layer.lower_ref is layer.upper_ref is Reference.AGL
+    if layer.uom == "m" and agl and ground_m is None:
         return text
-    lo, hi = band_above_home(layer, flight.home_amsl_m)
+    lo, hi = band_above_home(layer, flight.home_amsl_m, ground_m)
     return f"{text} = {lo:.0f}–{hi:.0f} m above home"
 
 
-def _overlaps(layer: Layer, flight: Flight) -> bool:
-    lo, hi = band_above_home(layer, flight.home_amsl_m)
+def _overlaps(layer: Layer, flight: Flight, ground_m: tuple[float, float] | None) -> bool:
+    lo, hi = band_above_home(layer, flight.home_amsl_m, ground_m)
     f_lo, f_hi = flight.band_m
     return lo <= f_hi and f_lo <= hi
 

@@ -58,7 +58,8 @@ if TYPE_CHECKING:
     from ..planning.planners import Planner
     from ..planning.result import PlanResult
     from ..planning.route_report import MissionRoute
-    from ..terrain import TerrainReport
+    from ..planning.over_zones import VerticalZones
+    from ..terrain import Terrain, TerrainOptions, TerrainReport
     from ..vehicle import Airframe
 
 
@@ -357,13 +358,22 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
     from ..planning.missions import route_mission
 
     report = None
+    terrain = None
+    if args.terrain:
+        from ..terrain import Terrain
+
+        terrain = Terrain.from_files(args.terrain)
+    vertical = None
     if zones := read_zones(args):
         from ..airspace import assess
 
-        report = assess(zones, mission, flight_of(args, mission))
+        report = assess(zones, mission, flight_of(args, mission), terrain=terrain)
         mission = report.mission()
-    route = route_mission(mission, planner, airframe=_airframe(args, mission))
-    heights = _terrain(args, route) if args.terrain else None
+        vertical = _vertical(args, report, mission, terrain)
+    route = route_mission(
+        mission, planner, airframe=_airframe(args, mission), vertical=vertical
+    )
+    heights = _terrain(args, route, terrain, vertical) if terrain is not None else None
     if heights is not None:
         route = replace(route, mission=heights[0])
     flavour = Flavour(args.flavour) if args.flavour else None
@@ -426,23 +436,71 @@ def _airframe(args: argparse.Namespace, mission: Mission) -> Airframe | None:
         raise OptionsError(f"--cruise-speed/--max-bank: {e}") from None
 
 
-def _terrain(args: argparse.Namespace, route: MissionRoute) -> tuple[Mission, TerrainReport]:
-    """``route``'s mission with safe heights over ``--terrain`` (and ``--profile`` drawn)."""
-    from ..terrain import Terrain, TerrainOptions, apply_terrain
+def _terrain_options(args: argparse.Namespace) -> TerrainOptions:
+    """The height band and profile of ``--min-agl``, ``--max-agl`` and the rest."""
+    from ..terrain import TerrainOptions
     from ..terrain.options import Profile
 
-    terrain = Terrain.from_files(args.terrain)
-    options = TerrainOptions(
+    return TerrainOptions(
         min_agl_m=args.min_agl,
         max_agl_m=args.max_agl,
         profile=Profile(args.terrain_profile),
         terrain_frame=args.terrain_frame,
     )
-    mission, report = apply_terrain(route.mission, terrain, options)
+
+
+def _vertical(
+    args: argparse.Namespace, report: AirspaceReport, mission: Mission, terrain: Terrain | None
+) -> VerticalZones | None:
+    """The applied zones a leg may pass over (under, ``--allow-under``), over the DEM or flat."""
+    from ..mission import GeoCircle
+    from ..planning.over_zones import vertical_zones
+    from ..terrain.check import home_ground
+    from ..terrain.zones import flat_terrain, zone_bands
+
+    if not report.applied:
+        return None
+    ground = terrain
+    if ground is None:
+        shapes = [s for d in report.applied for v in d.volumes for s in v.shapes]
+        points = [mission.home] + [(e.item.lat, e.item.lon) for e in mission.entries
+                                   if e.item.has_position]  # fmt: skip
+        points += [p for s in shapes for p in ((s.center,) if isinstance(s, GeoCircle) else s)]
+        pad = 2_000.0 + max((s.radius_m for s in shapes if isinstance(s, GeoCircle)), default=0.0)
+        ground = flat_terrain(mission.home_amsl_m, points, pad)
+    bands = [
+        b for d in report.applied for b in zone_bands(replace(d.zone, volumes=d.volumes), ground)
+    ]
+    return vertical_zones(
+        mission, bands, ground, home_ground(mission, ground), _terrain_options(args),
+        allow_under=args.allow_under, margin_m=args.vertical_margin,
+    )  # fmt: skip
+
+
+def _terrain(
+    args: argparse.Namespace,
+    route: MissionRoute,
+    terrain: Terrain,
+    vertical: VerticalZones | None,
+) -> tuple[Mission, TerrainReport]:
+    """``route``'s mission with safe heights over ``--terrain`` (and ``--profile`` drawn).
+
+    The legs over (under) a zone keep its ceiling (floor) and the margin (``route.passed``).
+    """
+    from ..terrain import apply_terrain
+
+    mission, report = apply_terrain(
+        route.mission, terrain, _terrain_options(args), zones=route.passed,
+        clearance_m=route.clearance_m, zone_margin_m=args.vertical_margin,
+    )  # fmt: skip
     if args.profile:
         from ..viz.profile import plot_profile, profile_along
 
-        profile = profile_along(mission, terrain, report.home_ground_m, args.min_agl, args.max_agl)
+        bands = [b for v in (vertical.bands.values() if vertical else ()) for b in v]
+        profile = profile_along(
+            mission, terrain, report.home_ground_m, args.min_agl, args.max_agl,
+            tuple(dict.fromkeys(bands)),
+        )  # fmt: skip
         plot_profile(profile, args.profile, title=mission.name)
     return mission, report
 
@@ -610,14 +668,15 @@ def _add_terrain_options(p: argparse.ArgumentParser) -> None:
         "--min-agl",
         type=NON_NEGATIVE,
         default=DEFAULT_MIN_AGL_M,
-        help="lowest height above the ground along every leg, m (with --terrain)",
+        help="lowest height above the ground along every leg, m (with --terrain; and over "
+        "the --zones a leg passes over, with or without it)",
     )
     p.add_argument(
         "--max-agl",
         type=POSITIVE,
         default=DEFAULT_MAX_AGL_M,
         help="highest height above the ground along every leg, m (with --terrain; the EU "
-        "open category's 120 m)",
+        "open category's 120 m): a leg passes over a --zones zone only below it",
     )
     p.add_argument(
         "--terrain-profile",
@@ -631,6 +690,12 @@ def _add_terrain_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="ArduPilot: write every item in the terrain frame, with --terrain; PX4 always gets "
         "AMSL heights (default: keep each item's frame)",
+    )
+    p.add_argument(
+        "--allow-under",
+        action="store_true",
+        help="a leg may pass under a zone's floor (with --zones), as it may pass over a zone's "
+        "ceiling, when that is shorter in flight time than around it (default: over or around)",
     )
     p.add_argument(
         "--profile",

@@ -18,10 +18,10 @@ import numpy as np
 from ..errors import MissionError
 from ..mission import Mission
 from ..track import TAKEOFF_COMMANDS, Leg
-from ..vocabulary import Autopilot
+from ..vocabulary import Autopilot, Command
 from .check import LANDINGS, item_amsl, leg_name, takeoff_before
 from .model import GroundBounds, Terrain
-from .options import CALC_ABOVE_TERRAIN, Profile, TerrainOptions
+from .options import CALC_ABOVE_TERRAIN, ROTORCRAFT, Profile, TerrainOptions
 from .profile import Infeasible, node_band
 
 
@@ -56,13 +56,21 @@ def _targets(
 
 
 def _item_band(
-    track: list[Leg], grounds: list[GroundBounds], opts: TerrainOptions
+    mission: Mission, track: list[Leg], grounds: list[GroundBounds], opts: TerrainOptions
 ) -> dict[int | None, tuple[float, float]]:
-    """The band at each leg end (``None``: home), every leg touching it, metres AMSL."""
+    """The band at each leg end (``None``: home), every leg touching it, metres AMSL.
+
+    A leg to home (RTL) or to a landing ends at its start's altitude (:func:`~.check.leg_ends`):
+    the start holds the band at the leg's end too, the ground under home or the landing.
+    """
     band: dict[int | None, tuple[float, float]] = {}
     for leg, g in zip(track, grounds, strict=True):
         lo, hi = node_band(g, opts.min_agl_m, opts.max_agl_m)
-        for at, k in ((leg.start, 0), (leg.end, -1)):
+        level = leg.kind == "rtl" or (
+            leg.end is not None and mission.entries[leg.end].item.command in LANDINGS
+        )
+        ends = [(leg.start, 0), (leg.end, -1)] + ([(leg.start, -1)] if level else [])
+        for at, k in ends:
             a, b = band.get(at, (-math.inf, math.inf))
             band[at] = (max(a, float(lo[k])), min(b, float(hi[k])))
     return band
@@ -73,11 +81,17 @@ def _clamp(
     track: list[Leg],
     grounds: list[GroundBounds],
     targets: dict[int, float],
+    terrain: Terrain,
     opts: TerrainOptions,
     notes: list[str],
 ) -> dict[int | None, tuple[float, float]]:
-    """Move each target into the band at its item (every leg through it); the bands used."""
-    band = _item_band(track, grounds, opts)
+    """Move each target into the band at its item (every leg through it); the bands used.
+
+    A landing keeps its target (it descends to the ground), but a fixed wing's NAV_LAND gets
+    the DEM's height under it: ArduPlane and PX4 flare for the ground at the item's altitude, so
+    one relative to home over higher ground would fly the approach into it.
+    """
+    band = _item_band(mission, track, grounds, opts)
     first = track[0] if track else None
     if (
         first
@@ -104,8 +118,17 @@ def _clamp(
                 f"no altitude keeps the band here ({lo - hi:.1f} m too narrow)",
                 "widen the band (--min-agl/--max-agl)",
             )
-        if mission.entries[i].item.command in LANDINGS:
-            continue  # it descends to the ground: the leg to it is flown at the one before
+        item = mission.entries[i].item
+        if item.command in LANDINGS:  # the leg to it is flown at the one before's altitude
+            if item.command == Command.NAV_LAND and mission.info.vehicle_type not in ROTORCRAFT:
+                ground = terrain.height_at(item.lat, item.lon)
+                if abs(ground - z) > 0.05:  # a fixed wing's flare aims at the item's altitude
+                    notes.append(
+                        f"{label}: a fixed wing lands at the item's altitude: set to the ground "
+                        f"there, {ground:.1f} m AMSL (it said {z:.1f} m)"
+                    )
+                    targets[i] = ground
+            continue
         new = min(max(z, lo), hi)
         if abs(new - z) > 1e-6:
             way = "raised" if new > z else "lowered"
@@ -324,7 +347,7 @@ def choose_altitudes(
         No altitude keeps the band at an item, or along a run of legs.
     """
     targets = _targets(mission, terrain, home_m, notes)
-    band = _clamp(mission, track, grounds, targets, opts, notes)
+    band = _clamp(mission, track, grounds, targets, terrain, opts, notes)
     if opts.profile is Profile.CONSTANT:
         _constant_runs(mission, track, grounds, targets, opts, band)
     home_takeoff = takeoff_before(mission, track[0]) if track else None

@@ -223,7 +223,8 @@ def over_or_around(
     a, b
         The leg's ends ``(lat, lon)``, degrees.
     z_a, z_b
-        Its ends' altitudes, metres AMSL.
+        Its ends' altitudes, metres AMSL; an end outside the band is taken at the band's nearer
+        edge, where :func:`~.heights.apply_terrain` moves it.
     band
         The volume that blocks it (:func:`zone_bands`), or every volume that does: the route
         then passes over (under) all of them.
@@ -260,6 +261,9 @@ def over_or_around(
     ground = terrain.bounds(a, b)
     s = ground.t * ground.length_m
     lo, hi = node_band(ground, options.min_agl_m, options.max_agl_m)
+    # The ends where apply_terrain puts them: inside the band.
+    z_a = min(max(z_a, float(lo[0])), float(hi[0]))
+    z_b = min(max(z_b, float(lo[-1])), float(hi[-1]))
     ceiling = np.full(len(s), -math.inf)
     floor = np.full(len(s), math.inf)
     for v in bands:

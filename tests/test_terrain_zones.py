@@ -1,0 +1,173 @@
+"""Zones in 3D: over or around wired into the routes, the airspace judged over the DEM.
+
+The mission flies east from home at 50 m relative over flat ground (or a synthetic DEM) at
+300 m AMSL; a zone 100–300 m east of home blocks its leg (a 200 m wide box, 600 m deep: the
+detour is about twice the leg).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uav_planner.cli import main
+from uav_planner.geometry.frames import LocalFrame
+from uav_planner.io import read_mission
+from uav_planner.terrain import Terrain
+from uav_planner.terrain.check import leg_ends
+from uav_planner.terrain.zones import flat_terrain
+from uav_planner.track import legs
+
+HOME = (47.3, 8.3)
+FRAME = LocalFrame(HOME[0], HOME[1], 0.0)
+FENCE = ((-600, -900), (1000, -900), (1000, 900), (-600, 900))
+"""An inclusion fence around it all (the airspace report weighs the zones in the fence)."""
+
+
+def _ll(x: float, y: float) -> tuple[float, float]:
+    lat, lon = FRAME.to_geo(np.array([[x, y]]))[0]
+    return float(lat), float(lon)
+
+
+def _plan(tmp: Path, z: float = 50.0, vehicle: int = 2) -> Path:
+    def item(command: int, frame: int, lat: float, lon: float, alt: float) -> dict[str, Any]:
+        return {"type": "SimpleItem", "command": command, "frame": frame, "autoContinue": True,
+                "params": [0, 2.0, 0, None, lat, lon, alt], "doJumpId": 1}  # fmt: skip
+
+    east = _ll(400, 0)
+    items = [item(22, 3, 0, 0, z), item(16, 3, *HOME, z), item(16, 3, *east, z)]
+    items.append(item(20, 2, 0, 0, 0))
+    doc = {"fileType": "Plan", "version": 1, "groundStation": "test",
+           "mission": {"version": 2, "firmwareType": 12, "vehicleType": vehicle,
+                       "cruiseSpeed": 15, "hoverSpeed": 5,
+                       "plannedHomePosition": [*HOME, 300.0], "items": items},
+           "geoFence": {"version": 2, "circles": [], "polygons": [{"version": 1, "inclusion": True,
+                        "polygon": [list(_ll(x, y)) for x, y in FENCE]}]},
+           "rallyPoints": {"version": 2, "points": []}}  # fmt: skip
+    path = tmp / "east.plan"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    return path
+
+
+def _zones(tmp: Path, lower: float | None, upper: float, half_m: float = 300.0) -> Path:
+    ring = [_ll(100, -half_m), _ll(300, -half_m), _ll(300, half_m), _ll(100, half_m)]
+    coords = [[lon, lat] for lat, lon in [*ring, ring[0]]]
+    layer: dict[str, Any] = {"upper": upper, "upperReference": "AGL", "uom": "m"}
+    if lower is not None:
+        layer |= {"lower": lower, "lowerReference": "AGL"}
+    feature = {"type": "Feature",
+               "geometry": {"type": "Polygon", "coordinates": [coords], "layer": layer},
+               "properties": {"identifier": "LOW1", "country": "CHE", "variant": "COMMON",
+                              "type": "PROHIBITED", "name": [{"text": "Low", "lang": "en-GB"}],
+                              "zoneAuthority": [{"name": [{"text": "Test", "lang": "en-GB"}]}]}}  # fmt: skip
+    path = tmp / "zones.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}), "utf-8")
+    return path
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
+    assert main([*argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def _crossing(report: dict[str, Any]) -> dict[str, Any]:
+    (leg,) = [g for g in report["legs"] if g["to"] == "mission.items[2]"]
+    return leg
+
+
+def _over_zone(
+    path: Path, ground: Terrain | None = None, home_m: float = 300.0, half_m: float = 300.0
+) -> tuple[float, float]:
+    """The lowest and highest altitude AMSL the written route flies over the zone ± 5 m."""
+    m = read_mission(path)
+    flat = ground or flat_terrain(home_m, [HOME, _ll(400, 0)])
+    low, high = math.inf, -math.inf
+    for leg in legs(m):
+        z0, z1, _ = leg_ends(m, leg, flat, home_m)
+        for f in np.linspace(0.0, 1.0, 401):
+            lat = leg.a[0] + f * (leg.b[0] - leg.a[0])
+            lon = leg.a[1] + f * (leg.b[1] - leg.a[1])
+            x, y = FRAME.point_to_local((lat, lon))
+            if 95.0 <= x <= 305.0 and abs(y) <= half_m + 5.0:
+                low = min(low, z0 + f * (z1 - z0))
+                high = max(high, z0 + f * (z1 - z0))
+    return low, high
+
+
+def test_over_a_low_zone_when_shorter_and_its_fence_left_out(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out.plan"
+    argv = ["plan", str(_plan(tmp_path)), "--zones", str(_zones(tmp_path, 0.0, 60.0))]
+    report = _run([*argv, "--out", str(out)], capsys)
+    leg = _crossing(report)
+    rtl = report["legs"][-1]
+    assert leg["status"] == "over" and rtl["kind"] == "rtl" and rtl["status"] == "over"
+    assert report["over"] == 2
+    assert leg["vertical"].startswith("over zone LOW1 at 370 m AMSL")
+    assert "around" in leg["vertical"] and leg["new_length_m"] == leg["length_m"]
+    # The ceiling (60 m AGL over 300 m) + the 10 m margin holds along the whole crossing.
+    assert _over_zone(out)[0] >= 370.0 - 1e-3
+    assert read_mission(out).no_fly == ()  # a 2D fence would breach over it
+    assert any("left out of the written fence" in w for w in report["warnings"])
+    assert main([*argv, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "over zone LOW1 at 370 m AMSL" in text
+
+
+def test_around_when_the_ceiling_is_too_high_or_max_agl_forbids(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plan = _plan(tmp_path)
+    high = _run(["plan", str(plan), "--zones", str(_zones(tmp_path, 0.0, 115.0))], capsys)
+    leg = _crossing(high)
+    assert leg["status"] == "rerouted" and "over impossible" in leg["vertical"]
+    low = str(_zones(tmp_path, 0.0, 60.0))
+    capped = _run(["plan", str(plan), "--zones", low, "--max-agl", "65"], capsys)
+    assert _crossing(capped)["status"] == "rerouted"
+    assert "over impossible" in _crossing(capped)["vertical"]
+    # A narrow zone: the detour is a few metres, cheaper than the climb of 20 m and back.
+    narrow = _run(["plan", str(plan), "--zones", str(_zones(tmp_path, 0.0, 60.0, 8.0))], capsys)
+    leg = _crossing(narrow)
+    assert leg["status"] == "rerouted" and leg["vertical"].startswith("around zone LOW1")
+
+
+def test_under_only_with_allow_under(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    plan, zones = str(_plan(tmp_path)), str(_zones(tmp_path, 55.0, 150.0))
+    around = _run(["plan", plan, "--zones", zones], capsys)
+    assert _crossing(around)["status"] == "rerouted"
+    out = tmp_path / "under.plan"
+    under = _run(["plan", plan, "--zones", zones, "--allow-under", "--out", str(out)], capsys)
+    leg = _crossing(under)
+    assert leg["status"] == "under" and leg["vertical"].startswith("under zone LOW1 at 345 m")
+    assert _over_zone(out)[1] <= 345.0 + 1e-3  # the floor 355 m less the margin
+
+
+def test_over_the_dem_with_terrain(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Over a DEM: the ceiling stands on the highest ground under the zone, the margin on top."""
+    from test_cli_missions import _hill_tile
+
+    plan = _plan(tmp_path)
+    tile = _hill_tile(tmp_path, plan)  # a 40 m hill under the zone, SRTM's ±16 m margin
+    out = tmp_path / "over.plan"
+    zones = str(_zones(tmp_path, 0.0, 60.0, 800.0))
+    argv = ["plan", str(plan), "--zones", zones, "--terrain", str(tile), "--max-agl", "150",
+            "--out", str(out)]  # fmt: skip
+    report = _run(argv, capsys)
+    leg = _crossing(report)
+    ceiling = 340.0 + 16.0 + 60.0 + 10.0
+    assert leg["status"] == "over" and leg["vertical"].startswith("over zone LOW1 at 426 m")
+    checks = report["terrain"]["zones"]
+    assert checks and min(c["margin_m"] for c in checks) >= 0
+    assert min(c["margin_m"] for c in report["terrain"]["legs"]) >= 0
+    t = Terrain.from_files([tile])
+    home = report["terrain"]["home_ground_m"]
+    assert _over_zone(out, t, home, 800.0)[0] >= ceiling - 1e-3
+    # Too low a --max-agl over the hill: around.
+    capped = _run([*argv[:-2], "--max-agl", "120"], capsys)
+    assert _crossing(capped)["status"] == "rerouted"
