@@ -1,4 +1,5 @@
-"""Zones in 3D: over or around wired into the routes, the airspace judged over the DEM.
+"""Zones in 3D: over or around wired into the routes, the airspace judged over the DEM; a
+jump's back edge over a ridge; the vertical profile in the recording.
 
 The mission flies east from home at 50 m relative over flat ground (or a synthetic DEM) at
 300 m AMSL; a zone 100–300 m east of home blocks its leg (a 200 m wide box, 600 m deep: the
@@ -171,3 +172,41 @@ def test_over_the_dem_with_terrain(tmp_path: Path, capsys: pytest.CaptureFixture
     # Too low a --max-agl over the hill: around.
     capped = _run([*argv[:-2], "--max-agl", "120"], capsys)
     assert _crossing(capped)["status"] == "rerouted"
+
+
+# -- a jump's back edge over a ridge -------------------------------------------------------------
+
+
+def test_a_jump_over_the_ridge_gets_waypoints_on_its_back_edge_only() -> None:
+    from terrain_dems import mission, post, ridge, terrain, waypoint
+
+    from uav_planner.mission import Entry, MissionItem
+    from uav_planner.terrain import TerrainOptions, apply_terrain, check_mission
+    from uav_planner.track import jump_target
+    from uav_planner.vocabulary import Command, Frame
+
+    t = terrain(ridge(120, 500.0))
+    jump = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=1.0, param2=2.0), label="j")
+    b, c = waypoint(post(100, 100), 350.0, label="b"), waypoint(post(180, 100), 350.0, label="c")
+    d = waypoint(post(190, 110), 350.0, label="d")
+    m = mission(post(60, 100), [waypoint(post(60, 100), 350.0, label="a"), b, c, jump, d])
+    out, report = apply_terrain(m, t, TerrainOptions(min_agl_m=30.0, max_agl_m=250.0))
+    labels = [e.label for e in out.entries]
+    assert [x for x in labels if x] == ["a", "b", "c", "j", "d"]
+    k = labels.index("j")
+    user = out.entries[k].item
+    # The user's jump (its repeats kept) lands on the back edge's first waypoint, after a
+    # jump forever that its last pass takes on to d; the back edge ends with a jump to b.
+    assert user.param2 == 2.0 and labels[int(user.param1)] == ""
+    skip, back = out.entries[k + 1].item, out.entries[labels.index("d") - 1].item
+    assert jump_target(out.entries[k + 1], len(out.entries)) == labels.index("d")
+    assert skip.param2 == -1.0 and back.command == Command.DO_JUMP and back.param2 == -1.0
+    assert labels[int(back.param1)] == "b"
+    block = out.entries[int(user.param1) : labels.index("d") - 1]
+    assert block and all(e.item.command == Command.NAV_WAYPOINT for e in block)
+    assert max(e.item.z for e in block) >= 530.0 - 1e-6  # over the ridge at 30 m AGL
+    checks = check_mission(out, t, 30.0, 250.0, report.home_ground_m)
+    jumps = [c for c, leg in zip(checks, legs(out), strict=True) if leg.kind == "jump"]
+    assert len(jumps) == 3 and min(c.margin_m for c in checks) >= 0.0
+    added = [e for e in out.entries if not e.label and e.item.command == Command.NAV_WAYPOINT]
+    assert report.added == len(added) and len(block) < len(added)  # b → c has its own

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 from .autopilots import PX4_MOST_REPEATS, firmware_conventions
 from .mission import Entry, LatLon, Mission, MissionItem
-from .vocabulary import Command
+from .vocabulary import Command, Frame
 
 
 @dataclass(frozen=True)
@@ -187,3 +187,55 @@ def replace_run(
         *new,
         *(moved(e) for e in entries[stop:]),
     )
+
+
+def jump_block(
+    entries: tuple[Entry, ...], at: int, waypoints: list[Entry], forever: float
+) -> tuple[Entry, ...]:
+    """Reroute the DO_JUMP at ``at`` through ``waypoints``, leaving its last pass as it was.
+
+    Just after the jump come: a DO_JUMP that repeats forever to the item after this block (what
+    the vehicle reaches once the user's jump has run its repeats, as before), the detour's
+    waypoints, and a DO_JUMP that repeats forever to the user's jump's own target. The user's
+    jump then lands on the first waypoint of the detour: every pass it makes flies the detour,
+    and the pass after it flies on as it did. A jump that repeats forever has no pass after it:
+    its block is the detour and the jump back only.
+    """
+    jump = entries[at]
+    target = int(jump.item.param1)
+    back = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(target), param2=forever))
+    block = [*waypoints, back]
+    if not repeats_forever(jump.item):  # a last pass, which flies on past the jump
+        skip = Entry(
+            MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(at + 1), param2=forever)
+        )
+        block.insert(0, skip)
+    out = list(insert_entries(entries, {at + 1: block}))
+    user = out[at]
+    first = at + 1 + (len(block) - len(waypoints) - 1)
+    out[at] = replace(user, item=replace(user.item, param1=float(first)))
+    return tuple(out)
+
+
+def insert_detours(
+    entries: Sequence[Entry],
+    before: Mapping[int, Sequence[Entry]],
+    jumps: Sequence[tuple[int, Sequence[Entry]]],
+    forever: float,
+) -> tuple[Entry, ...]:
+    """:func:`insert_entries` of ``before``, then each jump's waypoints (:func:`jump_block`).
+
+    Parameters
+    ----------
+    entries, before
+        As :func:`insert_entries` has them.
+    jumps
+        ``(index of a DO_JUMP in entries, the waypoints its back edge flies)``.
+    forever
+        The firmware's repeat count for "forever" (:func:`jump_block`).
+    """
+    out = insert_entries(entries, before)
+    where = new_indices(len(entries), before)
+    for via, waypoints in sorted(jumps, key=lambda d: -d[0]):
+        out = jump_block(out, where[via], list(waypoints), forever)
+    return out

@@ -74,29 +74,3 @@ def check_reach(mission: Mission) -> None:
         )
 
 
-def jump_block(
-    entries: tuple[Entry, ...], at: int, waypoints: list[Entry], forever: float
-) -> tuple[Entry, ...]:
-    """Reroute the DO_JUMP at ``at`` through ``waypoints``, leaving its last pass as it was.
-
-    Just after the jump come: a DO_JUMP that repeats forever to the item after this block (what
-    the vehicle reaches once the user's jump has run its repeats, as before), the detour's
-    waypoints, and a DO_JUMP that repeats forever to the user's jump's own target. The user's
-    jump then lands on the first waypoint of the detour: every pass it makes flies the detour,
-    and the pass after it flies on as it did. A jump that repeats forever has no pass after it:
-    its block is the detour and the jump back only.
-    """
-    jump = entries[at]
-    target = int(jump.item.param1)
-    back = Entry(MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(target), param2=forever))
-    block = [*waypoints, back]
-    if not repeats_forever(jump.item):  # a last pass, which flies on past the jump
-        skip = Entry(
-            MissionItem(Command.DO_JUMP, Frame.MISSION, param1=float(at + 1), param2=forever)
-        )
-        block.insert(0, skip)
-    out = list(insert_entries(entries, {at + 1: block}))
-    user = out[at]
-    first = at + 1 + (len(block) - len(waypoints) - 1)
-    out[at] = replace(user, item=replace(user.item, param1=float(first)))
-    return tuple(out)

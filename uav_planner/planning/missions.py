@@ -31,9 +31,9 @@ from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
+from ..track import Leg, insert_detours, legs, repeats_forever
 from ..vocabulary import GLOBAL_FRAMES, INT_FRAMES, Command, Frame
-from .mission_edits import check_reach, jump_block, replan_surveys
+from .mission_edits import check_reach, replan_surveys
 from .planners import Planner
 
 if TYPE_CHECKING:
@@ -150,11 +150,8 @@ def route_mission(
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise PlanningError(f"{problems[0]}{more}; nothing was written")
-    entries = insert_entries(mission.entries, before)
-    where = new_indices(len(mission.entries), before)
     forever = firmware_conventions(mission.info.firmware_type).forever
-    for via, waypoints in sorted(detours, key=lambda d: -d[0]):
-        entries = jump_block(entries, where[via], waypoints, forever)
+    entries = insert_detours(mission.entries, before, detours, forever)
     routed = replace(mission, entries=entries)
     bands: tuple[Any, ...] = ()
     if vertical is not None and passed:

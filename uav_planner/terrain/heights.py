@@ -34,7 +34,8 @@ import numpy as np
 from ..airspace.rules import DEFAULT_VERTICAL_MARGIN_M
 from ..errors import MissionError
 from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs
+from ..autopilots import firmware_conventions
+from ..track import Leg, insert_detours, legs, repeats_forever
 from ..vocabulary import INT_FRAMES, Autopilot, Command, Frame
 from .check import LegCheck, check_mission, home_ground, leg_ends, leg_name, takeoff_before
 from .model import GroundBounds, Terrain
@@ -184,8 +185,9 @@ def apply_terrain(
     for i, z in targets.items():
         entries[i] = _framed(entries[i], z, terrain, home_m, px4, opts.terrain_frame, notes)
     framed = replace(mission, entries=tuple(entries))
-    before = _added(framed, mission, track, grounds, terrain, home_m, opts, notes)
-    out = replace(framed, entries=insert_entries(framed.entries, before))
+    before, jumps = _added(framed, mission, track, grounds, terrain, home_m, opts, notes)
+    forever = firmware_conventions(mission.info.firmware_type).forever
+    out = replace(framed, entries=insert_detours(framed.entries, before, jumps, forever))
     checks = check_mission(out, terrain, opts.min_agl_m, opts.max_agl_m, home_m)
     bad = [c for c in checks if c.margin_m < -1e-3]
     if bad:  # a bug, not bad input: the fit and the check disagree
@@ -200,7 +202,7 @@ def apply_terrain(
             f"{low[0].line()}: its altitude cannot hold over (under) the zone",
             "keep the leg in a frame other than the terrain frame, or widen the band",
         )
-    added = sum(len(v) for v in before.values())
+    added = sum(len(v) for v in before.values()) + sum(len(v) for _, v in jumps)
     worst = min((c.margin_m for c in checks), default=math.inf)
     return out, TerrainReport(
         tuple(checks),
@@ -237,16 +239,20 @@ def _added(
     home_m: float,
     opts: TerrainOptions,
     notes: list[str],
-) -> dict[int, list[Entry]]:
+) -> tuple[dict[int, list[Entry]], list[tuple[int, list[Entry]]]]:
     """The waypoints each leg needs, keyed by the entry they go before (:func:`insert_entries`).
 
-    A leg in the terrain frame needs none; where the ground along it is steeper than the
+    A jump's (its DO_JUMP's back edge, from the item before it to its target) come apart, with
+    the DO_JUMP's index: :func:`~uav_planner.track.jump_block` puts them where only the jump
+    flies them, its last pass flying on as before (as a detour around a zone is put). A leg in
+    the terrain frame needs none; where the ground along it is steeper than the
     vehicle's gradients, it cannot follow the ground exactly: a note says so.
     """
     climb, descent = opts.gradients(mission)
     px4 = mission.info.firmware_type == Autopilot.PX4
     entries = framed.entries
     before: dict[int, list[Entry]] = {}
+    jumps: dict[int, list[Entry]] = {}
     for n, (leg, ground) in enumerate(zip(track, grounds, strict=True)):
         z0, z1, follows = leg_ends(framed, leg, terrain, home_m)
         if follows:  # ArduPilot follows the ground itself; the check weighs the ends' AGL
@@ -266,16 +272,16 @@ def _added(
         vertices = fit(s, *f, z0, z1, climb, descent)
         if not vertices:
             continue
-        if leg.kind == "jump":
+        last_pass = leg.via is not None and leg.via + 1 >= len(entries)
+        if leg.kind == "jump" and last_pass and not repeats_forever(entries[leg.via or 0].item):
             raise impossible(
-                mission,
-                n,
-                leg,
+                mission, n, leg,
                 Infeasible(
                     vertices[0][0] / len(s),
-                    "a jump's path needs waypoints added (not done on jumps)",
+                    "the jump's path needs waypoints, and as the last item the jump leaves no "
+                    "room for them that its last pass would skip; add an item after it",
                 ),
-            )
+            )  # fmt: skip
         at = leg.via if leg.kind == "rtl" and leg.via is not None else leg.end
         at = len(entries) if at is None else at
         end_frame = _leg_frame(framed, leg, px4)
@@ -298,8 +304,11 @@ def _added(
                 0.0,
                 float("nan"),
             )
-            before.setdefault(at, []).append(Entry(item))
-    return before
+            if leg.kind == "jump":  # flown on the back edge only (jump_block)
+                jumps.setdefault(leg.via or 0, []).append(Entry(item))
+            else:
+                before.setdefault(at, []).append(Entry(item))
+    return before, list(jumps.items())
 
 
 def _steepest(terrain: Terrain, leg: Leg, ground: GroundBounds) -> tuple[float, float]:
