@@ -1,5 +1,6 @@
-"""Zones in 3D: over or around wired into the routes, the airspace judged over the DEM; a
-jump's back edge over a ridge; the vertical profile in the recording.
+"""Zones in 3D, a jump's back edge over a ridge, and the vertical profile in the recording.
+
+Over or around is wired into the routes, and the airspace is judged over the DEM.
 
 The mission flies east from home at 50 m relative over flat ground (or a synthetic DEM) at
 300 m AMSL; a zone 100–300 m east of home blocks its leg (a 200 m wide box, 600 m deep: the
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +71,16 @@ def _zones(tmp: Path, lower: float | None, upper: float, half_m: float = 300.0) 
     path = tmp / "zones.geojson"
     path.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}), "utf-8")
     return path
+
+
+def _rows(path: Path) -> Counter[str]:
+    """Rows per entity of a recording."""
+    from rerun.chunk import RrdReader
+
+    rows: Counter[str] = Counter()
+    for chunk in RrdReader(str(path)).stream().to_chunks():
+        rows[chunk.entity_path] += chunk.num_rows
+    return rows
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
@@ -155,10 +167,10 @@ def test_over_the_dem_with_terrain(tmp_path: Path, capsys: pytest.CaptureFixture
 
     plan = _plan(tmp_path)
     tile = _hill_tile(tmp_path, plan)  # a 40 m hill under the zone, SRTM's ±16 m margin
-    out = tmp_path / "over.plan"
+    out, rrd = tmp_path / "over.plan", tmp_path / "over.rrd"
     zones = str(_zones(tmp_path, 0.0, 60.0, 800.0))
-    argv = ["plan", str(plan), "--zones", zones, "--terrain", str(tile), "--max-agl", "150",
-            "--out", str(out)]  # fmt: skip
+    argv = ["plan", str(plan), "--zones", zones, "--terrain", str(tile), "--record", str(rrd),
+            "--out", str(out), "--max-agl", "150"]  # fmt: skip
     report = _run(argv, capsys)
     leg = _crossing(report)
     ceiling = 340.0 + 16.0 + 60.0 + 10.0
@@ -169,6 +181,11 @@ def test_over_the_dem_with_terrain(tmp_path: Path, capsys: pytest.CaptureFixture
     t = Terrain.from_files([tile])
     home = report["terrain"]["home_ground_m"]
     assert _over_zone(out, t, home, 800.0)[0] >= ceiling - 1e-3
+    # The recording holds the vertical profile beside the map: terrain, band, route, the zone.
+    rows = _rows(rrd)
+    for entity in ("terrain", "band/min", "band/max", "route", "items", "inserted", "zones/0"):
+        assert rows[f"/profile/{entity}"] > 0, entity
+    assert rows["/world/mission/routed"] > 0
     # Too low a --max-agl over the hill: around.
     capped = _run([*argv[:-2], "--max-agl", "120"], capsys)
     assert _crossing(capped)["status"] == "rerouted"
@@ -210,3 +227,38 @@ def test_a_jump_over_the_ridge_gets_waypoints_on_its_back_edge_only() -> None:
     assert len(jumps) == 3 and min(c.margin_m for c in checks) >= 0.0
     added = [e for e in out.entries if not e.label and e.item.command == Command.NAV_WAYPOINT]
     assert report.added == len(added) and len(block) < len(added)  # b → c has its own
+
+
+# -- the airspace judged over the DEM ------------------------------------------------------------
+
+
+def test_assess_stands_agl_limits_on_the_dem_under_each_zone() -> None:
+    from dataclasses import replace
+    from datetime import UTC, datetime
+
+    from terrain_dems import flat, mission, post, terrain, waypoint
+
+    from uav_planner.airspace import Flight, Layer, Reference, Restriction, UasZone, Volume, assess
+    from uav_planner.airspace.rules import AGL_DEM_NOTE, AGL_NOTE
+
+    h = flat(300.0)
+    h[90:111, 110:131] = 260.0  # a hollow 40 m below home under the zone
+    t = terrain(h)
+    ring = (post(105, 85), post(135, 85), post(135, 115), post(105, 115))
+    layer = Layer(70.0, Reference.AGL, 150.0, Reference.AGL)
+    zone = UasZone(
+        "HOLLOW", Restriction.PROHIBITED, (Volume((ring,), layer),), (), UTC, post(120, 100)
+    )
+    fence = (post(20, 20), post(220, 20), post(220, 180), post(20, 180))
+    m = replace(mission(post(40, 100), [waypoint(post(200, 100), 350.0)]), fence=(fence,))
+    flight = Flight(datetime(2026, 6, 1, 10, tzinfo=UTC), 600.0, 50.0, home_amsl_m=300.0)
+    flat_ground = assess([zone], m, flight)
+    (d,) = flat_ground.decisions
+    assert not d.applied and "misses the flight band 40–60" in d.reason
+    assert AGL_NOTE in flat_ground.notes
+    over_dem = assess([zone], m, flight, terrain=t)
+    (d,) = over_dem.decisions
+    # Its floor stands on the hollow's 260 m: 30 m above home, inside the flight band.
+    assert d.applied and "= 30–150 m above home" in d.reason
+    assert AGL_DEM_NOTE in over_dem.notes and AGL_NOTE not in over_dem.notes
+    assert any(AGL_DEM_NOTE in line for line in over_dem.lines())

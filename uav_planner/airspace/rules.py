@@ -363,7 +363,9 @@ def assess(
         for v in zone.volumes:
             refs.update((v.layer.lower_ref, v.layer.upper_ref))
     agl = AGL_NOTE if terrain is None else AGL_DEM_NOTE
-    notes[:0] = [n for ref, n in ((Reference.AGL, agl), (Reference.WGS84, WGS84_NOTE)) if ref in refs]
+    notes[:0] = [
+        n for ref, n in ((Reference.AGL, agl), (Reference.WGS84, WGS84_NOTE)) if ref in refs
+    ]
     return AirspaceReport(
         flight=flight,
         decisions=tuple(decisions),
@@ -480,7 +482,10 @@ def _decide(zone: UasZone, flight: Flight, grounds: dict[int, tuple[float, float
             False,
             f"{kind}, {when}, but its band {bands} misses the flight band {lo:g}–{hi:g} m above home",
         )
-    shown = ", ".join(v.layer.describe() for v in hits)
+    shown = ", ".join(
+        v.layer.describe() if id(v) not in grounds else _band(v.layer, flight, grounds[id(v)])
+        for v in hits
+    )
     missed = [_band(v.layer, flight, grounds.get(id(v))) for v in zone.volumes if v not in hits]
     rest = f" (band {', '.join(missed)} does not)" if missed else ""
     return ZoneDecision(

@@ -55,12 +55,13 @@ if TYPE_CHECKING:
     from ..airspace import AirspaceReport, UasZone
     from ..mavlink.upload import UploadReport
     from ..mission import Mission
+    from ..planning.over_zones import VerticalZones
     from ..planning.planners import Planner
     from ..planning.result import PlanResult
     from ..planning.route_report import MissionRoute
-    from ..planning.over_zones import VerticalZones
     from ..terrain import Terrain, TerrainOptions, TerrainReport
     from ..vehicle import Airframe
+    from ..viz.profile import VerticalProfile
 
 
 def _validate_one(
@@ -370,12 +371,11 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
         report = assess(zones, mission, flight_of(args, mission), terrain=terrain)
         mission = report.mission()
         vertical = _vertical(args, report, mission, terrain)
-    route = route_mission(
-        mission, planner, airframe=_airframe(args, mission), vertical=vertical
-    )
+    route = route_mission(mission, planner, airframe=_airframe(args, mission), vertical=vertical)
     heights = _terrain(args, route, terrain, vertical) if terrain is not None else None
     if heights is not None:
         route = replace(route, mission=heights[0])
+    profile = None if heights is None else heights[2]
     flavour = Flavour(args.flavour) if args.flavour else None
     written = []
     if args.plot:
@@ -385,7 +385,7 @@ def _plan_whole(args: argparse.Namespace, planner: Planner, mission: Mission) ->
     if args.record:
         from ..viz.record import record_route
 
-        record_route(route, args.record)
+        record_route(route, args.record, profile)
     notes: list[str] = []
     if args.out:
         out, notes = write_routed(args.out, route.mission, flavour=flavour)
@@ -482,10 +482,11 @@ def _terrain(
     route: MissionRoute,
     terrain: Terrain,
     vertical: VerticalZones | None,
-) -> tuple[Mission, TerrainReport]:
-    """``route``'s mission with safe heights over ``--terrain`` (and ``--profile`` drawn).
+) -> tuple[Mission, TerrainReport, VerticalProfile | None]:
+    """``route``'s mission with safe heights over ``--terrain``, and its vertical profile.
 
     The legs over (under) a zone keep its ceiling (floor) and the margin (``route.passed``).
+    The profile, for ``--profile`` (drawn here) and ``--record``, shows the zone bands.
     """
     from ..terrain import apply_terrain
 
@@ -493,16 +494,18 @@ def _terrain(
         route.mission, terrain, _terrain_options(args), zones=route.passed,
         clearance_m=route.clearance_m, zone_margin_m=args.vertical_margin,
     )  # fmt: skip
-    if args.profile:
-        from ..viz.profile import plot_profile, profile_along
+    if not (args.profile or args.record):
+        return mission, report, None
+    from ..viz.profile import plot_profile, profile_along
 
-        bands = [b for v in (vertical.bands.values() if vertical else ()) for b in v]
-        profile = profile_along(
-            mission, terrain, report.home_ground_m, args.min_agl, args.max_agl,
-            tuple(dict.fromkeys(bands)),
-        )  # fmt: skip
+    bands = [b for v in (vertical.bands.values() if vertical else ()) for b in v]
+    profile = profile_along(
+        mission, terrain, report.home_ground_m, args.min_agl, args.max_agl,
+        tuple(dict.fromkeys(bands)),
+    )  # fmt: skip
+    if args.profile:
         plot_profile(profile, args.profile, title=mission.name)
-    return mission, report
+    return mission, report, profile
 
 
 def _upload(

@@ -13,9 +13,8 @@ import numpy as np
 from ..errors import MissionError
 from ..geometry.frames import MAX_DISTANCE_M, LocalFrame
 from ..geometry.workspace import Workspace
-from ..mission import Entry, Mission, MissionItem
-from ..track import insert_entries, repeats_forever, replace_run
-from ..vocabulary import Command, Frame
+from ..mission import Mission
+from ..track import replace_run
 
 
 def replan_surveys(
@@ -72,5 +71,3 @@ def check_reach(mission: Mission) -> None:
             f"more than the {MAX_DISTANCE_M / 1000:g} km a mission may span with zones to avoid",
             "check its coordinates (a latitude or longitude of 0?)",
         )
-
-

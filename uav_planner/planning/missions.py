@@ -37,6 +37,7 @@ from .mission_edits import check_reach, replan_surveys
 from .planners import Planner
 
 if TYPE_CHECKING:
+    from ..terrain.zones import ZoneBand
     from ..vehicle import Airframe
     from .over_zones import VerticalZones
 from .route_report import LegReport, MissionRoute
@@ -130,12 +131,7 @@ def route_mission(
     for leg in legs(mission):
         report, inserted = router.route(leg, near)
         if vertical is not None and report.status != "kept":
-            from .over_zones import pass_vertically
-
-            (report, inserted), ids = pass_vertically(
-                vertical, mission, ws, leg, (report, inserted),
-                lambda p, f, leg=leg: router._waypoints(leg, p, f, set(), math.nan),
-            )  # fmt: skip
+            (report, inserted), ids = _over(vertical, router, leg, (report, inserted))
             passed.update(ids)
         reports.append(report)
         if report.status == "impossible":
@@ -153,22 +149,41 @@ def route_mission(
     forever = firmware_conventions(mission.info.firmware_type).forever
     entries = insert_detours(mission.entries, before, detours, forever)
     routed = replace(mission, entries=entries)
-    bands: tuple[Any, ...] = ()
+    bands: tuple[ZoneBand, ...] = ()
     if vertical is not None and passed:
-        from .over_zones import check_passed, leave_out
-
-        routed, bands, warning = leave_out(routed, ws, passed, vertical)
-        warnings.append(warning)
-        router.zone_list = list(ws.zones.values())
-        router.tree = shapely.STRtree(router.zone_list)
+        routed, bands = _leave_out(vertical, router, routed, passed, warnings)
     router.final_check(routed, near)
-    if vertical is not None and bands:
-        check_passed(routed, vertical, bands, clearance)
     return MissionRoute(
         original, routed, tuple(reports), tuple(warnings), clearance,
         mission.clearance_source, margin, False, planner.name, router.planning_time_s, ws,
         regenerated, bands,
     )  # fmt: skip
+
+
+def _over(
+    vertical: VerticalZones, router: _Router, leg: Leg, around: tuple[LegReport, list[Entry]]
+) -> tuple[tuple[LegReport, list[Entry]], tuple[int, ...]]:
+    """Over, under or around a leg that is not free (:func:`.over_zones.pass_vertically`)."""
+    from .over_zones import pass_vertically
+
+    def waypoints(points: NDArray[np.float64], full: NDArray[np.float64]) -> list[Entry]:
+        return router._waypoints(leg, points, full, set(), math.nan)
+
+    return pass_vertically(vertical, router.mission, router.ws, leg, around, waypoints)
+
+
+def _leave_out(
+    vertical: VerticalZones, router: _Router, routed: Mission, passed: set[int], warnings: list[str]
+) -> tuple[Mission, tuple[ZoneBand, ...]]:
+    """``routed`` without the zones passed over or under, checked against them in 3D."""
+    from .over_zones import check_passed, leave_out
+
+    routed, bands, warning = leave_out(routed, router.ws, passed, vertical)
+    warnings.append(warning)
+    router.zone_list = list(router.ws.zones.values())
+    router.tree = shapely.STRtree(router.zone_list)
+    check_passed(routed, vertical, bands, router.ws.clearance_m)
+    return routed, bands
 
 
 def check_legs(

@@ -196,9 +196,13 @@ def check_passed(
     bad = [
         c
         for c in check_zones(
-            routed, bands, vertical.terrain, vertical.home_m,
-            clearance_m=clearance_m, margin_m=vertical.margin_m,
-        )  # fmt: skip
+            routed,
+            bands,
+            vertical.terrain,
+            vertical.home_m,
+            clearance_m=clearance_m,
+            margin_m=vertical.margin_m,
+        )
         if c.margin_m < -1e-3
     ]
     if bad:

@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 
 from ..airspace.rules import DEFAULT_VERTICAL_MARGIN_M
+from ..autopilots import firmware_conventions
 from ..errors import MissionError
 from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..autopilots import firmware_conventions
 from ..track import Leg, insert_detours, legs, repeats_forever
 from ..vocabulary import INT_FRAMES, Autopilot, Command, Frame
 from .check import LegCheck, check_mission, home_ground, leg_ends, leg_name, takeoff_before
@@ -113,8 +113,7 @@ class TerrainReport:
             "notes": list(self.notes),
             "legs": [c.to_dict() for c in self.legs],
             "zones": [
-                {"leg": c.leg, "zone": c.zone, "margin_m": round(c.margin_m, 3)}
-                for c in self.zones
+                {"leg": c.leg, "zone": c.zone, "margin_m": round(c.margin_m, 3)} for c in self.zones
             ],
         }
 

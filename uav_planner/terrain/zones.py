@@ -292,14 +292,7 @@ def over_or_around(
         if isinstance(f, Infeasible):
             why[name] = f.what
             continue
-        # The least climb (over; the least descent under): the lowest (highest) feasible
-        # altitudes, within HUG_M of which the fit draws its few straight runs.
-        if name == "over":
-            near = (f[0], np.minimum(f[1], f[0] + HUG_M))
-        else:
-            near = (np.maximum(f[0], f[1] - HUG_M), f[1])
-        hug = feasible(s, *near, z_a, z_b, up, down)
-        vertices = fit(s, *(f if isinstance(hug, Infeasible) else hug), z_a, z_b, up, down)
+        vertices = _least(name == "over", s, f, z_a, z_b, up, down)
         zs = altitudes(s, z_a, z_b, vertices)
         ks = [0, *(k for k, _ in vertices), len(s) - 1]
         times[name] = sum(
@@ -340,6 +333,28 @@ def over_or_around(
     return Crossing(choice, times, waypoints, reason)
 
 
+def _least(
+    over: bool,
+    s: NDArray[np.float64],
+    f: tuple[NDArray[np.float64], NDArray[np.float64]],
+    z_a: float,
+    z_b: float,
+    up: float,
+    down: float,
+) -> list[tuple[int, float]]:
+    """The profile of least climb over (least descent under): its inner vertices.
+
+    It runs within :data:`HUG_M` of the lowest (highest) feasible altitudes ``f``
+    (:func:`~.profile.feasible`), in the few straight runs :func:`~.profile.fit` draws.
+    """
+    if over:
+        near = (f[0], np.minimum(f[1], f[0] + HUG_M))
+    else:
+        near = (np.maximum(f[0], f[1] - HUG_M), f[1])
+    hug = feasible(s, *near, z_a, z_b, up, down)
+    return fit(s, *(f if isinstance(hug, Infeasible) else hug), z_a, z_b, up, down)
+
+
 def lift(
     ground: GroundBounds,
     a: LatLon,
@@ -362,7 +377,9 @@ def lift(
     for v in bands:
         hit = crossed(a, b, ground.t, v.volume.shapes, clearance_m)
         if under:
-            lower = np.where(hit, np.minimum(lower, v.floor_m - margin_m - options.max_agl_m), lower)
+            lower = np.where(
+                hit, np.minimum(lower, v.floor_m - margin_m - options.max_agl_m), lower
+            )
         else:
             upper = np.where(
                 hit, np.maximum(upper, v.ceiling_m + margin_m - options.min_agl_m), upper

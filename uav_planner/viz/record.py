@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
@@ -38,6 +39,9 @@ from ..planning.result import PlanResult
 from ..planning.route_report import MissionRoute
 from ..planning.samplers import Ellipse, Source
 from ..planning.search import Observer, SearchResult
+
+if TYPE_CHECKING:
+    from .profile import VerticalProfile
 
 SOURCE_STYLE: dict[int, tuple[str, tuple[int, int, int]]] = {
     Source.UNIFORM: ("uniform", (150, 150, 150)),
@@ -286,13 +290,18 @@ class RerunRecorder(Observer):
         self.rec.disconnect()
 
 
-def record_route(route: MissionRoute, path: str | Path) -> None:
+def record_route(
+    route: MissionRoute, path: str | Path, profile: VerticalProfile | None = None
+) -> None:
     """Write a whole mission's recording: zones, the original legs beside the routed ones.
 
     Entities: ``world/zones``, ``world/fence``, ``world/mission/original`` (grey),
     ``world/mission/routed`` (green), ``world/mission/items`` (the user's positioned items) and
     ``world/mission/inserted``, all in local metres, and one text line per leg that changed.
-    The file is written atomically.
+    With ``profile`` (:func:`~.profile.profile_along`), the vertical profile too, distance
+    along the route × height AMSL in metres: ``profile/terrain``, ``profile/band/min``,
+    ``profile/band/max``, ``profile/route``, the items and one box per zone band crossed
+    (:func:`~.profile.log_profile`). The file is written atomically.
     """
     from ..geometry.frames import LocalFrame
 
@@ -336,6 +345,10 @@ def record_route(route: MissionRoute, path: str | Path) -> None:
                 )
         for line in route.lines():
             rec.log("log", rr.TextLog(line, level=rr.TextLogLevel.INFO), static=True)
+        if profile is not None:
+            from .profile import log_profile
+
+            log_profile(rec, profile)
         rec.flush()
         rec.disconnect()
         atomic.commit(tmp, path)
