@@ -1,6 +1,6 @@
 """Safe heights over a synthetic DEM: legs checked, worst margin, waypoints added, time.
 
-    python benchmarks/terrain_bench.py [--repeats 5] [--png profile.png]
+    python benchmarks/terrain_bench.py [--repeats 5] [--png profile.png] [--zones-only]
 
 Missions: the bundled ``missions/examples/mavsdk_survey.plan`` (44 items, PX4) over a 2 m DEM
 (a LiDAR-like terrain model, posts every 2 m, made in memory) and, when the test corpus is
@@ -9,6 +9,15 @@ to a temporary ``.hgt`` file and read back. The ground: the mission's home heigh
 the mission 60 m high (150 m wide), and rolling hills of ±15 m; DEM accuracy 2 m (LiDAR) and
 16 m (SRTM). Each row is one profile × autopilot frame, the band 30–120 m AGL, the median time
 of ``apply_terrain`` (the fit and the independent check) over the repeats.
+
+Over or around (the first table): an inspection mission of a multicopter (PX4), 50 m above
+home, three 1 km legs in a zigzag ending in a landing, across five U-space zones with AGL
+ceilings (:func:`_inspection` says which and why), routed with the exact ``shortest`` planner
+over flat ground at home and over the synthetic ground above (2 m posts, ±2 m); the band
+30–120 m AGL, the vertical margin 10 m, 15 m/s, climb 2.5 m/s, descent 1.5 m/s. Per case: the legs a zone blocks, how many go over and around, the
+flight time the over-flights save against their detours, the worst vertical margin of the
+independent 3D check (:func:`uav_planner.terrain.zones.check_zones`) and the median time of
+``route_mission`` (+ ``apply_terrain`` over the DEM).
 """
 
 from __future__ import annotations
@@ -19,17 +28,25 @@ import statistics
 import tempfile
 import time
 from dataclasses import replace
+from datetime import UTC
 from pathlib import Path
 
 import numpy as np
 
+from uav_planner.airspace.model import Layer, Reference, Restriction, UasZone, Volume
 from uav_planner.errors import MissionError
+from uav_planner.geometry.frames import LocalFrame
 from uav_planner.io import read_mission
-from uav_planner.mission import Mission
+from uav_planner.mission import Entry, Mission, MissionInfo, MissionItem, Ring, deg_e7
+from uav_planner.planning.missions import route_mission
+from uav_planner.planning.over_zones import vertical_zones
+from uav_planner.planning.planners import Planner
 from uav_planner.shipped import shipped_path
 from uav_planner.terrain import Profile, Terrain, TerrainOptions, apply_terrain
+from uav_planner.terrain.check import home_ground
 from uav_planner.terrain.dem import Grid, read_hgt
-from uav_planner.vocabulary import Autopilot
+from uav_planner.terrain.zones import check_zones, flat_terrain, zone_bands
+from uav_planner.vocabulary import Autopilot, Command, Frame
 
 CORPUS = Path(__file__).resolve().parent.parent / "tests/data/real/plan/pathplanning__FT02.plan"
 
@@ -95,12 +112,108 @@ def _rows(name: str, mission: Mission, terrain: Terrain, repeats: int) -> list[s
     return out
 
 
+def _inspection() -> tuple[Mission, list[UasZone]]:
+    """The zigzag mission and its zones (local metres east, north of home)."""
+    home = (47.3977424, 8.545599)
+    frame = LocalFrame(*home)
+
+    def ll(x: float, y: float) -> tuple[float, float]:
+        lat, lon = frame.to_geo(np.array([[x, y]]))[0]
+        return float(lat), float(lon)
+
+    def box(x0: float, y0: float, x1: float, y1: float) -> Ring:
+        return (ll(x0, y0), ll(x1, y0), ll(x1, y1), ll(x0, y1))
+
+    rel = Frame.GLOBAL_RELATIVE_ALT_INT
+    corners = [(-500, 100), (500, 100), (500, 500), (-500, 500), (-500, 900), (500, 900)]
+    items = [MissionItem(Command.NAV_TAKEOFF, rel, 0, 0, 50.0)]
+    for k, (x, y) in enumerate(corners):
+        lat, lon = ll(x, y)
+        command = Command.NAV_LAND if k == len(corners) - 1 else Command.NAV_WAYPOINT
+        items.append(MissionItem(command, rel, deg_e7(lat), deg_e7(lon), 50.0))
+    fence = box(-800, -300, 800, 990)
+    zones = [  # name, box, AGL ceiling
+        ("LOW30", box(100, -40, 300, 200), 30.0),  # over without a climb
+        ("WIDE60", box(-450, 260, 450, 740), 60.0),  # over: the detour is long
+        ("TALL150", box(450, 150, 550, 230), 150.0),  # above 120 m AGL: around
+        ("HIGH100", box(-100, 830, 200, 970), 100.0),  # a 60 m climb costs more: around
+        ("STRIP60", box(300, 860, 320, 940), 60.0),  # narrow: around
+    ]
+    uas = [
+        UasZone(name, Restriction.PROHIBITED, (Volume((ring,), Layer(0.0, Reference.AGL, top,
+                Reference.AGL)),), (), UTC, ring[0])
+        for name, ring, top in zones
+    ]  # fmt: skip
+    mission = Mission(
+        "inspection", home, ll(*corners[-1]),
+        entries=tuple(Entry(it, label=f"mission.items[{i}]") for i, it in enumerate(items)),
+        fence=(fence,), no_fly=tuple(r for _, r, _ in zones), clearance_m=5.0,
+        home_amsl_m=489.0, info=MissionInfo(vehicle_type=2, firmware_type=Autopilot.PX4),
+    )  # fmt: skip
+    return mission, uas
+
+
+def _over_rows(repeats: int) -> list[str]:
+    """The over-or-around table's rows: flat ground, then the 2 m synthetic DEM."""
+    mission, zones = _inspection()
+    out = []
+    flat = flat_terrain(mission.home_amsl_m, [p for r in mission.no_fly for p in r])
+    lidar = _lidar(mission)
+    cases = [
+        ("flat at home", flat, False, TerrainOptions()),
+        ("2 m DEM", lidar, True, TerrainOptions()),
+        ("2 m DEM, max 180 m AGL", lidar, True, TerrainOptions(max_agl_m=180.0)),
+    ]
+    for name, ground, dem, opts in cases:
+        bands = [b for z in zones for b in zone_bands(z, ground)]
+        vertical = vertical_zones(mission, bands, ground, home_ground(mission, ground), opts)
+        times = []
+        for _ in range(repeats):
+            began = time.perf_counter()
+            route = route_mission(mission, Planner("shortest"), vertical=vertical)
+            routed = route.mission
+            if dem:
+                routed, _ = apply_terrain(
+                    routed, ground, opts, zones=route.passed, clearance_m=route.clearance_m
+                )
+            times.append(time.perf_counter() - began)
+        blocked = [leg for leg in route.legs if leg.vertical]
+        over = [leg for leg in blocked if leg.status in ("over", "under")]
+        saved = sum(dict(leg.times_s)["around"] - dict(leg.times_s)[leg.status] for leg in over
+                    if math.isfinite(dict(leg.times_s)["around"]))  # fmt: skip
+        checks = check_zones(
+            routed, route.passed, ground, home_ground(mission, ground),
+            clearance_m=route.clearance_m,
+        )  # fmt: skip
+        worst = min((c.margin_m for c in checks), default=math.nan)
+        chosen = ", ".join(
+            f"{leg.start.split('[')[-1].rstrip(']')}→{leg.end.split('[')[-1].rstrip(']')} "
+            + leg.vertical.split(" (")[0].replace(" m AMSL", " m")
+            for leg in blocked
+        )
+        out.append(
+            f"| inspection, {name} | {len(route.legs)} | {len(blocked)} | {len(over)} | "
+            f"{len(blocked) - len(over)} | {saved:.0f} | {worst:.2f} | "
+            f"{1000 * statistics.median(times):.0f} | {chosen} |"
+        )
+    return out
+
+
 def main() -> None:
     """Print the table (markdown) and write the profile figure if asked."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--png", type=Path, help="write the survey's vertical profile here")
+    parser.add_argument("--zones-only", action="store_true", help="only the over-or-around table")
     args = parser.parse_args()
+    print("| mission | legs | blocked | over | around | time saved (s) | worst margin (m) | "
+          "time (ms) | per blocked leg |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    for row in _over_rows(args.repeats):
+        print(row)
+    if args.zones_only:
+        return
+    print()
     survey = read_mission(shipped_path("missions", "examples", "mavsdk_survey.plan"))
     print("| mission | profile | frame | legs checked | worst margin (m) | added | time (ms) |")
     print("|---|---|---|---|---|---|---|")

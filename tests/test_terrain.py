@@ -246,12 +246,17 @@ def test_over_when_it_is_shorter_in_time_else_around() -> None:
     zs = [z for _, _, z in over.waypoints]
     assert max(zs) == pytest.approx(350.0) and min(zs) >= 340.0 - 1e-6
     assert "over zone Z at 350 m AMSL" in over.reason
-    assert over.time_s["over"] > direct / 10.0  # the climb of 10 m at 2.5 m/s costs time
-    # A multicopter climbs 10 m at 2.5 m/s and descends at 1.5 m/s: about 9 s more than direct.
+    # Climbing at 5 m/s while it flies on at 10 m/s, a fixed wing's climb costs no time.
+    assert over.time_s["over"] == pytest.approx(direct / 10.0)
+    # A multicopter 30 m before the zone climbs 10 m at 2.5 m/s and descends at 1.5 m/s as it
+    # goes: it pays for the climb, and a detour 30 m longer is quicker.
+    start = post(109.5, 100)
+    near_m = t.bounds(start, b).length_m
     near = over_or_around(
-        a, b, 340.0, 340.0, band, t, direct + 30.0, opts, speed_m_s=10.0, vehicle_type=2
+        start, b, 340.0, 340.0, band, t, near_m + 30.0, opts, speed_m_s=10.0, vehicle_type=2
     )
     assert near.choice == "around" and "over" in near.reason
+    assert near.time_s["over"] > (near_m + 30.0) / 10.0
     tall = zone_bands(_zone(Layer(None, Reference.AGL, 200.0, Reference.AGL)), t)[0]
     high = over_or_around(a, b, 340.0, 340.0, tall, t, 10 * direct, opts, speed_m_s=10.0)
     assert high.choice == "around" and "over impossible" in high.reason

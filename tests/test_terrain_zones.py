@@ -124,6 +124,10 @@ def test_over_a_low_zone_when_shorter_and_its_fence_left_out(
     assert report["over"] == 2
     assert leg["vertical"].startswith("over zone LOW1 at 370 m AMSL")
     assert "around" in leg["vertical"] and leg["new_length_m"] == leg["length_m"]
+    times = leg["vertical_times_s"]
+    # 400 m at 15 m/s and the climb of 20 m at 2.5 m/s at least, against a detour of some
+    # 850 m at 15 m/s.
+    assert 400 / 15 + 20 / 2.5 < times["over"] < times["around"] == pytest.approx(56.5, abs=1)
     # The ceiling (60 m AGL over 300 m) + the 10 m margin holds along the whole crossing.
     assert _over_zone(out)[0] >= 370.0 - 1e-3
     assert read_mission(out).no_fly == ()  # a 2D fence would breach over it
@@ -157,7 +161,9 @@ def test_under_only_with_allow_under(tmp_path: Path, capsys: pytest.CaptureFixtu
     out = tmp_path / "under.plan"
     under = _run(["plan", plan, "--zones", zones, "--allow-under", "--out", str(out)], capsys)
     leg = _crossing(under)
-    assert leg["status"] == "under" and leg["vertical"].startswith("under zone LOW1 at 345 m")
+    assert leg["status"] == "under" and leg["vertical"].startswith("under zone LOW1 at ")
+    lowest = float(leg["vertical"].split(" at ")[1].split(" m AMSL")[0])
+    assert 345.0 - 2.0 <= lowest <= 345.0  # the floor 355 m less the margin, within HUG_M
     assert _over_zone(out)[1] <= 345.0 + 1e-3  # the floor 355 m less the margin
 
 

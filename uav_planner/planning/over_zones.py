@@ -144,11 +144,13 @@ def pass_vertically(
         gradients=opts.gradients(mission),
     )  # fmt: skip
     if crossing.choice == "around":
-        return (replace(report, vertical=crossing.reason), entries), ()
+        times = tuple((k, float(t)) for k, t in crossing.time_s.items())
+        return (replace(report, vertical=crossing.reason, times_s=times), entries), ()
     new = _entries(vertical, crossing, ws, a, b, waypoints)
     passed = LegReport(
         leg.kind, report.start, report.end, crossing.choice, report.length_m, report.length_m,
         len(new), reason=f"the straight leg crosses {_names(bands)}", vertical=crossing.reason,
+        times_s=tuple((k, float(t)) for k, t in crossing.time_s.items()),
     )  # fmt: skip
     return (passed, new), tuple(ids)
 

@@ -46,6 +46,9 @@ class LegReport:
     vertical
         For a leg that a zone with a ceiling (or floor) blocks: ``"over zone X at N m AMSL (…)"``,
         ``"under …"`` or ``"around zone X (…)"``, each option's flight time; ``""`` otherwise.
+    times_s
+        Then each option's flight time, seconds (``inf``: not possible):
+        ``(("over", 44.0), ("around", 56.5))``.
     """
 
     kind: str
@@ -57,6 +60,7 @@ class LegReport:
     inserted: int = 0
     reason: str = ""
     vertical: str = ""
+    times_s: tuple[tuple[str, float], ...] = ()
 
     @property
     def added_m(self) -> float:
@@ -80,6 +84,10 @@ class LegReport:
             "inserted": self.inserted,
             "reason": self.reason,
             "vertical": self.vertical or None,
+            "vertical_times_s": {
+                k: round(t, 2) if math.isfinite(t) else None for k, t in self.times_s
+            }
+            or None,
         }
 
     def line(self) -> str:

@@ -45,8 +45,7 @@ from .options import TerrainOptions
 from .profile import Infeasible, altitudes, feasible, fit, node_band
 
 STEEPEST_GRADIENT = 1.0
-"""Steepest climb or descent path over a zone, metres per metre (45°): a multicopter climbs
-steeper, but a profile this steep is already timed by its vertical speed, not its horizontal."""
+"""Steepest climb or descent path over a zone by default, metres per metre (45°)."""
 
 HUG_M = 2.0
 """How far above the lowest feasible altitudes an over-flight's profile may run (below the
@@ -247,8 +246,8 @@ def over_or_around(
         The mission's MAV_TYPE, for the default climb and descent rates
         (:meth:`TerrainOptions.rates`).
     gradients
-        The steepest climb and descent of the profile, metres per metre (a fixed wing's
-        :meth:`TerrainOptions.gradients`; at most :data:`STEEPEST_GRADIENT`).
+        The steepest climb and descent of the profile, metres per metre
+        (:meth:`TerrainOptions.gradients`: a multicopter's all but vertical).
 
     Returns
     -------
@@ -257,7 +256,7 @@ def over_or_around(
     """
     climb_m_s, descent_m_s = options.rates(vehicle_type)
     bands = (band,) if isinstance(band, ZoneBand) else tuple(band)
-    up, down = (min(g, STEEPEST_GRADIENT) for g in gradients)
+    up, down = gradients
     ground = terrain.bounds(a, b)
     s = ground.t * ground.length_m
     lo, hi = node_band(ground, options.min_agl_m, options.max_agl_m)
@@ -288,21 +287,16 @@ def over_or_around(
         if not math.isfinite(limits[name]):
             why[name] = "the zone has no " + ("ceiling" if name == "over" else "floor")
             continue
-        f = feasible(s, lo_k, hi_k, z_a, z_b, up, down)
-        if isinstance(f, Infeasible):
-            why[name] = f.what
+        beyond = _beyond(name == "over", ceiling, floor, lo, hi, margin_m, options)
+        if beyond:
+            why[name] = beyond
             continue
-        vertices = _least(name == "over", s, f, z_a, z_b, up, down)
-        zs = altitudes(s, z_a, z_b, vertices)
-        ks = [0, *(k for k, _ in vertices), len(s) - 1]
-        times[name] = sum(
-            max(
-                (s[j] - s[i]) / speed_m_s,
-                max(zs[j] - zs[i], 0.0) / max(climb_m_s, 1e-9),
-                max(zs[i] - zs[j], 0.0) / max(descent_m_s, 1e-9),
-            )
-            for i, j in itertools.pairwise(ks)
-        )
+        rates = (speed_m_s, climb_m_s, descent_m_s)
+        found = _profile(name == "over", s, lo_k, hi_k, z_a, z_b, (up, down), rates)
+        if isinstance(found, Infeasible):
+            why[name] = found.what
+            continue
+        times[name], vertices = found
         profiles[name] = tuple(
             (
                 float(a[0] + ground.t[k] * (b[0] - a[0])),
@@ -327,10 +321,75 @@ def over_or_around(
     if waypoints:
         z = max(w[2] for w in waypoints) if choice == "over" else min(w[2] for w in waypoints)
         where = f" at {z:.0f} m AMSL"
-    elif choice == "under":
-        where = f" at {min(z_a, z_b):.0f} m AMSL"
+    elif choice in ("over", "under"):  # straight, the lower (higher) end the nearest
+        where = f" at {(min if choice == 'over' else max)(z_a, z_b):.0f} m AMSL"
     reason = f"{choice} zone {zone}{where} ({times[choice]:.0f} s; {others})"
     return Crossing(choice, times, waypoints, reason)
+
+
+def _beyond(
+    over: bool,
+    ceiling: NDArray[np.float64],
+    floor: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    margin_m: float,
+    options: TerrainOptions,
+) -> str:
+    """Why the zone's ceiling (floor) with the margin lies outside the band, or ``""``."""
+    if over:
+        k = int(np.argmax(ceiling - hi))
+        if ceiling[k] > hi[k] + 1e-6:
+            return (
+                f"its ceiling + {margin_m:g} m, {ceiling[k]:.0f} m AMSL, lies above the "
+                f"{options.max_agl_m:g} m AGL allowed there, {hi[k]:.0f} m AMSL"
+            )
+        return ""
+    k = int(np.argmax(lo - floor))
+    if floor[k] < lo[k] - 1e-6:
+        return (
+            f"its floor − {margin_m:g} m, {floor[k]:.0f} m AMSL, lies below the "
+            f"{options.min_agl_m:g} m AGL kept there, {lo[k]:.0f} m AMSL"
+        )
+    return ""
+
+
+def _profile(
+    over: bool,
+    s: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    z_a: float,
+    z_b: float,
+    gradients: tuple[float, float],
+    rates: tuple[float, float, float],
+) -> tuple[float, list[tuple[int, float]]] | Infeasible:
+    """The over (under) profile in the band ``lo``–``hi``: its flight time and inner vertices.
+
+    Tried first at the gradients of full speed both ways (climb rate / horizontal speed: the
+    quickest), then as steep as ``gradients`` allow. Every piece is timed at the slower of its
+    horizontal and vertical speeds (``rates``: horizontal, climb, descent, m/s).
+    """
+    speed, climb, descent = rates
+    timed = (min(gradients[0], climb / speed), min(gradients[1], descent / speed))
+    f = feasible(s, lo, hi, z_a, z_b, *timed)
+    if isinstance(f, Infeasible):
+        timed = gradients
+        f = feasible(s, lo, hi, z_a, z_b, *timed)
+    if isinstance(f, Infeasible):
+        return f
+    vertices = _least(over, s, f, z_a, z_b, *timed)
+    zs = altitudes(s, z_a, z_b, vertices)
+    ks = [0, *(k for k, _ in vertices), len(s) - 1]
+    seconds = sum(
+        max(
+            (s[j] - s[i]) / speed,
+            max(zs[j] - zs[i], 0.0) / max(climb, 1e-9),
+            max(zs[i] - zs[j], 0.0) / max(descent, 1e-9),
+        )
+        for i, j in itertools.pairwise(ks)
+    )
+    return float(seconds), vertices
 
 
 def _least(
