@@ -191,7 +191,7 @@ def test_over_the_dem_with_terrain(tmp_path: Path, capsys: pytest.CaptureFixture
     rows = _rows(rrd)
     for entity in ("terrain", "band/min", "band/max", "route", "items", "inserted", "zones/0"):
         assert rows[f"/profile/{entity}"] > 0, entity
-    assert rows["/world/mission/routed"] > 0
+    assert rows["/world/mission/routed"] > 0 and rows["/world/zones/passed"] > 0
     # Too low a --max-agl over the hill: around.
     capped = _run([*argv[:-2], "--max-agl", "120"], capsys)
     assert _crossing(capped)["status"] == "rerouted"

@@ -140,7 +140,7 @@ def apply_terrain(
         The band, the limits and the profile (default :class:`TerrainOptions`).
     zones
         Zone volumes the route passes over or under (:func:`~.zones.zone_bands`; the route's
-        waypoints put it there, :func:`uav_planner.planning.over_zones.route_over_or_around`):
+        waypoints put it there, ``route_mission(..., vertical=)``, ``MissionRoute.passed``):
         every leg within ``clearance_m`` of one keeps ``zone_margin_m`` above its ceiling
         (below its floor, when the leg is under it already), and :func:`~.zones.check_zones`
         checks it.

@@ -13,10 +13,12 @@ around (the planner's detour, whose length the caller gives). It fits the over (
 with the climb and descent limits (:mod:`.profile`), times every piece of it at the slower of its
 horizontal and vertical speeds, and takes whichever option is shortest in flight time.
 
-For :func:`uav_planner.planning.missions.route_mission` (wired by its caller): for a leg that a
-zone blocks, plan the detour, call :func:`over_or_around` with its length, and on ``"over"`` or
-``"under"`` insert :attr:`Crossing.waypoints` instead of the detour, the zone left out of that
-leg's workspace; :attr:`Crossing.reason` is the line to report.
+:mod:`uav_planner.planning.over_zones` wires it into ``route_mission``: for a leg that zones
+block, the detour is planned, :func:`over_or_around` weighs it, and on ``"over"`` or ``"under"``
+:attr:`Crossing.waypoints` go in instead; the zones passed leave the 2D fence, and
+:func:`check_zones` checks every leg against them in 3D. :func:`lift` makes
+:func:`~.heights.apply_terrain` keep the ceilings (floors) as it fits the legs over the DEM, and
+:func:`flat_terrain` stands in for a DEM at home's height when there is none.
 """
 
 from __future__ import annotations

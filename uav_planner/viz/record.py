@@ -295,7 +295,8 @@ def record_route(
 ) -> None:
     """Write a whole mission's recording: zones, the original legs beside the routed ones.
 
-    Entities: ``world/zones``, ``world/fence``, ``world/mission/original`` (grey),
+    Entities: ``world/zones``, ``world/fence``, ``world/zones/passed`` (the zones a leg passes
+    over or under, :attr:`MissionRoute.passed`), ``world/mission/original`` (grey),
     ``world/mission/routed`` (green), ``world/mission/items`` (the user's positioned items) and
     ``world/mission/inserted``, all in local metres, and one text line per leg that changed.
     With ``profile`` (:func:`~.profile.profile_along`), the vertical profile too, distance
@@ -318,6 +319,19 @@ def record_route(
                 rec.log("world/zones", rr.LineStrips2D(zones, colors=[(90, 90, 90)]), static=True)
             rec.log(
                 "world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True
+            )
+        if route.passed:  # zones passed over or under: out of the workspace, drawn apart
+            from ..geometry.sphere import circle_ring
+            from ..mission import GeoCircle
+
+            shapes = {s for b in route.passed for s in b.volume.shapes}
+            rings = [
+                frame.to_local(np.asarray(circle_ring(s.center, s.radius_m) if isinstance(
+                    s, GeoCircle) else s, dtype=np.float64))
+                for s in shapes
+            ]  # fmt: skip
+            rec.log(
+                "world/zones/passed", rr.LineStrips2D(rings, colors=[(200, 120, 0)]), static=True
             )
         before, after = (frame.to_local(t) for t in route.tracks())
         rec.log(
