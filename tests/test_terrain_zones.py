@@ -268,3 +268,37 @@ def test_assess_stands_agl_limits_on_the_dem_under_each_zone() -> None:
     assert d.applied and "= 30–150 m above home" in d.reason
     assert AGL_DEM_NOTE in over_dem.notes and AGL_NOTE not in over_dem.notes
     assert any(AGL_DEM_NOTE in line for line in over_dem.lines())
+
+
+# -- a landing on higher ground ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("vehicle", [1, 2], ids=["plane", "copter"])
+def test_a_landing_on_ground_above_home_is_flown_in_the_band(vehicle: int) -> None:
+    """The leg to a landing is flown at its start's altitude: the start holds the band there."""
+    from dataclasses import replace
+
+    from terrain_dems import cliff, mission, post, terrain, waypoint
+
+    from uav_planner.mission import Entry, MissionItem, deg_e7
+    from uav_planner.terrain import TerrainOptions, apply_terrain, check_mission
+    from uav_planner.vocabulary import Command, Frame
+
+    t = terrain(cliff(120, 300.0, 330.0))  # home at 300 m, the landing on the 330 m step
+    rel = Frame.GLOBAL_RELATIVE_ALT_INT
+    at = post(160, 100)
+    land = MissionItem(Command.NAV_LAND, rel, deg_e7(at[0]), deg_e7(at[1]), 0.0)
+    entries = [
+        Entry(MissionItem(Command.NAV_TAKEOFF, rel, 0, 0, 50.0), label="takeoff"),
+        waypoint(post(100, 100), 50.0, rel, label="a"),
+        Entry(land, label="land"),
+    ]
+    m = mission(post(40, 100), entries)
+    m = replace(m, info=replace(m.info, vehicle_type=vehicle))
+    out, report = apply_terrain(m, t, TerrainOptions(min_agl_m=30.0, max_agl_m=120.0))
+    z = {e.label: e.item.z for e in out.entries}
+    assert z["a"] == pytest.approx(60.0)  # raised so that it is 30 m above the landing's ground
+    # A fixed wing flares for the ground at the landing's altitude: 30 m above home's there.
+    assert z["land"] == pytest.approx(30.0 if vehicle == 1 else 0.0)
+    assert min(c.margin_m for c in check_mission(out, t, 30.0, 120.0, 300.0)) >= 0.0
+    assert report.worst_margin_m >= 0.0
