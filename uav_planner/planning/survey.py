@@ -35,6 +35,7 @@ from shapely.geometry.base import BaseGeometry
 from ..errors import MissionError
 from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace, Zone
+from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import (
     DEFAULT_CLEARANCE_M,
     GeoCircle,
@@ -47,6 +48,7 @@ from ..vocabulary import Command, Frame
 from .camera import CameraCalc
 from .coverage import CoveragePath, PointKind, Sweep, best_sweep, plan_sweep
 from .photos import covered_by, distance_photos, heading, qgc_shots
+from .waypoints import corner_stops
 
 HOVER_DELAY_S = 4.0
 """How long the vehicle holds at a hover-and-capture point, seconds (QGC's
@@ -123,7 +125,8 @@ class SurveyResult:
     length_m
         Length of the path, metres.
     flight_time_s
-        ``length_m`` at ``speed_m_s`` plus the hover time, seconds.
+        ``length_m`` at ``speed_m_s`` plus the waypoints' hold times (hover and capture's, and
+        the stops where a cut corner would leave the free space), seconds.
     transect_count, cell_count
         Transects flown and cells of the decomposition (both passes with refly at 90°).
     angle_deg
@@ -227,19 +230,50 @@ def plan_survey(
         passes.append(
             plan_sweep(ws, free, area, first.angle_deg + 90.0, sweep, start=first.points[-1])
         )
+    return survey_result(
+        ws, area, passes, camera, options, altitude=altitude, speed_m_s=speed_m_s, t0=t0
+    )
+
+
+def survey_result(
+    ws: Workspace,
+    area: BaseGeometry,
+    passes: list[CoveragePath],
+    camera: CameraCalc,
+    options: SurveyOptions,
+    *,
+    altitude: Altitude | None,
+    speed_m_s: float,
+    t0: float,
+) -> SurveyResult:
+    """The items, photos and coverage of planned ``passes`` over ``area`` (local metres of ``ws``).
+
+    Shared by surveys (:func:`plan_survey`) and corridor scans
+    (:func:`~.corridor.plan_corridor`); ``t0`` is the ``time.perf_counter()`` the planning
+    started at (the coverage check is not timed).
+    """
     alt = altitude or Altitude(
         int(Frame.GLOBAL_RELATIVE_ALT_INT if camera.relative else Frame.GLOBAL_INT),
         camera.distance_to_surface_m,
     )
-    items, photos = _items(ws.frame, passes, camera, options, alt)
+    path = np.concatenate([p.points for p in passes])
+    # Where the vehicle, turning early within its acceptance radius, would cut a corner out of
+    # the free space (a detour hugging a zone's clearance), it holds at the waypoint instead;
+    # hover-and-capture points hold already.
+    kinds = np.concatenate([p.kinds for p in passes])
+    shots = (PointKind.HOVER, PointKind.ENTRY, PointKind.EXIT)
+    hover = camera.trigger_distance_m > 0 and options.hover_and_capture
+    held = np.flatnonzero(np.isin(kinds, shots)).tolist() if hover else []
+    stops = set(corner_stops(ws, path, DEFAULT_ACCEPTANCE_RADIUS_M, held))
+    items, photos = _items(ws.frame, passes, camera, options, alt, stops)
     planning = time.perf_counter() - t0
     checked = shapely.intersection(area, ws.free)
     covered = covered_by(photos, passes, camera.footprint_side_m, camera.footprint_frontal_m)
     strips = covered_by(
         photos, passes, camera.spacing_m, camera.trigger_distance_m or camera.spacing_m
     )
-    hover_s = HOVER_DELAY_S * sum(i.command == Command.IMAGE_START_CAPTURE for i in items)
-    path = np.concatenate([p.points for p in passes])
+    # The holds: hover and capture's, and the stops at corners the vehicle must not cut.
+    hold_s = sum(i.param1 for i in items if i.command == Command.NAV_WAYPOINT)
     length = float(np.hypot(*np.diff(path, axis=0).T).sum())
     return SurveyResult(
         items=tuple(items),
@@ -255,10 +289,10 @@ def plan_survey(
         spacing_coverage=float(shapely.intersection(strips, checked).area / checked.area),
         free_area_m2=float(checked.area),
         length_m=length,
-        flight_time_s=length / speed_m_s + hover_s,
+        flight_time_s=length / speed_m_s + hold_s,
         transect_count=sum(len(p.transects) for p in passes),
         cell_count=sum(p.cell_count for p in passes),
-        angle_deg=first.angle_deg,
+        angle_deg=passes[0].angle_deg,
         planning_time_s=planning,
         covered=covered,
         free=checked,
@@ -272,12 +306,24 @@ def _items(
     camera: CameraCalc,
     options: SurveyOptions,
     alt: Altitude,
+    stops: set[int],
 ) -> tuple[list[MissionItem], list[tuple[NDArray[np.float64], float, int]]]:
-    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`)."""
+    """Items of the passes and their photos ``(position, heading, leg)`` (see :func:`distance_photos`).
+
+    The waypoints at ``stops`` (indices into the passes' points) hold :data:`STOP_HOLD_S` (at
+    least), so that the vehicle flies to them exactly.
+    """
     path = np.concatenate([p.points for p in passes])
     kinds = np.concatenate([p.kinds for p in passes])
-    turn, entry, exit_, hover = (
-        int(k) for k in (PointKind.TURNAROUND, PointKind.ENTRY, PointKind.EXIT, PointKind.HOVER)
+    turn, entry, exit_, hover, vertex = (
+        int(k)
+        for k in (
+            PointKind.TURNAROUND,
+            PointKind.ENTRY,
+            PointKind.EXIT,
+            PointKind.HOVER,
+            PointKind.VERTEX_PHOTO,
+        )
     )
     cells = np.concatenate([p.cells + 10**6 * n for n, p in enumerate(passes)])
     geo = frame.to_geo(path)
@@ -301,7 +347,7 @@ def _items(
                 deg_e7(lat),
                 deg_e7(lon),
                 alt.z,
-                hold_s,
+                max(hold_s, STOP_HOLD_S) if i in stops else hold_s,
                 0.0,
                 0.0,
                 nan,
@@ -328,9 +374,12 @@ def _items(
         on_since = i if distance > 0 else None
 
     def capture(i: int) -> None:
+        # QGC's item (camera 0, no interval, 1 photo) with 0, not QGC's NaN, in params 4–7:
+        # ArduPilot refuses NaN in param4 (``sanity_check_params``: MAV_MISSION_INVALID_PARAM4,
+        # QGC issue #12546), and PX4 reads a NaN param7 back as it was sent.
         out.append(
             MissionItem(
-                int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, nan, 0.0, 0.0, 1.0, nan
+                int(Command.IMAGE_START_CAPTURE), int(Frame.MISSION), 0, 0, 0.0, 0.0, 0.0, 1.0, 0.0
             )
         )
         photos.append((path[i], heading(path, i), -1))
@@ -344,15 +393,19 @@ def _items(
     n = len(path)
     for i, kind in enumerate(kinds.tolist()):
         first, last = (i, True) in ends, (i, False) in ends
-        if kind == hover or (shoot and options.hover_and_capture and kind in (entry, exit_)):
+        if kind == hover or (
+            shoot and options.hover_and_capture and kind in (entry, exit_, vertex)
+        ):
             waypoint(i, hold)
             capture(i)
         elif kind == turn and in_turn and (first or last):
             waypoint(i)
             trigger(i, d if first else 0.0)
-        elif kind == entry and shoot:
+        elif kind in (entry, vertex) and shoot:
             # QGC starts the trigger at every entry, even while it runs in the turns (so that a
-            # resumed mission can refly a transect).
+            # resumed mission can refly a transect); a restart at a corridor's bend takes a photo
+            # there, whose footprint is turned to the next leg (the photos before and after it
+            # are turned to their own legs and leave the bend's outer side open).
             waypoint(i)
             trigger(i, d)
         elif kind == exit_ and shoot and (not in_turn or last):
@@ -421,6 +474,24 @@ def survey(
         raise MissionError("speed", f"must be > 0 m/s, got {speed_m_s}")
     frame = LocalFrame(float(area[0][0]), float(area[0][1]))
     poly = Polygon(frame.to_local(np.asarray(area, dtype=np.float64)))
+    ws = geo_workspace(frame, poly, zones, clearance_m, fence, opts.turnaround_m)
+    here = None if start is None else np.asarray(frame.point_to_local(start))
+    return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
+
+
+def geo_workspace(
+    frame: LocalFrame,
+    area: BaseGeometry,
+    zones: Sequence[Ring | GeoCircle],
+    clearance_m: float,
+    fence: Sequence[Ring],
+    turnaround_m: float,
+) -> Workspace:
+    """The workspace of a survey or corridor given in WGS84, in ``frame``'s metres.
+
+    ``fence`` (inclusion polygons) bounds it, or else ``area`` (metres) grown by the turnaround
+    distance and the clearance, so that turnarounds may leave the area as QGC's do.
+    """
     local: list[Zone] = []
     for z in zones:
         if isinstance(z, GeoCircle):
@@ -430,8 +501,6 @@ def survey(
     bound = (
         shapely.union_all([Polygon(frame.to_local(np.asarray(r, dtype=np.float64))) for r in fence])
         if fence
-        else poly.buffer(opts.turnaround_m + clearance_m + 1.0, join_style="mitre")
+        else area.buffer(turnaround_m + clearance_m + 1.0, join_style="mitre")
     )
-    ws = Workspace(frame, bound, local, clearance_m, geographic=True, geo_zones=list(zones))
-    here = None if start is None else np.asarray(frame.point_to_local(start))
-    return plan_survey(ws, poly, camera, opts, start=here, speed_m_s=speed_m_s)
+    return Workspace(frame, bound, local, clearance_m, geographic=True, geo_zones=list(zones))
