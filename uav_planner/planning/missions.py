@@ -31,13 +31,15 @@ from ..geometry.workspace import PLANNING_MARGIN_M, Workspace
 from ..geometry.zones import default_area
 from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
+from ..track import Leg, insert_detours, legs, repeats_forever
 from ..vocabulary import GLOBAL_FRAMES, INT_FRAMES, Command, Frame
-from .mission_edits import check_reach, jump_block, replan_surveys
+from .mission_edits import check_reach, replan_surveys
 from .planners import Planner
 
 if TYPE_CHECKING:
+    from ..terrain.zones import ZoneBand
     from ..vehicle import Airframe
+    from .over_zones import VerticalZones
 from .route_report import LegReport, MissionRoute
 
 TOUCH_GAP_M = 0.01
@@ -59,6 +61,7 @@ def route_mission(
     *,
     workspace: Workspace | None = None,
     airframe: Airframe | None = None,
+    vertical: VerticalZones | None = None,
 ) -> MissionRoute:
     """Route every leg of ``mission`` around its zones (the module's text says how).
 
@@ -76,6 +79,9 @@ def route_mission(
         flies (:func:`~.fixed_wing.plan_leg_fixed_wing`), and the final check flies the whole
         item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks and loiter
         circles). ``None``: legs are shaped for a multicopter.
+    vertical
+        Zones with a ceiling (or a floor) that a leg may pass over (under) instead of around,
+        whichever is shorter in flight time (:mod:`.over_zones`); ``None``: around only.
 
     Returns
     -------
@@ -121,8 +127,12 @@ def route_mission(
     reports: list[LegReport] = []
     problems: list[str] = []
     detours: list[tuple[int, list[Entry]]] = []
+    passed: set[int] = set()
     for leg in legs(mission):
         report, inserted = router.route(leg, near)
+        if vertical is not None and report.status != "kept":
+            (report, inserted), ids = _over(vertical, router, leg, (report, inserted))
+            passed.update(ids)
         reports.append(report)
         if report.status == "impossible":
             problems.append(report.line())
@@ -136,18 +146,44 @@ def route_mission(
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise PlanningError(f"{problems[0]}{more}; nothing was written")
-    entries = insert_entries(mission.entries, before)
-    where = new_indices(len(mission.entries), before)
     forever = firmware_conventions(mission.info.firmware_type).forever
-    for via, waypoints in sorted(detours, key=lambda d: -d[0]):
-        entries = jump_block(entries, where[via], waypoints, forever)
+    entries = insert_detours(mission.entries, before, detours, forever)
     routed = replace(mission, entries=entries)
+    bands: tuple[ZoneBand, ...] = ()
+    if vertical is not None and passed:
+        routed, bands = _leave_out(vertical, router, routed, passed, warnings)
     router.final_check(routed, near)
     return MissionRoute(
         original, routed, tuple(reports), tuple(warnings), clearance,
         mission.clearance_source, margin, False, planner.name, router.planning_time_s, ws,
-        regenerated,
+        regenerated, bands,
     )  # fmt: skip
+
+
+def _over(
+    vertical: VerticalZones, router: _Router, leg: Leg, around: tuple[LegReport, list[Entry]]
+) -> tuple[tuple[LegReport, list[Entry]], tuple[int, ...]]:
+    """Over, under or around a leg that is not free (:func:`.over_zones.pass_vertically`)."""
+    from .over_zones import pass_vertically
+
+    def waypoints(points: NDArray[np.float64], full: NDArray[np.float64]) -> list[Entry]:
+        return router._waypoints(leg, points, full, set(), math.nan)
+
+    return pass_vertically(vertical, router.mission, router.ws, leg, around, waypoints)
+
+
+def _leave_out(
+    vertical: VerticalZones, router: _Router, routed: Mission, passed: set[int], warnings: list[str]
+) -> tuple[Mission, tuple[ZoneBand, ...]]:
+    """``routed`` without the zones passed over or under, checked against them in 3D."""
+    from .over_zones import check_passed, leave_out
+
+    routed, bands, warning = leave_out(routed, router.ws, passed, vertical)
+    warnings.append(warning)
+    router.zone_list = list(router.ws.zones.values())
+    router.tree = shapely.STRtree(router.zone_list)
+    check_passed(routed, vertical, bands, router.ws.clearance_m)
+    return routed, bands
 
 
 def check_legs(

@@ -25,21 +25,24 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from ..airspace.rules import DEFAULT_VERTICAL_MARGIN_M
+from ..autopilots import firmware_conventions
 from ..errors import MissionError
 from ..mission import Entry, Mission, MissionItem, deg_e7
-from ..track import Leg, insert_entries, legs
+from ..track import Leg, insert_detours, legs, repeats_forever
 from ..vocabulary import INT_FRAMES, Autopilot, Command, Frame
 from .check import LegCheck, check_mission, home_ground, leg_ends, leg_name, takeoff_before
 from .model import GroundBounds, Terrain
 from .options import CALC_ABOVE_TERRAIN, TERRAIN_FRAMES, TerrainOptions
 from .profile import Infeasible, altitudes, feasible, fit, node_band
 from .targets import choose_altitudes, impossible
+from .zones import ZoneBand, ZoneCheck, check_zones, lift
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,9 @@ class TerrainReport:
         Items moved into the band, resolved or put in another frame, one line each.
     options
         The options used.
+    zones
+        The independent check of the zones the route passes over or under
+        (:func:`~.zones.check_zones`), one per leg and zone.
     """
 
     legs: tuple[LegCheck, ...]
@@ -74,6 +80,7 @@ class TerrainReport:
     terrain: tuple[str, ...]
     notes: tuple[str, ...]
     options: TerrainOptions = field(default_factory=TerrainOptions)
+    zones: tuple[ZoneCheck, ...] = ()
 
     def lines(self) -> list[str]:
         """The report as text, one line each."""
@@ -83,7 +90,13 @@ class TerrainReport:
             f"{o.max_agl_m:g} m AGL ({o.profile.value}), worst margin {self.worst_margin_m:.1f} m, "
             f"{self.added} waypoints added, {self.time_s:.2f} s"
         )
-        return [head, *(f"  DEM {t}" for t in self.terrain), *(f"  {n}" for n in self.notes)]
+        passes = [f"  {c.line()}" for c in self.zones]
+        return [
+            head,
+            *(f"  DEM {t}" for t in self.terrain),
+            *passes,
+            *(f"  {n}" for n in self.notes),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """The report as JSON-ready values."""
@@ -99,11 +112,20 @@ class TerrainReport:
             "terrain": list(self.terrain),
             "notes": list(self.notes),
             "legs": [c.to_dict() for c in self.legs],
+            "zones": [
+                {"leg": c.leg, "zone": c.zone, "margin_m": round(c.margin_m, 3)} for c in self.zones
+            ],
         }
 
 
 def apply_terrain(
-    mission: Mission, terrain: Terrain, options: TerrainOptions | None = None
+    mission: Mission,
+    terrain: Terrain,
+    options: TerrainOptions | None = None,
+    *,
+    zones: Sequence[ZoneBand] = (),
+    clearance_m: float = 0.0,
+    zone_margin_m: float = DEFAULT_VERTICAL_MARGIN_M,
 ) -> tuple[Mission, TerrainReport]:
     """Give every item of ``mission`` a safe altitude over ``terrain``, adding waypoints as needed.
 
@@ -116,6 +138,14 @@ def apply_terrain(
         The DEM.
     options
         The band, the limits and the profile (default :class:`TerrainOptions`).
+    zones
+        Zone volumes the route passes over or under (:func:`~.zones.zone_bands`; the route's
+        waypoints put it there, ``route_mission(..., vertical=)``, ``MissionRoute.passed``):
+        every leg within ``clearance_m`` of one keeps ``zone_margin_m`` above its ceiling
+        (below its floor, when the leg is under it already), and :func:`~.zones.check_zones`
+        checks it.
+    clearance_m, zone_margin_m
+        The horizontal clearance and the vertical margin kept from those zones, metres.
 
     Returns
     -------
@@ -140,6 +170,13 @@ def apply_terrain(
     track = legs(mission)
     grounds = [terrain.bounds(leg.a, leg.b) for leg in track]
     _check_extent(mission, track, grounds)
+    if zones:
+        grounds = [
+            lift(g, leg.a, leg.b, zones, opts, under=_under(mission, leg, zones, terrain, home_m,
+                                                             zone_margin_m),
+                 clearance_m=clearance_m, margin_m=zone_margin_m)
+            for leg, g in zip(track, grounds, strict=True)
+        ]  # fmt: skip
     px4 = mission.info.firmware_type == Autopilot.PX4
     entries = list(mission.entries)
     follows = [_follows(mission, leg, opts) for leg in track]
@@ -147,13 +184,24 @@ def apply_terrain(
     for i, z in targets.items():
         entries[i] = _framed(entries[i], z, terrain, home_m, px4, opts.terrain_frame, notes)
     framed = replace(mission, entries=tuple(entries))
-    before = _added(framed, mission, track, grounds, terrain, home_m, opts, notes)
-    out = replace(framed, entries=insert_entries(framed.entries, before))
+    before, jumps = _added(framed, mission, track, grounds, terrain, home_m, opts, notes)
+    forever = firmware_conventions(mission.info.firmware_type).forever
+    out = replace(framed, entries=insert_detours(framed.entries, before, jumps, forever))
     checks = check_mission(out, terrain, opts.min_agl_m, opts.max_agl_m, home_m)
     bad = [c for c in checks if c.margin_m < -1e-3]
     if bad:  # a bug, not bad input: the fit and the check disagree
         raise AssertionError(f"terrain check failed after fitting: {bad[0].line()}")
-    added = sum(len(v) for v in before.values())
+    passes = check_zones(
+        out, zones, terrain, home_m, clearance_m=clearance_m, margin_m=zone_margin_m
+    )
+    low = [c for c in passes if c.margin_m < -1e-3]
+    if low:
+        raise MissionError(
+            low[0].leg,
+            f"{low[0].line()}: its altitude cannot hold over (under) the zone",
+            "keep the leg in a frame other than the terrain frame, or widen the band",
+        )
+    added = sum(len(v) for v in before.values()) + sum(len(v) for _, v in jumps)
     worst = min((c.margin_m for c in checks), default=math.inf)
     return out, TerrainReport(
         tuple(checks),
@@ -164,7 +212,21 @@ def apply_terrain(
         tuple(terrain.describe()),
         tuple(notes),
         opts,
+        tuple(passes),
     )
+
+
+def _under(
+    mission: Mission,
+    leg: Leg,
+    bands: Sequence[ZoneBand],
+    terrain: Terrain,
+    home_m: float,
+    margin_m: float,
+) -> bool:
+    """Whether ``leg`` passes under the zones: it is flown below every floor less the margin."""
+    z0, z1, _ = leg_ends(mission, leg, terrain, home_m)
+    return max(z0, z1) <= min(v.floor_m for v in bands) - margin_m + 1e-3
 
 
 def _added(
@@ -176,16 +238,20 @@ def _added(
     home_m: float,
     opts: TerrainOptions,
     notes: list[str],
-) -> dict[int, list[Entry]]:
+) -> tuple[dict[int, list[Entry]], list[tuple[int, list[Entry]]]]:
     """The waypoints each leg needs, keyed by the entry they go before (:func:`insert_entries`).
 
-    A leg in the terrain frame needs none; where the ground along it is steeper than the
+    A jump's (its DO_JUMP's back edge, from the item before it to its target) come apart, with
+    the DO_JUMP's index: :func:`~uav_planner.track.jump_block` puts them where only the jump
+    flies them, its last pass flying on as before (as a detour around a zone is put). A leg in
+    the terrain frame needs none; where the ground along it is steeper than the
     vehicle's gradients, it cannot follow the ground exactly: a note says so.
     """
     climb, descent = opts.gradients(mission)
     px4 = mission.info.firmware_type == Autopilot.PX4
     entries = framed.entries
     before: dict[int, list[Entry]] = {}
+    jumps: dict[int, list[Entry]] = {}
     for n, (leg, ground) in enumerate(zip(track, grounds, strict=True)):
         z0, z1, follows = leg_ends(framed, leg, terrain, home_m)
         if follows:  # ArduPilot follows the ground itself; the check weighs the ends' AGL
@@ -205,16 +271,16 @@ def _added(
         vertices = fit(s, *f, z0, z1, climb, descent)
         if not vertices:
             continue
-        if leg.kind == "jump":
+        last_pass = leg.via is not None and leg.via + 1 >= len(entries)
+        if leg.kind == "jump" and last_pass and not repeats_forever(entries[leg.via or 0].item):
             raise impossible(
-                mission,
-                n,
-                leg,
+                mission, n, leg,
                 Infeasible(
                     vertices[0][0] / len(s),
-                    "a jump's path needs waypoints added (not done on jumps)",
+                    "the jump's path needs waypoints, and as the last item the jump leaves no "
+                    "room for them that its last pass would skip; add an item after it",
                 ),
-            )
+            )  # fmt: skip
         at = leg.via if leg.kind == "rtl" and leg.via is not None else leg.end
         at = len(entries) if at is None else at
         end_frame = _leg_frame(framed, leg, px4)
@@ -237,8 +303,11 @@ def _added(
                 0.0,
                 float("nan"),
             )
-            before.setdefault(at, []).append(Entry(item))
-    return before
+            if leg.kind == "jump":  # flown on the back edge only (jump_block)
+                jumps.setdefault(leg.via or 0, []).append(Entry(item))
+            else:
+                before.setdefault(at, []).append(Entry(item))
+    return before, list(jumps.items())
 
 
 def _steepest(terrain: Terrain, leg: Leg, ground: GroundBounds) -> tuple[float, float]:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
@@ -42,6 +43,9 @@ from ..planning.route_report import MissionRoute
 from ..planning.samplers import Ellipse, Source
 from ..planning.search import Observer, SearchResult
 from ..vehicle import Airframe
+
+if TYPE_CHECKING:
+    from .profile import VerticalProfile
 
 SOURCE_STYLE: dict[int, tuple[str, tuple[int, int, int]]] = {
     Source.UNIFORM: ("uniform", (150, 150, 150)),
@@ -305,14 +309,23 @@ def log_flown(rec: rr.RecordingStream, route: MissionRoute, airframe: Airframe) 
     )
 
 
-def record_route(route: MissionRoute, path: str | Path, airframe: Airframe | None = None) -> None:
+def record_route(
+    route: MissionRoute,
+    path: str | Path,
+    airframe: Airframe | None = None,
+    profile: VerticalProfile | None = None,
+) -> None:
     """Write a whole mission's recording: zones, the original legs beside the routed ones.
 
-    Entities: ``world/zones``, ``world/fence``, ``world/mission/original`` (grey),
+    Entities: ``world/zones``, ``world/fence``, ``world/zones/passed`` (the zones a leg passes
+    over or under, :attr:`MissionRoute.passed`), ``world/mission/original`` (grey),
     ``world/mission/routed`` (green), ``world/mission/items`` (the user's positioned items) and
     ``world/mission/inserted``, all in local metres, and one text line per leg that changed;
-    with a fixed wing's ``airframe``, ``world/mission/flown`` too (:func:`log_flown`). The file
-    is written atomically.
+    with a fixed wing's ``airframe``, ``world/mission/flown`` too (:func:`log_flown`). With
+    ``profile`` (:func:`~.profile.profile_along`), the vertical profile too, distance along the
+    route × height AMSL in metres: ``profile/terrain``, ``profile/band/min``,
+    ``profile/band/max``, ``profile/route``, the items and one box per zone band crossed
+    (:func:`~.profile.log_profile`). The file is written atomically.
     """
     from ..geometry.frames import LocalFrame
 
@@ -329,6 +342,19 @@ def record_route(route: MissionRoute, path: str | Path, airframe: Airframe | Non
                 rec.log("world/zones", rr.LineStrips2D(zones, colors=[(90, 90, 90)]), static=True)
             rec.log(
                 "world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True
+            )
+        if route.passed:  # zones passed over or under: out of the workspace, drawn apart
+            from ..geometry.sphere import circle_ring
+            from ..mission import GeoCircle
+
+            shapes = {s for b in route.passed for s in b.volume.shapes}
+            rings = [
+                frame.to_local(np.asarray(circle_ring(s.center, s.radius_m) if isinstance(
+                    s, GeoCircle) else s, dtype=np.float64))
+                for s in shapes
+            ]  # fmt: skip
+            rec.log(
+                "world/zones/passed", rr.LineStrips2D(rings, colors=[(200, 120, 0)]), static=True
             )
         before, after = (frame.to_local(t) for t in route.tracks())
         rec.log(
@@ -358,6 +384,10 @@ def record_route(route: MissionRoute, path: str | Path, airframe: Airframe | Non
             log_flown(rec, route, airframe)
         for line in route.lines():
             rec.log("log", rr.TextLog(line, level=rr.TextLogLevel.INFO), static=True)
+        if profile is not None:
+            from .profile import log_profile
+
+            log_profile(rec, profile)
         rec.flush()
         rec.disconnect()
         atomic.commit(tmp, path)
