@@ -37,7 +37,7 @@ def _ll(x: float, y: float) -> tuple[float, float]:
     return float(lat), float(lon)
 
 
-def _plan(tmp: Path, z: float = 50.0, vehicle: int = 2) -> Path:
+def _plan(tmp: Path, z: float = 50.0, vehicle: int = 2, *, fence: bool = True) -> Path:
     def item(command: int, frame: int, lat: float, lon: float, alt: float) -> dict[str, Any]:
         return {"type": "SimpleItem", "command": command, "frame": frame, "autoContinue": True,
                 "params": [0, 2.0, 0, None, lat, lon, alt], "doJumpId": 1}  # fmt: skip
@@ -52,6 +52,8 @@ def _plan(tmp: Path, z: float = 50.0, vehicle: int = 2) -> Path:
            "geoFence": {"version": 2, "circles": [], "polygons": [{"version": 1, "inclusion": True,
                         "polygon": [list(_ll(x, y)) for x, y in FENCE]}]},
            "rallyPoints": {"version": 2, "points": []}}  # fmt: skip
+    if not fence:
+        doc["geoFence"]["polygons"] = []
     path = tmp / "east.plan"
     path.write_text(json.dumps(doc), encoding="utf-8")
     return path
@@ -110,6 +112,16 @@ def _over_zone(
                 low = min(low, z0 + f * (z1 - z0))
                 high = max(high, z0 + f * (z1 - z0))
     return low, high
+
+
+def test_u_space_zones_are_weighed_for_a_mission_without_a_fence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Most real files have no geofence: the zones that meet the mission's area still apply."""
+    plan = str(_plan(tmp_path, fence=False))
+    report = _run(["plan", plan, "--zones", str(_zones(tmp_path, 0.0, 115.0))], capsys)
+    assert _crossing(report)["status"] == "rerouted"  # its ceiling is too high to pass over
+    assert [(z["identifier"], z["applied"]) for z in report["zones"]] == [("LOW1", True)]
 
 
 def test_over_a_low_zone_when_shorter_and_its_fence_left_out(

@@ -37,7 +37,7 @@ from ..errors import MissionError
 from ..geometry import sphere
 from ..geometry.frames import LocalFrame
 from ..geometry.freespace import circle
-from ..geometry.workspace import Workspace
+from ..geometry.zones import default_area, mission_points
 from ..mission import GeoCircle, GeoZone, LatLon, Mission, Ring
 from .model import Layer, Reference, Restriction, UasZone, Volume
 from .schedule import Window, active_window, describe, summary
@@ -553,11 +553,17 @@ def _local(shape: GeoZone, frame: LocalFrame) -> Polygon:
 
 
 def _area(mission: Mission, frame: LocalFrame) -> BaseGeometry:
+    """The mission's fence; without one, the area its workspace would plan in.
+
+    That is the box around its positions and its own zones (:func:`default_area`), so that a
+    mission with neither a fence nor zones of its own (most real files) is weighed as well.
+    """
     parts = [_local(r, frame) for r in mission.fence]
     parts += [_local(c, frame) for c in mission.fence_circles]
     if parts:
         return shapely.union_all(parts)
-    return Workspace.from_mission(mission).fence
+    own = [_local(z, frame) for z in (*mission.no_fly, *mission.no_fly_circles)]
+    return default_area(mission_points(mission, frame), own)[0]
 
 
 def _iso(t: datetime) -> str:
