@@ -53,7 +53,7 @@ def _plan(tmp: Path, z: float = 50.0, vehicle: int = 2, *, fence: bool = True) -
                         "polygon": [list(_ll(x, y)) for x, y in FENCE]}]},
            "rallyPoints": {"version": 2, "points": []}}  # fmt: skip
     if not fence:
-        doc["geoFence"]["polygons"] = []
+        doc["geoFence"] = {"version": 2, "circles": [], "polygons": []}
     path = tmp / "east.plan"
     path.write_text(json.dumps(doc), encoding="utf-8")
     return path

@@ -562,7 +562,8 @@ def _area(mission: Mission, frame: LocalFrame) -> BaseGeometry:
     parts += [_local(c, frame) for c in mission.fence_circles]
     if parts:
         return shapely.union_all(parts)
-    own = [_local(z, frame) for z in (*mission.no_fly, *mission.no_fly_circles)]
+    own = [_local(r, frame) for r in mission.no_fly]
+    own += [_local(c, frame) for c in mission.no_fly_circles]
     return default_area(mission_points(mission, frame), own)[0]
 
 
