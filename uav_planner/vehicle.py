@@ -134,7 +134,11 @@ class Airframe:
     climb_m_s, sink_m_s
         Climb and sink limits, m/s (ArduPlane TECS_CLMB_MAX 5 / TECS_SINK_MAX 5).
     glide_slope_deg
-        Landing approach glide slope, degrees (PX4 FW_LND_ANG 5).
+        Steepest landing glide slope, degrees (PX4 FW_LND_ANG 5: PX4 refuses a mission whose
+        approach is steeper).
+    transition_s
+        How long a VTOL's forward transition takes, seconds (PX4 VT_F_TRANS_DUR 5, ArduPlane
+        Q_TRANSITION_MS 5000): it flies straight meanwhile.
     altitude_amsl_m
         Altitude the radii are scaled at (EAS2TAS), metres above mean sea level.
     """
@@ -153,6 +157,7 @@ class Airframe:
     climb_m_s: float = 5.0
     sink_m_s: float = 5.0
     glide_slope_deg: float = 5.0
+    transition_s: float = 5.0
     altitude_amsl_m: float = 0.0
 
     def __post_init__(self) -> None:
@@ -165,6 +170,7 @@ class Airframe:
             "npfg_switch_m",
             "climb_m_s",
             "sink_m_s",
+            "transition_s",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -217,6 +223,24 @@ class Airframe:
         """ArduPlane's L1 distance ``(1/π)·ζ·T·V`` at cruise ground speed, metres (95 m at 20 m/s)."""
         v = self.cruise_m_s * eas2tas(self.altitude_amsl_m)
         return self.l1_damping * self.l1_period_s * v / math.pi
+
+    @property
+    def transition_distance_m(self) -> float:
+        """Ground a forward transition covers, metres.
+
+        From hover to cruise at an even rate, ``½·V·t`` (50 m at 20 m/s in 5 s), plus the
+        wind's drift ``w·t``.
+        """
+        return (0.5 * self.cruise_m_s + self.wind_m_s) * self.transition_s
+
+    def climb_out_m(self, height_m: float) -> float:
+        """Ground a take-off covers climbing ``height_m`` at the climb limit, metres.
+
+        At airspeed V and climb rate c the path rises ``c/√(V² − c²)`` per metre; with the
+        defaults (20 m/s, 5 m/s) 60 m of climb take 232 m.
+        """
+        c = min(self.climb_m_s, 0.99 * self.cruise_m_s)
+        return max(height_m, 0.0) * math.sqrt(self.cruise_m_s**2 - c * c) / c
 
     def loiter_radius(self, param_m: float = 0.0) -> float:
         """The radius a loiter is flown at, metres.

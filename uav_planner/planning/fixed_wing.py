@@ -14,6 +14,7 @@ leg, and every loiter as its circle (:func:`loiter_breaches`). Touching the clea
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -23,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString
 
 from ..errors import MissionError, PlanningError
+from ..execution import Visit, visits
 from ..flown import FlownTrack, NavTarget, fly, initial_heading
 from ..geometry.workspace import Workspace
 from ..mission import MissionItem
@@ -34,6 +36,7 @@ from .recipes import RECIPES, PlanContext
 from .samplers import Sampler
 
 if TYPE_CHECKING:
+    from .approaches import Segment
     from .recipes import HeatmapPredictor
 
 
@@ -427,7 +430,7 @@ class Breach:
     seq
         Index of the item (in the list checked) whose leg or circle it is.
     what
-        ``"track"`` or ``"loiter"``.
+        ``"track"``, ``"loiter"``, ``"climb-out"``, ``"transition"`` or ``"approach"``.
     message
         One line for the user.
     """
@@ -437,45 +440,49 @@ class Breach:
     message: str
 
 
-def _targets(items: list[MissionItem], ws: Workspace) -> list[NavTarget]:
-    out = []
-    for i, it in enumerate(items):
-        if not it.has_position:
-            continue
-        xy = ws.frame.to_local(np.array([[it.lat, it.lon]]))[0]
-        cmd = int(it.command)
-        if cmd == 31:  # LOITER_TO_ALT: param2 is the radius
-            out.append(NavTarget(i, cmd, xy, radius_m=float(it.param2)))
-        elif cmd in (17, 18, 19):
-            out.append(
-                NavTarget(
-                    i,
-                    cmd,
-                    xy,
-                    radius_m=float(it.param3),
-                    turns=float(it.param1) if cmd == 18 else 1.0,
-                    time_s=float(it.param1) if cmd == 19 else 0.0,
-                )
-            )
-        else:
-            acc = (
-                float(it.param2)
-                if cmd == Command.NAV_WAYPOINT and math.isfinite(it.param2)
-                else 0.0
-            )
-            out.append(NavTarget(i, cmd, xy, acceptance_m=max(acc, 0.0)))
-    return out
+def _positions(items: list[MissionItem], ws: Workspace) -> dict[int, NDArray[np.float64]]:
+    """Local ``(2,)`` position of every positioned item, metres, by index."""
+    idx = [i for i, it in enumerate(items) if it.has_position]
+    if not idx:
+        return {}
+    xy = ws.frame.to_local(np.array([[items[i].lat, items[i].lon] for i in idx]))
+    return {i: xy[k] for k, i in enumerate(idx)}
 
 
-def loiter_breaches(items: list[MissionItem], airframe: Airframe, ws: Workspace) -> list[Breach]:
+def _target(seq: int, it: MissionItem, xy: NDArray[np.float64]) -> NavTarget:
+    """How the guidance flies one positioned item."""
+    cmd = int(it.command)
+    if cmd == 31:  # LOITER_TO_ALT: param2 is the radius
+        return NavTarget(seq, cmd, xy, radius_m=float(it.param2))
+    if cmd in (17, 18, 19):
+        return NavTarget(
+            seq,
+            cmd,
+            xy,
+            radius_m=float(it.param3),
+            turns=float(it.param1) if cmd == 18 else 1.0,
+            time_s=float(it.param1) if cmd == 19 else 0.0,
+        )
+    acc = float(it.param2) if cmd == Command.NAV_WAYPOINT and math.isfinite(it.param2) else 0.0
+    return NavTarget(seq, cmd, xy, acceptance_m=max(acc, 0.0))
+
+
+def loiter_breaches(
+    items: list[MissionItem],
+    airframe: Airframe,
+    ws: Workspace,
+    only: Collection[int] | None = None,
+) -> list[Breach]:
     """Every LOITER_* item whose circle, at the radius flown, is not clear of the zones and fence.
 
     The circle is checked by chords within :data:`~.dubins.SAGITTA_M` of it against the
-    planning free space, so touching the clearance is a breach.
+    planning free space, so touching the clearance is a breach. ``only``: the indices of the
+    loiters flown as circles (a VTOL's in forward flight); default all.
     """
     out = []
-    for t in _targets(items, ws):
-        if not t.loiter:
+    for i, xy in _positions(items, ws).items():
+        t = _target(i, items[i], xy)
+        if not t.loiter or (only is not None and i not in only):
             continue
         r = airframe.loiter_radius(t.radius_m)
         n = max(16, math.ceil(math.pi / math.acos(1.0 - SAGITTA_M / r)))
@@ -505,12 +512,19 @@ def check_flown(
 ) -> tuple[FlownTrack, list[Breach]]:
     """Fly ``items`` as the plane's firmware would and list where it leaves the free space.
 
+    The items are flown in the order the firmware runs them (:func:`~uav_planner.execution.
+    flown_order`: DO_JUMP back edges and repeats, up to the RETURN_TO_LAUNCH's way home), in the
+    flight mode it runs them in (:func:`~uav_planner.execution.visits`): forward flight through
+    the guidance model, a VTOL's multicopter legs as straight lines. The take-off climb-out,
+    every forward transition and every landing approach are checked as the straight segments
+    they are flown on (:mod:`.approaches`).
+
     Parameters
     ----------
     items
-        The mission items, in order (DO and condition items are passed over).
+        The mission items, in order (a DO_JUMP's param1: the 0-based index of its target).
     airframe
-        Speed, bank limit, firmware.
+        Speed, bank limit, firmware, kind (a VTOL's legs are flown in their mode).
     ws
         The workspace the items are in.
     home
@@ -523,33 +537,129 @@ def check_flown(
     Returns
     -------
     tuple
-        The predicted track, and every breach: each loiter circle that is not clear, and each
-        item whose flown leg leaves the free space.
+        The predicted track (the forward-flight pieces at the model's step, joined by the
+        multicopter legs' ends), and every breach: loiter circles, climb-outs, transitions and
+        approaches that are not clear, and each item whose flown leg leaves the free space.
     """
-    targets = _targets(items, ws)
+    from .approaches import blocked, describe, landing_approaches
+
     h = np.asarray(home, dtype=np.float64).reshape(2)
-    if heading is None:
-        heading = initial_heading(h, [t.xy for t in targets])
-    track = fly(targets, airframe, (float(h[0]), float(h[1]), heading), wind=wind)
-    breaches = loiter_breaches(items, airframe, ws)
+    pos = _positions(items, ws)
+    flown = visits(items, airframe)
+    pieces, segments = _fly_visits(items, airframe, flown, pos, h, heading, wind)
+    loitering = {v.seq for v in flown if v.fixed_wing and not v.home}
+    breaches = loiter_breaches(items, airframe, ws, only=loitering)
+    approaches, _ = landing_approaches(items, airframe, flown, pos)
+    segments += [ap.segment for ap in approaches]
+    for seg in segments:
+        if blocked(ws, seg):
+            breaches.append(Breach(seg.seq, seg.kind, describe(seg, ws, airframe, items)))
+    for track, seqs in pieces:
+        breaches += _track_breaches(track, seqs, ws)
+    return _joined([t for t, _ in pieces], h), breaches
+
+
+def _fly_visits(
+    items: list[MissionItem],
+    airframe: Airframe,
+    flown: list[Visit],
+    pos: dict[int, NDArray[np.float64]],
+    h: NDArray[np.float64],
+    heading: float | None,
+    wind: tuple[float, float],
+) -> tuple[list[tuple[FlownTrack, list[int]]], list[Segment]]:
+    """The flown pieces of ``flown`` (each with the items it flies to) and its straight segments.
+
+    Forward-flight runs go through the guidance model from the pose they start at (home, the top
+    of a climb-out, the end of a forward transition); multicopter legs are straight lines.
+    """
+    from .approaches import Segment, ahead, climb_height
+
+    where = {v.seq: (h if v.home else pos[v.seq]) for v in flown}
+    segments: list[Segment] = []
+    pieces: list[tuple[FlownTrack, list[int]]] = []
+    here = h
+    course = heading
+    run: list[NavTarget] = []
+    start: tuple[float, float, float] | None = None
+
+    def flush() -> None:
+        nonlocal run, start
+        if run and start is not None:
+            pieces.append((fly(run, airframe, start, wind=wind), [t.seq for t in run]))
+        run, start = [], None
+
+    for k, v in enumerate(flown):
+        p = where[v.seq]
+        if not v.fixed_wing:
+            flush()
+            line = FlownTrack(np.vstack([here, p]), np.zeros(2), ((v.seq, 1),), 0.1, True)
+            pieces.append((line, [v.seq]))
+            here, course = p, None
+            continue
+        if start is None:
+            rest = [where[w.seq] for w in flown[k:]]
+            th = course if course is not None else initial_heading(here, rest)
+            start = (float(here[0]), float(here[1]), th)
+        if v.takeoff is not None:
+            height = climb_height(items[v.takeoff])
+            if math.isfinite(height) and height > 0:
+                end = ahead(here, p, airframe.climb_out_m(height))
+                segments.append(Segment("climb-out", v.takeoff, here.copy(), end))
+                if v.takeoff != v.seq and not run:  # ArduPlane: guidance from the climb's top
+                    start = (float(end[0]), float(end[1]), initial_heading(here, [p]))
+        if v.transition:
+            end = ahead(here, p, airframe.transition_distance_m)
+            segments.append(Segment("transition", v.seq, here.copy(), end))
+            flush()
+            start = (float(end[0]), float(end[1]), initial_heading(here, [p]))
+        item = items[v.seq]
+        target = NavTarget(v.seq, Command.NAV_WAYPOINT, p) if v.home else _target(v.seq, item, p)
+        run.append(target)
+        here, course = p, None
+    flush()
+    return pieces, segments
+
+
+def _track_breaches(track: FlownTrack, seqs: list[int], ws: Workspace) -> list[Breach]:
+    """A breach for each item whose part of ``track`` leaves the free space."""
     bad = ws.path_violations(track.xy)
-    if bad:
-        ends = [n for _, n in track.reached]
-        seqs = [s for s, _ in track.reached]
-        seen = set()
-        for leg in bad:
-            k = int(np.searchsorted(ends, leg, side="right"))
-            seq = seqs[k] if k < len(seqs) else (targets[-1].seq if targets else 0)
-            if seq in seen:
-                continue
-            seen.add(seq)
-            where = ws.describe(track.xy[leg])
-            breaches.append(
-                Breach(
-                    seq,
-                    "track",
-                    f"item {seq}: the flown track leaves the free space at {where} "
-                    f"(clearance {ws.clearance_m:g} m)",
-                )
+    ends = [n for _, n in track.reached]
+    done = [s for s, _ in track.reached]
+    out: list[Breach] = []
+    seen: set[int] = set()
+    for leg in bad:
+        k = int(np.searchsorted(ends, leg, side="right"))
+        seq = done[k] if k < len(done) else seqs[min(len(done), len(seqs) - 1)]
+        if seq in seen:
+            continue
+        seen.add(seq)
+        out.append(
+            Breach(
+                seq,
+                "track",
+                f"item {seq}: the flown track leaves the free space at "
+                f"{ws.describe(track.xy[leg])} (clearance {ws.clearance_m:g} m)",
             )
-    return track, breaches
+        )
+    return out
+
+
+def _joined(tracks: list[FlownTrack], home: NDArray[np.float64]) -> FlownTrack:
+    """One track of ``tracks`` in order (sample indices of ``reached`` renumbered)."""
+    if not tracks:
+        return FlownTrack(home[None].copy(), np.zeros(1), (), 0.1, True)
+    if len(tracks) == 1:
+        return tracks[0]
+    offset = 0
+    reached: list[tuple[int, int]] = []
+    for t in tracks:
+        reached += [(s, n + offset) for s, n in t.reached]
+        offset += len(t.xy)
+    return FlownTrack(
+        np.vstack([t.xy for t in tracks]),
+        np.concatenate([t.heading for t in tracks]),
+        tuple(reached),
+        tracks[0].dt_s,
+        all(t.finished for t in tracks),
+    )

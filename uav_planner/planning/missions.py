@@ -33,6 +33,8 @@ from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Mission, MissionItem, deg_e7
 from ..track import Leg, insert_entries, legs, new_indices, repeats_forever
 from ..vocabulary import GLOBAL_FRAMES, INT_FRAMES, Command, Frame
+from .approaches import MissionFlight, Segment, ahead, describe
+from .approaches import blocked as blocked_segment
 from .mission_edits import check_reach, jump_block, replan_surveys
 from .planners import Planner
 
@@ -43,6 +45,10 @@ from .route_report import LegReport, MissionRoute
 TOUCH_GAP_M = 0.01
 """The least distance a route keeps from a zone when the clearance is 0, metres: no output route
 touches a zone or the fence (PX4's mission checks count touching as a breach)."""
+
+TRANSITION_END_ACCEPTANCE_M = 1.0
+"""param2 of the waypoint a VTOL's forward transition ends at, metres: ArduPlane turns onto the
+route there, not its own turn distance before it."""
 
 ESCAPE_STEP_M = 0.05
 """How far past the edge of the clearance an escape from a waypoint within it ends, metres."""
@@ -93,6 +99,8 @@ def route_mission(
     warnings = list(mission.info.notes)
     original = mission
     if not has_zones(mission) or not any(e.item.has_position for e in mission.entries):
+        if airframe is not None and airframe.fixed_wing:
+            warnings += _flight(mission, airframe, _frame_for(mission)).notes
         kept = tuple(_all_kept(mission))
         return MissionRoute(
             mission, mission, kept, tuple(warnings), mission.clearance_m,
@@ -117,6 +125,7 @@ def route_mission(
     mission, regenerated = replan_surveys(mission, ws, warnings)
     router = _Router(mission, ws, planner, airframe)
     near = router.check_points(warnings)
+    router.check_approaches(warnings)
     before: dict[int, list[Entry]] = {}
     reports: list[LegReport] = []
     problems: list[str] = []
@@ -242,6 +251,11 @@ class _Router:
         self.zone_list = list(ws.zones.values())
         self.tree = shapely.STRtree(self.zone_list)
         self.fence_edge = ws.fence.boundary
+        self.flight = (
+            _flight(mission, airframe, ws.frame)
+            if airframe is not None and airframe.fixed_wing
+            else None
+        )
 
     def _gap(self, p: NDArray[np.float64]) -> tuple[float, str]:
         """Distance from ``p`` (metres) to the nearest zone or the fence's edge, and which."""
@@ -366,9 +380,17 @@ class _Router:
                 "item it leaves no room for a detour the last pass would skip; add an item "
                 "after it",
             ), []  # fmt: skip
+        land = self.flight.approach_of.get(k_end) if self.flight is not None else None
+        if land is not None:
+            return LegReport(
+                leg.kind, start, end, "impossible", length, math.nan,
+                reason=f"it is the landing approach of {_label(mission, land)} and crosses "
+                f"{blocked}: a landing approach is flown as it is, never rerouted; move it or "
+                "the landing",
+            ), []  # fmt: skip
         pa = self._escape(a) if k_start in near else a
         pb = self._escape(b) if k_end in near else b
-        if self.airframe is not None and self.airframe.fixed_wing:
+        if self._flies_fixed_wing(leg):
             return self._fixed_wing(leg, a, b, pa, pb, length, blocked)
         assert self.planner is not None, "a route needs a planner"
         try:
@@ -414,9 +436,24 @@ class _Router:
         """A fixed wing's reroute: a Dubins route from the course it arrives on."""
         from .fixed_wing import plan_leg_fixed_wing
 
-        assert self.airframe is not None
+        assert self.airframe is not None and self.flight is not None
         start, end = _ends(self.mission, leg)
         heading = self._course_into(leg)
+        lead: list[NDArray[np.float64]] = []
+        if leg.kind == "leg" and leg.end in self.flight.transition_to:
+            # A VTOL flies its forward transition straight towards the next position: the
+            # Dubins route starts where it ends, on its course.
+            seg = Segment(
+                "transition", leg.end, pa, ahead(pa, pb, self.airframe.transition_distance_m)
+            )
+            if blocked_segment(self.ws, seg):
+                why = describe(seg, self.ws, self.airframe, list(self.mission.items))
+                return LegReport(
+                    leg.kind, start, end, "impossible", length, math.nan, reason=why
+                ), []
+            heading = float(math.atan2(*(pb - pa)[::-1]))
+            pa = seg.b
+            lead = [seg.b]
         try:
             flown = plan_leg_fixed_wing(self.ws, pa, heading, pb, self.airframe)
         except MissionError as e:
@@ -429,10 +466,10 @@ class _Router:
                 f"fly around {blocked} keeps the {self.ws.clearance_m:g} m clearance on its track"
             )
             return LegReport(leg.kind, start, end, "impossible", length, math.nan, reason=why), []
-        points = np.asarray(flown.interior, dtype=np.float64).reshape(-1, 2)
+        points = np.asarray([*lead, *flown.interior], dtype=np.float64).reshape(-1, 2)
         full = np.vstack([a, *points, b]) if len(points) else np.vstack([a, b])
         entries = self._waypoints(leg, points, full, set(), 0.0)
-        radii = flown.acceptance[1:-1]
+        radii = [*([TRANSITION_END_ACCEPTANCE_M] * len(lead)), *flown.acceptance[1:-1]]
         entries = [
             replace(e, item=replace(e.item, param2=float(r)))
             for e, r in zip(entries, radii, strict=True)
@@ -443,6 +480,32 @@ class _Router:
             "turn radius route",
         )  # fmt: skip
         return report, entries
+
+    def _flies_fixed_wing(self, leg: Leg) -> bool:
+        """Whether ``leg`` is flown in forward flight (a VTOL's mode at its end, or its jump's)."""
+        if self.flight is None:
+            return False
+        key = leg.via if leg.kind != "leg" else leg.end
+        modes = self.flight.fixed_wing_to
+        return modes[key] if key is not None and key < len(modes) else True
+
+    def check_approaches(self, warnings: list[str]) -> None:
+        """Add the landings that cannot be flown as planned to ``warnings``.
+
+        Raises :class:`~uav_planner.errors.PlanningError` on a landing approach that is not
+        clear: a landing is never rerouted.
+        """
+        if self.flight is None or self.airframe is None:
+            return
+        warnings.extend(self.flight.notes)
+        bad = [
+            describe(ap.segment, self.ws, self.airframe, list(self.mission.items))
+            for ap in self.flight.approaches
+            if blocked_segment(self.ws, ap.segment)
+        ]
+        if bad:
+            more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+            raise PlanningError(f"{bad[0]}{more}; nothing was written")
 
     def _course_into(self, leg: Leg) -> float | None:
         """The course the vehicle flies as it reaches the leg's start, radians from east."""
@@ -569,6 +632,17 @@ class _Router:
                     f"{_label(routed, leg.end)} comes within the {self.ws.clearance_m:g} m "
                     "clearance of a zone; nothing was written"
                 )
+
+
+def _flight(mission: Mission, airframe: Airframe, frame: LocalFrame) -> MissionFlight:
+    """How ``airframe`` flies ``mission``'s legs (modes, transitions, landing approaches)."""
+    items = list(mission.items)
+    pos = {
+        i: np.asarray(frame.point_to_local((it.lat, it.lon)), dtype=np.float64)
+        for i, it in enumerate(items)
+        if it.has_position
+    }
+    return MissionFlight.of(items, airframe, pos)
 
 
 def _flown_breaches(router: _Router, routed: Mission) -> list[str]:
