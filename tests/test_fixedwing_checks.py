@@ -276,3 +276,15 @@ def test_a_real_px4_fixed_wing_landing_reports_its_glide_slope() -> None:
     assert len(slope) == 1 and "item 4 (NAV_LAND)" in slope[0] and "PX4 refuses" in slope[0]
     gentle = route_mission(m, Planner("shortest"), airframe=af.with_options(glide_slope_deg=8.0))
     assert not [w for w in gentle.warnings if "glide slope" in w]
+
+
+def test_the_final_check_flies_the_mission_in_the_worst_case_wind_from_each_quarter() -> None:
+    # The lines keep the 20 m clearance and so does the still-air track (the turn at (1000, 0)
+    # overshoots 6 m east); a 10 m/s wind towards the east carries the turn 46 m out.
+    m = _mission([_wp(1000, 0), _wp(1000, 1000)], [box(1030, 0, 1080, 300)], 3, 1)
+    r = route_mission(m, Planner("shortest"), airframe=Airframe())
+    assert [leg.status for leg in r.legs] == ["kept", "kept"]
+    with pytest.raises(
+        PlanningError, match=r"item 1: the flown track .*\(in a 10 m/s wind towards 90°\)"
+    ):
+        route_mission(m, Planner("shortest"), airframe=Airframe(wind_m_s=10.0))

@@ -30,8 +30,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..execution import DO_LAND_START, Visit, fixed_wing_landing, visits
+from ..geometry.frames import LocalFrame
 from ..geometry.workspace import Workspace
-from ..mission import MissionItem
+from ..mission import Mission, MissionItem
 from ..vehicle import Airframe, Firmware
 from ..vocabulary import INT_FRAMES, Command, Frame
 
@@ -330,3 +331,14 @@ class MissionFlight:
             tuple(aps),
             tuple(notes),
         )
+
+    @classmethod
+    def for_mission(cls, mission: Mission, airframe: Airframe, frame: LocalFrame) -> MissionFlight:
+        """The flight of ``mission``'s items, positioned in ``frame``."""
+        items = list(mission.items)
+        pos = {
+            i: np.asarray(frame.point_to_local((it.lat, it.lon)), dtype=np.float64)
+            for i, it in enumerate(items)
+            if it.has_position
+        }
+        return cls.of(items, airframe, pos)

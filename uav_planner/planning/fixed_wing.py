@@ -537,8 +537,8 @@ def check_flown(
     Returns
     -------
     tuple
-        The predicted track (the forward-flight pieces at the model's step, joined by the
-        multicopter legs' ends), and every breach: loiter circles, climb-outs, transitions and
+        The predicted track (the forward-flight pieces at the model's step, joined by the ends
+        of the climb-outs, transitions and multicopter legs), and every breach: loiter circles, climb-outs, transitions and
         approaches that are not clear, and each item whose flown leg leaves the free space.
     """
     from .approaches import blocked, describe, landing_approaches
@@ -555,7 +555,8 @@ def check_flown(
         if blocked(ws, seg):
             breaches.append(Breach(seg.seq, seg.kind, describe(seg, ws, airframe, items)))
     for track, seqs in pieces:
-        breaches += _track_breaches(track, seqs, ws)
+        if seqs:
+            breaches += _track_breaches(track, seqs, ws)
     return _joined([t for t, _ in pieces], h), breaches
 
 
@@ -571,7 +572,8 @@ def _fly_visits(
     """The flown pieces of ``flown`` (each with the items it flies to) and its straight segments.
 
     Forward-flight runs go through the guidance model from the pose they start at (home, the top
-    of a climb-out, the end of a forward transition); multicopter legs are straight lines.
+    of a climb-out, the end of a forward transition); multicopter legs are straight lines. The
+    climb-outs and transitions are pieces too, with no items: they are checked as segments.
     """
     from .approaches import Segment, ahead, climb_height
 
@@ -593,8 +595,7 @@ def _fly_visits(
         p = where[v.seq]
         if not v.fixed_wing:
             flush()
-            line = FlownTrack(np.vstack([here, p]), np.zeros(2), ((v.seq, 1),), 0.1, True)
-            pieces.append((line, [v.seq]))
+            pieces.append((_line(here, p, v.seq), [v.seq]))
             here, course = p, None
             continue
         if start is None:
@@ -604,21 +605,29 @@ def _fly_visits(
         if v.takeoff is not None:
             height = climb_height(items[v.takeoff])
             if math.isfinite(height) and height > 0:
-                end = ahead(here, p, airframe.climb_out_m(height))
+                th = initial_heading(here, [where[w.seq] for w in flown[k:]])
+                end = here + airframe.climb_out_m(height) * np.array([math.cos(th), math.sin(th)])
                 segments.append(Segment("climb-out", v.takeoff, here.copy(), end))
                 if v.takeoff != v.seq and not run:  # ArduPlane: guidance from the climb's top
-                    start = (float(end[0]), float(end[1]), initial_heading(here, [p]))
+                    start = (float(end[0]), float(end[1]), th)
+                    pieces.append((_line(here, end, v.takeoff), []))
         if v.transition:
             end = ahead(here, p, airframe.transition_distance_m)
             segments.append(Segment("transition", v.seq, here.copy(), end))
             flush()
             start = (float(end[0]), float(end[1]), initial_heading(here, [p]))
+            pieces.append((_line(here, end, v.seq), []))
         item = items[v.seq]
         target = NavTarget(v.seq, Command.NAV_WAYPOINT, p) if v.home else _target(v.seq, item, p)
         run.append(target)
         here, course = p, None
     flush()
     return pieces, segments
+
+
+def _line(a: NDArray[np.float64], b: NDArray[np.float64], seq: int) -> FlownTrack:
+    """A straight piece ``a → b`` flown to item ``seq``."""
+    return FlownTrack(np.vstack([a, b]), np.zeros(2), ((seq, 1),), 0.1, True)
 
 
 def _track_breaches(track: FlownTrack, seqs: list[int], ws: Workspace) -> list[Breach]:

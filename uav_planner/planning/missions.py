@@ -100,7 +100,7 @@ def route_mission(
     original = mission
     if not has_zones(mission) or not any(e.item.has_position for e in mission.entries):
         if airframe is not None and airframe.fixed_wing:
-            warnings += _flight(mission, airframe, _frame_for(mission)).notes
+            warnings += MissionFlight.for_mission(mission, airframe, _frame_for(mission)).notes
         kept = tuple(_all_kept(mission))
         return MissionRoute(
             mission, mission, kept, tuple(warnings), mission.clearance_m,
@@ -252,7 +252,7 @@ class _Router:
         self.tree = shapely.STRtree(self.zone_list)
         self.fence_edge = ws.fence.boundary
         self.flight = (
-            _flight(mission, airframe, ws.frame)
+            MissionFlight.for_mission(mission, airframe, ws.frame)
             if airframe is not None and airframe.fixed_wing
             else None
         )
@@ -634,25 +634,27 @@ class _Router:
                 )
 
 
-def _flight(mission: Mission, airframe: Airframe, frame: LocalFrame) -> MissionFlight:
-    """How ``airframe`` flies ``mission``'s legs (modes, transitions, landing approaches)."""
-    items = list(mission.items)
-    pos = {
-        i: np.asarray(frame.point_to_local((it.lat, it.lon)), dtype=np.float64)
-        for i, it in enumerate(items)
-        if it.has_position
-    }
-    return MissionFlight.of(items, airframe, pos)
-
-
 def _flown_breaches(router: _Router, routed: Mission) -> list[str]:
-    """Where the firmware's flown track of ``routed`` leaves the free space, one line each."""
+    """Where the firmware's flown track of ``routed`` leaves the free space, one line each.
+
+    In still air, and with the airframe's worst-case wind from each of the four quarters
+    (the wind's direction is not known).
+    """
     from .fixed_wing import check_flown
 
-    assert router.airframe is not None
+    af = router.airframe
+    assert af is not None
     home = np.asarray(router.ws.frame.point_to_local(routed.home), dtype=np.float64)
-    _, breaches = check_flown(list(routed.items), router.airframe, router.ws, home=home)
-    return [b.message for b in breaches]
+    w = af.wind_m_s
+    winds = [(0.0, 0.0)] + ([(w, 0.0), (0.0, w), (-w, 0.0), (0.0, -w)] if w > 0 else [])
+    out: list[str] = []
+    for wind in winds:
+        _, breaches = check_flown(list(routed.items), af, router.ws, home=home, wind=wind)
+        blown = f" (in a {w:g} m/s wind towards {math.degrees(math.atan2(wind[0], wind[1])) % 360:.0f}°)"
+        out += [b.message + (blown if wind != (0.0, 0.0) else "") for b in breaches]
+        if out:
+            break
+    return out
 
 
 def _near_positions(
