@@ -7,8 +7,11 @@ the aircraft on the arc), then flown through the firmware's guidance (:mod:`uav_
 and checked: the predicted track, not the lines between waypoints, must keep the clearance.
 A route whose track would not is planned again with a wider track margin.
 
-:func:`check_flown` checks a whole item list as a plane flies it: the predicted track of every
-leg, and every loiter as its circle (:func:`loiter_breaches`). Touching the clearance is a breach.
+:func:`check_flown` checks a whole item list as a plane flies it, in the order its firmware runs
+the items (DO_JUMP back edges and repeats) and, for a VTOL, in the mode it flies each leg in: the
+predicted track of every leg, every loiter as its circle (:func:`loiter_breaches`), and the
+climb-out, forward transitions and landing approaches as the segments they are flown on
+(:mod:`.approaches`). Touching the clearance is a breach.
 """
 
 from __future__ import annotations

@@ -80,8 +80,13 @@ def route_mission(
         A fixed wing's (:class:`~uav_planner.vehicle.Airframe`): rerouted legs are then
         curvature-bounded Dubins routes whose waypoints the firmware's own turn anticipation
         flies (:func:`~.fixed_wing.plan_leg_fixed_wing`), and the final check flies the whole
-        item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks and loiter
-        circles). ``None``: legs are shaped for a multicopter.
+        item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks, jumps, loiter
+        circles, climb-out, transitions, approaches; in the worst-case wind from each quarter
+        too). A VTOL's legs are shaped by the mode it flies them in (multicopter legs as a
+        multicopter's; a Dubins leg after a forward transition starts where the transition
+        ends); its transition items stay where they were. A landing approach is never
+        rerouted: one that is not clear is refused; a glide slope steeper than the airframe's
+        is a warning. ``None``: legs are shaped for a multicopter.
 
     Returns
     -------
