@@ -138,26 +138,39 @@ def test_vtol_modes_follow_the_firmware_transitions() -> None:
     assert all(v.fixed_wing for v in visits(old, Airframe()))
 
 
-def test_a_real_px4_vtol_mission_keeps_its_transitions_where_they_were() -> None:
-    # PX4's own vtol_old_1.plan: take-off, forward transition, two waypoints, back transition,
-    # landing. A zone across its fixed-wing leg (177 m): that leg gets a Dubins route starting
-    # where the transition ends; the transitions stay between the same items.
-    m = load_mission(DATA / "PX4__vtol_old_1.plan", check=False)
-    assert m.info.vehicle_type == 19
+@pytest.mark.parametrize(
+    ("name", "vehicle", "cruise", "frac", "half", "clearance"),
+    [
+        # take-off, forward transition, two waypoints, back transition, landing (177 m leg)
+        ("PX4__vtol_old_1.plan", 19, 15.0, 0.63, 20.0, 5.0),
+        # VTOL_TAKEOFF, seven waypoints, VTOL_LAND (237 m leg)
+        ("PX4__vtol_mission_allmend.plan", 20, 20.0, 0.5, 30.0, 10.0),
+    ],
+)
+def test_a_real_px4_vtol_mission_keeps_its_transitions_where_they_were(
+    name: str, vehicle: int, cruise: float, frac: float, half: float, clearance: float
+) -> None:
+    # A zone across the fixed-wing leg between the first two waypoints: that leg gets a Dubins
+    # route starting where the transition ends; the transition items stay between the same items
+    # and the routed mission's flown track is clear.
+    m = load_mission(DATA / name, check=False)
+    assert m.info.vehicle_type == vehicle
     frame = LocalFrame(*m.frame_origin)
-    positioned = [e.item for e in m.entries if e.item.has_position]
-    pos = frame.to_local(np.array([[it.lat, it.lon] for it in positioned]))
-    a, b = pos[1], pos[2]  # the two waypoints flown in forward flight
-    mid = a + 0.63 * (b - a)
-    zone = mid + 20.0 * np.array([(-1, -1), (1, -1), (1, 1), (-1, 1)])
-    mission = replace(m, no_fly=(_geo(frame, zone),), clearance_m=5.0)
-    af = Airframe(kind=VehicleKind.VTOL, firmware=Firmware.PX4, cruise_m_s=15.0)
+    waypoints = [e.item for e in m.entries if e.item.command == Command.NAV_WAYPOINT]
+    a, b = frame.to_local(np.array([[it.lat, it.lon] for it in waypoints[:2]]))
+    zone = a + frac * (b - a) + half * np.array([(-1, -1), (1, -1), (1, 1), (-1, 1)])
+    mission = replace(m, no_fly=(_geo(frame, zone),), clearance_m=clearance)
+    af = Airframe(kind=VehicleKind.VTOL, firmware=Firmware.PX4, cruise_m_s=cruise)
     r = route_mission(mission, Planner("shortest"), airframe=af)
     assert lost_items(mission, r.mission) == []
     cmds = [int(e.item.command) for e in r.mission.entries if e.label]
     assert cmds == [int(e.item.command) for e in mission.entries]
+    assert {VTOL_TAKEOFF, TRANSITION, VTOL_LAND} & set(cmds)
     rerouted = [leg for leg in r.legs if leg.status == "rerouted"]
     assert len(rerouted) == 1 and "turn radius route" in rerouted[0].reason
+    ws = Workspace.from_mission(r.mission)
+    home = np.asarray(ws.frame.point_to_local(r.mission.home), dtype=np.float64)
+    assert check_flown(list(r.mission.items), af, ws, home=home)[1] == []
 
 
 def test_a_vtol_shapes_multicopter_legs_as_a_multicopter_and_fixed_wing_legs_as_dubins() -> None:
