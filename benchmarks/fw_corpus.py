@@ -147,7 +147,7 @@ def one(path: Path, planner: Planner) -> dict[str, Any] | None:
                 "where": [b for v in found.values() for b in v],
                 "time_s": round(time.perf_counter() - t0, 2),
             }
-    refused = []
+    refused: list[dict[str, Any]] = []
     for ap in flight.approaches:
         mid = (ap.segment.a + ap.segment.b) / 2
         zoned = replace(m, no_fly=(square(frame, mid),), clearance_m=CLEARANCE_M)
