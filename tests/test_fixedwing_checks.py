@@ -135,6 +135,9 @@ def test_vtol_modes_follow_the_firmware_transitions() -> None:
         (2, True),
         (4, False),
     ]
+    # ArduPlane takes a quadplane's NAV_TAKEOFF for a VTOL take-off (QuadPlane::is_vtol_takeoff).
+    ap_old = [(v.seq, v.fixed_wing, v.transition) for v in visits(old, vtol_ap)]
+    assert ap_old == [(2, True, True), (4, False, False)]
     assert all(v.fixed_wing for v in visits(old, Airframe()))
 
 

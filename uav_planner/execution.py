@@ -10,13 +10,16 @@ The modes, from the firmware's mission code:
 - ``NAV_VTOL_TAKEOFF``: a vertical climb where the vehicle is, then a forward transition
   towards the next position (PX4: the take-off's own position, which it then flies to;
   ArduPlane ignores the take-off's position).
-- ``NAV_TAKEOFF`` of a VTOL: PX4 climbs as a multicopter (and stays one); ArduPlane flies a
-  fixed-wing take-off (``do_takeoff``; a VTOL take-off is ``NAV_VTOL_TAKEOFF``).
+- ``NAV_TAKEOFF`` of a VTOL: PX4 climbs as a multicopter (and stays one); ArduPlane takes it
+  for a VTOL take-off (``QuadPlane::is_vtol_takeoff``, unless Q_OPTIONS allows a fixed-wing
+  take-off).
 - ``DO_VTOL_TRANSITION`` param1 4 (MAV_VTOL_STATE_FW): a forward transition at the last
   position, towards the next; 3 (MAV_VTOL_STATE_MC): multicopter from there on.
-- ``NAV_VTOL_LAND``: flown to as the vehicle flies then (a fixed wing back-transitions on the
-  way and descends vertically); ``NAV_LAND``: likewise (PX4 turns a VTOL's NAV_LAND in forward
-  flight into a VTOL landing, NAV_FORCE_VT). A VTOL is a multicopter after either.
+- ``NAV_VTOL_LAND``: flown to as the vehicle flies then (in forward flight it back-transitions
+  on the way and descends vertically); a VTOL's ``NAV_LAND``: likewise (PX4 turns one in forward
+  flight into a VTOL landing, NAV_FORCE_VT; ArduPlane's ``QuadPlane::is_vtol_land``, unless
+  Q_OPTIONS allows a fixed-wing landing). A VTOL is a multicopter after either. Only a plane
+  lands down a glide slope.
 
 References
 ----------
@@ -147,18 +150,16 @@ def visits(
         if cmd == Command.NAV_RETURN_TO_LAUNCH:
             out.append(Visit(i, fw, transition, takeoff, home=True))
             break
-        if cmd == NAV_VTOL_TAKEOFF and vtol:
+        if vtol and (cmd == NAV_VTOL_TAKEOFF or (cmd == NAV_TAKEOFF and not px4)):
             fw, transition = True, True
             if px4 and it.has_position:
                 out.append(Visit(i, True, True))
                 transition = False
             continue
-        if cmd == NAV_TAKEOFF and (plane or vtol):
-            fixed = plane or not px4  # PX4 lifts a VTOL off as a multicopter
-            fw = fw or fixed
+        if cmd == NAV_TAKEOFF and (plane or vtol):  # PX4 lifts a VTOL off as a multicopter
             if px4 and it.has_position:
-                out.append(Visit(i, fw, takeoff=i if fixed else None))
-            elif fixed:
+                out.append(Visit(i, fw, takeoff=i if plane else None))
+            elif plane:
                 takeoff = i
             continue
         if not it.has_position:
@@ -173,9 +174,8 @@ def visits(
 def fixed_wing_landing(visit: Visit, items: Sequence[MissionItem], airframe: Airframe) -> bool:
     """Whether ``visit`` is a landing flown down a glide slope.
 
-    That is a NAV_LAND in forward flight, a plane's or an ArduPlane VTOL's (PX4 lands a VTOL
-    vertically, NAV_FORCE_VT).
+    That is a plane's NAV_LAND: both firmwares land a VTOL vertically (the module's text).
     """
     if visit.home or not visit.fixed_wing or int(items[visit.seq].command) != NAV_LAND:
         return False
-    return not (airframe.kind is VehicleKind.VTOL and airframe.firmware is Firmware.PX4)
+    return airframe.kind is VehicleKind.FIXED_WING
