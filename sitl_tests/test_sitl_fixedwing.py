@@ -19,7 +19,7 @@ from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mission import Flavour, MissionItem, deg_e7
-from uav_planner.planning.fixed_wing import FixedWingOptions, plan_leg_fixed_wing
+from uav_planner.planning.fixed_wing import FixedWingOptions, check_flown, plan_leg_fixed_wing
 from uav_planner.sim.fixedwing import FixedWingSimVehicle, sim_vehicle
 from uav_planner.sim.flight import check_flight
 from uav_planner.sim.vehicle import SimConfig
@@ -97,9 +97,19 @@ def test_fixed_wing_flies_the_planned_route(
     check = check_flight(flight, walls)
     assert check.ok, f"legs {check.violations} of the flown track leave the free space"
     assert check.reached[-1] == len(items) - 1
-    # The flown track is the predicted one (streamed samples lie on it within a few metres).
-    gap = shapely.distance(shapely.points(check.track), LineString(leg.track.xy))
+    # The flown track is the one check_flown predicts for these items: ArduPlane climbs out
+    # straight to the take-off altitude first, then flies the planned route (streamed samples
+    # lie on it within a few metres).
+    mission = items[1:] if flavour is Flavour.ARDUPILOT else items
+    predicted, breaches = check_flown(mission, airframe, walls, home=(200.0, 200.0), wind=wind)
+    assert not breaches
+    gap = shapely.distance(shapely.points(check.track), LineString(predicted.xy))
     assert float(np.max(gap)) < 5.0
+    if flavour is Flavour.PX4:  # no climb-out of its own: the planned Dubins route itself
+        assert (
+            float(np.max(shapely.distance(shapely.points(check.track), LineString(leg.track.xy))))
+            < 5.0
+        )
 
 
 def test_copters_keep_the_copter_simulator() -> None:
@@ -182,7 +192,8 @@ def test_a_plane_photographs_by_distance_along_its_track(
         photos = sim.photos()
     finally:
         sim.stop(timeout_s=2.0)
-    assert len(photos) >= 10  # 1 300 m of legs; the turn cut shortens the track a little
+    # 1 300 m of legs (ArduPlane's 387 m climb-out comes before the trigger item).
+    assert len(photos) >= (8 if flavour is Flavour.ARDUPILOT else 11)
     local = walls.frame.to_local(np.array([(p.lat, p.lon) for p in photos]))
     gaps = np.hypot(*np.diff(local, axis=0).T)
     assert np.all(gaps <= 100.0 + 20.0 * 0.05 + 1.0)  # one 20 m/s step past the distance at most

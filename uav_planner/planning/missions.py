@@ -33,6 +33,8 @@ from ..items import DEFAULT_ACCEPTANCE_RADIUS_M, STOP_HOLD_S
 from ..mission import Entry, Mission, MissionItem, deg_e7
 from ..track import Leg, insert_detours, legs, repeats_forever
 from ..vocabulary import GLOBAL_FRAMES, INT_FRAMES, Command, Frame
+from .approaches import MissionFlight, Segment, ahead, describe
+from .approaches import blocked as blocked_segment
 from .mission_edits import check_reach, replan_surveys
 from .planners import Planner
 
@@ -45,6 +47,10 @@ from .route_report import LegReport, MissionRoute
 TOUCH_GAP_M = 0.01
 """The least distance a route keeps from a zone when the clearance is 0, metres: no output route
 touches a zone or the fence (PX4's mission checks count touching as a breach)."""
+
+TRANSITION_END_ACCEPTANCE_M = 1.0
+"""param2 of the waypoint a VTOL's forward transition ends at, metres: ArduPlane turns onto the
+route there, not its own turn distance before it."""
 
 ESCAPE_STEP_M = 0.05
 """How far past the edge of the clearance an escape from a waypoint within it ends, metres."""
@@ -77,8 +83,13 @@ def route_mission(
         A fixed wing's (:class:`~uav_planner.vehicle.Airframe`): rerouted legs are then
         curvature-bounded Dubins routes whose waypoints the firmware's own turn anticipation
         flies (:func:`~.fixed_wing.plan_leg_fixed_wing`), and the final check flies the whole
-        item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks and loiter
-        circles). ``None``: legs are shaped for a multicopter.
+        item list as the firmware would (:func:`~.fixed_wing.check_flown`: tracks, jumps, loiter
+        circles, climb-out, transitions, approaches; in the worst-case wind from each quarter
+        too). A VTOL's legs are shaped by the mode it flies them in (multicopter legs as a
+        multicopter's; a Dubins leg after a forward transition starts where the transition
+        ends); its transition items stay where they were. A landing approach is never
+        rerouted: one that is not clear is refused; a glide slope steeper than the airframe's
+        is a warning. ``None``: legs are shaped for a multicopter.
     vertical
         Zones with a ceiling (or a floor) that a leg may pass over (under) instead of around,
         whichever is shorter in flight time (:mod:`.over_zones`); ``None``: around only.
@@ -99,6 +110,8 @@ def route_mission(
     warnings = list(mission.info.notes)
     original = mission
     if not has_zones(mission) or not any(e.item.has_position for e in mission.entries):
+        if airframe is not None and airframe.fixed_wing:
+            warnings += MissionFlight.for_mission(mission, airframe, _frame_for(mission)).notes
         kept = tuple(_all_kept(mission))
         return MissionRoute(
             mission, mission, kept, tuple(warnings), mission.clearance_m,
@@ -123,6 +136,7 @@ def route_mission(
     mission, regenerated = replan_surveys(mission, ws, warnings)
     router = _Router(mission, ws, planner, airframe)
     near = router.check_points(warnings)
+    router.check_approaches(warnings)
     before: dict[int, list[Entry]] = {}
     reports: list[LegReport] = []
     problems: list[str] = []
@@ -278,6 +292,11 @@ class _Router:
         self.zone_list = list(ws.zones.values())
         self.tree = shapely.STRtree(self.zone_list)
         self.fence_edge = ws.fence.boundary
+        self.flight = (
+            MissionFlight.for_mission(mission, airframe, ws.frame)
+            if airframe is not None and airframe.fixed_wing
+            else None
+        )
 
     def _gap(self, p: NDArray[np.float64]) -> tuple[float, str]:
         """Distance from ``p`` (metres) to the nearest zone or the fence's edge, and which."""
@@ -402,9 +421,17 @@ class _Router:
                 "item it leaves no room for a detour the last pass would skip; add an item "
                 "after it",
             ), []  # fmt: skip
+        land = self.flight.approach_of.get(k_end) if self.flight is not None else None
+        if land is not None:
+            return LegReport(
+                leg.kind, start, end, "impossible", length, math.nan,
+                reason=f"it is the landing approach of {_label(mission, land)} and crosses "
+                f"{blocked}: a landing approach is flown as it is, never rerouted; move it or "
+                "the landing",
+            ), []  # fmt: skip
         pa = self._escape(a) if k_start in near else a
         pb = self._escape(b) if k_end in near else b
-        if self.airframe is not None and self.airframe.fixed_wing:
+        if self._flies_fixed_wing(leg):
             return self._fixed_wing(leg, a, b, pa, pb, length, blocked)
         assert self.planner is not None, "a route needs a planner"
         try:
@@ -450,9 +477,24 @@ class _Router:
         """A fixed wing's reroute: a Dubins route from the course it arrives on."""
         from .fixed_wing import plan_leg_fixed_wing
 
-        assert self.airframe is not None
+        assert self.airframe is not None and self.flight is not None
         start, end = _ends(self.mission, leg)
         heading = self._course_into(leg)
+        lead: list[NDArray[np.float64]] = []
+        if leg.kind == "leg" and leg.end in self.flight.transition_to:
+            # A VTOL flies its forward transition straight towards the next position: the
+            # Dubins route starts where it ends, on its course.
+            seg = Segment(
+                "transition", leg.end, pa, ahead(pa, pb, self.airframe.transition_distance_m)
+            )
+            if blocked_segment(self.ws, seg):
+                why = describe(seg, self.ws, self.airframe, list(self.mission.items))
+                return LegReport(
+                    leg.kind, start, end, "impossible", length, math.nan, reason=why
+                ), []
+            heading = float(math.atan2(*(pb - pa)[::-1]))
+            pa = seg.b
+            lead = [seg.b]
         try:
             flown = plan_leg_fixed_wing(self.ws, pa, heading, pb, self.airframe)
         except MissionError as e:
@@ -465,10 +507,10 @@ class _Router:
                 f"fly around {blocked} keeps the {self.ws.clearance_m:g} m clearance on its track"
             )
             return LegReport(leg.kind, start, end, "impossible", length, math.nan, reason=why), []
-        points = np.asarray(flown.interior, dtype=np.float64).reshape(-1, 2)
+        points = np.asarray([*lead, *flown.interior], dtype=np.float64).reshape(-1, 2)
         full = np.vstack([a, *points, b]) if len(points) else np.vstack([a, b])
         entries = self._waypoints(leg, points, full, set(), 0.0)
-        radii = flown.acceptance[1:-1]
+        radii = [*([TRANSITION_END_ACCEPTANCE_M] * len(lead)), *flown.acceptance[1:-1]]
         entries = [
             replace(e, item=replace(e.item, param2=float(r)))
             for e, r in zip(entries, radii, strict=True)
@@ -479,6 +521,32 @@ class _Router:
             "turn radius route",
         )  # fmt: skip
         return report, entries
+
+    def _flies_fixed_wing(self, leg: Leg) -> bool:
+        """Whether ``leg`` is flown in forward flight (a VTOL's mode at its end, or its jump's)."""
+        if self.flight is None:
+            return False
+        key = leg.via if leg.kind != "leg" else leg.end
+        modes = self.flight.fixed_wing_to
+        return modes[key] if key is not None and key < len(modes) else True
+
+    def check_approaches(self, warnings: list[str]) -> None:
+        """Add the landings that cannot be flown as planned to ``warnings``.
+
+        Raises :class:`~uav_planner.errors.PlanningError` on a landing approach that is not
+        clear: a landing is never rerouted.
+        """
+        if self.flight is None or self.airframe is None:
+            return
+        warnings.extend(self.flight.notes)
+        bad = [
+            describe(ap.segment, self.ws, self.airframe, list(self.mission.items))
+            for ap in self.flight.approaches
+            if blocked_segment(self.ws, ap.segment)
+        ]
+        if bad:
+            more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+            raise PlanningError(f"{bad[0]}{more}; nothing was written")
 
     def _course_into(self, leg: Leg) -> float | None:
         """The course the vehicle flies as it reaches the leg's start, radians from east."""
@@ -608,13 +676,26 @@ class _Router:
 
 
 def _flown_breaches(router: _Router, routed: Mission) -> list[str]:
-    """Where the firmware's flown track of ``routed`` leaves the free space, one line each."""
+    """Where the firmware's flown track of ``routed`` leaves the free space, one line each.
+
+    In still air, and with the airframe's worst-case wind from each of the four quarters
+    (the wind's direction is not known).
+    """
     from .fixed_wing import check_flown
 
-    assert router.airframe is not None
+    af = router.airframe
+    assert af is not None
     home = np.asarray(router.ws.frame.point_to_local(routed.home), dtype=np.float64)
-    _, breaches = check_flown(list(routed.items), router.airframe, router.ws, home=home)
-    return [b.message for b in breaches]
+    w = af.wind_m_s
+    winds = [(0.0, 0.0)] + ([(w, 0.0), (0.0, w), (-w, 0.0), (0.0, -w)] if w > 0 else [])
+    out: list[str] = []
+    for wind in winds:
+        _, breaches = check_flown(list(routed.items), af, router.ws, home=home, wind=wind)
+        blown = f" (in a {w:g} m/s wind towards {math.degrees(math.atan2(wind[0], wind[1])) % 360:.0f}°)"
+        out += [b.message + (blown if wind != (0.0, 0.0) else "") for b in breaches]
+        if out:
+            break
+    return out
 
 
 def _near_positions(

@@ -5,7 +5,10 @@ model of :mod:`uav_planner.flown` (ArduPlane's L1 turn anticipation or PX4's NPF
 loiters flown as circles, optional wind) instead of the copter's straight legs. The legs it flies
 are the copter's (:meth:`~.kinematics.KinematicFlight._plan_legs`: which items, in which order,
 where it holds); only how it flies between them differs. Altitude follows at the airframe's
-climb and sink limits; a landing ends on the landing point (no flare or roll-out).
+climb and sink limits; a landing ends on the landing point (no flare or roll-out). An ArduPlane
+take-off climbs straight out on the course to the next position until it is at the take-off
+altitude (:meth:`~uav_planner.vehicle.Airframe.climb_out_m` ahead, as the route check models it),
+and only then turns onto the mission.
 
 :func:`sim_vehicle` picks the personality by the airframe: the one hook for callers that build
 a simulated vehicle for a mission.
@@ -21,6 +24,7 @@ import numpy as np
 from ..autopilots import ARDUPILOT_SITL, Storage
 from ..flown import LOITERS, FixedWingState, NavTarget, initial_heading
 from ..mission import Flavour, MissionItem
+from ..track import TAKEOFF_COMMANDS
 from ..vehicle import Airframe
 from ..vocabulary import Command
 from .kinematics import _Leg
@@ -81,6 +85,22 @@ class FixedWingSimVehicle(SimVehicle):
         self._psi: float | None = None
         self._carry = 0.0
         self._queue: list[_Leg] = []
+
+    def _leg_for(self, seq: int, item: MissionItem) -> _Leg:
+        """As the copter's, except an ArduPlane take-off: a straight climb-out (module text)."""
+        here = self._here.copy()
+        leg = super()._leg_for(seq, item)
+        climb = None if leg.target is None else float(leg.target[2] - here[2])
+        if item.command not in TAKEOFF_COMMANDS or self._rules.takeoff_flies_to_position:
+            return leg
+        if leg.target is None or climb is None or climb <= 0.0:
+            return leg
+        ahead = [self._target(m, here)[:2] for m in self._mission[seq + 1 :] if m.has_position]
+        th = initial_heading(here[:2], [p for p in ahead if not (p == here[:2]).all()])
+        out = self.airframe.climb_out_m(climb) * np.array([math.cos(th), math.sin(th)])
+        leg.target[:2] = here[:2] + out
+        self._here = leg.target
+        return leg
 
     def _nav_target(self, leg: _Leg) -> NavTarget:
         """How the fixed-wing model flies a leg with a target."""
