@@ -102,11 +102,16 @@ class ComplexItem:
         Where the file holds it (``"mission.items[4]"``).
     raw
         Its JSON text, written back as it was while none of its items changed.
+    replanned
+        Whether its items are not its own ``Items`` but the simple items this package planned
+        in its place around the zones (a ``.plan``'s ``uavPlanner.surveys``, read back): it is
+        then always written as those simple items, its ``raw`` kept in that key again.
     """
 
     kind: str
     label: str
     raw: str
+    replanned: bool = False
 
 
 @dataclass(frozen=True)

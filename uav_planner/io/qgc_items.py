@@ -22,12 +22,26 @@ plan), and an old survey (versions 2 and 3) none either: each is refused with a 
 
 DO_JUMP's ``param1`` in the file is the ``doJumpId`` of its target; in the entries it is the
 target's index (QGC looks the id up among the top-level simple items).
+
+A survey this package planned anew around the zones is written as its simple items (a complex
+item would make QGC generate its pattern again, through the zones); :func:`write_items` gives,
+for each, a record for the plan's ``uavPlanner.surveys`` list::
+
+    {"first": 3, "count": 57, "check": "9f2c…", "complexItem": {…the survey, verbatim…}}
+
+``first`` is the index in ``mission.items`` of its first simple item, ``count`` how many there
+are, ``check`` :func:`items_check` of them. :func:`restore_replanned` reads the records back: the
+simple items become the group of that complex item again (flagged
+:attr:`~uav_planner.mission.ComplexItem.replanned`), so the file reads as the same survey. Where
+the items no longer match the record (edited since), they stay plain items and a note says so.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -388,19 +402,28 @@ def same_item(a: MissionItem, b: MissionItem) -> bool:
 
 def write_items(
     entries: tuple[Entry, ...], complex_items: tuple[ComplexItem, ...]
-) -> tuple[list[dict[str, Any]], list[str]]:
-    """The ``mission.items`` of ``entries``, and a note for each complex item written expanded.
+) -> tuple[list[dict[str, Any]], list[str], list[dict[str, Any]]]:
+    """The ``mission.items`` of ``entries``, notes, and the records of the replanned surveys.
 
     A complex item whose entries are all there, unchanged, in their order and with nothing
     inserted among them is written back as its own JSON. Otherwise its entries are written as
     simple items (a note says which and why). A kept simple item is written from its ``raw``
     JSON with only ``doJumpId`` (renumbered 1..N, QGC's sequence) and a DO_JUMP's target
     rewritten; any other entry is formatted by :func:`simple_item`.
+
+    Returns
+    -------
+    items, notes, replanned
+        The items; one note per complex item written as its simple items; and, for each complex
+        item whose items were planned anew here (or read back so, and unchanged) and lie
+        together with nothing among them, its ``uavPlanner.surveys`` record (module text).
     """
     kept, notes = _kept_groups(entries, complex_items)
     out: list[dict[str, Any]] = []
     written: set[int] = set()
+    at: list[int] = []  # entry -> index of its item in ``out``
     for n, entry in enumerate(entries):
+        at.append(len(out))
         group = entry.group
         if group is not None and group in kept:
             if group not in written:
@@ -408,7 +431,136 @@ def write_items(
                 out.append(load_json(complex_items[group].raw))
             continue
         out.append(_entry_item(n, entry, len(entries)))
-    return out, notes
+    return out, notes, _replanned_records(entries, complex_items, at)
+
+
+def items_check(items: Sequence[MissionItem]) -> str:
+    """A short digest of what the items fly: command, latitude, longitude and altitude of each.
+
+    Written with a replanned survey's record, and compared on reading: a file whose items were
+    edited since (moved, added, removed) no longer matches it.
+    """
+    rows = [[it.command, it.x, it.y, None if math.isnan(it.z) else round(it.z, 3)] for it in items]
+    return hashlib.sha256(json.dumps(rows).encode()).hexdigest()[:16]
+
+
+def _group_spans(entries: tuple[Entry, ...]) -> dict[int, list[int]]:
+    """Each complex item's entry indices, in order."""
+    at: dict[int, list[int]] = {}
+    for n, entry in enumerate(entries):
+        if entry.group is not None:
+            at.setdefault(entry.group, []).append(n)
+    return at
+
+
+def _together(where: list[int]) -> bool:
+    return where == list(range(where[0], where[0] + len(where)))
+
+
+def _replanned_records(
+    entries: tuple[Entry, ...], complex_items: tuple[ComplexItem, ...], at: list[int]
+) -> list[dict[str, Any]]:
+    """The ``uavPlanner.surveys`` records of the replanned complex items (module text)."""
+    records = []
+    for group, where in sorted(_group_spans(entries).items()):
+        complex_item = complex_items[group]
+        planned = all(entries[n].raw is None for n in where)
+        if not (planned or complex_item.replanned) or not _together(where):
+            continue
+        records.append(
+            {
+                "first": at[where[0]],
+                "count": len(where),
+                "check": items_check([entries[n].item for n in where]),
+                "complexItem": load_json(complex_item.raw),
+            }
+        )
+    return records
+
+
+def restore_replanned(
+    path: Path, where: str, raws: list[Any], items: PlanItems, records: Any
+) -> tuple[PlanItems, list[str]]:
+    """``items`` with the simple items of each replanned-survey record grouped under it again.
+
+    Parameters
+    ----------
+    path
+        The file, for the notes.
+    where
+        Where the file holds ``records`` (``"uavPlanner.surveys"``).
+    raws
+        The file's ``mission.items``, as :func:`read_items` read them into ``items``.
+    items
+        What :func:`read_items` read.
+    records
+        The key's value (module text); ``None`` when the file has none.
+
+    Returns
+    -------
+    items, notes
+        The items, the restored complex items appended (flagged
+        :attr:`~uav_planner.mission.ComplexItem.replanned`); a note for each record left unused
+        (the items were edited since, or the record is malformed): its items stay plain items.
+    """
+    if records is None:
+        return items, []
+    if not isinstance(records, list):
+        return items, [f"{where} is not a list: ignored, the items read as plain items"]
+    first_entry: list[int] = []  # mission.items[i] -> index of its (first) entry
+    count = 0
+    for raw in raws:
+        first_entry.append(count)
+        complex_raw = raw.get("type") == "ComplexItem"
+        count += len(raw["TransectStyleComplexItem"]["Items"]) if complex_raw else 1
+    entries = list(items.entries)
+    complex_items = list(items.complex_items)
+    notes: list[str] = []
+    for k, record in enumerate(records):
+        rwhere = f"{where}[{k}]"
+        span = _record_span(record, raws)
+        if span is None:
+            notes.append(f"{rwhere} names no run of simple items: ignored")
+            continue
+        first, n = span
+        lo = first_entry[first]
+        shown = f"mission.items[{first}..{first + n - 1}]"
+        run = entries[lo : lo + n]
+        if (
+            any(e.group is not None for e in run)
+            or items_check([e.item for e in run]) != record["check"]
+        ):
+            notes.append(
+                f"{shown} are no longer the {n} items uav-planner planned for the survey of "
+                f"{rwhere} (edited since it was written): they are read as plain items"
+            )
+            continue
+        try:
+            survey = _complex(path, f"{rwhere}.complexItem", record["complexItem"])
+        except MissionFileError as e:
+            notes.append(f"{e.where}: {e.what}: ignored, {shown} are read as plain items")
+            continue
+        group = len(complex_items)
+        complex_items.append(replace(survey, label=shown, replanned=True))
+        entries[lo : lo + n] = [replace(e, group=group) for e in run]
+    return PlanItems(tuple(entries), tuple(complex_items)), notes
+
+
+def _record_span(record: Any, raws: list[Any]) -> tuple[int, int] | None:
+    """A well-formed record's ``(first, count)`` over simple items of ``raws``; else ``None``."""
+    if not isinstance(record, dict) or not isinstance(record.get("check"), str):
+        return None
+    if not isinstance(record.get("complexItem"), dict):
+        return None
+    first, count = record.get("first"), record.get("count")
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (first, count)):
+        return None
+    assert isinstance(first, int) and isinstance(count, int)
+    if first < 0 or count < 1 or first + count > len(raws):
+        return None
+    if any(raws[i].get("type") == "ComplexItem" for i in range(first, first + count)):
+        return None
+    return first, count
 
 
 def _entry_item(n: int, entry: Entry, count: int) -> dict[str, Any]:
@@ -453,10 +605,7 @@ def _kept_groups(
     entries: tuple[Entry, ...], complex_items: tuple[ComplexItem, ...]
 ) -> tuple[set[int], list[str]]:
     """The complex items written back whole, and a note for each of the others."""
-    at: dict[int, list[int]] = {}
-    for n, entry in enumerate(entries):
-        if entry.group is not None:
-            at.setdefault(entry.group, []).append(n)
+    at = _group_spans(entries)
     targets = {
         int(e.item.param1)
         for e in entries
@@ -471,8 +620,10 @@ def _kept_groups(
         inserted = any(entries[n].raw is None for n in where)
         if all(entries[n].raw is None for n in where):
             reason = "it was planned anew around the zones"
-        elif inserted or where != list(range(where[0], where[0] + len(where))):
+        elif inserted or not _together(where):
             reason = "waypoints were inserted among its items"
+        elif complex_item.replanned:
+            continue  # read back as the simple items planned here, and written so again
         elif len(where) != len(saved):
             reason = "items of it were removed"
         elif any(targets.intersection(where)):

@@ -6,10 +6,16 @@ and home, the last mission item with a position as the goal, and ``rallyPoints``
 optional top-level key ``"uavPlanner"`` that :func:`write_plan` adds (QGroundControl and MAVSDK
 ignore keys they do not know)::
 
-    "uavPlanner": {"version": 1, "name": str, "goal": [lat, lon], "altitude_m": m, "clearance_m": m}
+    "uavPlanner": {"version": 1, "name": str, "goal": [lat, lon], "altitude_m": m, "clearance_m": m,
+                   "surveys": [{"first": i, "count": n, "check": str, "complexItem": {...}}]}
 
 so that a file this package wrote reads back as the same mission (exact goal, altitude and
-clearance). Every mission item is kept, in order, as an :class:`~uav_planner.mission.Entry`
+clearance). ``surveys`` (only when there are some) keeps each survey this package planned anew
+around the zones and wrote as its ``count`` simple items from ``mission.items[first]``: the
+original ``ComplexItem`` verbatim, and a digest of its items (:mod:`.qgc_items`). Read back, those
+items are that survey's again (:attr:`~uav_planner.mission.Mission.complex_items`), so ``plan``
+replans it from its own parameters; items edited since no longer match, and are read as plain
+items with a note. QGroundControl drops the key when it saves the plan again. Every mission item is kept, in order, as an :class:`~uav_planner.mission.Entry`
 (:mod:`.qgc_items` reads every item form QGroundControl loads, and the items of its surveys and
 corridor scans); a file QGroundControl would refuse is refused with one line.
 
@@ -48,10 +54,20 @@ from ..mission import (
 from ..vocabulary import Command, Frame, MissionType
 from . import checks
 from .atomic import write_text
-from .qgc_items import PlanItems, load_json, read_items, simple_item, write_items
+from .qgc_items import (
+    PlanItems,
+    load_json,
+    read_items,
+    restore_replanned,
+    simple_item,
+    write_items,
+)
 
 EXTENSION_KEY = "uavPlanner"
 """Top-level key of the uav-planner additions in a ``.plan`` file."""
+
+SURVEYS_KEY = "surveys"
+"""The key, in :data:`EXTENSION_KEY`, of the surveys written as the simple items planned here."""
 
 _MAV_TYPE_QUADROTOR = 2
 
@@ -277,7 +293,9 @@ def write_plan_mission(
     given): ``groundStation``, the geofence, rally points and every key this package does not
     use stay as they were. A survey or corridor scan whose items are all kept unchanged is
     written back as its own complex item; one whose items changed (a leg inside it rerouted) is
-    written as its simple items, and a note says so. Kept simple items are written as the file
+    written as its simple items, and a note says so. A survey planned anew around the zones is
+    written as its simple items with its original complex item in ``uavPlanner.surveys``
+    (module text), so that the file reads back as that survey. Kept simple items are written as the file
     had them, with ``doJumpId`` renumbered 1..N in QGroundControl's sequence and each DO_JUMP's
     target rewritten to match; new entries carry their ``AltitudeMode``/``Altitude``.
 
@@ -310,13 +328,15 @@ def write_plan_mission(
     entries = mission.entries
     if mission.info.format != "plan":  # another format's raw text (a WPL row) is no plan item
         entries = tuple(replace(e, raw=None) for e in entries)
-    items, notes = write_items(entries, mission.complex_items)
+    items, notes, surveys = write_items(entries, mission.complex_items)
     info = mission.info
     if info.doc is not None:
         doc = load_json(info.doc)
         doc["mission"]["items"] = items
         if flavour is not None:
             doc["mission"]["firmwareType"] = flavour.autopilot
+        if surveys and not isinstance(doc.get(EXTENSION_KEY), dict):
+            doc[EXTENSION_KEY] = {"version": 1}
     else:
         firmware = flavour or DEFAULT_FLAVOUR
         doc = _fresh_doc(
@@ -335,6 +355,11 @@ def write_plan_mission(
         # A whole mission: no goal of ours, so that the plan reads back as its items.
         for key in ("goal", "altitude_m"):
             doc[EXTENSION_KEY].pop(key)
+    ext = doc.get(EXTENSION_KEY)
+    if isinstance(ext, dict):  # the surveys of this writing only, none of an earlier one
+        ext.pop(SURVEYS_KEY, None)
+        if surveys:
+            ext[SURVEYS_KEY] = surveys
     write_text(Path(path), json.dumps(doc, indent=4, allow_nan=False) + "\n")
     return notes
 
@@ -397,6 +422,15 @@ def _read(path: Path, doc: dict[str, Any]) -> tuple[Mission, dict[str, Any], Pla
         notes = ("mission.plannedHomePosition has no altitude (null): home is taken at 0 m AMSL",)
     ext = _extension(path, doc)
     items = read_items(path, section)
+    raw_ext = doc.get(EXTENSION_KEY)
+    items, restored = restore_replanned(
+        path,
+        f"{EXTENSION_KEY}.{SURVEYS_KEY}",
+        section.get("items", []),
+        items,
+        raw_ext.get(SURVEYS_KEY) if isinstance(raw_ext, dict) else None,
+    )
+    notes += tuple(restored)
     fence, no_fly, fence_circles, no_fly_circles = _geofence(path, doc)
     base = Mission(
         name=ext.get("name", checks.printable(path.stem, checks.MAX_NAME_CHARS)),
