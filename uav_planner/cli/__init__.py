@@ -20,6 +20,7 @@ from .common import DefaultsFormatter, Parser
 from .demo import add_bench, add_demo, add_sim
 from .learning import add_dataset, add_export_model, add_train
 from .plan import add_plan, add_validate
+from .survey import add_survey
 from .vehicle import add_clear, add_download, add_upload
 
 
@@ -36,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     for add in (
         add_validate,
         add_plan,
+        add_survey,
         add_demo,
         add_bench,
         add_upload,

@@ -124,6 +124,120 @@ def geojson_zones(
     )
 
 
+SURVEY_ROLE = "survey"
+"""The role of a survey area's polygon in a FeatureCollection (a polygon without a role is one too
+where a survey area is read: :func:`survey_geojson`)."""
+
+AreaPolygon = tuple[Ring, tuple[Ring, ...]]
+"""A polygon as ``(exterior ring, holes)``, each ring of ``(lat, lon)``."""
+
+
+@dataclass(frozen=True)
+class SurveyGeoJson:
+    """What a GeoJSON survey area file holds (:func:`survey_geojson`).
+
+    Attributes
+    ----------
+    areas
+        The survey polygons.
+    properties
+        The collection's ``properties`` (``name``, ``clearance_m``); empty for a bare geometry.
+    fence, no_fly, fence_circles, no_fly_circles
+        The features with a ``"fence"`` or ``"no-fly"`` role, as :func:`parse_geojson` reads them.
+    start
+        The ``"start"`` Point, ``None`` without one.
+    """
+
+    areas: tuple[AreaPolygon, ...]
+    properties: dict[str, Any]
+    fence: tuple[Ring, ...] = ()
+    no_fly: tuple[Ring, ...] = ()
+    fence_circles: tuple[GeoCircle, ...] = ()
+    no_fly_circles: tuple[GeoCircle, ...] = ()
+    start: LatLon | None = None
+
+
+def survey_geojson(path: Path, doc: Any) -> SurveyGeoJson:
+    """A survey area: a Polygon or MultiPolygon geometry, a Feature of one, or a collection.
+
+    In a FeatureCollection the polygons without a role (or with role ``"survey"``) are the area;
+    the other features are read by their role as in a mission file (``"no-fly"`` and ``"fence"``
+    zones, a ``"start"`` Point). A hole in an area polygon is left out of the survey.
+
+    Raises
+    ------
+    MissionFileError
+        No area polygon, or a feature or polygon is malformed; the message names it.
+    """
+    budget = checks.Budget(path)
+    if not isinstance(doc, dict):
+        raise MissionFileError(path, "", "expected a GeoJSON object")
+    kind = doc.get("type")
+    if kind in ("Polygon", "MultiPolygon"):
+        return SurveyGeoJson(_area_polygons(path, "", doc, budget), {})
+    if kind == "Feature":
+        geom = doc.get("geometry")
+        if not isinstance(geom, dict) or geom.get("type") not in ("Polygon", "MultiPolygon"):
+            raise MissionFileError(path, "geometry", "a survey area is a Polygon or MultiPolygon")
+        return SurveyGeoJson(_area_polygons(path, "geometry", geom, budget), {})
+    if kind != "FeatureCollection":
+        raise MissionFileError(
+            path,
+            "type",
+            f"is {checks.shown(kind)}; a survey area is a GeoJSON Polygon, MultiPolygon, a "
+            "Feature of one or a FeatureCollection",
+        )
+    features = doc.get("features")
+    if not isinstance(features, list):
+        raise MissionFileError(path, "features", "missing or not a list")
+    props = doc.get("properties") or {}
+    if not isinstance(props, dict):
+        raise MissionFileError(path, "properties", "must be an object")
+    parts = _Parts(budget)
+    areas: list[AreaPolygon] = []
+    for i, feature in enumerate(features):
+        where = f"features[{i}]"
+        fprops = feature.get("properties") if isinstance(feature, dict) else None
+        geom = feature.get("geometry") if isinstance(feature, dict) else None
+        role = fprops.get("role") if isinstance(fprops, dict) else None
+        polygonal = isinstance(geom, dict) and geom.get("type") in ("Polygon", "MultiPolygon")
+        if polygonal and role in (None, SURVEY_ROLE):
+            assert isinstance(geom, dict)
+            areas += _area_polygons(path, f"{where}.geometry", geom, budget)
+        else:
+            _read_feature(path, where, feature, parts)
+    if not areas:
+        raise MissionFileError(
+            path,
+            "features",
+            'no survey area: add a Polygon feature without a role (or with role "survey")',
+        )
+    return SurveyGeoJson(
+        tuple(areas),
+        props,
+        tuple(parts.fence),
+        tuple(parts.no_fly),
+        tuple(parts.circles["fence"]),
+        tuple(parts.circles["no-fly"]),
+        parts.points.get("start"),
+    )
+
+
+def _area_polygons(
+    path: Path, gwhere: str, geom: dict[str, Any], budget: checks.Budget
+) -> tuple[AreaPolygon, ...]:
+    """The polygons of a Polygon or MultiPolygon geometry (at ``gwhere``), holes kept."""
+    where = f"{gwhere}.coordinates" if gwhere else "coordinates"
+    if geom["type"] == "Polygon":
+        outer, holes = _polygon(path, where, geom.get("coordinates"), budget)
+        return ((outer, tuple(holes)),)
+    out = []
+    for k, rings in enumerate(checks.array(path, where, geom.get("coordinates"))):
+        outer, holes = _polygon(path, f"{where}[{k}]", rings, budget)
+        out.append((outer, tuple(holes)))
+    return tuple(out)
+
+
 def _read(path: Path, doc: dict[str, Any]) -> tuple[dict[str, Any], _Parts]:
     """The collection's ``properties`` and what its features add up to."""
     features = doc.get("features")
