@@ -205,14 +205,20 @@ def read_zones(args: argparse.Namespace) -> tuple[UasZone, ...]:
     return tuple(z for path in args.zones for z in load_zones(path, budget))
 
 
-def flight_of(args: argparse.Namespace, mission: Mission) -> Flight:
-    """The flight the airspace options describe, for ``mission``."""
+def flight_of(
+    args: argparse.Namespace, mission: Mission, *, estimate_s: float | None = None
+) -> Flight:
+    """The flight the airspace options describe, for ``mission``.
+
+    Without ``--duration-min`` it lasts ``estimate_s`` seconds where given, else as long as
+    :func:`~uav_planner.airspace.flight_for` estimates from home to the goal.
+    """
     from ..airspace import flight_for
 
     return flight_for(
         mission,
         start=args.at,
-        duration_s=None if args.duration_min is None else 60.0 * args.duration_min,
+        duration_s=estimate_s if args.duration_min is None else 60.0 * args.duration_min,
         margin_m=args.vertical_margin,
         authorised=args.authorised or (),
         accept_conditional=args.accept_conditional,

@@ -51,10 +51,12 @@ DEFAULT_OVERLAP_PCT = 70.0
 """QGroundControl's default frontal and side overlap, percent."""
 
 _SENSOR = ("sensor_width", "sensor_height", "image_width", "image_height", "focal_length")
+_SURVEY_LABEL = "survey item "
 _PERCENT = number(float, 0.0, high=100.0, open_high=True)
 
 
 def _cmd_survey(args: argparse.Namespace) -> int:
+    from ..errors import MissionError, MissionFileError
     from ..io.outputs import check_outputs
     from ..io.survey_area import read_survey_area
 
@@ -63,10 +65,14 @@ def _cmd_survey(args: argparse.Namespace) -> int:
     options = _options(args)
     area = read_survey_area(args.area, clearance_m=args.clearance, home=args.home)
     mission = _with_zones(args, area)
-    mission, report = _airspace(args, mission, camera)
+    mission, report = _airspace(args, mission, area, camera)
     ws, synthetic = _workspace(args.area, mission, area, options.turnaround_m)
     result = _plan(args, ws, area, camera, options)
-    routed = _route(mission, synthetic, ws, result, camera)
+    try:
+        routed = _route(mission, synthetic, ws, result, camera)
+    except MissionError as e:  # home in a zone or outside the fence
+        raise MissionFileError.wrap(args.area, e) from None
+    routed = _as_survey(routed, area, camera, options, result, _sensor(args))
     written = []
     if args.out:
         from ..io.export import write_routed
@@ -145,6 +151,23 @@ def _camera(args: argparse.Namespace) -> CameraCalc:
     )
 
 
+def _sensor(args: argparse.Namespace) -> dict[str, Any] | None:
+    """QGC's ``CameraCalc`` values of a camera given by its sensor; ``None`` for a manual one."""
+    if args.spacing is not None:
+        return None
+    return {
+        "SensorWidth": args.sensor_width,
+        "SensorHeight": args.sensor_height,
+        "ImageWidth": args.image_width,
+        "ImageHeight": args.image_height,
+        "FocalLength": args.focal_length,
+        "SideOverlap": args.side_overlap,
+        "FrontalOverlap": args.frontal_overlap,
+        "Landscape": not args.portrait,
+        "ValueSetIsDistance": args.gsd is None,
+    }
+
+
 def _distance(args: argparse.Namespace) -> float:
     return float(args.altitude) if args.altitude is not None else DEFAULT_DISTANCE_M
 
@@ -177,16 +200,24 @@ def _with_zones(args: argparse.Namespace, area: SurveyArea) -> Mission:
 
 
 def _airspace(
-    args: argparse.Namespace, mission: Mission, camera: CameraCalc
+    args: argparse.Namespace, mission: Mission, area: SurveyArea, camera: CameraCalc
 ) -> tuple[Mission, AirspaceReport | None]:
-    """``mission`` with the ``--zones`` that apply as no-fly zones, at the survey's height."""
+    """``mission`` with the ``--zones`` that apply as no-fly zones, at the survey's height.
+
+    Without ``--duration-min`` the flight lasts the area over the spacing (the survey's lower
+    bound) at the cruise speed, with the climb and descent.
+    """
     zones = read_zones(args)
     if not zones:
         return mission, None
     from ..airspace import assess
+    from ..airspace.rules import estimate_duration_s
+    from ..geometry.frames import LocalFrame
 
     flying = replace(mission, altitude_m=camera.distance_to_surface_m)
-    report = assess(zones, flying, flight_of(args, flying))
+    sweep_m = _area_geometry(area, LocalFrame(*mission.frame_origin)).area / camera.spacing_m
+    estimate = estimate_duration_s(sweep_m, camera.distance_to_surface_m)
+    report = assess(zones, flying, flight_of(args, flying, estimate_s=estimate))
     return replace(report.mission(), altitude_m=mission.altitude_m), report
 
 
@@ -289,7 +320,7 @@ def _route(
         param4=math.nan,
     )
     entries: list[Entry] = [Entry(take_off, "take-off")]
-    entries += [Entry(it, f"survey item {k}") for k, it in enumerate(result.items)]
+    entries += [Entry(it, f"{_SURVEY_LABEL}{k}") for k, it in enumerate(result.items)]
     entries.append(Entry(MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION), "RTL"))
     planned = replace(
         mission,
@@ -298,6 +329,39 @@ def _route(
     )
     route = route_mission(planned, Planner("shortest"), workspace=ws)
     return replace(route.mission, fence=mission.fence)
+
+
+def _as_survey(
+    mission: Mission,
+    area: SurveyArea,
+    camera: CameraCalc,
+    options: SurveyOptions,
+    result: SurveyResult,
+    sensor: dict[str, Any] | None,
+) -> Mission:
+    """``mission`` with the survey's items grouped under a QGC survey of its parameters.
+
+    A ``.plan`` then keeps that survey in ``uavPlanner.surveys`` (:mod:`~uav_planner.io.qgc_plan`),
+    so that it reads back as a survey and ``plan`` replans it with its camera around other
+    zones. A QGC survey is one polygon without holes: an area of several parts or with holes
+    stays plain items.
+    """
+    from ..io.qgc_items import survey_complex_item
+    from ..mission import ComplexItem
+
+    (outer, holes), *more = area.polygons
+    where = [k for k, e in enumerate(mission.entries) if e.label.startswith(_SURVEY_LABEL)]
+    if more or holes or where != list(range(where[0], where[0] + len(result.items))):
+        return mission
+    flown = replace(options, angle_deg=result.angle_deg)
+    doc = survey_complex_item(
+        outer, camera, flown, result.items, shots=result.photo_count, sensor=sensor
+    )
+    group = len(mission.complex_items)
+    entries = list(mission.entries)
+    entries[where[0] : where[-1] + 1] = [replace(entries[k], group=group) for k in where]
+    survey = ComplexItem("survey", "the survey", json.dumps(doc), replanned=True)
+    return replace(mission, entries=tuple(entries), complex_items=(*mission.complex_items, survey))
 
 
 def _flavour(args: argparse.Namespace, mission: Mission) -> Flavour:
@@ -354,11 +418,13 @@ def add_survey(sub: Commands) -> None:
     p.add_argument(
         "--clearance",
         type=NON_NEGATIVE,
+        metavar="M",
         help="clearance from the zones and the fence, m (default: the file's, else 5)",
     )
     p.add_argument(
         "--home",
         type=latlon,
+        metavar="LAT,LON",
         help="LAT,LON of home and the take-off, degrees (default: a .plan's home, a GeoJSON "
         "start Point, else the area's first vertex)",
     )
@@ -371,11 +437,13 @@ def add_survey(sub: Commands) -> None:
         "-o",
         "--out",
         type=file_type(*OUT_SUFFIXES),
+        metavar="OUT",
         help="write the mission: .plan or .waypoints (default: write nothing)",
     )
     p.add_argument(
         "--png",
         type=file_type(".png"),
+        metavar="FILE",
         help="write a figure of the pattern, zones and photo footprints (default: none)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")

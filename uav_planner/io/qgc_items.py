@@ -41,15 +41,19 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import MissionFileError
 from ..mission import ComplexItem, Entry, MissionItem, deg_e7
 from ..vocabulary import INT_FRAMES, Command, Frame
 from . import checks
+
+if TYPE_CHECKING:
+    from ..planning.camera import CameraCalc
+    from ..planning.survey import SurveyOptions
 
 ITEM_FRAME: dict[int, int] = INT_FRAMES
 """``.plan`` frame → the MISSION_ITEM_INT frame it is uploaded with."""
@@ -389,6 +393,74 @@ def simple_item(
         # Only QGC's "calculated above terrain" mode uses this; QGC itself writes null otherwise.
         out["AMSLAltAboveTerrain"] = None
     return out
+
+
+def survey_complex_item(
+    polygon: Sequence[tuple[float, float]],
+    camera: CameraCalc,
+    options: SurveyOptions,
+    items: Sequence[MissionItem],
+    *,
+    shots: int,
+    sensor: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """A QGroundControl survey complex item (version 5) of a survey planned here.
+
+    Its ``CameraCalc`` reads back (:meth:`~uav_planner.planning.camera.CameraCalc.from_qgc`) as
+    ``camera``, and its options as ``options``; ``Items`` are ``items``, ``CameraShots`` is
+    ``shots``.
+
+    Parameters
+    ----------
+    polygon
+        The survey area, ``(lat, lon)`` degrees, not closed.
+    camera, options
+        The camera and the options, ``options.angle_deg`` the angle flown (not ``None``).
+    items
+        The survey's items.
+    shots
+        Its photo count, as QGroundControl counts them.
+    sensor
+        For a camera given by its sensor: QGC's ``SensorWidth``, ``SensorHeight``,
+        ``ImageWidth``, ``ImageHeight``, ``FocalLength``, ``SideOverlap``, ``FrontalOverlap``,
+        ``Landscape`` and ``ValueSetIsDistance``; ``None`` for a manual camera.
+    """
+    from ..planning.camera import MANUAL_CAMERA
+
+    calc: dict[str, Any] = {
+        "version": 2,
+        "CameraName": camera.name if sensor is not None else MANUAL_CAMERA,
+        "DistanceToSurface": camera.distance_to_surface_m,
+        "DistanceMode": 1 if camera.relative else 2,
+        "AdjustedFootprintSide": camera.spacing_m,
+        "AdjustedFootprintFrontal": camera.trigger_distance_m,
+        "FixedOrientation": False,
+        "MinTriggerInterval": 0,
+    }
+    if sensor is not None:
+        calc |= dict(sensor)
+        calc["ImageDensity"] = camera.gsd_cm_px
+    return {
+        "type": "ComplexItem",
+        "complexItemType": "survey",
+        "version": 5,
+        "angle": options.angle_deg,
+        "entryLocation": 0,
+        "flyAlternateTransects": options.fly_alternate,
+        "splitConcavePolygons": False,
+        "polygon": [[lat, lon] for lat, lon in polygon],
+        "TransectStyleComplexItem": {
+            "version": 2,
+            "CameraCalc": calc,
+            "CameraShots": shots,
+            "CameraTriggerInTurnAround": options.trigger_in_turnaround,
+            "HoverAndCapture": options.hover_and_capture,
+            "Refly90Degrees": options.refly_90,
+            "TurnAroundDistance": options.turnaround_m,
+            "Items": [simple_item(k, it) for k, it in enumerate(items)],
+            "VisualTransectPoints": [],
+        },
+    }
 
 
 def same_item(a: MissionItem, b: MissionItem) -> bool:
