@@ -455,7 +455,9 @@ def add_survey(sub: Commands) -> None:
         ("image_height", "PX", "image height, pixels"),
         ("focal_length", "MM", "focal length, mm"),
     ):
-        g.add_argument(_flag(dest), type=POSITIVE, metavar=unit, help=what)
+        g.add_argument(
+            _flag(dest), type=POSITIVE, metavar=unit, help=f"{what} (default: none, a --spacing)"
+        )
     g.add_argument("--portrait", action="store_true", help="the image's long side along the flight")
     g.add_argument(
         "--frontal-overlap",
@@ -482,13 +484,14 @@ def add_survey(sub: Commands) -> None:
         "--gsd",
         type=POSITIVE,
         metavar="CM_PX",
-        help="ground sample distance, cm/pixel, instead of --altitude (with a sensor)",
+        help="ground sample distance, cm/pixel, with a sensor, instead of --altitude "
+        "(default: from --altitude)",
     )
     g.add_argument(
         "--spacing",
         type=POSITIVE,
         metavar="M",
-        help="a manual camera: distance between transects, m (instead of a sensor)",
+        help="a manual camera: distance between transects, m (default: none, the sensor's)",
     )
     g.add_argument(
         "--trigger-distance",
@@ -521,7 +524,7 @@ def add_survey(sub: Commands) -> None:
         "--trigger-in-turnaround",
         action=argparse.BooleanOptionalAction,
         default=defaults.trigger_in_turnaround,
-        help="keep the camera triggering through the turnarounds",
+        help="keep the camera triggering through the turnarounds (default: on)",
     )
     s.add_argument(
         "--hover-and-capture",
