@@ -118,7 +118,9 @@ def write_routed(
     -------
     tuple
         The file written, and what the writer had to change (a survey written as its simple
-        items, as a leg inside it was rerouted), one line each.
+        items, as a leg inside it was rerouted), one line each. A ``.plan`` keeps each survey
+        planned anew around the zones in ``uavPlanner.surveys`` (:mod:`.qgc_plan`), so that it
+        reads back as that survey.
 
     Raises
     ------
