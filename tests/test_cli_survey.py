@@ -258,3 +258,19 @@ def test_bad_areas_are_one_line_exit_2_and_write_nothing(
     assert "home" in err
     assert not out.exists()
     assert "no such file" in _error(capsys, str(tmp_path / "missing.geojson"), *CAMERA)
+
+
+@pytest.mark.parametrize("home", ["47.3995,8.5440", "47.4055,8.5440"], ids=["south", "north"])
+def test_a_strip_across_the_whole_area_is_one_line_not_a_hang(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], home: str
+) -> None:
+    # The strip reaches past both edges of the flight's bound: one side cannot be reached from
+    # the other. The cell order once looped for ever here (home north of the strip).
+    across = [(47.4038, 8.5380), (47.4038, 8.5500), (47.4040, 8.5500), (47.4040, 8.5380)]
+    area = tmp_path / "across.geojson"
+    doc = json.loads(_field(tmp_path).read_text())
+    doc["features"][2]["geometry"]["coordinates"] = _lonlat(across)
+    area.write_text(json.dumps(doc))
+    err = _error(capsys, str(area), *CAMERA, "--home", home, "-o", str(tmp_path / "o.plan"))
+    assert "no route in the free space" in err
+    assert not (tmp_path / "o.plan").exists()

@@ -259,8 +259,9 @@ def plan_sweep(
             gap = np.hypot(*(entries[left] - here).transpose(2, 0, 1))
             near = np.argsort(gap, axis=None)[:NEAREST_ENTRIES]
             # A route is never shorter than the straight line: stop at the first entry whose
-            # straight distance exceeds the best route found.
-            best, cost = (0, 0), math.inf
+            # straight distance exceeds the best route found. Where none is reached, a cell not
+            # yet flown still comes next (the route to it then says why it cannot be flown).
+            best, cost = (int(left[0]), 0), math.inf
             for i in near:
                 if gap.flat[i] >= cost:
                     break
