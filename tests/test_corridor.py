@@ -253,8 +253,13 @@ def test_plan_replans_a_corridor_scan_across_a_zone(
     assert report["surveys_replanned"] == ["mission.items[1]"]
     after = add_no_fly(read_mission(out), zones)
     assert closest_approach(after) >= mission.clearance_m - 0.02
-    # Written as simple items: no corridor scan for QGC to regenerate through the strip.
-    assert all(c.kind != "CorridorScan" for c in after.complex_items)
+    # Written as simple items: no corridor scan for QGC to regenerate through the strip. The
+    # package's own key keeps the scan, so the file reads back as it, flagged replanned.
+    items = json.loads(out.read_text())["mission"]["items"]
+    assert all(i["type"] == "SimpleItem" for i in items)
+    (scan,) = after.complex_items
+    assert scan.kind == "CorridorScan" and scan.replanned
+    assert json.loads(scan.raw) == json.loads(mission.complex_items[0].raw)
     shots = [e.item for e in after.entries if e.item.command == Command.DO_SET_CAM_TRIGG_DIST]
     assert {i.param1 for i in shots} == {0.0, 25.0}
 
