@@ -274,3 +274,32 @@ def test_a_strip_across_the_whole_area_is_one_line_not_a_hang(
     err = _error(capsys, str(area), *CAMERA, "--home", home, "-o", str(tmp_path / "o.plan"))
     assert "no route in the free space" in err
     assert not (tmp_path / "o.plan").exists()
+
+
+def test_u_space_zones_over_the_area_become_no_fly_zones(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A field with no zones or fence of its own around the industrial park's substation
+    # (UPK0001, prohibited, permanent); home at its south-west corner, 300 m from it.
+    from uav_planner.shipped import shipped_path
+
+    zones = shipped_path("missions", "zones", "industrial_park.geojson")
+    field = [(47.4015, 8.5480), (47.4015, 8.5545), (47.4062, 8.5545), (47.4062, 8.5480)]
+    area = tmp_path / "substation.geojson"
+    geometry = {"type": "Polygon", "coordinates": _lonlat(field)}
+    area.write_text(json.dumps({"type": "Feature", "geometry": geometry}))
+    out = tmp_path / "out.plan"
+    args = [str(area), *CAMERA, "--zones", str(zones), "--at", "2026-12-19T10:00Z", "-o", str(out)]
+    code, stdout, err = _run(capsys, *args, "--json")
+    assert code == 0, err
+    summary = json.loads(stdout)
+    applied = {z["identifier"] for z in summary["zones"] if z["applied"]}
+    assert "UPK0001" in applied
+    assert summary["coverage"] >= 0.99
+    mission = read_mission(out)
+    assert mission.fence == ()  # the bound it was planned in is not written
+    check_mission(mission, consequence="")
+    substation = json.loads(zones.read_text())["features"][0]["geometry"]["coordinates"][0]
+    frame = LocalFrame(*field[0])
+    zone = Polygon(frame.to_local(np.asarray([(lat, lon) for lon, lat in substation])))
+    assert min(leg.distance(zone) for leg in _legs(mission, frame)) >= CLEARANCE - 0.05

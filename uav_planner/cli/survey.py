@@ -57,6 +57,7 @@ _PERCENT = number(float, 0.0, high=100.0, open_high=True)
 
 def _cmd_survey(args: argparse.Namespace) -> int:
     from ..errors import MissionError, MissionFileError
+    from ..geometry.workspace import Workspace
     from ..io.outputs import check_outputs
     from ..io.survey_area import read_survey_area
 
@@ -65,11 +66,18 @@ def _cmd_survey(args: argparse.Namespace) -> int:
     options = _options(args)
     area = read_survey_area(args.area, clearance_m=args.clearance, home=args.home)
     mission = _with_zones(args, area)
+    # Planned in (and zones weighed over) the fence, else a bound made for the survey; the
+    # mission written keeps the files' fence only.
+    fence = mission.fence
+    mission = _bounded(mission, area, options.turnaround_m)
     mission, report = _airspace(args, mission, area, camera)
-    ws, synthetic = _workspace(args.area, mission, area, options.turnaround_m)
+    try:
+        ws = Workspace.from_mission(mission)
+    except MissionError as e:
+        raise MissionFileError.wrap(args.area, e) from None
     result = _plan(args, ws, area, camera, options)
     try:
-        routed = _route(mission, synthetic, ws, result, camera)
+        routed = replace(_route(mission, ws, result, camera), fence=fence)
     except MissionError as e:  # home in a zone or outside the fence
         raise MissionFileError.wrap(args.area, e) from None
     routed = _as_survey(routed, area, camera, options, result, _sensor(args))
@@ -234,40 +242,30 @@ def _area_geometry(area: SurveyArea, ws_frame: Any) -> BaseGeometry:
     return shapely.union_all(parts) if len(parts) > 1 else parts[0]
 
 
-def _workspace(
-    path: str, mission: Mission, area: SurveyArea, turnaround_m: float
-) -> tuple[Workspace, tuple[tuple[float, float], ...] | None]:
-    """The survey's workspace, and the fence made for it when the files give none.
+def _bounded(mission: Mission, area: SurveyArea, turnaround_m: float) -> Mission:
+    """``mission``, with a fence made for the survey when the files give none.
 
-    Without a fence, the area grown by the turnaround distance and the clearance bounds the
-    flight (turnarounds may leave the area as QGC's do), as :func:`~uav_planner.survey` does,
-    with home: the convex hull of both where home lies outside it (or the area has several
-    parts). That fence is only planned in, never written.
+    The area grown by the turnaround distance and the clearance bounds the flight (turnarounds
+    may leave the area as QGC's do), as :func:`~uav_planner.survey` does, with home: the convex
+    hull of both where home lies outside it (or the area has several parts).
     """
     import numpy as np
     import shapely
     from shapely.geometry import Point
 
-    from ..errors import MissionError, MissionFileError
     from ..geometry.frames import LocalFrame
-    from ..geometry.workspace import Workspace
 
-    synthetic = None
-    if not (mission.fence or mission.fence_circles):
-        frame = LocalFrame(*mission.frame_origin)
-        margin = turnaround_m + mission.clearance_m + 1.0
-        grown = _area_geometry(area, frame).buffer(margin, join_style="mitre")
-        home = Point(frame.point_to_local(mission.home))
-        hull = grown
-        if grown.geom_type != "Polygon" or not grown.contains(home):
-            hull = shapely.union_all([grown, home.buffer(margin)]).convex_hull
-        ring = frame.to_geo(np.asarray(hull.exterior.coords[:-1], dtype=np.float64))
-        synthetic = tuple((float(a), float(b)) for a, b in ring)
-        mission = replace(mission, fence=(synthetic,))
-    try:
-        return Workspace.from_mission(mission), synthetic
-    except MissionError as e:
-        raise MissionFileError.wrap(path, e) from None
+    if mission.fence or mission.fence_circles:
+        return mission
+    frame = LocalFrame(*mission.frame_origin)
+    margin = turnaround_m + mission.clearance_m + 1.0
+    grown = _area_geometry(area, frame).buffer(margin, join_style="mitre")
+    home = Point(frame.point_to_local(mission.home))
+    hull = grown
+    if grown.geom_type != "Polygon" or not grown.contains(home):
+        hull = shapely.union_all([grown, home.buffer(margin)]).convex_hull
+    ring = frame.to_geo(np.asarray(hull.exterior.coords[:-1], dtype=np.float64))
+    return replace(mission, fence=(tuple((float(a), float(b)) for a, b in ring),))
 
 
 def _plan(
@@ -299,7 +297,6 @@ def _plan(
 
 def _route(
     mission: Mission,
-    synthetic: tuple[tuple[float, float], ...] | None,
     ws: Workspace,
     result: SurveyResult,
     camera: CameraCalc,
@@ -322,13 +319,10 @@ def _route(
     entries: list[Entry] = [Entry(take_off, "take-off")]
     entries += [Entry(it, f"{_SURVEY_LABEL}{k}") for k, it in enumerate(result.items)]
     entries.append(Entry(MissionItem(Command.NAV_RETURN_TO_LAUNCH, Frame.MISSION), "RTL"))
-    planned = replace(
-        mission,
-        entries=tuple(entries),
-        fence=mission.fence if synthetic is None else (synthetic,),
+    route = route_mission(
+        replace(mission, entries=tuple(entries)), Planner("shortest"), workspace=ws
     )
-    route = route_mission(planned, Planner("shortest"), workspace=ws)
-    return replace(route.mission, fence=mission.fence)
+    return route.mission
 
 
 def _as_survey(
