@@ -10,11 +10,13 @@ seed, and prints:
 - holds: the held interior waypoints over all interior waypoints, in %;
 - breaches: routes whose legs, or whose modelled cut track
   (:func:`~uav_planner.planning.waypoints.flown_path` with the holds), leave the free space;
-- length: the smoothed route over the taut route (the raw path shortcut and pulled taut), median
-  and worst;
+- length: the smoothed route (its waypoints) over the taut route (the raw path shortcut and
+  pulled taut), median and worst; and the modelled track the vehicle flies over the taut route;
 - short legs: consecutive waypoints closer than the acceptance radius.
 
-``--max-maps N`` sweeps the first N maps only (a quick look); ``--cut-ratio X`` sets
+``--max-maps N`` sweeps the first N maps only (a quick look); ``--first-seed S`` sweeps seeds
+S..S+N-1 instead of 0..N-1 (held-out seeds for choosing parameters; the own pair is seed 0's);
+``--cut-ratio X`` sets
 :attr:`~uav_planner.planning.smoothing.SmoothingOptions.cut_length_ratio` (the trade of length
 for holds).
 """
@@ -67,6 +69,7 @@ def main() -> None:
     """Run the sweep and print one line per planner."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3, help="seeds (0..N-1) per map")
+    ap.add_argument("--first-seed", type=int, default=0, help="first seed of the sweep")
     ap.add_argument("--pairs", type=int, default=1, help="random start/goal pairs per seed")
     ap.add_argument("--max-maps", type=int, default=len(MAPS))
     ap.add_argument("--cut-ratio", type=float, default=SmoothingOptions.cut_length_ratio)
@@ -75,11 +78,12 @@ def main() -> None:
     for name in PLANNERS:
         interior = holds = breaches = routes = short = failed = 0
         ratios: list[float] = []
+        flown: list[float] = []
         for path in MAPS[: args.max_maps]:
             mission = replace(load_mission(path), clearance_m=CLEARANCE_M)
             ws = Workspace.from_mission(mission)
             own = (ws.frame.point_to_local(mission.home), ws.frame.point_to_local(mission.goal))
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 planner = Planner(name, PlannerOptions(smoothing=smoothing), seed=seed)
                 for start, goal in _pairs(ws, own, seed, args.pairs):
                     r = planner.plan(ws, start=start, goal=goal)
@@ -95,11 +99,13 @@ def main() -> None:
                     short += int((np.hypot(*np.diff(s, axis=0).T) < ACCEPTANCE_M).sum())
                     taut = path_length(tauten(ws, shortcut(ws, r.raw_path)))
                     ratios.append(path_length(s) / taut)
+                    flown.append(path_length(track) / taut)
         print(
             f"{name}: {routes} routes ({failed} unsolved), holds {holds}/{interior} = "
             f"{100 * holds / max(interior, 1):.1f} % of interior waypoints, "
             f"breaches {breaches}, length/taut median {statistics.median(ratios):.4f} "
-            f"max {max(ratios):.4f}, legs < {ACCEPTANCE_M:g} m: {short}"
+            f"max {max(ratios):.4f}, flown/taut median {statistics.median(flown):.4f} "
+            f"max {max(flown):.4f}, legs < {ACCEPTANCE_M:g} m: {short}"
         )
 
 

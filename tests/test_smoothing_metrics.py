@@ -23,7 +23,12 @@ from uav_planner.planning.samplers import UniformSampler
 from uav_planner.planning.search import Termination, Tree
 from uav_planner.planning.smoothing import SmoothingOptions, densify, smooth
 from uav_planner.planning.taut import shortcut, tauten
-from uav_planner.planning.waypoints import corner_stops, flown_path, merge_short_legs
+from uav_planner.planning.waypoints import (
+    clear_cuts,
+    corner_stops,
+    flown_path,
+    merge_short_legs,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = sorted((ROOT / "missions" / "bench").glob("*.json"))
@@ -197,6 +202,47 @@ def test_benchmark_routes_at_2_m_hold_nowhere_and_stay_within_1_percent() -> Non
         assert path_length(s) <= 1.01 * _taut_length(ws, r.raw_path)
         assert np.hypot(*np.diff(s, axis=0).T).min() >= accept
     assert interior >= 30 and held == 0
+
+
+def test_corners_over_the_length_cap_are_flown_in_parts_not_held() -> None:
+    # Over one block at 2 m, each corner's waypoint beyond it costs 1.5 % of the taut route; at
+    # a cap of 1.3 % the corners used to be held. Turning part of the way at points before and
+    # after each corner costs less, so none is held now.
+    ws = Workspace.from_local(
+        shapely.box(0, 0, 100, 100), [shapely.box(40, 0, 60, 40)], clearance_m=2.0
+    )
+    taut = tauten(
+        ws, shortcut(ws, Planner("shortest").plan(ws, start=(10, 10), goal=(90, 10)).raw_path)
+    )
+    p, accept = merge_short_legs(ws, taut, 2.0), 2.0
+    one = clear_cuts(ws, p, accept)
+    assert len(one) == 4 and path_length(one) > 1.013 * path_length(taut)
+    s = clear_cuts(ws, p, accept, max_length_m=1.013 * path_length(taut))
+    assert len(s) > 4 and path_length(s) <= 1.013 * path_length(taut)
+    assert corner_stops(ws, s, accept) == ()
+    assert ws.path_violations(s) == [] and ws.path_violations(flown_path(s, accept)) == []
+    assert np.hypot(*np.diff(s, axis=0).T).min() >= accept
+
+
+@pytest.mark.parametrize(
+    ("name", "start", "goal", "most"),
+    [
+        # Holding the corners over the cap once left one leg not free, and the whole route came
+        # back unchanged: a hold at 14 of 14 and 19 of 19 interior waypoints.
+        ("dense_4", (121.5896315003865, 207.63747934299465), (181.43, 2.6921380951494323), 2),
+        ("dense_2", (208.52, 130.03), (60.97, 206.47), 5),
+    ],
+)
+def test_corners_held_for_the_cap_leave_the_rest_fitted(
+    name: str, start: tuple[float, float], goal: tuple[float, float], most: int
+) -> None:
+    mission = replace(load_mission(ROOT / "missions" / "bench" / f"{name}.json"), clearance_m=2.0)
+    ws = Workspace.from_mission(mission)
+    r = Planner("shortest").plan(ws, start=start, goal=goal)
+    s, accept = r.smoothed_path, r.acceptance_radius_m
+    assert len(s) - 2 >= 6 and 1 <= len(r.stops) <= most
+    assert ws.path_violations(flown_path(s, accept, r.stops)) == []
+    assert path_length(s) <= 1.01 * _taut_length(ws, r.raw_path)
 
 
 def test_a_plan_without_our_key_has_no_waypoints_cm_apart(tmp_path: Path) -> None:

@@ -16,6 +16,8 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -151,9 +153,14 @@ def clear_cuts(
     that no move frees (no room), or whose waypoint would come within ``R`` of a held one, is
     held: the route goes to the corner itself (moved out just enough to free its leg, else the
     run it stands for, whose legs may then be shorter than ``R``: both ends are needed in a
-    passage too narrow for the cut), and :func:`corner_stops` then holds the vehicle there. If
-    the route would be longer than ``max_length_m``, the corners whose fit costs most are held
-    until it is not. A corner costs about ``2 R sin²(θ/2)`` metres for a turn of ``θ``.
+    passage too narrow for the cut), and :func:`corner_stops` then holds the vehicle there; a
+    held corner whose leg from the held one before cuts its bend puts back that one's run too.
+
+    A corner costs about ``2 R sin²(θ/2)`` metres for a turn of ``θ``. If the route would be
+    longer than ``max_length_m``, the corners whose fit costs most are first flown in parts
+    where that is shorter (:func:`_fans`: turns at points before and after the corner, or two
+    close corners merged), and then held one at a time until it is not: of the few costliest,
+    the one whose hold shortens the route most for each waypoint it holds.
 
     Every leg and track segment made is checked with :meth:`Workspace.segments_free` (but for
     :data:`_TOUCH_M` at a leg's ends); if a leg is not free, or the rounds run out, the input
@@ -165,10 +172,26 @@ def clear_cuts(
         return p.copy()
     runs, corners = _corner_runs(p, r)
     corners, owner = _split_sharp(ws, np.vstack([p[:1], corners, p[-1:]]), r)
+    spare = _fans(ws, corners, r)
+    fans: dict[int, _Fan] = {}
     given = {(tuple(a), tuple(b)) for a, b in itertools.pairwise(p)}
     held: set[int] = set()
-    for _ in range(_CAP_ROUNDS):
-        route, fitted = _fit_route(ws, p, [runs[i] for i in owner], corners, held, r)
+
+    runs = [runs[i] for i in owner]
+    for _ in range(_CAP_ROUNDS + 2 * len(spare) + len(corners)):
+        route, fitted = _fit_fanned(ws, p, runs, corners, held, fans, r)
+        # A fan that does not fit whole, or crowds a neighbour, gives way to its corner alone.
+        legs = np.hypot(*np.diff(route, axis=0).T)
+        crowded = {k for k, at in fitted.items() if min(legs[at[0] - 1], legs[at[-1]]) < r}
+        broken = {
+            k
+            for k, fan in fans.items()
+            if len(fitted.get(k, ())) < 1 + len(fan.before) + len(fan.after)
+        } | (crowded & fans.keys())
+        if broken:
+            for k in broken:
+                del fans[k]
+            continue
         # Every leg made is free (a run put back keeps the input's legs, which may lie on the
         # boundary: the exact planner's round a zone's grown corner).
         if not all(
@@ -177,27 +200,115 @@ def clear_cuts(
         ):
             break
         # A waypoint beyond its corner may come within r of a held corner next to it: hold it.
-        legs = np.hypot(*np.diff(route, axis=0).T)
-        crowded = {k for k, i in fitted.items() if min(legs[i - 1], legs[i]) < r}
         if crowded:
             held |= crowded
             continue
         excess = _length(route) - max_length_m
         if excess <= 0:
             return route
-        # Hold the corners whose moves cost most, until they make up the excess.
         cost = {}
-        for k, i in fitted.items():
-            plain = route.copy()
-            plain[i] = corners[k]
+        for k, at in fitted.items():
+            plain = np.delete(route, at[1:], axis=0)
+            plain[at[0]] = corners[k]
             cost[k] = _length(route) - _length(plain)
-        for k in sorted(cost, key=cost.__getitem__, reverse=True):
-            held.add(k)
-            excess -= cost[k]
-            if excess <= 0:
-                break
+        order = sorted(cost, key=cost.__getitem__, reverse=True)
+        # Fan the corners whose moves cost most, where a fan is shorter, until they make up the
+        # excess; then hold them.
+        if any(k in spare for k in order):
+            _take_fans([k for k in order if k in spare], spare, fans, held, excess)
+            continue
+        if not order:
+            break
+        best = _best_hold(ws, p, runs, corners, held, fans, r, order, (route, fitted))
+        held.add(best)
+        fans.pop(best, None)
     return p.copy()
 
+
+_Placed: TypeAlias = dict[int, list[int]]
+"""Where the waypoints of each corner fitted lie in a :func:`clear_cuts` route, by corner."""
+
+
+def _fit_fanned(
+    ws: Workspace,
+    p: NDArray[np.float64],
+    runs: list[list[int]],
+    corners: NDArray[np.float64],
+    held: set[int],
+    fans: dict[int, _Fan],
+    r: float,
+) -> tuple[NDArray[np.float64], _Placed]:
+    """:func:`_fit_route` with ``fans`` flown in their parts; ``runs`` is each corner's run.
+
+    Returns the route and, for each corner fitted, where its waypoints are in it.
+    """
+    flat, base = _fanned(corners, fans)
+    route, placed = _fit_route(
+        ws,
+        p,
+        [runs[base[j] - 1] for j in range(1, len(flat) - 1)],
+        flat,
+        {j for j in range(1, len(flat) - 1) if base[j] in held},
+        r,
+    )
+    fitted: _Placed = {}
+    for j, i in placed.items():
+        fitted.setdefault(base[j], []).append(i)
+    return route, fitted
+
+
+def _take_fans(
+    order: list[int], spare: dict[int, _Fan], fans: dict[int, _Fan], held: set[int], excess: float
+) -> None:
+    """Move the fans of ``order`` from ``spare`` to ``fans`` until they gain ``excess`` metres.
+
+    A fan that would stand for a corner held or fanned already is dropped.
+    """
+    for k in order:
+        fan = spare.pop(k)
+        taken = {j + i for j, f in fans.items() for i in f.span} | held
+        if taken.isdisjoint(k + i for i in fan.span):
+            fans[k] = fan
+            excess -= fan.gain
+        if excess <= 0:
+            return
+
+
+def _best_hold(
+    ws: Workspace,
+    p: NDArray[np.float64],
+    runs: list[list[int]],
+    corners: NDArray[np.float64],
+    held: set[int],
+    fans: dict[int, _Fan],
+    r: float,
+    order: list[int],
+    now: tuple[NDArray[np.float64], _Placed],
+) -> int:
+    """The corner to hold next, of the first :data:`_HOLD_TRIALS` of ``order`` (costliest first).
+
+    The one whose hold shortens the route ``now`` most for each waypoint it holds (a corner held
+    may put back its run, or make a neighbour's fit dearer); the first where none shortens it.
+    """
+    length, held_now = _length(now[0]), _held_points(*now)
+    best, score = order[0], 0.0
+    for k in order[:_HOLD_TRIALS]:
+        trial = _fit_fanned(
+            ws, p, runs, corners, held | {k}, {j: f for j, f in fans.items() if j != k}, r
+        )
+        more = max(_held_points(*trial) - held_now, 1)
+        if (length - _length(trial[0])) / more > score:
+            best, score = k, (length - _length(trial[0])) / more
+    return best
+
+
+def _held_points(route: NDArray[np.float64], fitted: _Placed) -> int:
+    """How many interior points of a :func:`clear_cuts` route are not waypoints of a fit."""
+    return len(route) - 2 - sum(len(at) for at in fitted.values())
+
+
+_HOLD_TRIALS = 4
+"""Corners of a route over its length cap tried for a hold each round by :func:`clear_cuts`."""
 
 _CAP_ROUNDS = 8
 """Most rounds of :func:`clear_cuts` that hold more corners (crowded ones, or for the length cap)."""
@@ -220,6 +331,7 @@ def _fit_route(
     out: list[NDArray[np.float64]] = [p[:1]]
     fitted: dict[int, int] = {}
     track, way, stop, count = p[0], p[0], False, 1
+    moved: tuple[int, list[int]] | None = None  # the last corner held moved out: where, its run
     for k in range(1, n - 1):
         fit = None
         if k not in held:
@@ -228,24 +340,65 @@ def _fit_route(
             way, track = fit
             out.append(way[None])
             fitted[k] = count
-            count, stop = count + 1, False
+            count, stop, moved = count + 1, False, None
             continue
         # Held: the vehicle flies to the corner itself (or the run it stands for) and turns.
         # A corner on the boundary (the exact planner's) moves out as little as frees its leg.
         out_k = _outward(corners[k - 1 : k + 2])
-        free = next((d for d in _CUT_PUSHES_M if _leg_free(ws, way, corners[k] + d * out_k)), None)
+        free = next(
+            (
+                d
+                for d in _CUT_PUSHES_M
+                if _held_free(
+                    ws, track, way, corners[k] + d * out_k, corners[-1] if k + 2 == n else None
+                )
+            ),
+            None,
+        )
         if free is not None:
             kept = (corners[k] + free * out_k)[None]
+            moved = (len(out), runs[k - 1])
         elif k > 1 and runs[k - 2] is runs[k - 1] and k - 1 not in fitted:
             continue  # the other half of a split corner put the run back already
         else:
             kept = p[runs[k - 1]]
+            if (
+                moved is not None
+                and moved[1] is not runs[k - 1]
+                and not _leg_free(ws, way, kept[0])
+            ):
+                # The held corner before stands where the legs of its run meet, and the leg from
+                # there cuts this run's first bend: both runs go back (the input's legs).
+                at, run = moved
+                count += len(run) - 1
+                out[at] = p[run]
+            moved = None
         out.append(kept)
         count += len(kept)
         track = way = kept[-1]
         stop = True
     out.append(p[-1:])
     return np.vstack(out), fitted
+
+
+def _held_free(
+    ws: Workspace,
+    track: NDArray[np.float64],
+    way: NDArray[np.float64],
+    c: NDArray[np.float64],
+    goal: NDArray[np.float64] | None,
+) -> bool:
+    """Whether a corner held at ``c`` has free legs.
+
+    From the waypoint ``way`` before it; the vehicle's track from where it turned for it
+    (``track``: strictly free, as :func:`corner_stops` checks it); and on to the goal if
+    ``goal`` is next.
+    """
+    if not _leg_free(ws, way, c):
+        return False
+    if track is not way and not ws.segments_free(track[None], c[None])[0]:
+        return False
+    return goal is None or _leg_free(ws, c, goal)
 
 
 def _split_sharp(
@@ -279,6 +432,163 @@ def _split_sharp(
         owner.append(k - 1)
     out.append(corners[-1])
     return np.array(out), owner
+
+
+def _fans(ws: Workspace, corners: NDArray[np.float64], r: float) -> dict[int, _Fan]:
+    """The corners of ``corners`` whose turn is shorter flown in parts, and how much shorter.
+
+    A vehicle that turns ``θ`` at one corner costs about ``r (1 - cos θ)`` metres beyond it
+    (:func:`clear_cuts`). Turning ``γ`` at a point before it, ``θ - 2γ`` at it and ``γ`` at a
+    point after it costs three such small terms and the short detour to the two points: about
+    half as much for ``γ`` near ``θ / 4``. The points lie outside the corner's legs (away from the
+    zone it turns round), far enough from it that their waypoints are ``r`` apart
+    (``r (2 cos γ - 1)`` metres, times :data:`_FAN_SPACING`) and within :data:`_FAN_LEG_SHARE` of
+    each leg. Where one side has no room, or its track leg would cut the neighbouring corner (an
+    S-bend: that leg touches the other zone), the point on the other side alone may still pay.
+    Two corners that turn the same way less than :data:`_MERGE_SPAN` acceptance radii apart
+    (a zone's cut-off corner) leave no room between them: they may become the one corner where
+    their outer legs meet, fanned or not. For each corner the fan (both points, or either), the
+    share of the turn in :data:`_FAN_SHARES` and the merge that give the shortest local
+    waypoints are taken, where its track legs are free and the waypoints are shorter than the
+    corners' own. Returns them by index into ``corners``.
+    """
+    out: dict[int, _Fan] = {}
+    last = len(corners) - 1
+    for k in range(1, last):
+        a, v = corners[k - 1], corners[k]
+        # How the neighbours may move out in their own fits (the start and goal stay).
+        out_a = _outward(corners[k - 2 : k + 1]) if k > 1 else np.zeros(2)
+        plain = [(v, 0, [a, v + r * _unit(v - a), corners[k + 1]])]
+        if k + 1 < last and np.hypot(*(corners[k + 1] - v)) < _MERGE_SPAN * r:
+            v2, b2 = corners[k + 1], corners[k + 2]
+            meet = _legs_meet(a, v, v2, b2)
+            if meet is not None and _turn(a, v, v2)[1] == _turn(v, v2, b2)[1]:
+                ways = [a, v + r * _unit(v - a), v2 + r * _unit(v2 - v), b2]
+                plain.append((meet, 1, ways))
+        best: _Fan | None = None
+        for c, swallow, ways0 in plain:
+            b = corners[k + 1 + swallow]
+            j = k + 1 + swallow
+            out_b = _outward(corners[j - 1 : j + 2]) if j < last else np.zeros(2)
+            one = _length(np.array(ways0))
+            e1, e2 = _unit(c - a), _unit(b - c)
+            turn, side = _turn(a, c, b)
+            room_a = _FAN_LEG_SHARE * float(np.hypot(*(c - a)))
+            room_b = _FAN_LEG_SHARE * float(np.hypot(*(b - c)))
+            sides = _FAN_SIDES + (((False, False),) if swallow else ())
+            for share, (before, after) in itertools.product(_FAN_SHARES, sides):
+                g = share * turn
+                gap = _FAN_SPACING * r * (2 * math.cos(g) - 1)
+                if (before and gap > room_a) or (after and gap > room_b):
+                    continue
+                track = [a]
+                if before:
+                    track.append(c - gap * _rotate(e1, side * g))
+                track.append(c)
+                if after:
+                    track.append(c + gap * _rotate(e2, -side * g))
+                track.append(b)
+                ways = [a] + [t + r * _unit(t - q) for q, t in itertools.pairwise(track[:-1])]
+                gain = one - _length(np.array([*ways, b]))
+                if gain <= (best.gain if best else 0.0):
+                    continue
+                pts = np.array(track[1:-1])
+                if (
+                    ws.segments_free(pts[:-1], pts[1:]).all()
+                    and _free_after_push(ws, a, out_a, pts[0])
+                    and _free_after_push(ws, b, out_b, pts[-1])
+                ):
+                    best = _Fan(pts[:before], c, pts[len(pts) - after :], swallow, gain)
+        if best is not None:
+            out[k] = best
+    return out
+
+
+def _turn(
+    a: NDArray[np.float64], v: NDArray[np.float64], b: NDArray[np.float64]
+) -> tuple[float, float]:
+    """The turn at ``v`` of the path ``a → v → b``: radians (0 to π), and 1 left or -1 right."""
+    e1, e2 = _unit(v - a), _unit(b - v)
+    cross = float(e1[0] * e2[1] - e1[1] * e2[0])
+    return math.atan2(abs(cross), float(e1 @ e2)), math.copysign(1.0, cross)
+
+
+def _free_after_push(
+    ws: Workspace, c: NDArray[np.float64], out: NDArray[np.float64], q: NDArray[np.float64]
+) -> bool:
+    """Whether the leg from corner ``c`` to ``q`` is free once ``c`` moves out along ``out``.
+
+    Moves of :data:`_CUT_PUSHES_M` up to :data:`_FAN_PUSH_M` are tried: in an S-bend a fan's
+    leg leans on the neighbouring corner, which its own fit then moves out as far
+    (:func:`_fit_corner`).
+    """
+    return any(
+        ws.segments_free((c + d * out)[None], q[None])[0] for d in _CUT_PUSHES_M if d <= _FAN_PUSH_M
+    )
+
+
+_FAN_PUSH_M = 0.2
+"""Farthest move of a fan's neighbouring corner that :func:`_fans` counts on, metres."""
+
+
+@dataclass(frozen=True)
+class _Fan:
+    """A corner flown in parts (:func:`_fans`).
+
+    Track points before the corner, the corner, track points after it (metres), how many of the
+    corners after it it stands for too (0 or 1: a merge), and how much shorter its local waypoints
+    are than the corners' own (metres).
+    """
+
+    before: NDArray[np.float64]
+    center: NDArray[np.float64]
+    after: NDArray[np.float64]
+    swallow: int
+    gain: float
+
+    @property
+    def span(self) -> range:
+        """Offsets of the corners it stands for, from its own."""
+        return range(self.swallow + 1)
+
+
+_FAN_SHARES = (0.2, 0.25, 0.3, 0.4)
+"""Shares of a corner's turn tried for the turn at each point of its fan in :func:`_fans`."""
+
+_MERGE_SPAN = 2.0
+"""Two corners closer than this many acceptance radii may become one in :func:`_fans`."""
+
+_FAN_SIDES = ((True, True), (True, False), (False, True))
+"""The points of a fan (:func:`_fans`): before and after its corner, before only, after only."""
+
+_FAN_SPACING = 1.1
+"""The points of a fan (:func:`_fans`) lie this many times farther from their corner than their
+waypoints' spacing of one acceptance radius needs (when the legs are long)."""
+
+_FAN_LEG_SHARE = 1 / 3
+"""Most share of each of a corner's legs that its fan's points (:func:`_fans`) may take: the
+corners at either end of a leg may both be fanned."""
+
+
+def _fanned(
+    corners: NDArray[np.float64], fans: dict[int, _Fan]
+) -> tuple[NDArray[np.float64], list[int]]:
+    """``corners`` with each of ``fans`` flown in its parts; the corner each point comes from."""
+    out, base = [], []
+    k = 0
+    while k < len(corners):
+        fan = fans.get(k)
+        pts = corners[k][None] if fan is None else np.vstack([fan.before, fan.center, fan.after])
+        out.append(pts)
+        base.extend([k] * len(pts))
+        k += 1 if fan is None else 1 + fan.swallow
+    return np.vstack(out), base
+
+
+def _rotate(d: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
+    """``d`` turned ``angle`` radians anticlockwise."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
 
 
 def _bevel(
