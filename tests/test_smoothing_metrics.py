@@ -222,6 +222,12 @@ def test_corners_over_the_length_cap_are_flown_in_parts_not_held() -> None:
     assert corner_stops(ws, s, accept) == ()
     assert ws.path_violations(s) == [] and ws.path_violations(flown_path(s, accept)) == []
     assert np.hypot(*np.diff(s, axis=0).T).min() >= accept
+    # Past the deadline the costliest corner is held at once, within the cap and still free.
+    late = clear_cuts(ws, p, accept, max_length_m=1.013 * path_length(taut), deadline=0.0)
+    stops = corner_stops(ws, late, accept)
+    assert len(late) == 4 and len(stops) == 1
+    assert path_length(late) <= 1.013 * path_length(taut)
+    assert ws.path_violations(flown_path(late, accept, stops)) == []
 
 
 @pytest.mark.parametrize(

@@ -279,7 +279,8 @@ def smooth(
     are left sharp, and where it has passed once legs are merged, the waypoints stay on the
     corners (the vehicle turns at them within its acceptance radius, and
     :func:`~.waypoints.corner_stops` holds it where that cut would enter a zone); legs are still
-    merged and densified as asked.
+    merged and densified as asked; where it passes while the corners are fitted to a length cap,
+    the costliest are held at once (:func:`~.waypoints.clear_cuts`).
 
     Raises
     ------
@@ -307,7 +308,7 @@ def smooth(
         q = merge_short_legs(ws, q, opts.acceptance_radius_m)
         if deadline is None or time.perf_counter() < deadline:
             cap = opts.cut_length_ratio * _length(taut)
-            q = clear_cuts(ws, q, opts.acceptance_radius_m, max_length_m=cap)
+            q = clear_cuts(ws, q, opts.acceptance_radius_m, max_length_m=cap, deadline=deadline)
     if opts.waypoint_spacing_m is not None:
         q = densify(q, opts.waypoint_spacing_m, max_points=opts.max_waypoints)
     return q

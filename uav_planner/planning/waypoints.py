@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TypeAlias
@@ -134,6 +135,7 @@ def clear_cuts(
     acceptance_radius_m: float,
     *,
     max_length_m: float = math.inf,
+    deadline: float | None = None,
 ) -> NDArray[np.float64]:
     """Waypoints whose corner cuts fly ``path`` (metres): the vehicle's track is the path.
 
@@ -160,7 +162,9 @@ def clear_cuts(
     longer than ``max_length_m``, the corners whose fit costs most are first flown in parts
     where that is shorter (:func:`_fans`: turns at points before and after the corner, or two
     close corners merged), and then held one at a time until it is not: of the few costliest,
-    the one whose hold shortens the route most for each waypoint it holds.
+    the one whose hold shortens the route most for each waypoint it holds. Once ``deadline`` (a
+    :func:`time.perf_counter` value, seconds; ``None``: none) has passed, the costliest corner
+    is held at once instead.
 
     Every leg and track segment made is checked with :meth:`Workspace.segments_free` (but for
     :data:`_TOUCH_M` at a leg's ends); if a leg is not free, or the rounds run out, the input
@@ -172,13 +176,14 @@ def clear_cuts(
         return p.copy()
     runs, corners = _corner_runs(p, r)
     corners, owner = _split_sharp(ws, np.vstack([p[:1], corners, p[-1:]]), r)
-    spare = _fans(ws, corners, r)
+    spare: dict[int, _Fan] | None = None  # found once the route is over the cap
     fans: dict[int, _Fan] = {}
     given = {(tuple(a), tuple(b)) for a, b in itertools.pairwise(p)}
     held: set[int] = set()
-
     runs = [runs[i] for i in owner]
-    for _ in range(_CAP_ROUNDS + 2 * len(spare) + len(corners)):
+    rounds = _CAP_ROUNDS + len(corners)
+    while rounds > 0:
+        rounds -= 1
         route, fitted = _fit_fanned(ws, p, runs, corners, held, fans, r)
         # A fan that does not fit whole, or crowds a neighbour, gives way to its corner alone.
         legs = np.hypot(*np.diff(route, axis=0).T)
@@ -214,12 +219,20 @@ def clear_cuts(
         order = sorted(cost, key=cost.__getitem__, reverse=True)
         # Fan the corners whose moves cost most, where a fan is shorter, until they make up the
         # excess; then hold them.
-        if any(k in spare for k in order):
+        late = deadline is not None and time.perf_counter() >= deadline
+        if spare is None:
+            spare = {} if late else _fans(ws, corners, r)
+            rounds += 2 * len(spare)
+        if not late and any(k in spare for k in order):
             _take_fans([k for k in order if k in spare], spare, fans, held, excess)
             continue
         if not order:
             break
-        best = _best_hold(ws, p, runs, corners, held, fans, r, order, (route, fitted))
+        best = (
+            order[0]
+            if late
+            else _best_hold(ws, p, runs, corners, held, fans, r, order, (route, fitted))
+        )
         held.add(best)
         fans.pop(best, None)
     return p.copy()
