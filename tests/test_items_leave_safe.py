@@ -46,7 +46,11 @@ def _oracle(
     current: int = 0,
 ) -> None:
     """Assert that each leg ``items`` fly keeps the clearance inside the fence and off each zone."""
-    lat0, lon0 = np.mean(np.asarray(mission.fence[0]), axis=0)
+    ring0 = np.asarray(mission.fence[0], dtype=np.float64)
+    # The fence's middle, its longitudes unwrapped from its first vertex's: a fence across 180°
+    # must not put the tangent plane on the far side of the Earth (a mean longitude near 0).
+    lat0 = float(np.mean(ring0[:, 0]))
+    lon0 = ring0[0, 1] + float(np.mean((ring0[:, 1] - ring0[0, 1] + 180.0) % 360.0 - 180.0))
 
     def xy(points: Any) -> np.ndarray:
         ll = np.asarray(points, dtype=np.float64).reshape(-1, 2)
