@@ -29,6 +29,7 @@ OMPL's Dubins RRT* is not compared: ``ompl`` is not importable in this environme
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import statistics
@@ -44,11 +45,20 @@ from numpy.typing import ArrayLike
 
 from uav_planner.bench.scale import SCALE_SEED_BASE, free_pairs, region, region_zones
 from uav_planner.geometry.frames import LOCAL_MAP_ORIGIN, LocalFrame
+from uav_planner.geometry.kernels import point_free
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
 from uav_planner.io.localmap import parse_local_map
-from uav_planner.planning.dubins_rrt import DubinsOptions
-from uav_planner.planning.fixed_wing import FixedWingOptions, plan_leg_fixed_wing
+from uav_planner.planning.dubins import SAGITTA_M, path_free, shortest
+from uav_planner.planning.dubins_rrt import DubinsOptions, DubinsRoute
+from uav_planner.planning.fixed_wing import (
+    FixedWingOptions,
+    corner_waypoints,
+    margin_workspace,
+    plan_leg_fixed_wing,
+    predict_track,
+    recipe_sampler,
+)
 from uav_planner.vehicle import Airframe, Firmware, G
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,41 +94,95 @@ def plane_map(seed: int, side: float = 4000.0) -> Workspace:
     raise RuntimeError(f"no window of seed {seed} is 40–85 % free")
 
 
-def blocked_pairs(ws: Workspace, n: int, rng: np.random.Generator) -> list[tuple[Any, Any]]:
-    """``n`` random free start/goal pairs over 1 km apart whose straight line is blocked."""
-    out: list[tuple[Any, Any]] = []
+def escape_radius_m() -> float:
+    """Radius of the circle a start pose must have free beside it, metres.
+
+    The largest radius any run plans at (R = 150 m in a 10 m/s wind, times the default radius
+    factor) plus the default track margin.
+    """
+    o = FixedWingOptions()
+    r = airframe(RADII_M[-1], Firmware.ARDUPLANE, WIND_M_S).turn_radius_m
+    return r * o.radius_factor + o.track_margin_m
+
+
+def flyable_heading(
+    ws: Workspace, start: ArrayLike, goal: ArrayLike, rng: np.random.Generator, spread: float
+) -> float | None:
+    """A start heading within ``spread`` radians of the goal's bearing that a plane can fly on.
+
+    A plane arriving from its last leg is at a pose from which it can always circle: the turn
+    circle on its left or its right (:func:`escape_radius_m`) lies in the free space. A pose
+    heading into a zone a few metres ahead has no route at any turn radius, so such queries
+    are not drawn. ``None`` if 64 draws find none.
+    """
+    s = np.asarray(start, dtype=np.float64)
+    d = np.asarray(goal) - s
+    bearing = math.atan2(d[1], d[0])
+    r = escape_radius_m()
+    ang = np.linspace(0.0, 2.0 * math.pi, 181)
+    ring = np.column_stack([np.cos(ang), np.sin(ang)]) * r
+    for _ in range(64):
+        h = bearing + rng.uniform(-spread, spread)
+        for side in (1.0, -1.0):
+            pts = s + side * r * np.array([-math.sin(h), math.cos(h)]) + ring
+            if ws.segments_free(pts[:-1], pts[1:]).all():
+                return float(h)
+    return None
+
+
+def blocked_pairs(
+    ws: Workspace, n: int, rng: np.random.Generator, *, min_m: float = 1000.0, blocked: bool = True
+) -> list[tuple[Any, Any, float]]:
+    """``n`` random free ``(start, goal, heading)`` over ``min_m`` apart (straight line blocked).
+
+    The heading is within 45° of the goal's bearing and flyable (:func:`flyable_heading`).
+    """
+    out: list[tuple[Any, Any, float]] = []
     while len(out) < n:
         for q in free_pairs(ws, 4 * n, rng):
-            if q.straight_m > 1000 and not ws.segments_free(q.start[None], q.goal[None])[0]:
-                out.append((q.start, q.goal))
+            if q.straight_m <= min_m:
+                continue
+            if blocked and ws.segments_free(q.start[None], q.goal[None])[0]:
+                continue
+            h = flyable_heading(ws, q.start, q.goal, rng, math.pi / 4)
+            if h is not None:
+                out.append((q.start, q.goal, h))
     return out[:n]
 
 
 def maps(seeds: tuple[int, ...], *, sites: bool) -> list[tuple[str, Workspace, list]]:
-    """``(name, workspace, [(start, goal)])`` for each map, 3 queries each (fixed seed)."""
+    """``(name, workspace, [(start, goal, heading)])`` for each map (fixed seeds).
+
+    A site's or the region's own start keeps its place; its heading is flyable within 45° of
+    the goal's bearing, or failing that any flyable heading (or the bearing if none is).
+    """
     out = []
     for seed in seeds:
         ws = plane_map(seed)
         out.append((f"plane4km_{seed}", ws, blocked_pairs(ws, 3, np.random.default_rng(seed))))
     if sites:
+        rng = np.random.default_rng(1)
         doc = region(20.0, SCALE_SEED_BASE + 5)
         mission = parse_local_map(Path("region_20.json"), doc)
         ws = Workspace.from_mission(mission)
         q = ws.mission_query(mission)
-        extra = free_pairs(ws, 2, np.random.default_rng(1))
-        out.append(("region_20", ws, [(q.start, q.goal)] + [(e.start, e.goal) for e in extra]))
+        extra = blocked_pairs(ws, 2, rng, min_m=5000.0, blocked=False)
+        out.append(("region_20", ws, [(q.start, q.goal, _own_heading(ws, q, rng)), *extra]))
         for plan in sorted((ROOT / "missions").glob("*.plan")):
             mission = load_mission(plan)
             ws = Workspace.from_mission(mission)
             q = ws.mission_query(mission)
-            out.append((plan.stem, ws, [(q.start, q.goal)]))
+            out.append((plan.stem, ws, [(q.start, q.goal, _own_heading(ws, q, rng))]))
     return out
 
 
-def _heading(start: ArrayLike, goal: ArrayLike, rng: np.random.Generator) -> float:
-    """A start heading within 45° of the goal's bearing (a plane arriving from its last leg)."""
-    d = np.asarray(goal) - np.asarray(start)
-    return float(math.atan2(d[1], d[0]) + rng.uniform(-math.pi / 4, math.pi / 4))
+def _own_heading(ws: Workspace, q: Any, rng: np.random.Generator) -> float:
+    for spread in (math.pi / 4, math.pi):
+        h = flyable_heading(ws, q.start, q.goal, rng, spread)
+        if h is not None:
+            return h
+    d = q.goal - q.start
+    return float(math.atan2(d[1], d[0]))
 
 
 def airframe(radius_m: float, firmware: Firmware, wind: float) -> Airframe:
@@ -153,26 +217,147 @@ def run(
     }
 
 
+def _bounds(ob: Any, ws: Workspace) -> Any:
+    """OMPL's position bounds: the fence's box."""
+    x0, y0, x1, y1 = ws.fence.bounds
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, x0)
+    bounds.setLow(1, y0)
+    bounds.setHigh(0, x1)
+    bounds.setHigh(1, y1)
+    return bounds
+
+
+def ompl_run(
+    ws: Workspace,
+    start: ArrayLike,
+    goal: ArrayLike,
+    heading: float,
+    afs: list[Airframe],
+    wind: tuple[float, float],
+    options: FixedWingOptions,
+    *,
+    informed: bool = False,
+) -> dict[str, Any]:
+    """OMPL's RRT* (or Informed RRT*) in its Dubins space, on our geometry, flown as ours is.
+
+    The same planning free space as our first attempt (the clearance plus the track margin,
+    :func:`~uav_planner.planning.fixed_wing.margin_workspace`), the same radius, range, goal
+    headings and search budget; a state is valid where :func:`~uav_planner.geometry.kernels.point_free`
+    says so, a motion where the Dubins path between the two states passes
+    :func:`~uav_planner.planning.dubins.path_free` (the check our planner makes). The route is
+    written and flown as ours (:func:`~uav_planner.planning.fixed_wing.corner_waypoints`,
+    :func:`~uav_planner.planning.fixed_wing.predict_track`), once per airframe of ``afs``.
+    """
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+    o = options
+    radius = afs[0].turn_radius_m * o.radius_factor
+    plan_ws = margin_workspace(ws, o.track_margin_m)
+    grid = plan_ws.grid
+    space = ob.DubinsStateSpace(radius)
+    space.setBounds(_bounds(ob, ws))
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(lambda st: bool(point_free(grid, st.getX(), st.getY())))
+
+    class Motion(ob.MotionValidator):  # type: ignore[misc]
+        def checkMotion(self, a: Any, b: Any, *rest: Any) -> bool:
+            ax, ay, ath = a.getX(), a.getY(), a.getYaw()
+            w, t, p, q, _ = shortest(ax, ay, ath, b.getX(), b.getY(), b.getYaw(), radius)
+            return w >= 0 and bool(path_free(grid, ax, ay, ath, w, t, p, q, radius, SAGITTA_M))
+
+    motion = Motion(si)
+    si.setMotionValidator(motion)
+    si.setup()
+    s = space.allocState()
+    s.setX(float(start[0]))  # type: ignore[index]
+    s.setY(float(start[1]))  # type: ignore[index]
+    s.setYaw(heading)
+    goals = ob.GoalStates(si)
+    for k in range(o.search.headings):
+        gs = space.allocState()
+        gs.setX(float(goal[0]))  # type: ignore[index]
+        gs.setY(float(goal[1]))  # type: ignore[index]
+        gs.setYaw(2.0 * math.pi * k / o.search.headings)
+        goals.addState(gs)
+    pdef = ob.ProblemDefinition(si)
+    pdef.addStartState(s)
+    pdef.setGoal(goals)
+    pdef.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+    planner = og.InformedRRTstar(si) if informed else og.RRTstar(si)
+    _, map_step = recipe_sampler(o.sampler, plan_ws, start, goal)
+    planner.setRange(max(4.0 * radius, map_step))
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    t0 = time.perf_counter()
+    planner.solve(o.search.time_s)
+    dt = time.perf_counter() - t0
+    out: dict[str, Any] = {"solved": False, "length_m": math.inf, "time_s": dt, "ok": {}}
+    if not pdef.hasExactSolution():
+        return out
+    states = pdef.getSolutionPath().getStates()
+    poses = np.array([[st.getX(), st.getY(), st.getYaw()] for st in states])
+    length, out["ok"] = _fly_poses(ws, poses, radius, heading, afs, wind, o)
+    out.update(solved=True, length_m=length)
+    return out
+
+
+def _fly_poses(
+    ws: Workspace,
+    poses: np.ndarray,
+    radius: float,
+    heading: float,
+    afs: list[Airframe],
+    wind: tuple[float, float],
+    o: FixedWingOptions,
+) -> tuple[float, dict[str, bool]]:
+    """A pose chain's Dubins length, and per firmware whether its flown track is clear."""
+    pieces = np.array(
+        [shortest(*poses[i], *poses[i + 1], radius)[:4] for i in range(len(poses) - 1)],
+        dtype=np.float64,
+    )
+    length = float(pieces[:, 1:].sum() * radius)
+    route = DubinsRoute(True, poses, pieces, length, radius, 0, len(poses), 0.0, length)
+    wps, acc = corner_waypoints(route, o.max_turn_deg)
+    ok = {}
+    for af in afs:
+        track = predict_track(wps, af, heading, wind, acc)
+        ok[af.firmware.value] = track.finished and not ws.path_violations(track.xy)
+    return length, ok
+
+
 def main() -> int:
     """Run the benchmark (or, with --tune, the sweep) and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="write the rows as JSON here")
-    parser.add_argument("--long-s", type=float, default=8.0, help="long run's budget, s")
+    parser.add_argument("--long-s", type=float, default=3.0, help="long run's budget, s")
     parser.add_argument("--tune", action="store_true", help="sweep the defaults on held-out maps")
     parser.add_argument("--figure", type=Path, help="draw one route and its flown tracks (PNG)")
     parser.add_argument(
         "--no-sites", action="store_true", help="only the 4 km maps (not the region and sites)"
     )
+    parser.add_argument("--no-ompl", action="store_true", help="leave OMPL's RRT* out")
     args = parser.parse_args()
     if args.tune:
         return tune()
     if args.figure:
         return figure(args.figure)
+    with_ompl = not args.no_ompl and importlib.util.find_spec("ompl") is not None
+    if not args.no_ompl and not with_ompl:
+        print("ompl is not installed (pip install '.[bench]'): OMPL left out", file=sys.stderr)
     rows = []
     rng = np.random.default_rng(0)
-    for name, ws, queries in maps(TEST_SEEDS, sites=not args.no_sites):
-        for qi, (start, goal) in enumerate(queries):
-            heading = _heading(start, goal, rng)
+    every = maps(TEST_SEEDS, sites=not args.no_sites)
+    _, ws0, ((s0, g0, h0), *_) = every[0]  # compile (or load) the JIT kernels before timing
+    warm = FixedWingOptions(search=DubinsOptions(time_s=0.05))
+    run(ws0, s0, g0, h0, airframe(80.0, Firmware.ARDUPLANE, 0.0), (0.0, 0.0), warm)
+    if with_ompl:
+        ompl_run(ws0, s0, g0, h0, [airframe(80.0, Firmware.PX4, 0.0)], (0.0, 0.0), warm)
+    for name, ws, queries in every:
+        for qi, (start, goal, heading) in enumerate(queries):
             wind_dir = float(rng.uniform(0, 2 * math.pi))
             for radius in RADII_M:
                 for w in (0.0, WIND_M_S):
@@ -180,27 +365,32 @@ def main() -> int:
                     long_opts = FixedWingOptions(
                         search=DubinsOptions(time_s=args.long_s, iterations=200_000), wind=wind
                     )
-                    long_af = airframe(radius, Firmware.ARDUPLANE, w)
-                    best = run(ws, start, goal, heading, long_af, wind, long_opts)
-                    for firmware in (Firmware.ARDUPLANE, Firmware.PX4):
-                        af = airframe(radius, firmware, w)
-                        row = run(ws, start, goal, heading, af, wind, FixedWingOptions(wind=wind))
+                    afs = [airframe(radius, fw, w) for fw in (Firmware.ARDUPLANE, Firmware.PX4)]
+                    best = run(ws, start, goal, heading, afs[0], wind, long_opts)
+                    opts = FixedWingOptions(wind=wind)
+                    om = ompl_run(ws, start, goal, heading, afs, wind, opts) if with_ompl else {}
+                    for af in afs:
+                        row = run(ws, start, goal, heading, af, wind, opts)
                         row.update(
                             map=name,
                             query=qi,
                             radius_m=radius,
                             planned_radius_m=af.turn_radius_m,
-                            firmware=firmware.value,
+                            firmware=af.firmware.value,
                             wind_m_s=w,
                             best_m=best["length_m"],
+                            ompl_solved=om.get("solved"),
+                            ompl_ok=om.get("ok", {}).get(af.firmware.value),
+                            ompl_m=om.get("length_m", math.inf),
                         )
                         rows.append(row)
                         print(
-                            f"{name} q{qi} R{radius:.0f} {firmware.value:9s} wind {w:2.0f}: "
+                            f"{name} q{qi} R{radius:.0f} {af.firmware.value:9s} wind {w:2.0f}: "
                             f"ok {row['ok']} breaches {row['breaches']} "
-                            f"len {row['length_m']:.0f} (long {best['length_m']:.0f}) "
-                            f"{row['time_s']:.2f} s",
+                            f"len {row['length_m']:.0f} (long {best['length_m']:.0f}, "
+                            f"OMPL {row['ompl_m']:.0f}) {row['time_s']:.2f} s",
                             file=sys.stderr,
+                            flush=True,
                         )
     print(table(rows))
     if args.out:
@@ -209,17 +399,22 @@ def main() -> int:
 
 
 def table(rows: list[dict]) -> str:
-    """Markdown: per map family, firmware and wind — success, breaches, length ratio, time."""
+    """Markdown: per map family, firmware and wind — success, breaches, lengths, time."""
     out = [
         "| maps | firmware | wind m/s | runs | feasible | solved | safe (0 breaches) | breaches | "
-        "length / long run (median) | time s (median, max) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "length / long run (median) | OMPL solved | OMPL safe | OMPL length / ours (median) | "
+        "time s (median, max) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     fams = {
         "4 km plane maps": lambda m: m.startswith("plane4km"),
         "20 km region": lambda m: m == "region_20",
         "bundled sites": lambda m: not m.startswith(("plane4km", "region")),
     }
+
+    def med(v: list[float]) -> str:
+        return f"{statistics.median(v):.3f}" if v else "—"
+
     for fam, pick in fams.items():
         for fw in ("arduplane", "px4"):
             for w in (0.0, WIND_M_S):
@@ -229,28 +424,37 @@ def table(rows: list[dict]) -> str:
                 if not sel:
                     continue
                 solved = [r for r in sel if r["solved"]]
-                feasible = [r for r in sel if r["solved"] or math.isfinite(r["best_m"])]
+                feasible = [
+                    r
+                    for r in sel
+                    if r["solved"] or math.isfinite(r["best_m"]) or math.isfinite(r["ompl_m"])
+                ]
                 ratio = [r["length_m"] / r["best_m"] for r in solved if math.isfinite(r["best_m"])]
+                vs = [r["ompl_m"] / r["length_m"] for r in solved if math.isfinite(r["ompl_m"])]
                 times = [r["time_s"] for r in sel]
+                ompl = (
+                    "—, —"
+                    if sel[0]["ompl_solved"] is None
+                    else (
+                        f"{sum(bool(r['ompl_solved']) for r in sel)}, "
+                        f"{sum(bool(r['ompl_ok']) for r in sel)}"
+                    )
+                )
                 out.append(
                     f"| {fam} | {fw} | {w:g} | {len(sel)} | {len(feasible)} | {len(solved)} | "
                     f"{sum(r['ok'] for r in sel)} | {sum(r['breaches'] for r in sel)} | "
-                    f"{statistics.median(ratio):.3f} |"
-                    if ratio
-                    else f"| {fam} | {fw} | {w:g} | {len(sel)} | {len(feasible)} | {len(solved)} | "
-                    f"{sum(r['ok'] for r in sel)} | {sum(r['breaches'] for r in sel)} | — |"
+                    f"{med(ratio)} | {ompl.replace(', ', ' | ')} | {med(vs)} | "
+                    f"{statistics.median(times):.2f}, {max(times):.2f} |"
                 )
-                out[-1] += f" {statistics.median(times):.2f}, {max(times):.2f} |"
     return "\n".join(out)
 
 
 def tune() -> int:
     """Radius factor × track margin on the held-out maps: safe runs and median length."""
-    rng = np.random.default_rng(1)
     cases = []
     for _, ws, queries in maps(HELD_OUT_SEEDS, sites=False):
-        for start, goal in queries:
-            cases.append((ws, start, goal, _heading(start, goal, rng)))
+        for start, goal, heading in queries:
+            cases.append((ws, start, goal, heading))
     print("| radius factor | margin m | encoding | runs | safe | median length m | median time s |")
     print("|---|---|---|---|---|---|---|")
     for encoding in ("corners", "arcs"):
@@ -286,8 +490,7 @@ def figure(path: Path) -> int:
     import matplotlib.pyplot as plt
 
     name, ws, queries = maps(TEST_SEEDS[:1], sites=False)[0]
-    start, goal = queries[0]
-    heading = _heading(start, goal, np.random.default_rng(0))
+    start, goal, heading = queries[0]
     fig, ax = plt.subplots(figsize=(8, 8))
     for zone in ws.zones.values():
         ax.fill(*zone.exterior.xy, color="0.75", lw=0)

@@ -9,6 +9,15 @@ is never shorter than the straight line), and headings are drawn uniformly. The 
 also not run through :class:`~.planners.Planner`, whose straight-line smoothing would undo the
 curvature bound; :mod:`.fixed_wing` calls it.
 
+A leg may be guided by a 2D route (:func:`plan_dubins`'s ``guide``, in practice the exact
+planner's shortest route, :func:`~.shortest.shortest_path`): the tree is seeded with poses
+along it (:func:`guide_poses`: on the straights, and just outside each corner heading along
+its bisector, where the shortest curvature-bounded path round the corner passes), and a
+share of the samples is drawn in a corridor about it with headings along it
+(:func:`corridor_poses`). The rest come from the sampler, so a route the corridor misses is
+still found; the corridor only tells the tree where the short routes are, as the U-Net heatmap
+does for the neural samplers.
+
 The tree may have several roots (the start at several headings when the heading there is free)
 and the goal several headings; a node connects to the goal when its Dubins path there is free.
 The best route's nodes are then shortcut greedily with direct Dubins paths.
@@ -31,7 +40,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from ..geometry.kernels import EdgeGrid, _dist, point_free
+from ..geometry.kernels import EdgeGrid, _dist, point_free, points_free_many
 from .dubins import SAGITTA_M, path_free, sample, shortest
 from .samplers import Sampler
 
@@ -61,6 +70,12 @@ class DubinsOptions:
         Samples per call of the JIT-compiled kernel (the sampler sees the new best cost between).
     stop_at_first
         Stop at the first route found.
+    guide_share
+        Share of the samples drawn in the guide route's corridor (when a guide is given).
+    guide_width_radii
+        Half width of that corridor, in turn radii.
+    guide_heading_rad
+        Standard deviation of a corridor sample's heading about the route's direction, radians.
     """
 
     time_s: float = 0.4
@@ -70,6 +85,9 @@ class DubinsOptions:
     headings: int = 12
     batch: int = 64
     stop_at_first: bool = False
+    guide_share: float = 0.5
+    guide_width_radii: float = 2.0
+    guide_heading_rad: float = 0.3
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.time_s) and self.time_s > 0):
@@ -80,6 +98,12 @@ class DubinsOptions:
             raise ValueError(f"step must be a finite number > 0 m, got {self.step_m}")
         if self.k_near is not None and self.k_near < 1:
             raise ValueError(f"k_near must be ≥ 1, got {self.k_near}")
+        if not 0.0 <= self.guide_share <= 1.0:
+            raise ValueError(f"guide share must be in [0, 1], got {self.guide_share}")
+        if not (math.isfinite(self.guide_width_radii) and self.guide_width_radii > 0):
+            raise ValueError(f"guide width must be > 0 turn radii, got {self.guide_width_radii}")
+        if not (math.isfinite(self.guide_heading_rad) and self.guide_heading_rad >= 0):
+            raise ValueError(f"guide heading spread must be ≥ 0 rad, got {self.guide_heading_rad}")
 
 
 @dataclass(frozen=True)
@@ -362,6 +386,101 @@ def _ends(pose: NDArray[np.float64], heading: float | None, n: int) -> NDArray[n
     return np.column_stack([np.full(n, pose[0]), np.full(n, pose[1]), th])
 
 
+def guide_poses(
+    route: NDArray[np.float64], radius_m: float, spacing_m: float
+) -> NDArray[np.float64]:
+    """``(m, 3)`` poses along a 2D route, start to goal, where a plane turning at ``radius_m`` passes.
+
+    A vertex of the shortest route is a corner of an obstacle on the inside of the turn. The
+    shortest curvature-bounded path round a corner touches it: an arc of ``radius_m`` through
+    the corner, centred inside, heading along the bisector of the two legs there, its tangents
+    outside the legs' lines. So each corner gets a pose ``radius_m / 10`` outside it (room for
+    the margins), on that bisector; corners closer than ``radius_m / 2`` to the last one kept
+    (the vertices of a rounded edge) are passed over. Between corners, poses at most
+    ``spacing_m`` apart on the line joining them. The route's own start and goal are left out
+    (they are the search's roots and goals).
+    """
+    pts = np.asarray(route, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return np.zeros((0, 3))
+    keep = np.r_[True, np.hypot(*np.diff(pts, axis=0).T) > 1e-6]
+    pts = pts[keep]
+    corners: list[tuple[float, float, float]] = []
+    last = pts[0]
+    for j in range(1, len(pts) - 1):
+        if float(np.hypot(*(pts[j] - last))) < 0.5 * radius_m:
+            continue
+        u1 = (pts[j] - pts[j - 1]) / float(np.hypot(*(pts[j] - pts[j - 1])))
+        u2 = (pts[j + 1] - pts[j]) / float(np.hypot(*(pts[j + 1] - pts[j])))
+        mid = u1 + u2
+        if float(np.hypot(*mid)) < 1e-9:  # a reversal: round the end
+            mid = np.array([-u1[1], u1[0]])
+        mid /= float(np.hypot(*mid))
+        cross = u1[0] * u2[1] - u1[1] * u2[0]
+        out = np.array([mid[1], -mid[0]]) * (1.0 if cross >= 0 else -1.0)  # outside the turn
+        p = pts[j] + 0.1 * radius_m * out
+        corners.append((float(p[0]), float(p[1]), math.atan2(mid[1], mid[0])))
+        last = pts[j]
+    ends = [np.array(c[:2]) for c in corners] + [pts[-1]]
+    out_poses: list[tuple[float, float, float]] = []
+    a = pts[0]
+    for k, b in enumerate(ends):
+        seg = b - a
+        length = float(np.hypot(*seg))
+        n = max(1, math.ceil(length / spacing_m))
+        th = math.atan2(seg[1], seg[0])
+        for i in range(1, n):
+            q = a + seg * (i / n)
+            out_poses.append((float(q[0]), float(q[1]), th))
+        if k < len(corners):
+            out_poses.append(corners[k])
+        a = b
+    return np.array(out_poses).reshape(-1, 3)
+
+
+def corridor_poses(
+    grid: EdgeGrid,
+    route: NDArray[np.float64],
+    n: int,
+    width_m: float,
+    heading_sd_rad: float,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """Up to ``n`` free poses within ``width_m`` of a 2D route, headings along it.
+
+    A pose's position is uniform along the route's length and across the corridor; its heading
+    is the route's direction there plus a normal error of ``heading_sd_rad``. Points outside
+    the free space are drawn again, three rounds at most (a corridor all blocked gives fewer).
+    """
+    pts = np.asarray(route, dtype=np.float64).reshape(-1, 2)
+    seg = np.diff(pts, axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    total = float(length.sum())
+    if n <= 0 or total <= 1e-9:
+        return np.zeros((0, 3))
+    cum = np.concatenate([[0.0], np.cumsum(length)])
+    got: list[NDArray[np.float64]] = []
+    need = n
+    for _ in range(3):
+        m = 2 * need
+        s = rng.uniform(0.0, total, m)
+        i = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+        ok = length[i] > 1e-9
+        i, s = i[ok], s[ok]
+        u = seg[i] / length[i][:, None]
+        off = rng.uniform(-width_m, width_m, len(i))
+        xy = (
+            pts[i] + u * (s - cum[i])[:, None] + np.column_stack([-u[:, 1], u[:, 0]]) * off[:, None]
+        )
+        th = np.arctan2(u[:, 1], u[:, 0]) + rng.normal(0.0, heading_sd_rad, len(i))
+        free = points_free_many(grid, xy)
+        got.append(np.column_stack([xy, th])[free][:need])
+        need -= len(got[-1])
+        if need <= 0:
+            break
+    return np.concatenate(got)
+
+
 def plan_dubins(
     grid: EdgeGrid,
     start: NDArray[np.float64],
@@ -373,6 +492,7 @@ def plan_dubins(
     start_heading: float | None = None,
     goal_heading: float | None = None,
     options: DubinsOptions | None = None,
+    guide: NDArray[np.float64] | None = None,
 ) -> DubinsRoute:
     """Search for the shortest free Dubins route from ``start`` to ``goal``.
 
@@ -392,6 +512,9 @@ def plan_dubins(
         Headings there, radians anticlockwise from east (``None``: free).
     options
         Budget and parameters.
+    guide
+        ``(k, 2)`` a 2D route from ``start`` to ``goal`` (metres) to seed the tree along and
+        draw :attr:`DubinsOptions.guide_share` of the samples about (``None``: none).
 
     Returns
     -------
@@ -405,6 +528,13 @@ def plan_dubins(
     tree = _new_tree(roots, len(roots) + o.iterations)
     # Compiled (or loaded from numba's cache) before the clock starts, as the engine's kernels.
     _extend(grid, tree, np.zeros((0, 3)), goals, radius_m, step, 1, math.inf, SAGITTA_M)
+    has_guide = guide is not None and len(guide) >= 2 and o.guide_share > 0
+    seeds = np.zeros((0, 3))
+    width = o.guide_width_radii * radius_m
+    if has_guide:
+        assert guide is not None
+        seeds = guide_poses(guide, radius_m, 0.5 * step)
+        corridor_poses(grid, guide[:2], 1, width, 0.0, np.random.default_rng(0))  # compiled
     t0 = time.perf_counter()
     best = _connect_roots(grid, tree, roots, goals, radius_m)
     first_len = best
@@ -412,14 +542,23 @@ def plan_dubins(
     while drawn < o.iterations and time.perf_counter() - t0 < o.time_s:
         if o.stop_at_first and math.isfinite(best):
             break
-        pts, _ = sampler.sample(rng, min(o.batch, o.iterations - drawn), best)
-        if len(pts) == 0:
-            break
-        batch = np.column_stack([pts, rng.uniform(0.0, 2.0 * math.pi, len(pts))])
+        want = min(o.batch, o.iterations - drawn)
+        if len(seeds):  # the guide's poses first, in order, so that the tree grows along it
+            batch, seeds = seeds[:want], seeds[want:]
+        else:
+            k = int(rng.binomial(want, o.guide_share)) if has_guide else 0
+            pts, _ = sampler.sample(rng, want - k, best)
+            batch = np.column_stack([pts, rng.uniform(0.0, 2.0 * math.pi, len(pts))])
+            if k:
+                assert guide is not None
+                near = corridor_poses(grid, guide, k, width, o.guide_heading_rad, rng)
+                batch = np.concatenate([near, batch])
+            if len(batch) == 0:
+                break
         n = int(tree.state[0])
         k_near = o.k_near or max(1, math.ceil(math.e * (1 + 1 / 3) * math.log(max(n, 2))))
         best = _extend(grid, tree, batch, goals, radius_m, step, k_near, best, SAGITTA_M)
-        drawn += len(pts)
+        drawn += len(batch)
         if not math.isfinite(first_len):
             first_len = best
     n = int(tree.state[0])

@@ -32,6 +32,7 @@ from .dubins import _KINDS, SAGITTA_M
 from .dubins_rrt import DubinsOptions, DubinsRoute, plan_dubins
 from .recipes import RECIPES, PlanContext
 from .samplers import Sampler
+from .shortest import shortest_path
 
 if TYPE_CHECKING:
     from .recipes import HeatmapPredictor
@@ -73,6 +74,9 @@ class FixedWingOptions:
         ``(east, north)`` wind the track is predicted in, m/s.
     seed
         Seed of the search's generator.
+    guide
+        Guide the search by the exact planner's shortest 2D route (:mod:`.shortest`): the tree
+        is seeded along it and samples drawn about it (:func:`~.dubins_rrt.plan_dubins`).
     """
 
     search: DubinsOptions = field(default_factory=DubinsOptions)
@@ -85,6 +89,7 @@ class FixedWingOptions:
     check_lines: bool = True
     wind: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
+    guide: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.radius_factor) and self.radius_factor >= 1.0):
@@ -362,6 +367,7 @@ def plan_leg_fixed_wing(
     ws.query(start, goal)  # names a start or goal outside the free space
     radius = airframe.turn_radius_m * o.radius_factor
     rng = np.random.default_rng(o.seed)
+    guide = shortest_path(ws, ws.query(start, goal))[1] if o.guide else None
     margin = o.track_margin_m
     leg: FixedWingLeg | None = None
     for attempt in range(1, o.attempts + 1):
@@ -387,6 +393,7 @@ def plan_leg_fixed_wing(
                 start_heading=heading_a,
                 goal_heading=heading_b,
                 options=search,
+                guide=guide,
             )
         if route is None or not route.solved:
             if margin > 0:  # narrow: try half the margin (none below 2 m), trusting the track check
