@@ -67,6 +67,8 @@ BANK_DEG = 30.0
 WIND_M_S = 10.0
 TEST_SEEDS = (101, 102, 103)
 HELD_OUT_SEEDS = (201, 202)
+HELD_OUT_REGION_SEED = SCALE_SEED_BASE + 205
+"""A 20 km region the benchmark does not use (it uses ``SCALE_SEED_BASE + 5``)."""
 
 
 def plane_map(seed: int, side: float = 4000.0) -> Workspace:
@@ -150,6 +152,16 @@ def blocked_pairs(
     return out[:n]
 
 
+def region_map(seed: int, rng: np.random.Generator) -> tuple[str, Workspace, list]:
+    """The scale set's 20 km region of ``seed``: its own start and goal, and two pairs 5 km apart."""
+    doc = region(20.0, seed)
+    mission = parse_local_map(Path("region_20.json"), doc)
+    ws = Workspace.from_mission(mission)
+    q = ws.mission_query(mission)
+    extra = blocked_pairs(ws, 2, rng, min_m=5000.0, blocked=False)
+    return "region_20", ws, [(q.start, q.goal, _own_heading(ws, q, rng)), *extra]
+
+
 def maps(seeds: tuple[int, ...], *, sites: bool) -> list[tuple[str, Workspace, list]]:
     """``(name, workspace, [(start, goal, heading)])`` for each map (fixed seeds).
 
@@ -162,12 +174,7 @@ def maps(seeds: tuple[int, ...], *, sites: bool) -> list[tuple[str, Workspace, l
         out.append((f"plane4km_{seed}", ws, blocked_pairs(ws, 3, np.random.default_rng(seed))))
     if sites:
         rng = np.random.default_rng(1)
-        doc = region(20.0, SCALE_SEED_BASE + 5)
-        mission = parse_local_map(Path("region_20.json"), doc)
-        ws = Workspace.from_mission(mission)
-        q = ws.mission_query(mission)
-        extra = blocked_pairs(ws, 2, rng, min_m=5000.0, blocked=False)
-        out.append(("region_20", ws, [(q.start, q.goal, _own_heading(ws, q, rng)), *extra]))
+        out.append(region_map(SCALE_SEED_BASE + 5, rng))
         for plan in sorted((ROOT / "missions").glob("*.plan")):
             mission = load_mission(plan)
             ws = Workspace.from_mission(mission)
@@ -340,9 +347,14 @@ def main() -> int:
         "--no-sites", action="store_true", help="only the 4 km maps (not the region and sites)"
     )
     parser.add_argument("--no-ompl", action="store_true", help="leave OMPL's RRT* out")
+    parser.add_argument(
+        "--tune-guide", action="store_true", help="sweep the guide's share and width (held out)"
+    )
     args = parser.parse_args()
     if args.tune:
         return tune()
+    if args.tune_guide:
+        return tune_guide()
     if args.figure:
         return figure(args.figure)
     with_ompl = not args.no_ompl and importlib.util.find_spec("ompl") is not None
@@ -479,6 +491,44 @@ def tune() -> int:
                     f"{statistics.median(r['time_s'] for r in res):.2f} |",
                     flush=True,
                 )
+    return 0
+
+
+def tune_guide() -> int:
+    """The guide's sample share × corridor width on held-out maps (4 km seeds and a region)."""
+    cases = []
+    held = maps(HELD_OUT_SEEDS, sites=False)
+    held.append(region_map(HELD_OUT_REGION_SEED, np.random.default_rng(2)))
+    for name, ws, queries in held:
+        for start, goal, heading in queries:
+            cases.append((name, ws, start, goal, heading))
+    print(
+        "| guide share | width (turn radii) | runs | safe | region safe | "
+        "median length / best | median time s | max time s |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    grid = [(0.0, 2.0)] + [(f, w) for f in (0.25, 0.5, 0.75) for w in (1.0, 2.0, 4.0)]
+    results = {}
+    for share, width in grid:
+        opts = FixedWingOptions(
+            search=DubinsOptions(guide_share=share, guide_width_radii=width), guide=share > 0
+        )
+        results[share, width] = [
+            (name, run(ws, s, g, h, airframe(r, Firmware.ARDUPLANE, 0.0), (0.0, 0.0), opts))
+            for name, ws, s, g, h in cases
+            for r in RADII_M
+        ]
+    best = [min(results[k][i][1]["length_m"] for k in results) for i in range(len(cases) * 3)]
+    for (share, width), res in results.items():
+        ratio = [r["length_m"] / b for (_, r), b in zip(res, best, strict=True) if r["solved"]]
+        times = [r["time_s"] for _, r in res]
+        print(
+            f"| {share:g} | {width:g} | {len(res)} | {sum(r['ok'] for _, r in res)} | "
+            f"{sum(r['ok'] for n, r in res if n == 'region_20')} | "
+            f"{statistics.median(ratio) if ratio else float('nan'):.3f} | "
+            f"{statistics.median(times):.2f} | {max(times):.2f} |",
+            flush=True,
+        )
     return 0
 
 

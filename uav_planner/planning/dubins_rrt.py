@@ -309,11 +309,19 @@ def _connect_goal(
     r: float,
     best: float,
     sagitta: float,
+    reach: float,
 ) -> None:
-    """Give node ``n`` its shortest free piece to a goal pose, if one could improve on ``best``."""
+    """Give node ``n`` its shortest free piece to a goal pose, if one could improve on ``best``.
+
+    Only from within ``reach`` of the goal (metres): a piece across the map is almost never
+    free, and trying one for every node before the first route was most of the search's time.
+    The route's shortcuts (:func:`_shortcut`) still try the long pieces, once.
+    """
     sx, sy, sth = tr.pos[n, 0], tr.pos[n, 1], tr.pos[n, 2]
     for k in range(goals.shape[0]):
         gx, gy, gth = goals[k, 0], goals[k, 1], goals[k, 2]
+        if _dist(sx, sy, gx, gy) > reach:
+            return
         if tr.cost[n] + _dist(sx, sy, gx, gy) >= min(best, tr.cost[n] + tr.goal_len[n]):
             continue
         w, t, p, q, length = shortest(sx, sy, sth, gx, gy, gth, r)
@@ -370,7 +378,7 @@ def _extend(
         tr.goal_len[n] = math.inf
         tr.state[0] = n + 1
         rewired = _rewire(g, tr, n, near, m, r, sagitta)
-        _connect_goal(g, tr, n, goals, r, best, sagitta)
+        _connect_goal(g, tr, n, goals, r, best, sagitta, 2.0 * step)
         best = min(best, tr.cost[n] + tr.goal_len[n])
         if rewired:  # routes through the rewired subtrees got shorter
             for j in range(tr.state[0]):

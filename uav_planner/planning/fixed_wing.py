@@ -75,8 +75,10 @@ class FixedWingOptions:
     seed
         Seed of the search's generator.
     guide
-        Guide the search by the exact planner's shortest 2D route (:mod:`.shortest`): the tree
-        is seeded along it and samples drawn about it (:func:`~.dubins_rrt.plan_dubins`).
+        Guide the search by the exact planner's shortest 2D route (:mod:`.shortest`) in the
+        free space with the margin: the tree is seeded along it and samples drawn about it
+        (:func:`~.dubins_rrt.plan_dubins`); where there is none, the margin is given up
+        without a search.
     """
 
     search: DubinsOptions = field(default_factory=DubinsOptions)
@@ -367,7 +369,6 @@ def plan_leg_fixed_wing(
     ws.query(start, goal)  # names a start or goal outside the free space
     radius = airframe.turn_radius_m * o.radius_factor
     rng = np.random.default_rng(o.seed)
-    guide = shortest_path(ws, ws.query(start, goal))[1] if o.guide else None
     margin = o.track_margin_m
     leg: FixedWingLeg | None = None
     for attempt in range(1, o.attempts + 1):
@@ -377,6 +378,10 @@ def plan_leg_fixed_wing(
             usable = True
         except MissionError:  # a or b lies within the margin
             usable = False
+        guide = None
+        if usable and o.guide:  # no 2D route at this margin: no Dubins route either
+            length, guide = shortest_path(plan_ws, plan_ws.query(start, goal))
+            usable = math.isfinite(length)
         route = None
         if usable:
             sampler, map_step = recipe_sampler(o.sampler, plan_ws, start, goal, model)
