@@ -270,7 +270,7 @@ def ompl_run(
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(lambda st: bool(point_free(grid, st.getX(), st.getY())))
 
-    class Motion(ob.MotionValidator):  # type: ignore[misc]
+    class Motion(ob.MotionValidator):
         def checkMotion(self, a: Any, b: Any, *rest: Any) -> bool:
             ax, ay, ath = a.getX(), a.getY(), a.getYaw()
             w, t, p, q, _ = shortest(ax, ay, ath, b.getX(), b.getY(), b.getYaw(), radius)
@@ -279,15 +279,16 @@ def ompl_run(
     motion = Motion(si)
     si.setMotionValidator(motion)
     si.setup()
+    a, b = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
     s = space.allocState()
-    s.setX(float(start[0]))  # type: ignore[index]
-    s.setY(float(start[1]))  # type: ignore[index]
+    s.setX(float(a[0]))
+    s.setY(float(a[1]))
     s.setYaw(heading)
     goals = ob.GoalStates(si)
     for k in range(o.search.headings):
         gs = space.allocState()
-        gs.setX(float(goal[0]))  # type: ignore[index]
-        gs.setY(float(goal[1]))  # type: ignore[index]
+        gs.setX(float(b[0]))
+        gs.setY(float(b[1]))
         gs.setYaw(2.0 * math.pi * k / o.search.headings)
         goals.addState(gs)
     pdef = ob.ProblemDefinition(si)
@@ -323,7 +324,10 @@ def _fly_poses(
 ) -> tuple[float, dict[str, bool]]:
     """A pose chain's Dubins length, and per firmware whether its flown track is clear."""
     pieces = np.array(
-        [shortest(*poses[i], *poses[i + 1], radius)[:4] for i in range(len(poses) - 1)],
+        [
+            shortest(*(float(v) for v in (*poses[i], *poses[i + 1])), radius)[:4]  # type: ignore[call-arg]
+            for i in range(len(poses) - 1)
+        ],
         dtype=np.float64,
     )
     length = float(pieces[:, 1:].sum() * radius)
