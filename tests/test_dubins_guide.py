@@ -129,3 +129,23 @@ def test_bad_guide_options_are_refused() -> None:
         DubinsOptions(guide_share=1.5)
     with pytest.raises(ValueError, match="guide width"):
         DubinsOptions(guide_width_radii=0.0)
+
+
+def test_a_margin_that_closes_the_only_gap_is_passed_over_without_a_search() -> None:
+    # One wall across the map with an 8 m gap: a 5 m track margin closes it, 2.5 m does not.
+    walls = [box(1500, 0, 1540, 896), box(1500, 904, 1540, 1800)]
+    ws = Workspace(
+        LocalFrame(*LOCAL_MAP_ORIGIN), box(0, 0, 3000, 1800), walls, 0.0, geographic=False
+    )
+    af = Airframe(cruise_m_s=18.0, max_bank_deg=30.0)
+    opts = FixedWingOptions(attempts=1)  # one search: it must not go to the closed margin
+    leg = plan_leg_fixed_wing(ws, (300.0, 900.0), 0.0, (2700.0, 900.0), af, opts)
+    assert leg.ok
+    assert leg.attempts == 1
+    assert leg.margin_m == pytest.approx(2.5)
+    # Without the guide the 5 m margin gets the one search, finds nothing, and none is left.
+    blind = plan_leg_fixed_wing(
+        ws, (300.0, 900.0), 0.0, (2700.0, 900.0), af, FixedWingOptions(attempts=1, guide=False)
+    )
+    assert not blind.route.solved
+    assert blind.attempts == 1

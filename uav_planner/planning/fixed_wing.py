@@ -58,8 +58,10 @@ class FixedWingOptions:
     track_margin_m
         Extra clearance the route keeps first, metres, for the flown track's departures from it.
     attempts
-        Searches run at most: after a breach of the predicted track the margin grows to the
-        deviation seen (+2 m); after a search that found nothing with a margin it is halved
+        Searches run at most (a margin at which the start, the goal or the exact route is
+        blocked is passed over without one): after a breach of the predicted track the margin
+        grows to the deviation seen (+2 m); after a search that found nothing with a margin it
+        is halved
         (below 4 m: none).
     encoding
         How arcs are written: ``"corners"`` (a waypoint where the tangents meet, its param2 the
@@ -131,7 +133,7 @@ class FixedWingLeg:
     margin_m
         Track margin the route was planned with, metres.
     attempts
-        Routes planned.
+        Searches run.
     """
 
     route: DubinsRoute
@@ -371,19 +373,13 @@ def plan_leg_fixed_wing(
     rng = np.random.default_rng(o.seed)
     margin = o.track_margin_m
     leg: FixedWingLeg | None = None
-    for attempt in range(1, o.attempts + 1):
+    searches = 0
+    while searches < o.attempts:
         plan_ws = margin_workspace(ws, margin)
-        try:
-            plan_ws.query(start, goal)
-            usable = True
-        except MissionError:  # a or b lies within the margin
-            usable = False
-        guide = None
-        if usable and o.guide:  # no 2D route at this margin: no Dubins route either
-            length, guide = shortest_path(plan_ws, plan_ws.query(start, goal))
-            usable = math.isfinite(length)
+        usable, guide = _open_at_margin(plan_ws, start, goal, guide=o.guide)
         route = None
         if usable:
+            searches += 1
             sampler, map_step = recipe_sampler(o.sampler, plan_ws, start, goal, model)
             search = o.search
             if search.step_m is None:  # four turn radii, or the engine's step on a large map
@@ -404,12 +400,7 @@ def plan_leg_fixed_wing(
             if margin > 0:  # narrow: try half the margin (none below 2 m), trusting the track check
                 margin = margin / 2 if margin >= 4.0 else 0.0
                 continue
-            empty = DubinsRoute(
-                False, np.zeros((0, 3)), np.zeros((0, 4)), math.inf, radius, 0, 0, 0.0, math.inf
-            )
-            track = FlownTrack(start[None].copy(), np.zeros(1), (), 0.1, False)
-            none = np.zeros((0, 2))
-            return FixedWingLeg(empty, none, none, np.zeros(0), track, (), True, margin, attempt)
+            break
         path = route.polyline()[:, :2]
         if o.encoding == "corners":
             wps, acc = corner_waypoints(route, o.max_turn_deg)
@@ -419,15 +410,39 @@ def plan_leg_fixed_wing(
         track = predict_track(wps, airframe, float(route.poses[0, 2]), o.wind, acc)
         bad = ws.path_violations(track.xy)
         lines = not (o.check_lines and ws.path_violations(wps))
-        leg = FixedWingLeg(route, path, wps, acc, track, tuple(bad), lines, margin, attempt)
+        leg = FixedWingLeg(route, path, wps, acc, track, tuple(bad), lines, margin, searches)
         if leg.ok:
             return leg
         dev = _deviation(track.xy, path)
         if not lines:
             dev = max(dev, _deviation(wps, path))
         margin = max(margin, dev) + 2.0
-    assert leg is not None
-    return leg
+    if leg is not None:
+        return leg
+    empty = DubinsRoute(
+        False, np.zeros((0, 3)), np.zeros((0, 4)), math.inf, radius, 0, 0, 0.0, math.inf
+    )
+    track = FlownTrack(start[None].copy(), np.zeros(1), (), 0.1, False)
+    none = np.zeros((0, 2))
+    return FixedWingLeg(empty, none, none, np.zeros(0), track, (), True, margin, searches)
+
+
+def _open_at_margin(
+    plan_ws: Workspace, start: NDArray[np.float64], goal: NDArray[np.float64], *, guide: bool
+) -> tuple[bool, NDArray[np.float64] | None]:
+    """Whether a search at this margin can succeed, and its guide (the exact route, if asked).
+
+    Not where the start or the goal lies within the margin, nor (with ``guide``) where the
+    exact planner finds no 2D route: then there is no Dubins route either.
+    """
+    try:
+        query = plan_ws.query(start, goal)
+    except MissionError:
+        return False, None
+    if not guide:
+        return True, None
+    length, route = shortest_path(plan_ws, query)
+    return math.isfinite(length), route if math.isfinite(length) else None
 
 
 @dataclass(frozen=True)
