@@ -4,25 +4,31 @@ Maps: 4 km plane maps (a 4 km window of a 20 km region of the scale set's genera
 :func:`uav_planner.bench.scale.region_zones`: reserves and towns of 80–800 m, airports, narrow
 passages), the scale set's 20 km region, and the bundled sites (``missions/*.plan``). Queries:
 on the 4 km maps, random free pairs over 1 km apart whose straight line is blocked; on the
-region, its own start and goal and two random pairs; on the sites, their own. Each starts on a
-heading within 45° of the goal's bearing. Airframes: minimum turn radius 40, 80 and
-150 m in still air (30° bank; cruise 15.0, 21.3, 29.1 m/s); with a 10 m/s wind the route is
-planned for the worst-case ground speed (radius 110, 174, 276 m) and predicted in that wind.
+region, its own start and goal and two random pairs over 5 km apart; on the sites, their own.
+Each starts on a heading within 45° of the goal's bearing from which the plane can circle
+(:func:`flyable_heading`: a start heading into a zone a few metres ahead has no route at any
+radius). Airframes: minimum turn radius 40, 80 and 150 m in still air (30° bank; cruise 15.0,
+21.3, 29.1 m/s); with a 10 m/s wind the route is planned for the worst-case ground speed
+(radius 110, 174, 276 m) and predicted in that wind.
 
 Per run: :func:`~uav_planner.planning.fixed_wing.plan_leg_fixed_wing` (default options), then
 the route's waypoints are flown by the fixed-wing model (:mod:`uav_planner.flown`, the
 simulator's flight: ``sitl_tests/test_sitl_fixedwing.py`` shows the MAVLink simulator streams the
 same track) and the track is checked against the free space. Length is compared with the best
 Dubins route of a long run (``--long-s`` seconds, same planner, same radius and wind); a query
-counts as feasible when either run found a route.
+counts as feasible when any run (ours, the long run, OMPL) found a route.
 
-``--tune`` instead sweeps the radius factor and the track margin on held-out maps (other seeds)
-for the defaults.
+OMPL (``pip install '.[bench]'``): its RRT* in its ``DubinsStateSpace`` at the same radius,
+range, goal headings and search budget, with a state validity checker and a motion validator
+on our own geometry (:func:`ompl_run`); its route is written and flown as ours. Left out, with
+a note, when ``ompl`` is not installed.
 
-OMPL's Dubins RRT* is not compared: ``ompl`` is not importable in this environment.
+``--tune`` sweeps the radius factor and the track margin, ``--tune-guide`` the guide's share
+and corridor width, both on held-out maps (seeds :data:`HELD_OUT_SEEDS` and the region
+:data:`HELD_OUT_REGION_SEED`).
 
     PYTHONPATH=. python benchmarks/plane_bench.py --out /tmp/plane_bench.json
-    PYTHONPATH=. python benchmarks/plane_bench.py --tune
+    PYTHONPATH=. python benchmarks/plane_bench.py --tune-guide
     PYTHONPATH=. python benchmarks/plane_bench.py --figure /tmp/plane_route.png
 """
 
