@@ -37,6 +37,7 @@ from .dubins import _KINDS, SAGITTA_M
 from .dubins_rrt import DubinsOptions, DubinsRoute, plan_dubins
 from .recipes import RECIPES, PlanContext
 from .samplers import Sampler
+from .shortest import shortest_path
 
 if TYPE_CHECKING:
     from .approaches import Segment
@@ -63,8 +64,10 @@ class FixedWingOptions:
     track_margin_m
         Extra clearance the route keeps first, metres, for the flown track's departures from it.
     attempts
-        Searches run at most: after a breach of the predicted track the margin grows to the
-        deviation seen (+2 m); after a search that found nothing with a margin it is halved
+        Searches run at most (a margin at which the start, the goal or the exact route is
+        blocked is passed over without one): after a breach of the predicted track the margin
+        grows to the deviation seen (+2 m); after a search that found nothing with a margin it
+        is halved
         (below 4 m: none).
     encoding
         How arcs are written: ``"corners"`` (a waypoint where the tangents meet, its param2 the
@@ -79,6 +82,11 @@ class FixedWingOptions:
         ``(east, north)`` wind the track is predicted in, m/s.
     seed
         Seed of the search's generator.
+    guide
+        Guide the search by the exact planner's shortest 2D route (:mod:`.shortest`) in the
+        free space with the margin: the tree is seeded along it and samples drawn about it
+        (:func:`~.dubins_rrt.plan_dubins`); where there is none, the margin is given up
+        without a search.
     """
 
     search: DubinsOptions = field(default_factory=DubinsOptions)
@@ -91,6 +99,7 @@ class FixedWingOptions:
     check_lines: bool = True
     wind: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
+    guide: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.radius_factor) and self.radius_factor >= 1.0):
@@ -130,7 +139,7 @@ class FixedWingLeg:
     margin_m
         Track margin the route was planned with, metres.
     attempts
-        Routes planned.
+        Searches run.
     """
 
     route: DubinsRoute
@@ -370,15 +379,13 @@ def plan_leg_fixed_wing(
     rng = np.random.default_rng(o.seed)
     margin = o.track_margin_m
     leg: FixedWingLeg | None = None
-    for attempt in range(1, o.attempts + 1):
+    searches = 0
+    while searches < o.attempts:
         plan_ws = margin_workspace(ws, margin)
-        try:
-            plan_ws.query(start, goal)
-            usable = True
-        except MissionError:  # a or b lies within the margin
-            usable = False
+        usable, guide = _open_at_margin(plan_ws, start, goal, guide=o.guide)
         route = None
         if usable:
+            searches += 1
             sampler, map_step = recipe_sampler(o.sampler, plan_ws, start, goal, model)
             search = o.search
             if search.step_m is None:  # four turn radii, or the engine's step on a large map
@@ -393,17 +400,13 @@ def plan_leg_fixed_wing(
                 start_heading=heading_a,
                 goal_heading=heading_b,
                 options=search,
+                guide=guide,
             )
         if route is None or not route.solved:
             if margin > 0:  # narrow: try half the margin (none below 2 m), trusting the track check
                 margin = margin / 2 if margin >= 4.0 else 0.0
                 continue
-            empty = DubinsRoute(
-                False, np.zeros((0, 3)), np.zeros((0, 4)), math.inf, radius, 0, 0, 0.0, math.inf
-            )
-            track = FlownTrack(start[None].copy(), np.zeros(1), (), 0.1, False)
-            none = np.zeros((0, 2))
-            return FixedWingLeg(empty, none, none, np.zeros(0), track, (), True, margin, attempt)
+            break
         path = route.polyline()[:, :2]
         if o.encoding == "corners":
             wps, acc = corner_waypoints(route, o.max_turn_deg)
@@ -413,15 +416,39 @@ def plan_leg_fixed_wing(
         track = predict_track(wps, airframe, float(route.poses[0, 2]), o.wind, acc)
         bad = ws.path_violations(track.xy)
         lines = not (o.check_lines and ws.path_violations(wps))
-        leg = FixedWingLeg(route, path, wps, acc, track, tuple(bad), lines, margin, attempt)
+        leg = FixedWingLeg(route, path, wps, acc, track, tuple(bad), lines, margin, searches)
         if leg.ok:
             return leg
         dev = _deviation(track.xy, path)
         if not lines:
             dev = max(dev, _deviation(wps, path))
         margin = max(margin, dev) + 2.0
-    assert leg is not None
-    return leg
+    if leg is not None:
+        return leg
+    empty = DubinsRoute(
+        False, np.zeros((0, 3)), np.zeros((0, 4)), math.inf, radius, 0, 0, 0.0, math.inf
+    )
+    track = FlownTrack(start[None].copy(), np.zeros(1), (), 0.1, False)
+    none = np.zeros((0, 2))
+    return FixedWingLeg(empty, none, none, np.zeros(0), track, (), True, margin, searches)
+
+
+def _open_at_margin(
+    plan_ws: Workspace, start: NDArray[np.float64], goal: NDArray[np.float64], *, guide: bool
+) -> tuple[bool, NDArray[np.float64] | None]:
+    """Whether a search at this margin can succeed, and its guide (the exact route, if asked).
+
+    Not where the start or the goal lies within the margin, nor (with ``guide``) where the
+    exact planner finds no 2D route: then there is no Dubins route either.
+    """
+    try:
+        query = plan_ws.query(start, goal)
+    except MissionError:
+        return False, None
+    if not guide:
+        return True, None
+    length, route = shortest_path(plan_ws, query)
+    return math.isfinite(length), route if math.isfinite(length) else None
 
 
 @dataclass(frozen=True)
