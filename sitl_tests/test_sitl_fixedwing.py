@@ -73,12 +73,15 @@ def test_fixed_wing_flies_the_planned_route(
     airframe = Airframe(
         firmware=firmware, cruise_m_s=20.0, max_bank_deg=30.0, wind_m_s=abs(wind[1])
     )
-    leg = plan_leg_fixed_wing(
-        walls, (200, 200), 0.0, (1800, 200), airframe, FixedWingOptions(wind=wind)
-    )
+    # Planned from the top of the take-off's straight climb-out east, as route_mission does.
+    top = (30.0 + airframe.climb_out_m(ALT), 200.0)
+    leg = plan_leg_fixed_wing(walls, top, 0.0, (1800, 200), airframe, FixedWingOptions(wind=wind))
     assert leg.ok
+    launch = np.array([[30.0, 200.0]])
+    waypoints = np.vstack([launch, leg.waypoints])
+    acceptance = np.concatenate([[0.0], leg.acceptance])
     flavour = Flavour.PX4 if firmware is Firmware.PX4 else Flavour.ARDUPILOT
-    ll0 = walls.frame.to_geo(leg.waypoints[:1])[0]
+    ll0 = walls.frame.to_geo(launch)[0]
     cfg = SimConfig(
         flavour=flavour, home=(ll0[0], ll0[1], 0.0), time_scale=50.0, position_rate_hz=50.0
     )
@@ -86,7 +89,7 @@ def test_fixed_wing_flies_the_planned_route(
     assert isinstance(sim, FixedWingSimVehicle)
     sim.start()
     try:
-        items = _items(walls, leg.waypoints, leg.acceptance, flavour is Flavour.ARDUPILOT)
+        items = _items(walls, waypoints, acceptance, flavour is Flavour.ARDUPILOT)
         with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
             vehicle.upload(items, verify=False)
             vehicle.arm()
@@ -97,19 +100,16 @@ def test_fixed_wing_flies_the_planned_route(
     check = check_flight(flight, walls)
     assert check.ok, f"legs {check.violations} of the flown track leave the free space"
     assert check.reached[-1] == len(items) - 1
-    # The flown track is the one check_flown predicts for these items: ArduPlane climbs out
-    # straight to the take-off altitude first, then flies the planned route (streamed samples
-    # lie on it within a few metres).
+    # The flown track is the one check_flown predicts for these items, and the planned route
+    # after the climb-out (streamed samples lie on them within a few metres).
     mission = items[1:] if flavour is Flavour.ARDUPILOT else items
-    predicted, breaches = check_flown(mission, airframe, walls, home=(200.0, 200.0), wind=wind)
+    predicted, breaches = check_flown(mission, airframe, walls, home=launch[0], wind=wind)
     assert not breaches
     gap = shapely.distance(shapely.points(check.track), LineString(predicted.xy))
     assert float(np.max(gap)) < 5.0
-    if flavour is Flavour.PX4:  # no climb-out of its own: the planned Dubins route itself
-        assert (
-            float(np.max(shapely.distance(shapely.points(check.track), LineString(leg.track.xy))))
-            < 5.0
-        )
+    if wind == (0.0, 0.0):  # in wind the climb-out drifts off its line (check_flown's too)
+        planned = LineString(np.vstack([launch, leg.track.xy]))
+        assert float(np.max(shapely.distance(shapely.points(check.track), planned))) < 5.0
 
 
 def test_copters_keep_the_copter_simulator() -> None:
