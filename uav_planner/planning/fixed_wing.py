@@ -326,6 +326,16 @@ def predict_track(
     return fly(targets, airframe, (float(w[0, 0]), float(w[0, 1]), heading), wind=wind)
 
 
+def check_winds(airframe: Airframe) -> list[tuple[float, float]]:
+    """The winds a route is checked in, ``(east, north)`` m/s.
+
+    Still air, then the airframe's worst-case wind (:attr:`~uav_planner.vehicle.Airframe.wind_m_s`)
+    towards each of the four quarters, as its direction is not known.
+    """
+    w = airframe.wind_m_s
+    return [(0.0, 0.0)] + ([(w, 0.0), (0.0, w), (-w, 0.0), (0.0, -w)] if w > 0 else [])
+
+
 def _deviation(track: NDArray[np.float64], path: NDArray[np.float64]) -> float:
     line = LineString(path)
     return float(shapely.distance(shapely.points(track), line).max())
@@ -413,13 +423,17 @@ def plan_leg_fixed_wing(
         else:
             wps = arc_waypoints(route, o.max_turn_deg)
             acc = np.zeros(len(wps))
-        track = predict_track(wps, airframe, float(route.poses[0, 2]), o.wind, acc)
-        bad = ws.path_violations(track.xy)
+        # Given a wind, in it; else in every wind the whole mission is checked in.
+        winds = [o.wind] if o.wind != (0.0, 0.0) else check_winds(airframe)
+        tracks = [predict_track(wps, airframe, float(route.poses[0, 2]), w, acc) for w in winds]
+        found = [(t, ws.path_violations(t.xy)) for t in tracks]
+        # The still-air track, or the first that breaches (its breaches are indices into it).
+        track, bad = next(((t, v) for t, v in found if v), found[0])
         lines = not (o.check_lines and ws.path_violations(wps))
         leg = FixedWingLeg(route, path, wps, acc, track, tuple(bad), lines, margin, searches)
         if leg.ok:
             return leg
-        dev = _deviation(track.xy, path)
+        dev = max(_deviation(t.xy, path) for t in tracks)
         if not lines:
             dev = max(dev, _deviation(wps, path))
         margin = max(margin, dev) + 2.0

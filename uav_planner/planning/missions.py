@@ -681,15 +681,14 @@ def _flown_breaches(router: _Router, routed: Mission) -> list[str]:
     In still air, and with the airframe's worst-case wind from each of the four quarters
     (the wind's direction is not known).
     """
-    from .fixed_wing import check_flown
+    from .fixed_wing import check_flown, check_winds
 
     af = router.airframe
     assert af is not None
     home = np.asarray(router.ws.frame.point_to_local(routed.home), dtype=np.float64)
     w = af.wind_m_s
-    winds = [(0.0, 0.0)] + ([(w, 0.0), (0.0, w), (-w, 0.0), (0.0, -w)] if w > 0 else [])
     out: list[str] = []
-    for wind in winds:
+    for wind in check_winds(af):
         _, breaches = check_flown(list(routed.items), af, router.ws, home=home, wind=wind)
         blown = f" (in a {w:g} m/s wind towards {math.degrees(math.atan2(wind[0], wind[1])) % 360:.0f}°)"
         out += [b.message + (blown if wind != (0.0, 0.0) else "") for b in breaches]
