@@ -366,6 +366,7 @@ def corridor_table(rows: list[dict[str, float]]) -> str:
         f"slowest {max(r['time_ms'] for r in zoned):.0f} ms; unsafe legs in all maps: "
         f"{sum(r['unsafe_legs'] for r in rows)}"
     )
+    return "\n".join(out)
 
 
 def fly(seeds: list[int], options: SurveyOptions) -> str:
