@@ -247,10 +247,10 @@ def add_vehicle_options(
         p.add_argument(
             "--vehicle",
             choices=("multicopter", "plane", "file"),
-            default="multicopter",
+            default="file",
             help="shape rerouted legs for a multicopter, for a fixed wing (Dubins routes checked "
-            "on the track the firmware flies), or as the file's vehicleType says (default: "
-            "multicopter)",
+            "on the track the firmware flies), or as the file's vehicleType says, a multicopter's where it has none, such as a "
+            ".waypoints file (default: file)",
         )
     elif vehicle:
         p.add_argument(

@@ -290,7 +290,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for flag, on in (
             ("--terrain", args.terrain),
             ("--profile", args.profile),
-            ("--vehicle", args.vehicle != "multicopter"),
+            ("--vehicle", args.vehicle == "plane"),
         )
         if on
     ]
