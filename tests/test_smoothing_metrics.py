@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from uav_planner.planning.optimal import shortest_path
 from uav_planner.planning.planners import Planner
 from uav_planner.planning.samplers import UniformSampler
 from uav_planner.planning.search import Termination, Tree
-from uav_planner.planning.smoothing import SmoothingOptions, densify, smooth
+from uav_planner.planning.smoothing import SmoothingOptions, densify, round_corners, smooth
 from uav_planner.planning.taut import shortcut, tauten
 from uav_planner.planning.waypoints import (
     clear_cuts,
@@ -265,3 +266,14 @@ def test_a_plan_without_our_key_has_no_waypoints_cm_apart(tmp_path: Path) -> Non
     assert len(r.raw_path) > len(r.smoothed_path) and legs.min() >= r.acceptance_radius_m
     assert r.stops == ()
     assert r.workspace.path_violations(flown_path(r.smoothed_path, r.acceptance_radius_m)) == []
+
+
+def test_corners_not_yet_rounded_when_the_deadline_passes_stay_sharp() -> None:
+    """round_corners keeps the budget: past its deadline the rest of the corners stay sharp."""
+    ws = Workspace.from_local(shapely.box(0, 0, 200, 200), [])
+    zigzag = np.array([[10.0, 10.0], [60.0, 60.0], [110.0, 10.0], [160.0, 60.0], [190.0, 10.0]])
+    rounded = round_corners(ws, zigzag, 10.0)
+    assert len(rounded) > len(zigzag)
+    sharp = round_corners(ws, zigzag, 10.0, deadline=time.perf_counter() - 1.0)
+    assert np.array_equal(sharp, zigzag)  # every corner sharp, none lost
+    assert ws.segments_free(sharp[:-1], sharp[1:]).all()

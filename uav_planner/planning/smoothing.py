@@ -173,6 +173,7 @@ def round_corners(
     *,
     max_points: int = MAX_WAYPOINTS,
     min_chord_m: float = 0.0,
+    deadline: float | None = None,
 ) -> NDArray[np.float64]:
     """Replace each interior vertex by a circular arc tangent to both legs.
 
@@ -182,7 +183,8 @@ def round_corners(
     The radius is ``turn_radius_m`` or less where the legs are short (each tangent point stays
     within half of its leg); a corner whose radius would be below :data:`~.taut._LEAST_CUT_M` stays
     sharp. An arc whose chords (or links to its neighbours) are not free is retried at half the
-    radius, twice, and else the corner stays sharp.
+    radius, twice, and else the corner stays sharp. Once ``deadline`` (a :func:`time.perf_counter`
+    value, seconds) has passed, the remaining corners stay sharp.
 
     Raises
     ------
@@ -200,6 +202,11 @@ def round_corners(
         la, lb = float(np.hypot(*(a - v))), float(np.hypot(*(b - v)))
         if la < 1e-9 or lb < 1e-9:
             continue
+        if deadline is not None and time.perf_counter() >= deadline:
+            log.info("time budget spent: %d corners left unrounded", len(p) - 1 - k)
+            out.append(p[k:-1])
+            count += len(p) - 1 - k
+            break
         u1, u2 = (a - v) / la, (b - v) / lb
         half = math.acos(float(np.clip(u1 @ u2, -1.0, 1.0))) / 2
         if half < 1e-6 or math.pi / 2 - half < 1e-6:
@@ -275,8 +282,8 @@ def smooth(
 
     The corners are fitted to the vehicle's cut by :func:`~.waypoints.clear_cuts`; densifying is
     optional. Every step is checked exactly. ``deadline`` (a :func:`time.perf_counter` value,
-    seconds) bounds the optional steps: where it has passed once the path is taut, the corners
-    are left sharp, and where it has passed once legs are merged, the waypoints stay on the
+    seconds) bounds the optional steps: the corners not yet rounded when it passes are left
+    sharp, and where it has passed once legs are merged, the waypoints stay on the
     corners (the vehicle turns at them within its acceptance radius, and
     :func:`~.waypoints.corner_stops` holds it where that cut would enter a zone); legs are still
     merged and densified as asked; where it passes while the corners are fitted to a length cap,
@@ -301,6 +308,7 @@ def smooth(
             opts.arc_spacing_m,
             max_points=opts.max_waypoints,
             min_chord_m=opts.acceptance_radius_m,
+            deadline=deadline,
         )
     else:
         log.info("time budget spent: corners of the %d-point route left unrounded", len(q))
