@@ -304,3 +304,24 @@ def test_the_final_check_flies_the_mission_in_the_worst_case_wind_from_each_quar
         PlanningError, match=r"item 1: the flown track .*\(in a 10 m/s wind towards 90°\)"
     ):
         route_mission(m, Planner("shortest"), airframe=Airframe(wind_m_s=10.0))
+
+
+def test_a_turn_back_onto_a_line_straight_behind_is_checked_both_ways() -> None:
+    """Out and back: which way the plane turns round is a gust's choice, so both are checked."""
+    from uav_planner.flown import NavTarget, fly
+
+    af = Airframe(firmware=Firmware.ARDUPLANE)
+    back = [NavTarget(1, Command.NAV_WAYPOINT, np.array([800.0, 0.0])),
+            NavTarget(2, Command.NAV_WAYPOINT, np.array([0.0, 0.0]))]  # fmt: skip
+    left = fly(back, af, (0.0, 0.0, 0.0), turn_bias=1.0).xy
+    right = fly(back, af, (0.0, 0.0, 0.0), turn_bias=-1.0).xy
+    assert left[:, 1].max() > 50.0 and left[:, 1].min() > -10.0  # a little overshoot
+    assert right[:, 1].min() < -50.0 and right[:, 1].max() < 10.0
+    np.testing.assert_allclose(right * [1.0, -1.0], left, atol=1e-6)  # mirror images
+    # A zone on either side of the turn is a breach, whichever way the model turns by default.
+    items = [_wp(800.0, 0.0), _wp(0.0, 0.0)]
+    for y0, y1 in ((40.0, 400.0), (-400.0, -40.0)):
+        ws = _ws([box(700.0, y0, 1100.0, y1)])
+        _, breaches = check_flown(items, af, ws, home=(0.0, 0.0), heading=0.0)
+        assert [b.seq for b in breaches] == [1], (y0, breaches)
+    assert check_flown(items, af, _ws([]), home=(0.0, 0.0), heading=0.0)[1] == []

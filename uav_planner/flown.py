@@ -39,6 +39,12 @@ LOITERS = frozenset({17, LOITER_TURNS, LOITER_TIME, 31})
 NPFG_DAMPING = 0.7071
 """NPFG_DAMPING's default."""
 
+BEHIND_RAD = math.radians(5.0)
+"""Within this of straight behind, which way a plane turns back onto its line is not known: a
+gust or a sensor's noise decides, and the firmware then keeps that way (ArduPlane's
+``AP_L1_Control::_prevent_indecision``). The model turns the way its ``turn_bias`` says, and a
+check flies both (:func:`~uav_planner.planning.fixed_wing.check_flown`)."""
+
 
 @dataclass(frozen=True)
 class NavTarget:
@@ -126,6 +132,8 @@ class FixedWingState:
     loiter_time: float = 0.0
     loiter_last: float | None = None
     reached: list[int] = field(default_factory=list)
+    turn_bias: float = 1.0
+    """+1: a turn back onto a line straight behind (:data:`BEHIND_RAD`) goes left; -1: right."""
 
     @classmethod
     def start(
@@ -134,11 +142,18 @@ class FixedWingState:
         targets: list[NavTarget],
         pose: tuple[float, float, float],
         wind: tuple[float, float] = (0.0, 0.0),
+        turn_bias: float = 1.0,
     ) -> FixedWingState:
         """At ``pose`` ``(x, y, heading)`` (metres, radians), about to fly ``targets``."""
         xy = np.array(pose[:2], dtype=np.float64)
         return cls(
-            airframe, list(targets), xy, float(pose[2]), np.asarray(wind, float), prev=xy.copy()
+            airframe,
+            list(targets),
+            xy,
+            float(pose[2]),
+            np.asarray(wind, float),
+            prev=xy.copy(),
+            turn_bias=turn_bias,
         )
 
     @property
@@ -169,6 +184,8 @@ class FixedWingState:
         xtrack = u[0] * rel[1] - u[1] * rel[0]  # > 0: left of the line
         nu2 = math.atan2(u[0] * vg[1] - u[1] * vg[0], float(u @ vg))
         nu1 = math.asin(max(-0.7071, min(0.7071, xtrack / l1)))
+        if math.pi - abs(nu2) < BEHIND_RAD:  # the line straight behind: the bias picks the way
+            return 4.0 * zeta * zeta * speed * speed / l1 * self.turn_bias
         nu = max(-math.pi / 2, min(math.pi / 2, nu1 + nu2))
         return -4.0 * zeta * zeta * speed * speed / l1 * math.sin(nu)
 
@@ -285,6 +302,7 @@ def fly(
     wind: tuple[float, float] = (0.0, 0.0),
     dt_s: float = 0.1,
     max_time_s: float | None = None,
+    turn_bias: float = 1.0,
 ) -> FlownTrack:
     """Fly ``targets`` from ``pose`` and return the track.
 
@@ -302,8 +320,11 @@ def fly(
         Step, seconds.
     max_time_s
         Stop after this long (default: 3× the straight-line time of the targets, plus loiters).
+    turn_bias
+        Which way a turn back onto a line straight behind goes: +1 left, -1 right
+        (:data:`BEHIND_RAD`).
     """
-    st = FixedWingState.start(airframe, targets, pose, wind)
+    st = FixedWingState.start(airframe, targets, pose, wind, turn_bias)
     if max_time_s is None:
         pts = np.concatenate([np.array(pose[:2])[None]] + [t.xy[None] for t in targets])
         dist = float(np.hypot(*np.diff(pts, axis=0).T).sum()) if len(pts) > 1 else 0.0

@@ -590,7 +590,9 @@ def check_flown(
     h = np.asarray(home, dtype=np.float64).reshape(2)
     pos = _positions(items, ws)
     flown = visits(items, airframe)
-    pieces, segments = _fly_visits(items, airframe, flown, pos, h, heading, wind)
+    pieces, segments = _fly_visits(items, airframe, flown, pos, h, heading, wind, 1.0)
+    # A turn back onto a line straight behind may go either way: the other way is checked too.
+    other, _ = _fly_visits(items, airframe, flown, pos, h, heading, wind, -1.0)
     loitering = {v.seq for v in flown if v.fixed_wing and not v.home}
     breaches = loiter_breaches(items, airframe, ws, only=loitering)
     approaches, _ = landing_approaches(items, airframe, flown, pos)
@@ -598,9 +600,12 @@ def check_flown(
     for seg in segments:
         if blocked(ws, seg):
             breaches.append(Breach(seg.seq, seg.kind, describe(seg, ws, airframe, items)))
-    for track, seqs in pieces:
+    seen: set[int] = set()
+    for track, seqs in [*pieces, *other]:
         if seqs:
-            breaches += _track_breaches(track, seqs, ws)
+            found = [b for b in _track_breaches(track, seqs, ws) if b.seq not in seen]
+            seen.update(b.seq for b in found)
+            breaches += found
     return _joined([t for t, _ in pieces], h), breaches
 
 
@@ -612,8 +617,12 @@ def _fly_visits(
     h: NDArray[np.float64],
     heading: float | None,
     wind: tuple[float, float],
+    turn_bias: float,
 ) -> tuple[list[tuple[FlownTrack, list[int]]], list[Segment]]:
     """The flown pieces of ``flown`` (each with the items it flies to) and its straight segments.
+
+    ``turn_bias`` picks the way of a turn back onto a line straight behind (+1 left, -1 right;
+    :data:`~uav_planner.flown.BEHIND_RAD`).
 
     Forward-flight runs go through the guidance model from the pose they start at (home, the top
     of a climb-out, the end of a forward transition); multicopter legs are straight lines. The
@@ -632,7 +641,8 @@ def _fly_visits(
     def flush() -> None:
         nonlocal run, start
         if run and start is not None:
-            pieces.append((fly(run, airframe, start, wind=wind), [t.seq for t in run]))
+            track = fly(run, airframe, start, wind=wind, turn_bias=turn_bias)
+            pieces.append((track, [t.seq for t in run]))
         run, start = [], None
 
     for k, v in enumerate(flown):
