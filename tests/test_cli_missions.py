@@ -185,3 +185,30 @@ def test_a_waypoints_mission_written_as_a_plan_reads_back_whole(
     back = read_mission(out)
     assert back.entries and back.info.firmware_type == 3  # ArduPilot's, as WPL 110 is
     assert lost_items(read_mission(CMAC), back) == []
+
+
+def test_validate_flies_a_planes_file_as_its_firmware_would(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``validate`` on a plane's file: glide slopes, and the flown track through a zone."""
+    fw = REAL / "plan" / "PX4__FW_mission_1.plan"
+    assert main(["validate", str(fw)]) == 0
+    out = capsys.readouterr().out
+    assert "glide slope from item 3 is 5.5°, steeper than PX4's FW_LND_ANG of 5°" in out
+    assert main(["validate", str(fw), "--vehicle", "multicopter"]) == 0
+    assert "glide slope" not in capsys.readouterr().out
+    # A small zone halfway down the landing approach (item 3 → the NAV_LAND, item 4).
+    m = read_mission(fw)
+    a, b = (np.array([m.entries[k].item.lat, m.entries[k].item.lon]) for k in (3, 4))
+    mid = (a + b) / 2
+    d = 0.0002
+    ring = [[mid[1] - d, mid[0] - d], [mid[1] + d, mid[0] - d], [mid[1] + d, mid[0] + d],
+            [mid[1] - d, mid[0] + d], [mid[1] - d, mid[0] - d]]  # fmt: skip
+    zone = tmp_path / "zone.geojson"
+    zone.write_text(json.dumps({"type": "FeatureCollection", "features": [{
+        "type": "Feature", "properties": {"role": "no-fly"},
+        "geometry": {"type": "Polygon", "coordinates": [ring]}}]}))  # fmt: skip
+    assert main(["validate", str(fw), "--no-fly", str(zone)]) == 0
+    out = capsys.readouterr().out
+    assert "as the firmware flies it, item 4: the flown track leaves the free space" in out
+    assert "impossible: it is the landing approach of mission.items[4] and crosses" in out

@@ -118,8 +118,9 @@ def _validate_whole(
 
         report = assess(zones, mission, flight_of(args, mission))
         mission = report.mission()
+    airframe = airframe_of(args, mission.info.vehicle_type, mission.info.firmware_type)
     try:
-        reports, warnings = check_legs(mission)
+        reports, warnings = check_legs(mission, airframe=airframe)
     except MissionError as e:
         raise MissionFileError.wrap(Path(path), e) from None
     crossing = [r for r in reports if r.status != "kept"]
@@ -534,6 +535,7 @@ def add_validate(sub: Commands) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_no_fly_option(p)
     add_zone_options(p)
+    add_vehicle_options(p)
 
 
 def add_plan(sub: Commands) -> None:

@@ -201,9 +201,15 @@ def _leave_out(
 
 
 def check_legs(
-    mission: Mission, *, workspace: Workspace | None = None
+    mission: Mission, *, workspace: Workspace | None = None, airframe: Airframe | None = None
 ) -> tuple[list[LegReport], list[str]]:
     """Which of ``mission``'s legs are free, without planning any (what ``validate`` says).
+
+    With a fixed wing's ``airframe``, the mission is also flown as its firmware would fly it, as
+    :func:`route_mission`'s final check does (tracks, jumps, loiter circles, climb-out,
+    transitions, landing approaches; in the worst-case wind from each quarter too): each place
+    the flown track leaves the free space is a warning, and so is each glide slope steeper
+    than the airframe's.
 
     Returns
     -------
@@ -217,11 +223,20 @@ def check_legs(
         As :func:`route_mission`: a positioned item in a zone or outside the fence.
     """
     warnings = list(mission.info.notes)
+    fixed_wing = airframe is not None and airframe.fixed_wing
     if not has_zones(mission):
+        if fixed_wing:
+            assert airframe is not None
+            warnings += MissionFlight.for_mission(mission, airframe, _frame_for(mission)).notes
         return _all_kept(mission), warnings
     mission = replace(mission, clearance_m=max(mission.clearance_m, TOUCH_GAP_M))
-    router = _Router(mission, workspace or Workspace.from_mission(mission), None)
+    router = _Router(mission, workspace or Workspace.from_mission(mission), None, airframe)
     near = router.check_points(warnings)
+    if router.flight is not None:
+        warnings += router.flight.notes
+        warnings += [
+            f"as the firmware flies it, {line}" for line in _flown_breaches(router, mission)
+        ]
     out = []
     for leg in legs(mission):
         a, b = (
@@ -234,6 +249,13 @@ def check_legs(
         free = router.leg_free(a, b, [p for k, p in ends if k in near])
         length = float(np.hypot(*(b - a)))
         status, reason = ("kept", "") if free else ("crosses", f"crosses {router._blocker(a, b)}")
+        land = router.flight.approach_of.get(ends[1][0]) if router.flight is not None else None
+        if not free and land is not None:  # as route() says it: a landing is never rerouted
+            status = "impossible"
+            reason = (
+                f"it is the landing approach of {_label(mission, land)} and {reason}: a landing "
+                "approach is flown as it is, never rerouted; move it or the landing"
+            )
         out.append(LegReport(leg.kind, *_ends(mission, leg), status, length, length, reason=reason))
     return out, warnings
 
