@@ -314,3 +314,24 @@ def test_a_landing_on_ground_above_home_is_flown_in_the_band(vehicle: int) -> No
     assert z["land"] == pytest.approx(30.0 if vehicle == 1 else 0.0)
     assert min(c.margin_m for c in check_mission(out, t, 30.0, 120.0, 300.0)) >= 0.0
     assert report.worst_margin_m >= 0.0
+
+
+def test_the_route_figure_draws_the_zones_passed_over(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The PNG shows a zone a leg passes over, though it is out of the workspace."""
+    from matplotlib.figure import Figure
+
+    drawn: list[list[str]] = []
+    save = Figure.savefig
+
+    def keep(fig: Figure, *args: Any, **kwargs: Any) -> None:
+        drawn.append([str(line.get_label()) for ax in fig.axes for line in ax.get_lines()])
+        save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    png = tmp_path / "route.png"
+    argv = ["plan", str(_plan(tmp_path)), "--zones", str(_zones(tmp_path, 0.0, 60.0))]
+    report = _run([*argv, "--plot", str(png)], capsys)
+    assert _crossing(report)["status"] == "over" and png.stat().st_size > 0
+    assert "zone passed over or under" in drawn[-1]

@@ -172,6 +172,25 @@ class MissionRoute:
     regenerated: tuple[int, ...] = ()
     passed: tuple[ZoneBand, ...] = ()
 
+    def passed_rings(self, frame: LocalFrame) -> list[NDArray[np.float64]]:
+        """The outline of each zone a leg passes over or under (:attr:`passed`), each once.
+
+        ``(n, 2)`` rings in ``frame``'s metres; a circle as a polygon.
+        """
+        from ..geometry.sphere import circle_ring
+        from ..mission import GeoCircle
+
+        shapes = {s for b in self.passed for s in b.volume.shapes}
+        return [
+            frame.to_local(
+                np.asarray(
+                    circle_ring(s.center, s.radius_m) if isinstance(s, GeoCircle) else s,
+                    dtype=np.float64,
+                )
+            )
+            for s in shapes
+        ]
+
     def tracks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The original and the routed track, ``(N, 2)`` ``(lat, lon)`` degrees each."""
         return flown_track(self.original), flown_track(self.mission)

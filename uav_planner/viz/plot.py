@@ -232,6 +232,10 @@ def route_figure(route: MissionRoute, airframe: Airframe | None = None) -> plt.F
 
         frame = LocalFrame(*route.mission.frame_origin)
         ax.set_aspect("equal")
+    for k, ring in enumerate(route.passed_rings(frame)):  # out of the workspace: drawn apart
+        closed = np.vstack([ring, ring[:1]])
+        label = "zone passed over or under" if k == 0 else None
+        ax.plot(*closed.T, color="tab:orange", ls=":", lw=1.5, label=label)
     before, after = (frame.to_local(t) for t in route.tracks())
     draw_path(ax, before, "as in the file", "0.45", ls="--")
     draw_path(ax, after, "routed", "tab:green")
@@ -254,7 +258,7 @@ def route_figure(route: MissionRoute, airframe: Airframe | None = None) -> plt.F
         grow = 0.3 * float(max(hi - lo)) + 10.0
         box = shapely.box(*(lo - grow), *(hi + grow))
         near = [np.asarray(z.exterior.coords) for z in route.workspace.no_fly if z.intersects(box)]
-        seen = np.vstack([seen, *near])
+        seen = np.vstack([seen, *near, *route.passed_rings(frame)])
         lo, hi = seen.min(axis=0), seen.max(axis=0)
     pad = 0.08 * float(max(hi - lo)) + 5.0
     ax.set_xlim(lo[0] - pad, hi[0] + pad)

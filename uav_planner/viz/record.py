@@ -344,15 +344,7 @@ def record_route(
                 "world/fence", rr.LineStrips2D(_rings(ws.fence), colors=[(0, 0, 0)]), static=True
             )
         if route.passed:  # zones passed over or under: out of the workspace, drawn apart
-            from ..geometry.sphere import circle_ring
-            from ..mission import GeoCircle
-
-            shapes = {s for b in route.passed for s in b.volume.shapes}
-            rings = [
-                frame.to_local(np.asarray(circle_ring(s.center, s.radius_m) if isinstance(
-                    s, GeoCircle) else s, dtype=np.float64))
-                for s in shapes
-            ]  # fmt: skip
+            rings = route.passed_rings(frame)
             rec.log(
                 "world/zones/passed", rr.LineStrips2D(rings, colors=[(200, 120, 0)]), static=True
             )
