@@ -17,9 +17,11 @@ from shapely.geometry import LineString
 
 from uav_planner.geometry.workspace import Workspace
 from uav_planner.io import load_mission
+from uav_planner.mavlink.client import FlightLog
 from uav_planner.mavlink.discovery import connect
 from uav_planner.mission import Flavour, MissionItem, deg_e7
 from uav_planner.planning.fixed_wing import FixedWingOptions, check_flown, plan_leg_fixed_wing
+from uav_planner.sim.camera import Photo
 from uav_planner.sim.fixedwing import FixedWingSimVehicle, sim_vehicle
 from uav_planner.sim.flight import check_flight
 from uav_planner.sim.vehicle import SimConfig
@@ -65,6 +67,34 @@ def _items(ws: Workspace, waypoints: np.ndarray, acceptance: np.ndarray, home: b
     return out
 
 
+def _fly(
+    airframe: Airframe,
+    flavour: Flavour,
+    home: tuple[float, float],
+    items: list[MissionItem],
+    wind: tuple[float, float] = (0.0, 0.0),
+) -> tuple[FlightLog, tuple[Photo, ...]]:
+    """Upload ``items`` to a fixed-wing simulator at ``home`` (lat, lon), fly them to the last.
+
+    Returns the streamed flight and the photos the simulated camera took.
+    """
+    cfg = SimConfig(
+        flavour=flavour, home=(home[0], home[1], 0.0), time_scale=50.0, position_rate_hz=50.0
+    )
+    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe, wind=wind)
+    assert isinstance(sim, FixedWingSimVehicle)
+    sim.start()
+    try:
+        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
+            vehicle.upload(items, verify=False)
+            vehicle.arm()
+            vehicle.start_mission()
+            flight = vehicle.follow(len(items) - 1, timeout_s=60.0)
+        return flight, sim.photos()
+    finally:
+        sim.stop(timeout_s=2.0)
+
+
 @pytest.mark.parametrize("wind", [(0.0, 0.0), (0.0, 10.0)], ids=["still", "wind10"])
 @pytest.mark.parametrize("firmware", [Firmware.ARDUPLANE, Firmware.PX4], ids=lambda f: f.value)
 def test_fixed_wing_flies_the_planned_route(
@@ -82,21 +112,8 @@ def test_fixed_wing_flies_the_planned_route(
     acceptance = np.concatenate([[0.0], leg.acceptance])
     flavour = Flavour.PX4 if firmware is Firmware.PX4 else Flavour.ARDUPILOT
     ll0 = walls.frame.to_geo(launch)[0]
-    cfg = SimConfig(
-        flavour=flavour, home=(ll0[0], ll0[1], 0.0), time_scale=50.0, position_rate_hz=50.0
-    )
-    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe, wind=wind)
-    assert isinstance(sim, FixedWingSimVehicle)
-    sim.start()
-    try:
-        items = _items(walls, waypoints, acceptance, flavour is Flavour.ARDUPILOT)
-        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
-            vehicle.upload(items, verify=False)
-            vehicle.arm()
-            vehicle.start_mission()
-            flight = vehicle.follow(len(items) - 1, timeout_s=60.0)
-    finally:
-        sim.stop(timeout_s=2.0)
+    items = _items(walls, waypoints, acceptance, flavour is Flavour.ARDUPILOT)
+    flight, _ = _fly(airframe, flavour, (ll0[0], ll0[1]), items, wind)
     check = check_flight(flight, walls)
     assert check.ok, f"legs {check.violations} of the flown track leave the free space"
     assert check.reached[-1] == len(items) - 1
@@ -137,23 +154,10 @@ def test_loiter_turns_are_flown_as_check_flown_predicts(
         MissionItem(18, rel, deg_e7(ll[2, 0]), deg_e7(ll[2, 1]), ALT, param1=2.0, param3=120.0),
         MissionItem(Command.NAV_WAYPOINT, rel, deg_e7(ll[3, 0]), deg_e7(ll[3, 1]), ALT),
     ]
-    from uav_planner.planning.fixed_wing import check_flown
-
     flown_items = [it for it in items if it.frame != Frame.GLOBAL]
     predicted, breaches = check_flown(flown_items, airframe, walls, home=home_xy)
     assert breaches == []  # a 120 m circle around (1150, 1000) between the walls is clear
-    cfg = SimConfig(
-        flavour=flavour, home=(ll[0, 0], ll[0, 1], 0.0), time_scale=50.0, position_rate_hz=50.0
-    )
-    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe).start()
-    try:
-        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
-            vehicle.upload(items, verify=False)
-            vehicle.arm()
-            vehicle.start_mission()
-            flight = vehicle.follow(len(items) - 1, timeout_s=60.0)
-    finally:
-        sim.stop(timeout_s=2.0)
+    flight, _ = _fly(airframe, flavour, (ll[0, 0], ll[0, 1]), items)
     check = check_flight(flight, walls)
     assert check.ok
     gap = shapely.distance(shapely.points(check.track), LineString(predicted.xy))
@@ -177,21 +181,7 @@ def test_a_plane_photographs_by_distance_along_its_track(
     trigger = MissionItem(Command.DO_SET_CAM_TRIGG_DIST, Frame.MISSION, 0, 0, 0.0, param1=100.0)
     items.insert(at + 1, trigger)
     ll0 = walls.frame.to_geo(xy[:1])[0]
-    cfg = SimConfig(
-        flavour=flavour, home=(ll0[0], ll0[1], 0.0), time_scale=50.0, position_rate_hz=50.0
-    )
-    sim = sim_vehicle("udpin:127.0.0.1:0", cfg, airframe)
-    assert isinstance(sim, FixedWingSimVehicle)
-    sim.start()
-    try:
-        with connect(sim.client_url, timeout_s=3, target_system=1) as vehicle:
-            vehicle.upload(items, verify=False)
-            vehicle.arm()
-            vehicle.start_mission()
-            vehicle.follow(len(items) - 1, timeout_s=60.0)
-        photos = sim.photos()
-    finally:
-        sim.stop(timeout_s=2.0)
+    _, photos = _fly(airframe, flavour, (ll0[0], ll0[1]), items)
     # 1 300 m of legs (ArduPlane's 387 m climb-out comes before the trigger item).
     assert len(photos) >= (8 if flavour is Flavour.ARDUPILOT else 11)
     local = walls.frame.to_local(np.array([(p.lat, p.lon) for p in photos]))
