@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -187,25 +188,21 @@ def survey_geojson(path: Path, doc: Any) -> SurveyGeoJson:
             f"is {checks.shown(kind)}; a survey area is a GeoJSON Polygon, MultiPolygon, a "
             "Feature of one or a FeatureCollection",
         )
-    features = doc.get("features")
-    if not isinstance(features, list):
-        raise MissionFileError(path, "features", "missing or not a list")
-    props = doc.get("properties") or {}
-    if not isinstance(props, dict):
-        raise MissionFileError(path, "properties", "must be an object")
-    parts = _Parts(budget)
     areas: list[AreaPolygon] = []
-    for i, feature in enumerate(features):
-        where = f"features[{i}]"
+
+    def area(where: str, feature: Any) -> bool:
+        """Take ``feature`` into ``areas`` if it is a survey polygon."""
         fprops = feature.get("properties") if isinstance(feature, dict) else None
         geom = feature.get("geometry") if isinstance(feature, dict) else None
         role = fprops.get("role") if isinstance(fprops, dict) else None
         polygonal = isinstance(geom, dict) and geom.get("type") in ("Polygon", "MultiPolygon")
-        if polygonal and role in (None, SURVEY_ROLE):
-            assert isinstance(geom, dict)
-            areas += _area_polygons(path, f"{where}.geometry", geom, budget)
-        else:
-            _read_feature(path, where, feature, parts)
+        if not (polygonal and role in (None, SURVEY_ROLE)):
+            return False
+        assert isinstance(geom, dict)
+        areas.extend(_area_polygons(path, f"{where}.geometry", geom, budget))
+        return True
+
+    props, parts = _read(path, doc, budget, take=area)
     if not areas:
         raise MissionFileError(
             path,
@@ -238,17 +235,29 @@ def _area_polygons(
     return tuple(out)
 
 
-def _read(path: Path, doc: dict[str, Any]) -> tuple[dict[str, Any], _Parts]:
-    """The collection's ``properties`` and what its features add up to."""
+def _read(
+    path: Path,
+    doc: dict[str, Any],
+    budget: checks.Budget | None = None,
+    *,
+    take: Callable[[str, Any], bool] | None = None,
+) -> tuple[dict[str, Any], _Parts]:
+    """The collection's ``properties`` and what its features add up to.
+
+    ``take(where, feature)`` may claim a feature first (a survey's area): one it returns
+    ``True`` for is not read as a mission file's. ``budget`` is shared with the caller's reads.
+    """
     features = doc.get("features")
     if not isinstance(features, list):
         raise MissionFileError(path, "features", "missing or not a list")
     props = doc.get("properties") or {}
     if not isinstance(props, dict):
         raise MissionFileError(path, "properties", "must be an object")
-    parts = _Parts(checks.Budget(path))
+    parts = _Parts(budget or checks.Budget(path))
     for i, feature in enumerate(features):
-        _read_feature(path, f"features[{i}]", feature, parts)
+        where = f"features[{i}]"
+        if take is None or not take(where, feature):
+            _read_feature(path, where, feature, parts)
     return props, parts
 
 
