@@ -197,6 +197,25 @@ def run(seeds: range, options: SurveyOptions) -> list[dict[str, float]]:
     return rows
 
 
+def medians_table(keys: list[str], groups: dict[str, list[dict[str, float]]]) -> list[str]:
+    """The Markdown table's rows: per non-empty group of maps, medians of ``keys``.
+
+    Each row has the group's count, the medians and how many of its maps failed
+    :func:`~uav_planner.geometry.safety.check_items`.
+    """
+    out = [
+        "| maps | n | " + " | ".join(keys) + " | check_items failures |",
+        "|---" * (len(keys) + 3) + "|",
+    ]
+    for name, rs in groups.items():
+        if rs:
+            med = [statistics.median(r[k] for r in rs) for k in keys]
+            fails = sum(not r["check_items"] for r in rs)
+            cells = " | ".join(f"{v:.4g}" for v in med)
+            out.append(f"| {name} | {len(rs)} | {cells} | {fails} |")
+    return out
+
+
 def table(rows: list[dict[str, float]]) -> str:
     """The medians of each map class, as a Markdown table."""
     keys = [
@@ -220,18 +239,7 @@ def table(rows: list[dict[str, float]]) -> str:
         "with strip": [r for r in rows if r["strip"]],
         "1 km², 20 zones": [r for r in rows if r["km2"] == 1.0 and r["zones"] == 20],
     }
-    out = [
-        "| maps | n | " + " | ".join(keys) + " | check_items failures |",
-        "|---" * (len(keys) + 3) + "|",
-    ]
-    for name, rs in groups.items():
-        if not rs:
-            continue
-        med = [statistics.median(r[k] for r in rs) for k in keys]
-        fails = sum(not r["check_items"] for r in rs)
-        out.append(
-            f"| {name} | {len(rs)} | " + " | ".join(f"{v:.4g}" for v in med) + f" | {fails} |"
-        )
+    out = medians_table(keys, groups)
     worst = min(rows, key=lambda r: r["coverage"])
     strict = min(rows, key=lambda r: r["spacing_coverage"])
     free = [r["photos_over_qgc"] for r in rows if r["zones"] == 0]
@@ -349,16 +357,7 @@ def corridor_table(rows: list[dict[str, float]]) -> str:
         "with zones, manual camera": [r for r in rows if r["zones"] > 0 and r["manual"]],
         "with strip": [r for r in rows if r["strip"]],
     }
-    out = [
-        "| maps | n | " + " | ".join(keys) + " | check_items failures |",
-        "|---" * (len(keys) + 3) + "|",
-    ]
-    for name, rs in groups.items():
-        if rs:
-            med = [statistics.median(r[k] for r in rs) for k in keys]
-            fails = sum(not r["check_items"] for r in rs)
-            cells = " | ".join(f"{v:.4g}" for v in med)
-            out.append(f"| {name} | {len(rs)} | {cells} | {fails} |")
+    out = medians_table(keys, groups)
     zoned = [r for r in rows if r["zones"] > 0]
     worst = min(zoned, key=lambda r: r["coverage"])
     out.append(
