@@ -96,6 +96,9 @@ class FlownTrack:
         Sample interval, seconds.
     finished
         Whether every item was flown (False: the time limit came first).
+    turned_by_bias
+        Whether a turn back onto a line straight behind went the way the ``turn_bias`` said
+        (:data:`BEHIND_RAD`): the other way is as likely.
     """
 
     xy: NDArray[np.float64]
@@ -103,6 +106,7 @@ class FlownTrack:
     reached: tuple[tuple[int, int], ...]
     dt_s: float
     finished: bool
+    turned_by_bias: bool = False
 
     @property
     def length_m(self) -> float:
@@ -134,6 +138,8 @@ class FixedWingState:
     reached: list[int] = field(default_factory=list)
     turn_bias: float = 1.0
     """+1: a turn back onto a line straight behind (:data:`BEHIND_RAD`) goes left; -1: right."""
+    turned_by_bias: bool = False
+    """Whether :attr:`turn_bias` has picked a turn's way."""
 
     @classmethod
     def start(
@@ -185,6 +191,7 @@ class FixedWingState:
         nu2 = math.atan2(u[0] * vg[1] - u[1] * vg[0], float(u @ vg))
         nu1 = math.asin(max(-0.7071, min(0.7071, xtrack / l1)))
         if math.pi - abs(nu2) < BEHIND_RAD:  # the line straight behind: the bias picks the way
+            self.turned_by_bias = True
             return 4.0 * zeta * zeta * speed * speed / l1 * self.turn_bias
         nu = max(-math.pi / 2, min(math.pi / 2, nu1 + nu2))
         return -4.0 * zeta * zeta * speed * speed / l1 * math.sin(nu)
@@ -350,4 +357,6 @@ def fly(
         v = st.ground_velocity
         hd[n] = math.atan2(v[1], v[0])
         reached += [(s, n) for s in st.reached[before:]]
-    return FlownTrack(xy[: n + 1].copy(), hd[: n + 1].copy(), tuple(reached), dt_s, st.done)
+    return FlownTrack(
+        xy[: n + 1].copy(), hd[: n + 1].copy(), tuple(reached), dt_s, st.done, st.turned_by_bias
+    )

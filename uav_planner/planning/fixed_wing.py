@@ -592,7 +592,9 @@ def check_flown(
     flown = visits(items, airframe)
     pieces, segments = _fly_visits(items, airframe, flown, pos, h, heading, wind, 1.0)
     # A turn back onto a line straight behind may go either way: the other way is checked too.
-    other, _ = _fly_visits(items, airframe, flown, pos, h, heading, wind, -1.0)
+    other: list[tuple[FlownTrack, list[int]]] = []
+    if any(track.turned_by_bias for track, _ in pieces):
+        other, _ = _fly_visits(items, airframe, flown, pos, h, heading, wind, -1.0)
     loitering = {v.seq for v in flown if v.fixed_wing and not v.home}
     breaches = loiter_breaches(items, airframe, ws, only=loitering)
     approaches, _ = landing_approaches(items, airframe, flown, pos)
